@@ -1,0 +1,76 @@
+//! Optional rolling resistance: the elastic–plastic spring–dashpot ("EPSD", type C) model
+//! of Ai, Chen, Rotter & Ooi (2011, Powder Technol. 206:269–282), without its viscous part:
+//! `M_r ← M_r − k_r Δθ_r`, `k_r = 2.25 μ_r² r*² k_n` with `k_n = dF_n/dδ = 1.5 K_n δ^½`
+//! (the Hertz tangent stiffness), limited to `|M_r| ≤ μ_r r* F_n`. The paper has no rolling
+//! resistance: the slot is off by default.
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Rolling slot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RollingModel {
+    /// No rolling resistance (the paper's model).
+    #[default]
+    None,
+    /// Ai et al. (2011) elastic–plastic spring.
+    Epsd,
+}
+
+/// Rolling result for one step.
+#[derive(Debug, Clone, Copy)]
+pub struct RollOutput {
+    /// Moment on i (tangent-plane vector).
+    pub moment: Vec3,
+    pub dissipated: f64,
+    pub elastic: f64,
+}
+
+/// EPSD rolling spring; `w_roll` is the tangential part of `ωᵢ − ωⱼ`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn epsd(
+    spring: &mut Vec3,
+    n: Vec3,
+    w_roll: Vec3,
+    k_n_hertz: f64,
+    delta: f64,
+    r_eff: f64,
+    mu_r: f64,
+    f_n: f64,
+    dt: f64,
+) -> RollOutput {
+    let k_tan = 1.5 * k_n_hertz * delta.sqrt();
+    let k_r = 2.25 * mu_r * mu_r * r_eff * r_eff * k_tan;
+    let old2 = spring.norm_squared();
+    if old2 > 0.0 {
+        let proj = *spring - spring.dot(&n) * n;
+        let p2 = proj.norm_squared();
+        *spring = if p2 > 0.0 {
+            proj * (old2 / p2).sqrt()
+        } else {
+            Vec3::zeros()
+        };
+    }
+    *spring -= k_r * dt * w_roll;
+    let limit = mu_r * r_eff * f_n;
+    let s2 = spring.norm_squared();
+    let mut dissipated = 0.0;
+    if s2 > limit * limit {
+        let s = s2.sqrt();
+        if k_r > 0.0 {
+            dissipated = (s2 - limit * limit) / (2.0 * k_r);
+        }
+        *spring *= if s > 0.0 { limit / s } else { 0.0 };
+    }
+    let elastic = if k_r > 0.0 {
+        spring.norm_squared() / (2.0 * k_r)
+    } else {
+        0.0
+    };
+    RollOutput {
+        moment: *spring,
+        dissipated,
+        elastic,
+    }
+}

@@ -1,0 +1,85 @@
+//! Tangential spring, dashpot and Coulomb slider (paper eqs. 14–19, 26; Mindlin 1949).
+//!
+//! Incremental spring `e_t ← e_t − K_t Δs_t` with `K_t` from eq. 9, kept in the current
+//! tangent plane (the stored vector is projected and rescaled to its old length each step,
+//! so it turns with the contact), dashpot `d_t = −η_s v_t` with `η_s` from eq. 26, and the
+//! slider: if `|e_t| > μ e_n`, `e_t = μ e_n e_t/|e_t|` and `d_t = 0` (eqs. 18–19).
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Tangential slot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TangentialModel {
+    /// No tangential force (frictionless spheres).
+    None,
+    /// Mindlin (1949) incremental spring with Coulomb slider, paper eqs. 14–19.
+    #[default]
+    Mindlin,
+}
+
+/// Result of the tangential law for one step.
+#[derive(Debug, Clone, Copy)]
+pub struct TangentialOutput {
+    /// Tangential force on i (spring + dashpot).
+    pub force: Vec3,
+    /// Energy dissipated by the dashpot and by sliding (J).
+    pub dissipated: f64,
+    /// Energy stored in the spring, `|e_t|²/(2K_t)` (J).
+    pub elastic: f64,
+}
+
+/// Mindlin spring with Coulomb slider. `spring` is the history `e_t`; `v_t` the tangential
+/// relative velocity of i's contact point; `limit = μ e_n`.
+#[inline(always)]
+pub fn mindlin(
+    spring: &mut Vec3,
+    n: Vec3,
+    v_t: Vec3,
+    k_t: f64,
+    eta_t: f64,
+    limit: f64,
+    dt: f64,
+) -> TangentialOutput {
+    // Keep the spring in the current tangent plane, preserving its length.
+    let old2 = spring.norm_squared();
+    if old2 > 0.0 {
+        let proj = *spring - spring.dot(&n) * n;
+        let p2 = proj.norm_squared();
+        *spring = if p2 > 0.0 {
+            proj * (old2 / p2).sqrt()
+        } else {
+            Vec3::zeros()
+        };
+    }
+    // Increment (eq. 15): Δs = v_t Δt.
+    *spring -= k_t * dt * v_t;
+    let s2 = spring.norm_squared();
+    if s2 > limit * limit {
+        // Slider (eqs. 18–19): the spring is cut back to μ e_n; the cut is dissipated.
+        let s = s2.sqrt();
+        let cut = if limit > 0.0 { limit / s } else { 0.0 };
+        let dissipated = if k_t > 0.0 {
+            (s2 - limit * limit) / (2.0 * k_t)
+        } else {
+            0.0
+        };
+        *spring *= cut;
+        TangentialOutput {
+            force: *spring,
+            dissipated,
+            elastic: if k_t > 0.0 {
+                limit * limit / (2.0 * k_t)
+            } else {
+                0.0
+            },
+        }
+    } else {
+        let damp = -eta_t * v_t;
+        TangentialOutput {
+            force: *spring + damp,
+            dissipated: eta_t * v_t.norm_squared() * dt,
+            elastic: if k_t > 0.0 { s2 / (2.0 * k_t) } else { 0.0 },
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! Twisting moment about the contact normal (paper eqs. 20–24):
+//! `M_r = e_r + d_r`, `e_r ← e_r − K_r r² ΔΦ`, `d_r = −η_r r² ΔΦ/Δt`, limited to a
+//! Coulomb-like bound. The paper leaves `K_r` and `η_r` open; the default
+//! [`TwistingModel::Marshall`] takes them from the tangential law over the contact area
+//! (Marshall 2009, J. Comput. Phys. 228: `K_r r² = ½ K_t a²`, `η_r r² = ½ η_s a²`,
+//! `|M_r| ≤ (2/3) μ a e_n`, with `a = √(r* δ)` the contact radius), as LAMMPS's
+//! `twisting marshall` does. [`TwistingModel::Linear`] uses constants given in the scene.
+use serde::{Deserialize, Serialize};
+
+/// Twisting slot.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize, Default)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TwistingModel {
+    /// No twisting resistance.
+    None,
+    /// Constants from the tangential law over the contact radius (Marshall 2009).
+    #[default]
+    Marshall,
+    /// The paper's eqs. 21–22 with fixed `K_r` (N/m) and `η_r` (N·s/m) and `r = r*`;
+    /// limit `|M_r| ≤ friction · e_n · r*`.
+    Linear {
+        stiffness: f64,
+        damping: f64,
+        friction: f64,
+    },
+}
+
+/// Twisting result for one step.
+#[derive(Debug, Clone, Copy)]
+pub struct TwistOutput {
+    /// Moment on i about n (N·m).
+    pub moment: f64,
+    pub dissipated: f64,
+    pub elastic: f64,
+}
+
+impl TwistingModel {
+    /// Update the twisting spring `spring` from the relative twist rate `(ωᵢ−ωⱼ)·n` and
+    /// return the moment, or `None` when the slot is off.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn moment(
+        &self,
+        spring: &mut f64,
+        twist_rate: f64,
+        contact_radius: f64,
+        r_eff: f64,
+        k_t: f64,
+        eta_t: f64,
+        mu: f64,
+        e_n: f64,
+        dt: f64,
+    ) -> Option<TwistOutput> {
+        let (k, eta, limit) = match *self {
+            TwistingModel::None => return None,
+            TwistingModel::Marshall => {
+                let a2 = contact_radius * contact_radius;
+                (
+                    0.5 * k_t * a2,
+                    0.5 * eta_t * a2,
+                    2.0 / 3.0 * mu * contact_radius * e_n,
+                )
+            }
+            TwistingModel::Linear {
+                stiffness,
+                damping,
+                friction,
+            } => {
+                let r2 = r_eff * r_eff;
+                (stiffness * r2, damping * r2, friction * e_n * r_eff)
+            }
+        };
+        *spring -= k * twist_rate * dt;
+        if spring.abs() > limit {
+            let trial = *spring;
+            *spring = limit * trial.signum();
+            let dissipated = if k > 0.0 {
+                (trial * trial - limit * limit) / (2.0 * k)
+            } else {
+                0.0
+            };
+            Some(TwistOutput {
+                moment: *spring,
+                dissipated,
+                elastic: if k > 0.0 { limit * limit / (2.0 * k) } else { 0.0 },
+            })
+        } else {
+            Some(TwistOutput {
+                moment: *spring - eta * twist_rate,
+                dissipated: eta * twist_rate * twist_rate * dt,
+                elastic: if k > 0.0 {
+                    *spring * *spring / (2.0 * k)
+                } else {
+                    0.0
+                },
+            })
+        }
+    }
+}

@@ -1,0 +1,140 @@
+//! `dem-node`: run a dry DEM scene, check a scene, or benchmark the solver.
+use clap::{Parser, Subcommand, ValueEnum};
+use dem_node::bench::{self, BenchCase, BenchOptions};
+use dem_node::run::{run_scene, RunOptions};
+use dem_node::scene::LoadedScene;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "dem-node", version, about = "Plunge DEM node: Hertz–Mindlin spheres, walls and container release")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene without fluid and write ParaView + CSV outputs into --out.
+    Run {
+        /// Scene file (TOML, see docs/scene.md).
+        scene: PathBuf,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: the scene's run.threads, 0 = all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validate a scene and print the effective model, particle counts and time step.
+    Check {
+        scene: PathBuf,
+    },
+    /// Time the LIGGGHTS-identical dumped block; last line `particle-steps/s: N`.
+    Bench {
+        /// Worker threads (0 = all cores).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// dump: fall, impact and settling; bed: the settled bed after 20 000 steps.
+        #[arg(long, value_enum, default_value_t = Case::Dump)]
+        case: Case,
+        /// Real glass (E = 6.3e10 Pa, dt = 7.7544e-7 s).
+        #[arg(long)]
+        stiff: bool,
+        /// Timed steps.
+        #[arg(long, default_value_t = 20_000)]
+        steps: u64,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Case {
+    Dump,
+    Bed,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run { scene, out, threads, quiet } => {
+            let loaded = match LoadedScene::load(&scene) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let opts = RunOptions {
+                out: out.clone(),
+                progress: !quiet && std::io::stderr().is_terminal(),
+                threads,
+                verbose: true,
+            };
+            match run_scene(&loaded, &opts) {
+                Ok(s) => {
+                    eprintln!(
+                        "done: {} steps, {:.4} s simulated in {:.2} s wall; outputs in {}",
+                        s.steps,
+                        s.simulated,
+                        s.wall_seconds,
+                        out.display()
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+        Command::Check { scene } => match LoadedScene::load(&scene).and_then(|s| {
+            let (world, info) = s.build()?;
+            println!("scene: {}", scene.display());
+            for (name, n) in info.set_names.iter().zip(&info.set_counts) {
+                println!("particle set {name}: {n} particles");
+            }
+            println!("contact model: {}", s.describe_model());
+            println!("time step: {}", info.step);
+            println!("steps: {}, neighbour skin {:.3e} m, walls: {}", info.steps, info.skin,
+                world.walls.walls.iter().map(|w| w.face.name()).collect::<Vec<_>>().join(" "));
+            Ok(())
+        }) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Command::Bench { threads, case, stiff, steps } => {
+            let case = match case {
+                Case::Dump => BenchCase::Dump,
+                Case::Bed => BenchCase::Bed,
+            };
+            eprintln!(
+                "dem-node bench: 10 000 spheres, {} {}, {} steps, {} thread(s)",
+                if stiff { "stiff (E = 6.3e10)" } else { "soft (E = 1e7)" },
+                if case == BenchCase::Dump { "dumped block" } else { "settled bed" },
+                steps,
+                threads
+            );
+            match bench::run(BenchOptions { threads, case, stiff, steps }) {
+                Ok(r) => {
+                    println!("wall: {:.3} s", r.seconds);
+                    println!("contacts at end: {}", r.contacts_at_end);
+                    println!("kinetic energy at end: {:.4e} J", r.kinetic_energy_at_end);
+                    println!("top at end: {:.4} m", r.top_at_end);
+                    println!("particle-steps/s: {:.0}", r.rate());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+    }
+}

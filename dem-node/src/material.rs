@@ -1,0 +1,143 @@
+//! Materials and the effective properties of a contact between two of them.
+//!
+//! Normal stiffness factor `K_n = (4/3) E* √r*` (paper eq. 7 for like materials, where
+//! `E* = E / (2(1−ν²))`; Johnson 1985 §4.2 `1/E* = (1−ν₁²)/E₁ + (1−ν₂²)/E₂` for unlike ones),
+//! tangential factor `K_t = 8 ((2−ν₁)/G₁ + (2−ν₂)/G₂)⁻¹ √r* δ^½` (Mindlin 1949, paper eq. 9).
+//! A rigid material (walls) contributes zero compliance.
+
+use crate::contact::damping::{alpha_prime, TensionRule};
+use serde::{Deserialize, Serialize};
+
+/// One material as written in a scene.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// Name used by particle sets and walls.
+    pub name: String,
+    /// Young's modulus E (Pa). Ignored when `rigid`.
+    pub youngs_modulus: f64,
+    /// Poisson's ratio ν.
+    pub poisson_ratio: f64,
+    /// Density ρ (kg/m³).
+    pub density: f64,
+    /// Sliding friction coefficient μ (paper eq. 18).
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Normal restitution coefficient e_n, fixes α′ (paper eq. 25).
+    pub restitution: f64,
+    /// Tangential "restitution" e_t of the tangential dashpot (paper eq. 26); default e_n.
+    #[serde(default)]
+    pub tangential_restitution: Option<f64>,
+    /// Rolling friction coefficient μ_r (used only when the rolling slot is on).
+    #[serde(default)]
+    pub rolling_friction: f64,
+    /// Infinitely stiff (a wall that does not deform).
+    #[serde(default)]
+    pub rigid: bool,
+}
+
+fn default_friction() -> f64 {
+    0.5
+}
+
+impl Material {
+    /// Elastic compliance `(1−ν²)/E` (zero when rigid).
+    pub fn normal_compliance(&self) -> f64 {
+        if self.rigid {
+            0.0
+        } else {
+            (1.0 - self.poisson_ratio * self.poisson_ratio) / self.youngs_modulus
+        }
+    }
+
+    /// Shear modulus `G = E / (2(1+ν))`.
+    pub fn shear_modulus(&self) -> f64 {
+        self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+    }
+
+    /// Tangential compliance `(2−ν)/G` (zero when rigid).
+    pub fn tangential_compliance(&self) -> f64 {
+        if self.rigid {
+            0.0
+        } else {
+            (2.0 - self.poisson_ratio) / self.shear_modulus()
+        }
+    }
+
+    /// Tangential restitution used by the tangential dashpot.
+    pub fn tangential_restitution(&self) -> f64 {
+        self.tangential_restitution.unwrap_or(self.restitution)
+    }
+}
+
+/// Effective constants of a contact between two materials, computed once at setup.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairParams {
+    /// `(4/3) E*` so that `K_n = kn_factor √r*` (eq. 7).
+    pub kn_factor: f64,
+    /// `8 ((2−ν₁)/G₁ + (2−ν₂)/G₂)⁻¹` so that `K_t = kt_factor √(r* δ)` (eq. 9).
+    pub kt_factor: f64,
+    /// Dimensionless normal damping α′ (eq. 25), from e_n.
+    pub alpha_n: f64,
+    /// `(2|ln e_t|/π) / √(1 + (ln e_t/π)²)` so that `η_s = beta_t √(m* K_t)` (eq. 26).
+    pub beta_t: f64,
+    /// Sliding friction μ.
+    pub friction: f64,
+    /// Rolling friction μ_r.
+    pub rolling_friction: f64,
+    /// Normal restitution coefficient of the pair.
+    pub restitution: f64,
+}
+
+impl PairParams {
+    /// Effective constants for materials `a` and `b`. Restitution and friction of unlike
+    /// materials are the arithmetic means (documented in `docs/dem-model.md`).
+    pub fn new(a: &Material, b: &Material, rule: TensionRule) -> Self {
+        let cn = a.normal_compliance() + b.normal_compliance();
+        let ct = a.tangential_compliance() + b.tangential_compliance();
+        let e_n = 0.5 * (a.restitution + b.restitution);
+        let e_t = 0.5 * (a.tangential_restitution() + b.tangential_restitution());
+        let ln_t = e_t.ln().abs() / std::f64::consts::PI;
+        let beta_t = if e_t >= 1.0 {
+            0.0
+        } else {
+            2.0 * ln_t / (1.0 + ln_t * ln_t).sqrt()
+        };
+        PairParams {
+            kn_factor: 4.0 / 3.0 / cn,
+            kt_factor: 8.0 / ct,
+            alpha_n: alpha_prime(e_n, rule),
+            beta_t,
+            friction: 0.5 * (a.friction + b.friction),
+            rolling_friction: 0.5 * (a.rolling_friction + b.rolling_friction),
+            restitution: e_n,
+        }
+    }
+}
+
+/// Pair constants for every ordered pair of materials, indexed `[a * n + b]`.
+#[derive(Debug, Clone)]
+pub struct PairTable {
+    n: usize,
+    entries: Vec<PairParams>,
+}
+
+impl PairTable {
+    /// Build the table for `materials` (walls use the same table).
+    pub fn new(materials: &[Material], rule: TensionRule) -> Self {
+        let n = materials.len();
+        let mut entries = Vec::with_capacity(n * n);
+        for a in materials {
+            for b in materials {
+                entries.push(PairParams::new(a, b, rule));
+            }
+        }
+        PairTable { n, entries }
+    }
+
+    /// Constants of the contact between materials `a` and `b`.
+    #[inline(always)]
+    pub fn get(&self, a: u16, b: u16) -> &PairParams {
+        &self.entries[a as usize * self.n + b as usize]
+    }
+}

@@ -1,0 +1,102 @@
+//! Cloud metrics over time (definitions in `docs/metrics.md`).
+//!
+//! Depths are measured downwards from a reference height `z_ref` (the initial top of the
+//! particles, or the water surface in coupled scenes). Extents use the 1st and 99th
+//! percentiles so that a few stray beads do not set the cloud size.
+use crate::particles::Particles;
+
+/// Metrics of the cloud at one instant.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CloudMetrics {
+    /// `z_ref − z₀₁`, z₀₁ the 1st percentile of particle centre heights (m).
+    pub front_depth: f64,
+    /// `z_ref − mean z` (m).
+    pub centroid_depth: f64,
+    /// Mean downward velocity `−mean v_z` (m/s).
+    pub settling_speed: f64,
+    /// Horizontal extents `x₉₉ − x₀₁` and `y₉₉ − y₀₁` (m).
+    pub spread_x: f64,
+    pub spread_y: f64,
+    /// Standard deviations of x and y (m).
+    pub std_x: f64,
+    pub std_y: f64,
+    /// Plan-view diagonal/side extent ratio: mean percentile extent along the two
+    /// diagonals over the mean along x and y. √2 for a square, 1 for a disc.
+    pub roundness_diagonal: f64,
+    /// Second-moment anisotropy √(λ_max/λ_min) of the plan-view covariance (1 = isotropic).
+    pub anisotropy: f64,
+}
+
+fn extent(values: &mut [f64]) -> f64 {
+    let n = values.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let lo_i = (0.01 * (n - 1) as f64).round() as usize;
+    let hi_i = (0.99 * (n - 1) as f64).round() as usize;
+    let lo = *values.select_nth_unstable_by(lo_i, f64::total_cmp).1;
+    let hi = *values.select_nth_unstable_by(hi_i, f64::total_cmp).1;
+    hi - lo
+}
+
+impl CloudMetrics {
+    /// Metrics of all particles.
+    pub fn of(p: &Particles, z_ref: f64) -> Self {
+        let n = p.len();
+        if n == 0 {
+            return CloudMetrics::default();
+        }
+        let nf = n as f64;
+        let mean = |f: &dyn Fn(usize) -> f64| (0..n).map(f).sum::<f64>() / nf;
+        let mx = mean(&|i| p.x[i].x);
+        let my = mean(&|i| p.x[i].y);
+        let mz = mean(&|i| p.x[i].z);
+        let sxx = mean(&|i| (p.x[i].x - mx).powi(2));
+        let syy = mean(&|i| (p.x[i].y - my).powi(2));
+        let sxy = mean(&|i| (p.x[i].x - mx) * (p.x[i].y - my));
+        let tr = sxx + syy;
+        let disc = ((sxx - syy).powi(2) / 4.0 + sxy * sxy).sqrt();
+        let (l1, l2) = (tr / 2.0 + disc, tr / 2.0 - disc);
+        let mut zs: Vec<f64> = p.x.iter().map(|x| x.z).collect();
+        let k = (0.01 * (n - 1) as f64).round() as usize;
+        let z01 = *zs.select_nth_unstable_by(k, f64::total_cmp).1;
+        let mut xs: Vec<f64> = p.x.iter().map(|x| x.x).collect();
+        let mut ys: Vec<f64> = p.x.iter().map(|x| x.y).collect();
+        let s2 = std::f64::consts::FRAC_1_SQRT_2;
+        let mut d1: Vec<f64> = p.x.iter().map(|x| (x.x + x.y) * s2).collect();
+        let mut d2: Vec<f64> = p.x.iter().map(|x| (x.x - x.y) * s2).collect();
+        let (ex, ey) = (extent(&mut xs), extent(&mut ys));
+        let (e1, e2) = (extent(&mut d1), extent(&mut d2));
+        let side = 0.5 * (ex + ey);
+        CloudMetrics {
+            front_depth: z_ref - z01,
+            centroid_depth: z_ref - mz,
+            settling_speed: -mean(&|i| p.v[i].z),
+            spread_x: ex,
+            spread_y: ey,
+            std_x: sxx.sqrt(),
+            std_y: syy.sqrt(),
+            roundness_diagonal: if side > 0.0 { 0.5 * (e1 + e2) / side } else { 1.0 },
+            anisotropy: if l2 > 0.0 { (l1 / l2).sqrt() } else { f64::INFINITY },
+        }
+    }
+
+    /// CSV header matching [`CloudMetrics::csv_row`].
+    pub const CSV_HEADER: &'static str = "t,front_depth,centroid_depth,settling_speed,spread_x,spread_y,std_x,std_y,roundness_diagonal,anisotropy";
+
+    /// One CSV row.
+    pub fn csv_row(&self, t: f64) -> String {
+        format!(
+            "{t:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.6},{:.6}",
+            self.front_depth,
+            self.centroid_depth,
+            self.settling_speed,
+            self.spread_x,
+            self.spread_y,
+            self.std_x,
+            self.std_y,
+            self.roundness_diagonal,
+            self.anisotropy
+        )
+    }
+}

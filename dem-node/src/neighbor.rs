@@ -1,0 +1,256 @@
+//! Broad phase: a cell list over the particles' bounding box and a half neighbour list
+//! (pairs i < j within `rᵢ + rⱼ + skin`), rebuilt when some particle has moved more than
+//! half the skin since the last build (Verlet list with displacement check). O(N) per build.
+//!
+//! Pair history (tangential, twisting and rolling springs) lives with the pair and is
+//! carried over to the new list on rebuild by matching (i, j).
+
+use crate::contact::ContactHistory;
+use crate::parallel::CHUNK;
+use crate::particles::Particles;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// Half neighbour list with per-pair contact history and per-particle incidence.
+#[derive(Debug, Clone, Default)]
+pub struct NeighborList {
+    /// Extra distance beyond contact kept in the list (m).
+    pub skin: f64,
+    /// First particle of each pair (pairs are grouped by `pair_i`, `pair_j` ascending within).
+    pub pair_i: Vec<u32>,
+    /// Second particle of each pair (`pair_j > pair_i`).
+    pub pair_j: Vec<u32>,
+    /// Contact history of each pair (zero while the pair is apart).
+    pub history: Vec<ContactHistory>,
+    /// Pairs with particle i first: `first_start[i]..first_start[i+1]`.
+    pub first_start: Vec<u32>,
+    /// Pairs with particle j second: `second_pairs[second_start[j]..second_start[j+1]]`.
+    pub second_start: Vec<u32>,
+    pub second_pairs: Vec<u32>,
+    /// Positions at the last build (for the displacement check).
+    x_build: Vec<Vec3>,
+    /// Number of builds so far.
+    pub builds: u64,
+}
+
+impl NeighborList {
+    /// An empty list with the given skin.
+    pub fn new(skin: f64) -> Self {
+        NeighborList {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    /// Number of candidate pairs.
+    pub fn len(&self) -> usize {
+        self.pair_i.len()
+    }
+
+    /// True when the list has no pairs.
+    pub fn is_empty(&self) -> bool {
+        self.pair_i.is_empty()
+    }
+
+    /// True when some particle moved more than skin/2 since the last build (or never built).
+    pub fn needs_rebuild(&self, p: &Particles) -> bool {
+        if self.x_build.len() != p.len() {
+            return true;
+        }
+        let lim2 = 0.25 * self.skin * self.skin;
+        p.x.par_iter()
+            .zip(self.x_build.par_iter())
+            .any(|(x, x0)| (x - x0).norm_squared() > lim2)
+    }
+
+    /// Rebuild the list from the particles' current positions, keeping the history of pairs
+    /// that are in both lists.
+    pub fn build(&mut self, p: &Particles) {
+        let n = p.len();
+        self.builds += 1;
+        self.x_build.clone_from(&p.x);
+        if n == 0 {
+            self.pair_i.clear();
+            self.pair_j.clear();
+            self.history.clear();
+            self.first_start = vec![0];
+            self.second_start = vec![0];
+            self.second_pairs.clear();
+            return;
+        }
+        let grid = CellGrid::new(p, 2.0 * p.max_radius() + self.skin);
+
+        // Neighbours j > i of each particle, in fixed chunks (deterministic for any thread count).
+        let skin = self.skin;
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let lo = c * CHUNK;
+                let hi = (lo + CHUNK).min(n);
+                let mut js = Vec::with_capacity((hi - lo) * 8);
+                let mut counts = Vec::with_capacity(hi - lo);
+                for i in lo..hi {
+                    let start = js.len();
+                    let xi = p.x[i];
+                    let ri = p.radius[i];
+                    grid.for_each_near(xi, |j| {
+                        if j > i {
+                            let cut = ri + p.radius[j] + skin;
+                            if (p.x[j] - xi).norm_squared() < cut * cut {
+                                js.push(j as u32);
+                            }
+                        }
+                    });
+                    js[start..].sort_unstable();
+                    counts.push((js.len() - start) as u32);
+                }
+                (js, counts)
+            })
+            .collect();
+
+        let total: usize = chunks.iter().map(|(js, _)| js.len()).sum();
+        let mut pair_j = Vec::with_capacity(total);
+        let mut pair_i = Vec::with_capacity(total);
+        let mut first_start = Vec::with_capacity(n + 1);
+        first_start.push(0u32);
+        let mut i = 0u32;
+        for (js, counts) in &chunks {
+            pair_j.extend_from_slice(js);
+            for &c in counts {
+                pair_i.extend(std::iter::repeat_n(i, c as usize));
+                first_start.push(first_start[i as usize] + c);
+                i += 1;
+            }
+        }
+
+        // Carry the history over: old and new lists are both sorted by (i, j).
+        let old_first = std::mem::take(&mut self.first_start);
+        let old_j = std::mem::take(&mut self.pair_j);
+        let old_h = std::mem::take(&mut self.history);
+        let history: Vec<ContactHistory> = (0..total)
+            .into_par_iter()
+            .map(|k| {
+                let i = pair_i[k] as usize;
+                if i + 1 >= old_first.len() {
+                    return ContactHistory::default();
+                }
+                let (a, b) = (old_first[i] as usize, old_first[i + 1] as usize);
+                match old_j[a..b].binary_search(&pair_j[k]) {
+                    Ok(pos) => old_h[a + pos],
+                    Err(_) => ContactHistory::default(),
+                }
+            })
+            .collect();
+
+        // Incidence of each particle as the second member of a pair.
+        let mut second_start = vec![0u32; n + 1];
+        for &j in &pair_j {
+            second_start[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            second_start[k + 1] += second_start[k];
+        }
+        let mut fill = second_start.clone();
+        let mut second_pairs = vec![0u32; total];
+        for (k, &j) in pair_j.iter().enumerate() {
+            let slot = &mut fill[j as usize];
+            second_pairs[*slot as usize] = k as u32;
+            *slot += 1;
+        }
+
+        self.pair_i = pair_i;
+        self.pair_j = pair_j;
+        self.history = history;
+        self.first_start = first_start;
+        self.second_start = second_start;
+        self.second_pairs = second_pairs;
+    }
+}
+
+/// Uniform cell grid over the particles' bounding box, particles sorted by cell.
+struct CellGrid {
+    lo: Vec3,
+    inv_cell: f64,
+    dims: [usize; 3],
+    cell_start: Vec<u32>,
+    sorted: Vec<u32>,
+}
+
+impl CellGrid {
+    fn new(p: &Particles, cell: f64) -> Self {
+        let mut lo = p.x[0];
+        let mut hi = p.x[0];
+        for x in &p.x {
+            lo = lo.inf(x);
+            hi = hi.sup(x);
+        }
+        let cell = cell.max(1e-12);
+        // Cap the number of cells at ~8 per particle: a sparse cloud in a big box then
+        // gets larger cells instead of a huge, mostly empty grid.
+        let mut size = cell;
+        let dims = loop {
+            let d = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / size).floor() as usize + 1).max(1));
+            if d[0].saturating_mul(d[1]).saturating_mul(d[2]) <= 8 * p.len() + 64 {
+                break d;
+            }
+            size *= 1.25;
+        };
+        let inv_cell = 1.0 / size;
+        let ncell = dims[0] * dims[1] * dims[2];
+        let mut cell_start = vec![0u32; ncell + 1];
+        let cells: Vec<u32> = p
+            .x
+            .iter()
+            .map(|x| {
+                let c = Self::coords(lo, inv_cell, dims, x);
+                ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as u32
+            })
+            .collect();
+        for &c in &cells {
+            cell_start[c as usize + 1] += 1;
+        }
+        for k in 0..ncell {
+            cell_start[k + 1] += cell_start[k];
+        }
+        let mut fill = cell_start.clone();
+        let mut sorted = vec![0u32; p.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            let slot = &mut fill[c as usize];
+            sorted[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        CellGrid {
+            lo,
+            inv_cell,
+            dims,
+            cell_start,
+            sorted,
+        }
+    }
+
+    #[inline(always)]
+    fn coords(lo: Vec3, inv_cell: f64, dims: [usize; 3], x: &Vec3) -> [usize; 3] {
+        [0, 1, 2].map(|a| {
+            let c = ((x[a] - lo[a]) * inv_cell).floor();
+            (c.max(0.0) as usize).min(dims[a] - 1)
+        })
+    }
+
+    /// Call `f(j)` for every particle in the 27 cells around `x`.
+    #[inline(always)]
+    fn for_each_near(&self, x: Vec3, mut f: impl FnMut(usize)) {
+        let c = Self::coords(self.lo, self.inv_cell, self.dims, &x);
+        let [nx, ny, nz] = self.dims;
+        for cz in c[2].saturating_sub(1)..(c[2] + 2).min(nz) {
+            for cy in c[1].saturating_sub(1)..(c[1] + 2).min(ny) {
+                let row = (cz * ny + cy) * nx;
+                let a = row + c[0].saturating_sub(1);
+                let b = row + (c[0] + 2).min(nx);
+                let (s, e) = (self.cell_start[a] as usize, self.cell_start[b] as usize);
+                for &j in &self.sorted[s..e] {
+                    f(j as usize);
+                }
+            }
+        }
+    }
+}

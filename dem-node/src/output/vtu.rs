@@ -1,0 +1,119 @@
+//! ParaView particle series: one VTK XML UnstructuredGrid (`.vtu`, ASCII, one vertex cell
+//! per particle) per output time and a `.pvd` collection that lists them with their times.
+use crate::error::DemError;
+use crate::particles::Particles;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Writes `particles_NNNNN.vtu` files and keeps `particles.pvd` current after each one,
+/// so a run that stops early still leaves a readable series.
+#[derive(Debug)]
+pub struct VtuSeries {
+    dir: PathBuf,
+    entries: Vec<(f64, String)>,
+}
+
+impl VtuSeries {
+    /// A series in `dir` (created by the caller).
+    pub fn new(dir: impl AsRef<Path>) -> Self {
+        VtuSeries {
+            dir: dir.as_ref().to_path_buf(),
+            entries: Vec::new(),
+        }
+    }
+
+    /// Number of frames written.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// True when no frame was written yet.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Write one frame at time `t` and update the PVD.
+    pub fn write(&mut self, p: &Particles, t: f64) -> Result<(), DemError> {
+        let name = format!("particles_{:05}.vtu", self.entries.len());
+        let path = self.dir.join(&name);
+        std::fs::write(&path, frame_xml(p)).map_err(|e| DemError::io(&path, e))?;
+        self.entries.push((t, name));
+        self.write_pvd()
+    }
+
+    fn write_pvd(&self) -> Result<(), DemError> {
+        let path = self.dir.join("particles.pvd");
+        let mut s = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+        );
+        for (t, name) in &self.entries {
+            let _ = writeln!(
+                s,
+                "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{name}\"/>"
+            );
+        }
+        s.push_str("  </Collection>\n</VTKFile>\n");
+        let tmp = path.with_extension("pvd.tmp");
+        let mut f = std::fs::File::create(&tmp).map_err(|e| DemError::io(&tmp, e))?;
+        f.write_all(s.as_bytes()).map_err(|e| DemError::io(&tmp, e))?;
+        std::fs::rename(&tmp, &path).map_err(|e| DemError::io(&path, e))
+    }
+}
+
+/// The VTU document of one frame.
+pub fn frame_xml(p: &Particles) -> String {
+    let n = p.len();
+    let mut s = String::with_capacity(200 + n * 300);
+    let _ = write!(
+        s,
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <UnstructuredGrid>\n    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">\n      <Points>\n        <DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n"
+    );
+    for x in &p.x {
+        let _ = writeln!(s, "{:.9e} {:.9e} {:.9e}", x.x, x.y, x.z);
+    }
+    s.push_str("        </DataArray>\n      </Points>\n      <PointData Scalars=\"radius\" Vectors=\"velocity\">\n");
+    scalar_array(&mut s, "id", "Int64", (0..n).map(|i| i.to_string()));
+    scalar_array(&mut s, "set", "Int32", p.set.iter().map(|v| v.to_string()));
+    scalar_array(&mut s, "radius", "Float64", p.radius.iter().map(|v| format!("{v:.9e}")));
+    vector_array(&mut s, "velocity", &p.v);
+    vector_array(&mut s, "angular_velocity", &p.omega);
+    vector_array(&mut s, "force", &p.force);
+    s.push_str("      </PointData>\n      <Cells>\n        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+    for i in 0..n {
+        let _ = writeln!(s, "{i}");
+    }
+    s.push_str("        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+    for i in 0..n {
+        let _ = writeln!(s, "{}", i + 1);
+    }
+    s.push_str("        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+    for _ in 0..n {
+        s.push_str("1\n");
+    }
+    s.push_str("        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
+    s
+}
+
+fn scalar_array(s: &mut String, name: &str, ty: &str, values: impl Iterator<Item = String>) {
+    let _ = writeln!(
+        s,
+        "        <DataArray type=\"{ty}\" Name=\"{name}\" format=\"ascii\">"
+    );
+    for v in values {
+        s.push_str(&v);
+        s.push('\n');
+    }
+    s.push_str("        </DataArray>\n");
+}
+
+fn vector_array(s: &mut String, name: &str, values: &[crate::Vec3]) {
+    let _ = writeln!(
+        s,
+        "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
+    );
+    for v in values {
+        let _ = writeln!(s, "{:.9e} {:.9e} {:.9e}", v.x, v.y, v.z);
+    }
+    s.push_str("        </DataArray>\n");
+}

@@ -1,0 +1,39 @@
+//! One code path for serial and parallel loops (rapier's `par_iter!` idea).
+//!
+//! Every parallel loop in the solver writes to its own output slot (one per particle or per
+//! pair) and every reduction runs over fixed-size chunks combined in order, so results are
+//! bit-identical for any number of threads.
+
+use rayon::prelude::*;
+
+/// Chunk length of the deterministic reductions and of the neighbour build.
+pub const CHUNK: usize = 1024;
+
+/// Sum `f(k)` over `0..n` deterministically: fixed chunks of [`CHUNK`], summed in order.
+pub fn det_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    let chunks = n.div_ceil(CHUNK);
+    let partial: Vec<f64> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let lo = c * CHUNK;
+            let hi = (lo + CHUNK).min(n);
+            let mut s = 0.0;
+            for k in lo..hi {
+                s += f(k);
+            }
+            s
+        })
+        .collect();
+    partial.iter().sum()
+}
+
+/// Run `f` on a rayon pool with `threads` workers (0 = rayon's default: all cores).
+pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    if threads == 0 {
+        return f();
+    }
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(f),
+        Err(_) => f(),
+    }
+}

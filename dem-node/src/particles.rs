@@ -1,0 +1,92 @@
+//! Particle store: struct of arrays in f64 (rapier-style separate store).
+use crate::contact::geometry::Body;
+use crate::Vec3;
+
+/// All particles of a world. Index = particle id.
+#[derive(Debug, Clone, Default)]
+pub struct Particles {
+    pub x: Vec<Vec3>,
+    pub v: Vec<Vec3>,
+    pub omega: Vec<Vec3>,
+    /// Contact + body force of the current step (N).
+    pub force: Vec<Vec3>,
+    /// Contact torque of the current step (N·m).
+    pub torque: Vec<Vec3>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// Moment of inertia `2/5 m r²` (solid sphere).
+    pub inertia: Vec<f64>,
+    pub material: Vec<u16>,
+    /// Index of the particle set the particle came from (for output and metrics).
+    pub set: Vec<u16>,
+    /// Coupling hook: explicit external force (N), e.g. buoyancy or pressure gradient.
+    pub ext_force: Vec<Vec3>,
+    /// Coupling hook: drag coefficient β (kg/s), treated implicitly: `F = β (u_f − v)`.
+    pub drag_coeff: Vec<f64>,
+    /// Coupling hook: fluid velocity at the particle used with `drag_coeff`.
+    pub fluid_velocity: Vec<Vec3>,
+}
+
+/// One particle to add.
+#[derive(Debug, Clone, Copy)]
+pub struct NewParticle {
+    pub x: Vec3,
+    pub v: Vec3,
+    pub omega: Vec3,
+    pub radius: f64,
+    pub density: f64,
+    pub material: u16,
+    pub set: u16,
+}
+
+impl Particles {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Append one sphere.
+    pub fn push(&mut self, p: NewParticle) {
+        let mass = p.density * 4.0 / 3.0 * std::f64::consts::PI * p.radius.powi(3);
+        self.x.push(p.x);
+        self.v.push(p.v);
+        self.omega.push(p.omega);
+        self.force.push(Vec3::zeros());
+        self.torque.push(Vec3::zeros());
+        self.radius.push(p.radius);
+        self.mass.push(mass);
+        self.inertia.push(0.4 * mass * p.radius * p.radius);
+        self.material.push(p.material);
+        self.set.push(p.set);
+        self.ext_force.push(Vec3::zeros());
+        self.drag_coeff.push(0.0);
+        self.fluid_velocity.push(Vec3::zeros());
+    }
+
+    /// Kinematic view of particle `i` for the contact geometry.
+    #[inline(always)]
+    pub fn body(&self, i: usize) -> Body {
+        Body {
+            x: self.x[i],
+            v: self.v[i],
+            omega: self.omega[i],
+            radius: self.radius[i],
+            mass: self.mass[i],
+        }
+    }
+
+    /// Largest radius (0 when empty).
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// Volume of particle `i`.
+    pub fn volume(&self, i: usize) -> f64 {
+        4.0 / 3.0 * std::f64::consts::PI * self.radius[i].powi(3)
+    }
+}

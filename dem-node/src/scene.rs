@@ -1,0 +1,629 @@
+//! Scene files (TOML): format, validation with errors that name the file, key and line, and
+//! construction of a [`DemWorld`]. The format is documented in `docs/scene.md`.
+
+use crate::contact::{ContactModels, DampingModel, TangentialModel, TwistingModel};
+use crate::material::Material;
+use crate::particles::{NewParticle, Particles};
+use crate::release::{self, Packing, Release};
+use crate::timestep::{hertz_contact_time, StepChoice};
+use crate::walls::Face;
+use crate::world::{DemWorld, WorldConfig};
+use crate::Vec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A bad scene: which file, which key, on which line (when it can be found), and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError {
+    pub file: String,
+    pub key: String,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+impl std::fmt::Display for SceneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "{}:{}: `{}`: {}", self.file, l, self.key, self.message),
+            None => write!(f, "{}: `{}`: {}", self.file, self.key, self.message),
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// The whole scene.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Free-form title.
+    #[serde(default)]
+    pub title: Option<String>,
+    pub run: RunSpec,
+    pub domain: DomainSpec,
+    #[serde(default)]
+    pub timestep: TimestepSpec,
+    pub materials: Vec<Material>,
+    #[serde(default)]
+    pub contact: ContactModels,
+    #[serde(default)]
+    pub neighbor: NeighborSpec,
+    pub particles: Vec<ParticleSet>,
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// `[run]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Seed of every random choice (packing, jitter, polydispersity).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Worker threads (0 = all cores).
+    #[serde(default)]
+    pub threads: usize,
+    /// Largest overlap allowed at t = 0, as a fraction of the smaller radius.
+    #[serde(default = "default_overlap")]
+    pub max_initial_overlap: f64,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_overlap() -> f64 {
+    0.05
+}
+
+/// `[domain]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// Faces of the box that are walls: any of "x-", "x+", "y-", "y+", "z-", "z+".
+    #[serde(default)]
+    pub walls: Vec<Face>,
+    /// Material of the walls (default: the first material).
+    #[serde(default)]
+    pub wall_material: Option<String>,
+}
+
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+
+/// `[timestep]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimestepSpec {
+    /// Fraction of the Hertz contact time (paper: 1/10).
+    #[serde(default = "default_fraction")]
+    pub fraction: f64,
+    /// Largest expected impact speed (m/s); default: free fall from the highest particle
+    /// to the bottom of the domain plus the largest initial speed.
+    #[serde(default)]
+    pub impact_speed: Option<f64>,
+    /// Fixed step (s), overriding the rule.
+    #[serde(default)]
+    pub dt: Option<f64>,
+}
+
+impl Default for TimestepSpec {
+    fn default() -> Self {
+        TimestepSpec {
+            fraction: default_fraction(),
+            impact_speed: None,
+            dt: None,
+        }
+    }
+}
+
+fn default_fraction() -> f64 {
+    0.1
+}
+
+/// `[neighbor]`
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighborSpec {
+    /// Skin distance (m); default a third of the largest diameter.
+    #[serde(default)]
+    pub skin: Option<f64>,
+}
+
+/// `[[particles]]`: one particle set.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSet {
+    #[serde(default)]
+    pub name: Option<String>,
+    pub material: String,
+    /// Diameter (m).
+    pub diameter: f64,
+    /// Relative half-width of a uniform diameter distribution (0 = monodisperse).
+    #[serde(default)]
+    pub diameter_spread: f64,
+    pub release: Release,
+    /// Initial velocity of the whole set (m/s).
+    #[serde(default)]
+    pub velocity: [f64; 3],
+    /// Initial angular velocity of the whole set (rad/s).
+    #[serde(default)]
+    pub angular_velocity: [f64; 3],
+}
+
+/// `[output]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Interval between outputs (s); default duration/100.
+    #[serde(default)]
+    pub interval: Option<f64>,
+    /// ParaView particle series (VTU + PVD).
+    #[serde(default = "yes")]
+    pub vtu: bool,
+    /// Per-step trajectory CSV (only for ≤ 100 particles).
+    #[serde(default)]
+    pub trajectory: bool,
+    /// Height that depths are measured from (default: the initial top of the particles).
+    #[serde(default)]
+    pub reference_z: Option<f64>,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            interval: None,
+            vtu: true,
+            trajectory: false,
+            reference_z: None,
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A loaded scene with the path and source it came from (for error lines).
+#[derive(Debug, Clone)]
+pub struct LoadedScene {
+    pub scene: Scene,
+    pub path: PathBuf,
+    pub source: String,
+}
+
+/// What [`LoadedScene::build`] derived, for the start-of-run report.
+#[derive(Debug, Clone)]
+pub struct SceneInfo {
+    pub step: StepChoice,
+    pub set_counts: Vec<usize>,
+    pub set_names: Vec<String>,
+    pub skin: f64,
+    pub reference_z: f64,
+    pub output_interval: f64,
+    pub steps: u64,
+}
+
+impl LoadedScene {
+    /// Read and validate a scene file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, SceneError> {
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let source = std::fs::read_to_string(path).map_err(|e| SceneError {
+            file: file.clone(),
+            key: "(file)".into(),
+            line: None,
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::from_str(&source, path)
+    }
+
+    /// Parse and validate scene text; `path` names it in errors.
+    pub fn from_str(source: &str, path: impl AsRef<Path>) -> Result<Self, SceneError> {
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let scene: Scene = toml::from_str(source).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| source[..s.start.min(source.len())].lines().count().max(1));
+            SceneError {
+                file: file.clone(),
+                key: "(syntax)".into(),
+                line,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        let loaded = LoadedScene {
+            scene,
+            path: path.to_path_buf(),
+            source: source.to_string(),
+        };
+        loaded.validate()?;
+        Ok(loaded)
+    }
+
+    fn err(&self, key: &str, message: impl Into<String>) -> SceneError {
+        SceneError {
+            file: self.path.display().to_string(),
+            key: key.to_string(),
+            line: locate_key(&self.source, key),
+            message: message.into(),
+        }
+    }
+
+    fn material_index(&self, key: &str, name: &str) -> Result<u16, SceneError> {
+        self.scene
+            .materials
+            .iter()
+            .position(|m| m.name == name)
+            .map(|i| i as u16)
+            .ok_or_else(|| {
+                let names: Vec<&str> = self.scene.materials.iter().map(|m| m.name.as_str()).collect();
+                self.err(
+                    key,
+                    format!("unknown material \"{name}\"; defined: {}", names.join(", ")),
+                )
+            })
+    }
+
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let s = &self.scene;
+        let positive = |key: &str, v: f64| -> Result<(), SceneError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.err(key, format!("is {v}; must be a finite number > 0")))
+            }
+        };
+        positive("run.duration", s.run.duration)?;
+        if !(0.0..1.0).contains(&s.run.max_initial_overlap) {
+            return Err(self.err("run.max_initial_overlap", "must be in [0, 1)"));
+        }
+        for a in 0..3 {
+            if !(s.domain.hi[a] > s.domain.lo[a]) {
+                return Err(self.err(
+                    "domain.hi",
+                    format!("must be above `domain.lo` on every axis (axis {a})"),
+                ));
+            }
+        }
+        if s.materials.is_empty() {
+            return Err(self.err("materials", "at least one [[materials]] entry is needed"));
+        }
+        for (k, m) in s.materials.iter().enumerate() {
+            let key = |f: &str| format!("materials[{k}].{f}");
+            if !m.rigid {
+                positive(&key("youngs_modulus"), m.youngs_modulus)?;
+            }
+            positive(&key("density"), m.density)?;
+            if !(-1.0 < m.poisson_ratio && m.poisson_ratio < 0.5) {
+                return Err(self.err(&key("poisson_ratio"), format!("is {}; must be in (-1, 0.5)", m.poisson_ratio)));
+            }
+            if !(m.friction >= 0.0 && m.friction.is_finite()) {
+                return Err(self.err(&key("friction"), "must be ≥ 0"));
+            }
+            if !(m.restitution > 0.0 && m.restitution <= 1.0) {
+                return Err(self.err(&key("restitution"), format!("is {}; must be in (0, 1]", m.restitution)));
+            }
+            if let Some(et) = m.tangential_restitution {
+                if !(et > 0.0 && et <= 1.0) {
+                    return Err(self.err(&key("tangential_restitution"), "must be in (0, 1]"));
+                }
+            }
+            if !(m.rolling_friction >= 0.0) {
+                return Err(self.err(&key("rolling_friction"), "must be ≥ 0"));
+            }
+            if s.materials[..k].iter().any(|o| o.name == m.name) {
+                return Err(self.err(&key("name"), format!("material \"{}\" is defined twice", m.name)));
+            }
+        }
+        if let Some(w) = &s.domain.wall_material {
+            self.material_index("domain.wall_material", w)?;
+        }
+        positive("timestep.fraction", s.timestep.fraction)?;
+        if let Some(v) = s.timestep.impact_speed {
+            positive("timestep.impact_speed", v)?;
+        }
+        if let Some(dt) = s.timestep.dt {
+            positive("timestep.dt", dt)?;
+        }
+        if let Some(skin) = s.neighbor.skin {
+            positive("neighbor.skin", skin)?;
+        }
+        if let TwistingModel::Linear { stiffness, damping, friction } = s.contact.twisting {
+            if !(stiffness >= 0.0 && damping >= 0.0 && friction >= 0.0) {
+                return Err(self.err("contact.twisting", "stiffness, damping and friction must be ≥ 0"));
+            }
+        }
+        if s.particles.is_empty() {
+            return Err(self.err("particles", "at least one [[particles]] set is needed"));
+        }
+        for (k, set) in s.particles.iter().enumerate() {
+            let key = |f: &str| format!("particles[{k}].{f}");
+            self.material_index(&key("material"), &set.material)?;
+            positive(&key("diameter"), set.diameter)?;
+            if !(0.0..1.0).contains(&set.diameter_spread) {
+                return Err(self.err(&key("diameter_spread"), "must be in [0, 1)"));
+            }
+            match &set.release {
+                Release::Box { size, bulk_volume, packing, packing_fraction, gap, .. } => {
+                    positive(&key("release.size"), size[0].min(size[1]))?;
+                    positive(&key("release.bulk_volume"), *bulk_volume)?;
+                    if !(0.0..1.0).contains(gap) {
+                        return Err(self.err(&key("release.gap"), "must be in [0, 1)"));
+                    }
+                    if let Some(phi) = packing_fraction {
+                        if *packing != Packing::Random {
+                            return Err(self.err(&key("release.packing_fraction"), "applies only to packing = \"random\""));
+                        }
+                        if !(*phi > 0.0 && *phi < 0.45) {
+                            return Err(self.err(&key("release.packing_fraction"), format!("is {phi}; must be in (0, 0.45) for random sequential addition")));
+                        }
+                    }
+                }
+                Release::Lattice { spacing, counts, jitter, .. } => {
+                    positive(&key("release.spacing"), *spacing)?;
+                    if counts.iter().any(|&c| c == 0) {
+                        return Err(self.err(&key("release.counts"), "every count must be ≥ 1"));
+                    }
+                    if !(*jitter >= 0.0) {
+                        return Err(self.err(&key("release.jitter"), "must be ≥ 0"));
+                    }
+                }
+                Release::List { positions, .. } => {
+                    if positions.is_empty() {
+                        return Err(self.err(&key("release.positions"), "is empty"));
+                    }
+                }
+            }
+        }
+        if let Some(i) = s.output.interval {
+            positive("output.interval", i)?;
+        }
+        Ok(())
+    }
+
+    /// Build the world (particles placed, step chosen, walls set).
+    pub fn build(&self) -> Result<(DemWorld, SceneInfo), SceneError> {
+        let s = &self.scene;
+        let mut particles = Particles::default();
+        let mut set_counts = Vec::new();
+        let mut set_names = Vec::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(s.run.seed);
+        for (k, set) in s.particles.iter().enumerate() {
+            let mat = self.material_index(&format!("particles[{k}].material"), &set.material)?;
+            let density = s.scene_material(mat).density;
+            let r0 = set.diameter / 2.0;
+            let spread = set.diameter_spread;
+            let r_max = r0 * (1.0 + spread);
+            let draw = |rng: &mut ChaCha8Rng| {
+                if spread > 0.0 {
+                    r0 * (1.0 + rng.gen_range(-spread..spread))
+                } else {
+                    r0
+                }
+            };
+            let placed = release::place(&set.release, r_max, draw, &mut rng)
+                .map_err(|m| self.err(&format!("particles[{k}].release"), m))?;
+            let v0 = Vec3::from(set.velocity);
+            let w0 = Vec3::from(set.angular_velocity);
+            for (n, x) in placed.x.iter().enumerate() {
+                particles.push(NewParticle {
+                    x: *x,
+                    v: placed.v.get(n).copied().unwrap_or(v0),
+                    omega: placed.omega.get(n).copied().unwrap_or(w0),
+                    radius: placed.radius[n],
+                    density,
+                    material: mat,
+                    set: k as u16,
+                });
+            }
+            set_counts.push(placed.x.len());
+            set_names.push(set.name.clone().unwrap_or_else(|| format!("set{k}")));
+        }
+        if s.output.trajectory && particles.len() > 100 {
+            return Err(self.err(
+                "output.trajectory",
+                format!("is only for scenes of ≤ 100 particles (this one has {})", particles.len()),
+            ));
+        }
+
+        let step = self.choose_step(&particles)?;
+        let wall_mat = match &s.domain.wall_material {
+            Some(name) => self.material_index("domain.wall_material", name)?,
+            None => 0,
+        };
+        let mut walls: Vec<(Face, u16)> = Vec::new();
+        for f in &s.domain.walls {
+            if walls.iter().any(|(g, _)| g == f) {
+                return Err(self.err("domain.walls", format!("face \"{}\" is listed twice", f.name())));
+            }
+            walls.push((*f, wall_mat));
+        }
+        let skin = s
+            .neighbor
+            .skin
+            .unwrap_or(2.0 * particles.max_radius() / 3.0);
+        let top = particles.x.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max);
+        let config = WorldConfig {
+            materials: s.materials.clone(),
+            models: s.contact,
+            domain_lo: Vec3::from(s.domain.lo),
+            domain_hi: Vec3::from(s.domain.hi),
+            walls,
+            gravity: Vec3::from(s.domain.gravity),
+            dt: step.dt,
+            skin,
+            max_initial_overlap: s.run.max_initial_overlap,
+        };
+        let world = DemWorld::new(config, particles)
+            .map_err(|e| self.err("particles", e.to_string()))?;
+        let steps = (s.run.duration / step.dt).ceil() as u64;
+        let output_interval = s.output.interval.unwrap_or(s.run.duration / 100.0);
+        Ok((
+            world,
+            SceneInfo {
+                step,
+                set_counts,
+                set_names,
+                skin,
+                reference_z: s.output.reference_z.unwrap_or(top),
+                output_interval,
+                steps,
+            },
+        ))
+    }
+
+    /// The DEM step: `fraction × t_c` (eq. 27) for the smallest radius of each set, at the
+    /// scene's impact speed, or the fixed `dt`.
+    fn choose_step(&self, p: &Particles) -> Result<StepChoice, SceneError> {
+        let s = &self.scene;
+        let g = Vec3::from(s.domain.gravity);
+        let speed = match s.timestep.impact_speed {
+            Some(v) => v,
+            None => {
+                let v0 = p.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                let gn = g.norm();
+                let fall = if gn > 0.0 {
+                    let down = g / gn;
+                    let lo = Vec3::from(s.domain.lo);
+                    let hi = Vec3::from(s.domain.hi);
+                    // Lowest point of the box along gravity, highest particle against it.
+                    let floor = [lo.x, hi.x]
+                        .iter()
+                        .flat_map(|&x| [lo.y, hi.y].map(|y| (x, y)))
+                        .flat_map(|(x, y)| [lo.z, hi.z].map(|z| Vec3::new(x, y, z)))
+                        .map(|c| c.dot(&down))
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let h = p
+                        .x
+                        .iter()
+                        .map(|x| floor - x.dot(&down))
+                        .fold(0.0, f64::max);
+                    (2.0 * gn * h).sqrt()
+                } else {
+                    0.0
+                };
+                let v = (v0 * v0 + fall * fall).sqrt();
+                if v <= 0.0 {
+                    return Err(self.err(
+                        "timestep.impact_speed",
+                        "cannot be derived (no gravity and no initial speed): give it",
+                    ));
+                }
+                v
+            }
+        };
+        let mut tc = f64::INFINITY;
+        for (k, set) in s.particles.iter().enumerate() {
+            let Some(m) = s.materials.iter().find(|m| m.name == set.material) else {
+                return Err(self.err(&format!("particles[{k}].material"), "unknown material"));
+            };
+            let r = set.diameter / 2.0 * (1.0 - set.diameter_spread);
+            tc = tc.min(hertz_contact_time(r, m.density, m.youngs_modulus, m.poisson_ratio, speed));
+        }
+        let (dt, fixed) = match s.timestep.dt {
+            Some(dt) => (dt, true),
+            None => (s.timestep.fraction * tc, false),
+        };
+        Ok(StepChoice {
+            contact_time: tc,
+            impact_speed: speed,
+            fraction: s.timestep.fraction,
+            dt,
+            fixed,
+        })
+    }
+
+    /// One-paragraph description of the effective contact model.
+    pub fn describe_model(&self) -> String {
+        let c = &self.scene.contact;
+        let damping = match c.damping {
+            DampingModel::None => "none".to_string(),
+            DampingModel::Tsuji { tension } => format!("tsuji (eq. 25, tension = {tension:?})"),
+        };
+        let tangential = match c.tangential {
+            TangentialModel::None => "none",
+            TangentialModel::Mindlin => "mindlin + coulomb (eqs. 14-19, 26)",
+        };
+        let twisting = match c.twisting {
+            TwistingModel::None => "none".to_string(),
+            TwistingModel::Marshall => "marshall (eqs. 20-24, Marshall 2009 constants)".to_string(),
+            TwistingModel::Linear { stiffness, damping, friction } => {
+                format!("linear (K_r = {stiffness}, eta_r = {damping}, limit {friction} e_n r*)")
+            }
+        };
+        format!(
+            "normal: {:?} (eqs. 6-7, 11); damping: {damping}; tangential: {tangential}; twisting: {twisting}; rolling: {:?}",
+            c.normal, c.rolling
+        )
+    }
+}
+
+impl Scene {
+    fn scene_material(&self, idx: u16) -> &Material {
+        &self.materials[idx as usize]
+    }
+}
+
+/// Best-effort line of a dotted key such as `particles[1].release.bulk_volume`:
+/// the n-th `[[particles]]` (or `[particles]`) table, then the first line in it that assigns
+/// the last key (or, for a table key, its header).
+pub fn locate_key(source: &str, key: &str) -> Option<usize> {
+    let mut parts: Vec<(&str, Option<usize>)> = Vec::new();
+    for seg in key.split('.') {
+        match seg.find('[') {
+            Some(b) => {
+                let idx = seg[b + 1..].trim_end_matches(']').parse().ok();
+                parts.push((&seg[..b], idx));
+            }
+            None => parts.push((seg, None)),
+        }
+    }
+    let (table, index) = *parts.first()?;
+    let leaf = parts.last()?.0;
+    let lines: Vec<&str> = source.lines().collect();
+    let mut start = None;
+    let mut seen = 0usize;
+    for (n, l) in lines.iter().enumerate() {
+        let t = l.trim();
+        if t == format!("[[{table}]]") || t == format!("[{table}]") {
+            if index.is_none_or(|i| i == seen) {
+                start = Some(n);
+                break;
+            }
+            seen += 1;
+        }
+    }
+    let start = start?;
+    if parts.len() == 1 {
+        return Some(start + 1);
+    }
+    for (n, l) in lines.iter().enumerate().skip(start + 1) {
+        let t = l.trim_start();
+        if t.starts_with('[') && !t.starts_with("[ ") {
+            break;
+        }
+        let is_assign = |s: &str| {
+            s.find(leaf).is_some_and(|p| {
+                let before_ok = p == 0
+                    || !s.as_bytes()[p - 1].is_ascii_alphanumeric() && s.as_bytes()[p - 1] != b'_';
+                let rest = s[p + leaf.len()..].trim_start();
+                before_ok && rest.starts_with('=')
+            })
+        };
+        if is_assign(t) {
+            return Some(n + 1);
+        }
+    }
+    Some(start + 1)
+}

@@ -1,0 +1,105 @@
+//! Plane walls bounding the box (floor and sides). A wall is a sphere of infinite mass and
+//! radius for the contact law; each wall has its own material and each (particle, wall)
+//! contact its own history.
+use crate::contact::ContactHistory;
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// A face of the domain box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, Serialize)]
+pub enum Face {
+    #[serde(rename = "x-")]
+    XMin,
+    #[serde(rename = "x+")]
+    XMax,
+    #[serde(rename = "y-")]
+    YMin,
+    #[serde(rename = "y+")]
+    YMax,
+    #[serde(rename = "z-")]
+    ZMin,
+    #[serde(rename = "z+")]
+    ZMax,
+}
+
+impl Face {
+    /// All faces, in the order used in outputs.
+    pub const ALL: [Face; 6] = [
+        Face::XMin,
+        Face::XMax,
+        Face::YMin,
+        Face::YMax,
+        Face::ZMin,
+        Face::ZMax,
+    ];
+
+    /// Scene spelling of the face.
+    pub fn name(self) -> &'static str {
+        match self {
+            Face::XMin => "x-",
+            Face::XMax => "x+",
+            Face::YMin => "y-",
+            Face::YMax => "y+",
+            Face::ZMin => "z-",
+            Face::ZMax => "z+",
+        }
+    }
+
+    /// A point on the face and the inward unit normal, for the box `[lo, hi]`.
+    pub fn plane(self, lo: Vec3, hi: Vec3) -> (Vec3, Vec3) {
+        match self {
+            Face::XMin => (lo, Vec3::x()),
+            Face::XMax => (hi, -Vec3::x()),
+            Face::YMin => (lo, Vec3::y()),
+            Face::YMax => (hi, -Vec3::y()),
+            Face::ZMin => (lo, Vec3::z()),
+            Face::ZMax => (hi, -Vec3::z()),
+        }
+    }
+}
+
+/// One plane wall.
+#[derive(Debug, Clone, Copy)]
+pub struct Wall {
+    pub face: Face,
+    pub point: Vec3,
+    /// Inward unit normal (towards the particles).
+    pub normal: Vec3,
+    pub material: u16,
+}
+
+/// The walls and the contact history of every (particle, wall) pair,
+/// stored particle-major: `history[i * walls.len() + w]`.
+#[derive(Debug, Clone, Default)]
+pub struct Walls {
+    pub walls: Vec<Wall>,
+    pub history: Vec<ContactHistory>,
+}
+
+impl Walls {
+    /// Walls for the given faces of box `[lo, hi]`.
+    pub fn for_box(faces: &[(Face, u16)], lo: Vec3, hi: Vec3) -> Self {
+        let walls = faces
+            .iter()
+            .map(|&(face, material)| {
+                let (point, normal) = face.plane(lo, hi);
+                Wall {
+                    face,
+                    point,
+                    normal,
+                    material,
+                }
+            })
+            .collect();
+        Walls {
+            walls,
+            history: Vec::new(),
+        }
+    }
+
+    /// Size the history store for `n` particles.
+    pub fn resize(&mut self, n: usize) {
+        self.history
+            .resize(n * self.walls.len(), ContactHistory::default());
+    }
+}

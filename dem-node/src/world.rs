@@ -1,0 +1,409 @@
+//! The DEM world: owns the stores (particles, neighbour list with pair history, walls) and
+//! advances them one step at a time.
+//!
+//! One step (velocity Verlet, see [`crate::integrate`]): half kick + drift, neighbour-list
+//! check/rebuild, contact forces per pair (parallel map into a per-pair buffer), gather per
+//! particle in a fixed order (pairs as first member, then as second, then walls), half kick,
+//! state check. No atomics or locks: bit-identical results for any thread count.
+
+use crate::contact::geometry::{Body, ContactGeometry};
+use crate::contact::{self, ContactHistory, ContactModels};
+use crate::error::DemError;
+use crate::integrate;
+use crate::material::{Material, PairTable};
+use crate::neighbor::NeighborList;
+use crate::parallel::det_sum;
+use crate::particles::Particles;
+use crate::walls::{Face, Walls};
+use crate::Vec3;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Everything but the particles that defines a world.
+#[derive(Debug, Clone)]
+pub struct WorldConfig {
+    pub materials: Vec<Material>,
+    pub models: ContactModels,
+    /// Domain box; a particle whose centre leaves it stops the run.
+    pub domain_lo: Vec3,
+    pub domain_hi: Vec3,
+    /// Box faces that are walls, with the wall material index.
+    pub walls: Vec<(Face, u16)>,
+    pub gravity: Vec3,
+    /// Time step (s).
+    pub dt: f64,
+    /// Neighbour skin (m).
+    pub skin: f64,
+    /// Largest initial overlap allowed, as a fraction of the smaller radius.
+    pub max_initial_overlap: f64,
+}
+
+/// Per-pair result kept between the pair pass and the gather pass.
+#[derive(Debug, Clone, Copy, Default)]
+struct PairOut {
+    force: Vec3,
+    n_cross_ft: Vec3,
+    moment: Vec3,
+    dissipated: f64,
+    elastic: f64,
+}
+
+/// Wall-clock time per stage, summed over the run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Counters {
+    pub neighbor: Duration,
+    pub contacts: Duration,
+    pub integrate: Duration,
+    pub checks: Duration,
+}
+
+/// The particle system and its contact state.
+#[derive(Debug, Clone)]
+pub struct DemWorld {
+    pub particles: Particles,
+    pub neighbors: NeighborList,
+    pub walls: Walls,
+    pub models: ContactModels,
+    pub materials: Vec<Material>,
+    pub pairs: PairTable,
+    pub gravity: Vec3,
+    pub dt: f64,
+    pub time: f64,
+    pub step: u64,
+    pub domain_lo: Vec3,
+    pub domain_hi: Vec3,
+    /// Energy dissipated since t = 0 (J).
+    pub dissipated: f64,
+    pub counters: Counters,
+    pair_out: Vec<PairOut>,
+    wall_dissipated: Vec<f64>,
+    wall_elastic: Vec<f64>,
+}
+
+impl DemWorld {
+    /// Build a world, check the initial state and compute the forces at t = 0.
+    pub fn new(config: WorldConfig, particles: Particles) -> Result<Self, DemError> {
+        let pairs = PairTable::new(&config.materials, config.models.damping.tension());
+        let mut walls = Walls::for_box(&config.walls, config.domain_lo, config.domain_hi);
+        walls.resize(particles.len());
+        let n = particles.len();
+        let mut world = DemWorld {
+            particles,
+            neighbors: NeighborList::new(config.skin),
+            walls,
+            models: config.models,
+            materials: config.materials,
+            pairs,
+            gravity: config.gravity,
+            dt: config.dt,
+            time: 0.0,
+            step: 0,
+            domain_lo: config.domain_lo,
+            domain_hi: config.domain_hi,
+            dissipated: 0.0,
+            counters: Counters::default(),
+            pair_out: Vec::new(),
+            wall_dissipated: vec![0.0; n],
+            wall_elastic: vec![0.0; n],
+        };
+        world.check_initial(config.max_initial_overlap)?;
+        world.neighbors.build(&world.particles);
+        world.check_initial_overlaps(config.max_initial_overlap)?;
+        world.compute_forces();
+        // The t = 0 evaluation must not leave spring increments behind.
+        world.neighbors.history.fill(ContactHistory::default());
+        world.walls.history.fill(ContactHistory::default());
+        world.dissipated = 0.0;
+        Ok(world)
+    }
+
+    fn check_initial(&self, max_overlap: f64) -> Result<(), DemError> {
+        let p = &self.particles;
+        for i in 0..p.len() {
+            let x = p.x[i];
+            if !(x.iter().all(|c| c.is_finite())) {
+                return Err(DemError::InitialState(format!(
+                    "particle {i} has a non-finite position"
+                )));
+            }
+            for a in 0..3 {
+                if x[a] < self.domain_lo[a] || x[a] > self.domain_hi[a] {
+                    return Err(DemError::InitialState(format!(
+                        "particle {i} at ({:.6}, {:.6}, {:.6}) m is outside the domain box",
+                        x.x, x.y, x.z
+                    )));
+                }
+            }
+            for w in &self.walls.walls {
+                let gap = (x - w.point).dot(&w.normal);
+                if p.radius[i] - gap > max_overlap * p.radius[i] {
+                    return Err(DemError::InitialState(format!(
+                        "particle {i} overlaps wall {} by {:.1} % of its radius at t = 0 \
+                         (allowed: {:.1} %, key `particles.max_initial_overlap`)",
+                        w.face.name(),
+                        100.0 * (p.radius[i] - gap) / p.radius[i],
+                        100.0 * max_overlap
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_initial_overlaps(&self, max_overlap: f64) -> Result<(), DemError> {
+        let p = &self.particles;
+        for k in 0..self.neighbors.len() {
+            let (i, j) = (
+                self.neighbors.pair_i[k] as usize,
+                self.neighbors.pair_j[k] as usize,
+            );
+            let delta = p.radius[i] + p.radius[j] - (p.x[j] - p.x[i]).norm();
+            let rmin = p.radius[i].min(p.radius[j]);
+            if delta > max_overlap * rmin {
+                return Err(DemError::InitialState(format!(
+                    "particles {i} and {j} overlap by {:.1} % of the smaller radius at t = 0 \
+                     (allowed: {:.1} %, key `particles.max_initial_overlap`)",
+                    100.0 * delta / rmin,
+                    100.0 * max_overlap
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Advance one time step.
+    pub fn step(&mut self) -> Result<(), DemError> {
+        let t0 = Instant::now();
+        integrate::kick_drift(&mut self.particles, self.dt);
+        let t1 = Instant::now();
+        if self.neighbors.needs_rebuild(&self.particles) {
+            self.neighbors.build(&self.particles);
+        }
+        let t2 = Instant::now();
+        self.compute_forces();
+        let t3 = Instant::now();
+        integrate::kick(&mut self.particles, self.dt);
+        self.time += self.dt;
+        self.step += 1;
+        let t4 = Instant::now();
+        let check = self.check_state();
+        let t5 = Instant::now();
+        self.counters.integrate += (t1 - t0) + (t4 - t3);
+        self.counters.neighbor += t2 - t1;
+        self.counters.contacts += t3 - t2;
+        self.counters.checks += t5 - t4;
+        check
+    }
+
+    /// Advance `n` steps.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), DemError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Contact, wall, body and coupling forces for the current positions and velocities.
+    pub fn compute_forces(&mut self) {
+        let dt = self.dt;
+        let models = self.models;
+        let table = &self.pairs;
+        let Particles {
+            x,
+            v,
+            omega,
+            radius,
+            mass,
+            material,
+            ext_force,
+            force,
+            torque,
+            ..
+        } = &mut self.particles;
+        let (x, v, omega, radius, mass, material, ext_force) =
+            (&*x, &*v, &*omega, &*radius, &*mass, &*material, &*ext_force);
+        let body = |i: usize| Body {
+            x: x[i],
+            v: v[i],
+            omega: omega[i],
+            radius: radius[i],
+            mass: mass[i],
+        };
+
+        // Pair pass: one output slot per pair.
+        let npairs = self.neighbors.len();
+        self.pair_out.resize(npairs, PairOut::default());
+        let NeighborList {
+            pair_i,
+            pair_j,
+            history,
+            first_start,
+            second_start,
+            second_pairs,
+            ..
+        } = &mut self.neighbors;
+        self.pair_out
+            .par_iter_mut()
+            .zip(history.par_iter_mut())
+            .zip(pair_i.par_iter().zip(pair_j.par_iter()))
+            .for_each(|((out, hist), (&i, &j))| {
+                let (i, j) = (i as usize, j as usize);
+                match ContactGeometry::spheres(&body(i), &body(j)) {
+                    Some(geom) => {
+                        let params = table.get(material[i], material[j]);
+                        let c = contact::evaluate(&models, params, &geom, hist, dt);
+                        *out = PairOut {
+                            force: c.force,
+                            n_cross_ft: c.n_cross_ft,
+                            moment: c.moment,
+                            dissipated: c.dissipated,
+                            elastic: c.elastic,
+                        };
+                    }
+                    None => {
+                        *hist = ContactHistory::default();
+                        *out = PairOut::default();
+                    }
+                }
+            });
+
+        // Gather pass: one output slot per particle, fixed summation order.
+        let pair_out = &self.pair_out;
+        let walls = &self.walls.walls;
+        let nw = walls.len();
+        let gravity = self.gravity;
+        let (first_start, second_start, second_pairs) =
+            (&*first_start, &*second_start, &*second_pairs);
+        let gather = |i: usize, wall_hist: &mut [ContactHistory]| -> (Vec3, Vec3, f64, f64) {
+            let mut f = mass[i] * gravity + ext_force[i];
+            let mut t = Vec3::zeros();
+            let ri = radius[i];
+            for o in &pair_out[first_start[i] as usize..first_start[i + 1] as usize] {
+                f += o.force;
+                t += ri * o.n_cross_ft + o.moment;
+            }
+            for &k in &second_pairs[second_start[i] as usize..second_start[i + 1] as usize] {
+                let o = &pair_out[k as usize];
+                f -= o.force;
+                t += ri * o.n_cross_ft - o.moment;
+            }
+            let (mut diss, mut el) = (0.0, 0.0);
+            if nw > 0 {
+                let body = body(i);
+                for (w, hist) in walls.iter().zip(wall_hist.iter_mut()) {
+                    match ContactGeometry::sphere_plane(&body, w.point, w.normal) {
+                        Some(geom) => {
+                            let params = table.get(material[i], w.material);
+                            let c = contact::evaluate(&models, params, &geom, hist, dt);
+                            f += c.force;
+                            t += ri * c.n_cross_ft + c.moment;
+                            diss += c.dissipated;
+                            el += c.elastic;
+                        }
+                        None => *hist = ContactHistory::default(),
+                    }
+                }
+            }
+            (f, t, diss, el)
+        };
+        let per_particle = force
+            .par_iter_mut()
+            .zip(torque.par_iter_mut())
+            .zip(
+                self.wall_dissipated
+                    .par_iter_mut()
+                    .zip(self.wall_elastic.par_iter_mut()),
+            );
+        if nw > 0 {
+            per_particle
+                .zip(self.walls.history.par_chunks_mut(nw))
+                .enumerate()
+                .for_each(|(i, (((f, t), (d, e)), wh))| {
+                    (*f, *t, *d, *e) = gather(i, wh);
+                });
+        } else {
+            per_particle
+                .enumerate()
+                .for_each(|(i, ((f, t), (d, e)))| {
+                    (*f, *t, *d, *e) = gather(i, &mut []);
+                });
+        }
+
+        let pair_out = &self.pair_out;
+        let wall_d = &self.wall_dissipated;
+        self.dissipated += det_sum(pair_out.len(), |k| pair_out[k].dissipated)
+            + det_sum(wall_d.len(), |i| wall_d[i]);
+    }
+
+    /// Elastic energy stored in all springs now (J).
+    pub fn elastic_energy(&self) -> f64 {
+        let po = &self.pair_out;
+        let we = &self.wall_elastic;
+        det_sum(po.len(), |k| po[k].elastic) + det_sum(we.len(), |i| we[i])
+    }
+
+    /// Number of closed contacts (pairs and walls) now.
+    pub fn contact_count(&self) -> usize {
+        let p = &self.particles;
+        let pairs = (0..self.neighbors.len())
+            .into_par_iter()
+            .filter(|&k| {
+                let (i, j) = (
+                    self.neighbors.pair_i[k] as usize,
+                    self.neighbors.pair_j[k] as usize,
+                );
+                let r = p.radius[i] + p.radius[j];
+                (p.x[j] - p.x[i]).norm_squared() < r * r
+            })
+            .count();
+        let walls = (0..p.len())
+            .into_par_iter()
+            .map(|i| {
+                self.walls
+                    .walls
+                    .iter()
+                    .filter(|w| (p.x[i] - w.point).dot(&w.normal) < p.radius[i])
+                    .count()
+            })
+            .sum::<usize>();
+        pairs + walls
+    }
+
+    /// Stop on non-finite state or a particle outside the domain.
+    fn check_state(&self) -> Result<(), DemError> {
+        let p = &self.particles;
+        let (lo, hi) = (self.domain_lo, self.domain_hi);
+        let bad = (0..p.len()).into_par_iter().position_first(|i| {
+            let x = p.x[i];
+            !(x.iter().all(|c| c.is_finite())
+                && p.v[i].iter().all(|c| c.is_finite())
+                && p.omega[i].iter().all(|c| c.is_finite()))
+                || x.x < lo.x
+                || x.y < lo.y
+                || x.z < lo.z
+                || x.x > hi.x
+                || x.y > hi.y
+                || x.z > hi.z
+        });
+        let Some(i) = bad else { return Ok(()) };
+        let (step, time) = (self.step, self.time);
+        for (name, val) in [("position", p.x[i]), ("velocity", p.v[i]), ("angular velocity", p.omega[i])] {
+            if !val.iter().all(|c| c.is_finite()) {
+                return Err(DemError::NonFinite {
+                    step,
+                    time,
+                    particle: i,
+                    quantity: name,
+                });
+            }
+        }
+        Err(DemError::LeftDomain {
+            step,
+            time,
+            particle: i,
+            position: p.x[i],
+            lo,
+            hi,
+        })
+    }
+}
