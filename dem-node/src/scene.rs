@@ -553,7 +553,12 @@ impl LoadedScene {
         };
         let tangential = match c.tangential {
             TangentialModel::None => "none",
-            TangentialModel::Mindlin => "mindlin + coulomb (eqs. 14-19, 26)",
+            TangentialModel::Mindlin { coulomb: crate::contact::CoulombBasis::Total } => {
+                "mindlin + coulomb on the total normal force (eqs. 14-19, 26)"
+            }
+            TangentialModel::Mindlin { coulomb: crate::contact::CoulombBasis::Elastic } => {
+                "mindlin + coulomb on the elastic normal force (eqs. 14-19 as printed, 26)"
+            }
         };
         let twisting = match c.twisting {
             TwistingModel::None => "none".to_string(),

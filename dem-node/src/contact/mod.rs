@@ -21,7 +21,7 @@ pub use geometry::ContactGeometry;
 pub use normal::NormalModel;
 pub use rolling::RollingModel;
 use serde::{Deserialize, Serialize};
-pub use tangential::TangentialModel;
+pub use tangential::{CoulombBasis, TangentialModel};
 pub use twisting::TwistingModel;
 
 /// The models in the loop, one per slot. Only slots that are on are computed.
@@ -102,7 +102,11 @@ pub fn evaluate(
     let v_t = geom.v_rel - v_n * n;
     let mut k_t = 0.0;
     let mut eta_t = 0.0;
-    if let TangentialModel::Mindlin = models.tangential {
+    if let TangentialModel::Mindlin { coulomb } = models.tangential {
+        let normal = match coulomb {
+            tangential::CoulombBasis::Total => f_n.max(0.0),
+            tangential::CoulombBasis::Elastic => e_n,
+        };
         k_t = params.kt_factor * sqrt_rd;
         eta_t = params.beta_t * (geom.m_eff * k_t).sqrt();
         let out = tangential::mindlin(
@@ -111,7 +115,7 @@ pub fn evaluate(
             v_t,
             k_t,
             eta_t,
-            params.friction * e_n,
+            params.friction * normal,
             dt,
         );
         dissipated += out.dissipated;

@@ -8,14 +8,42 @@ use crate::Vec3;
 use serde::{Deserialize, Serialize};
 
 /// Tangential slot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TangentialModel {
     /// No tangential force (frictionless spheres).
     None,
     /// Mindlin (1949) incremental spring with Coulomb slider, paper eqs. 14–19.
+    Mindlin {
+        /// Which normal force bounds the slider.
+        #[serde(default)]
+        coulomb: CoulombBasis,
+    },
+}
+
+impl Default for TangentialModel {
+    fn default() -> Self {
+        TangentialModel::Mindlin {
+            coulomb: CoulombBasis::Total,
+        }
+    }
+}
+
+/// The normal force in the Coulomb limit `|e_t| ≤ μ N`.
+///
+/// The paper's eq. 18 writes `N = e_n`, the elastic part only. Coulomb's law bounds the
+/// friction by the actual normal force, dashpot included (as LIGGGHTS and LAMMPS do); with
+/// the elastic part only, the friction impulse of a damped impact falls short of impulse
+/// theory (5 % at e = 0.5 in Chung & Ooi test 6). Default: `Total`; `Elastic` is the
+/// literal eq. 18. See `docs/dem-model.md`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CoulombBasis {
+    /// Total normal force (elastic + dashpot, ≥ 0).
     #[default]
-    Mindlin,
+    Total,
+    /// Elastic normal force only (paper eq. 18 as printed).
+    Elastic,
 }
 
 /// Result of the tangential law for one step.
