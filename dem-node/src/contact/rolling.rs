@@ -52,22 +52,18 @@ pub fn epsd(
             Vec3::zeros()
         };
     }
-    *spring -= k_r * dt * w_roll;
+    let old = *spring;
+    let dtheta = dt * w_roll;
+    *spring -= k_r * dtheta;
     let limit = mu_r * r_eff * f_n;
     let s2 = spring.norm_squared();
-    let mut dissipated = 0.0;
     if s2 > limit * limit {
         let s = s2.sqrt();
-        if k_r > 0.0 {
-            dissipated = (s2 - limit * limit) / (2.0 * k_r);
-        }
         *spring *= if s > 0.0 { limit / s } else { 0.0 };
     }
-    let elastic = if k_r > 0.0 {
-        spring.norm_squared() / (2.0 * k_r)
-    } else {
-        0.0
-    };
+    let stored = |m: &Vec3| if k_r > 0.0 { m.norm_squared() / (2.0 * k_r) } else { 0.0 };
+    let elastic = stored(spring);
+    let dissipated = (-0.5 * (old + *spring).dot(&dtheta) - (elastic - stored(&old))).max(0.0);
     RollOutput {
         moment: *spring,
         dissipated,

@@ -58,7 +58,10 @@ pub struct TangentialOutput {
 }
 
 /// Mindlin spring with Coulomb slider. `spring` is the history `e_t`; `v_t` the tangential
-/// relative velocity of i's contact point; `limit = μ e_n`.
+/// relative velocity of i's contact point; `limit = μ N`.
+///
+/// Dissipation: dashpot work `η_s |v_t|² Δt` plus the slider's share, the work of the mean
+/// spring force over the step minus the change of stored energy (zero while it sticks).
 #[inline(always)]
 pub fn mindlin(
     spring: &mut Vec3,
@@ -80,34 +83,25 @@ pub fn mindlin(
             Vec3::zeros()
         };
     }
+    let old = *spring;
+    let ds = dt * v_t;
     // Increment (eq. 15): Δs = v_t Δt.
-    *spring -= k_t * dt * v_t;
+    *spring -= k_t * ds;
     let s2 = spring.norm_squared();
-    if s2 > limit * limit {
-        // Slider (eqs. 18–19): the spring is cut back to μ e_n; the cut is dissipated.
+    let (force, damping_loss) = if s2 > limit * limit {
+        // Slider (eqs. 18–19): the spring is cut back to μ N and the dashpot is off.
         let s = s2.sqrt();
-        let cut = if limit > 0.0 { limit / s } else { 0.0 };
-        let dissipated = if k_t > 0.0 {
-            (s2 - limit * limit) / (2.0 * k_t)
-        } else {
-            0.0
-        };
-        *spring *= cut;
-        TangentialOutput {
-            force: *spring,
-            dissipated,
-            elastic: if k_t > 0.0 {
-                limit * limit / (2.0 * k_t)
-            } else {
-                0.0
-            },
-        }
+        *spring *= if limit > 0.0 { limit / s } else { 0.0 };
+        (*spring, 0.0)
     } else {
-        let damp = -eta_t * v_t;
-        TangentialOutput {
-            force: *spring + damp,
-            dissipated: eta_t * v_t.norm_squared() * dt,
-            elastic: if k_t > 0.0 { s2 / (2.0 * k_t) } else { 0.0 },
-        }
+        (*spring - eta_t * v_t, eta_t * v_t.norm_squared() * dt)
+    };
+    let stored = |s: &Vec3| if k_t > 0.0 { s.norm_squared() / (2.0 * k_t) } else { 0.0 };
+    let elastic = stored(spring);
+    let slider_loss = (-0.5 * (old + *spring).dot(&ds) - (elastic - stored(&old))).max(0.0);
+    TangentialOutput {
+        force,
+        dissipated: damping_loss + slider_loss,
+        elastic,
     }
 }

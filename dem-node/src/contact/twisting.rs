@@ -70,30 +70,22 @@ impl TwistingModel {
                 (stiffness * r2, damping * r2, friction * e_n * r_eff)
             }
         };
-        *spring -= k * twist_rate * dt;
-        if spring.abs() > limit {
-            let trial = *spring;
-            *spring = limit * trial.signum();
-            let dissipated = if k > 0.0 {
-                (trial * trial - limit * limit) / (2.0 * k)
-            } else {
-                0.0
-            };
-            Some(TwistOutput {
-                moment: *spring,
-                dissipated,
-                elastic: if k > 0.0 { limit * limit / (2.0 * k) } else { 0.0 },
-            })
+        let old = *spring;
+        let dphi = twist_rate * dt;
+        *spring -= k * dphi;
+        let (moment, damping_loss) = if spring.abs() > limit {
+            *spring = limit * spring.signum();
+            (*spring, 0.0)
         } else {
-            Some(TwistOutput {
-                moment: *spring - eta * twist_rate,
-                dissipated: eta * twist_rate * twist_rate * dt,
-                elastic: if k > 0.0 {
-                    *spring * *spring / (2.0 * k)
-                } else {
-                    0.0
-                },
-            })
-        }
+            (*spring - eta * twist_rate, eta * twist_rate * twist_rate * dt)
+        };
+        let stored = |m: f64| if k > 0.0 { m * m / (2.0 * k) } else { 0.0 };
+        let elastic = stored(*spring);
+        let slider_loss = -0.5 * (old + *spring) * dphi - (elastic - stored(old));
+        Some(TwistOutput {
+            moment,
+            dissipated: damping_loss + slider_loss,
+            elastic,
+        })
     }
 }
