@@ -233,7 +233,7 @@ impl LoadedScene {
         let scene: Scene = toml::from_str(source).map_err(|e| {
             let line = e
                 .span()
-                .map(|s| source[..s.start.min(source.len())].lines().count().max(1));
+                .map(|s| source[..s.start.min(source.len())].matches('\n').count() + 1);
             SceneError {
                 file: file.clone(),
                 key: "(syntax)".into(),

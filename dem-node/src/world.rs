@@ -139,7 +139,7 @@ impl DemWorld {
                 if p.radius[i] - gap > max_overlap * p.radius[i] {
                     return Err(DemError::InitialState(format!(
                         "particle {i} overlaps wall {} by {:.1} % of its radius at t = 0 \
-                         (allowed: {:.1} %, key `particles.max_initial_overlap`)",
+                         (allowed: {:.1} %, key `run.max_initial_overlap`)",
                         w.face.name(),
                         100.0 * (p.radius[i] - gap) / p.radius[i],
                         100.0 * max_overlap
@@ -162,7 +162,7 @@ impl DemWorld {
             if delta > max_overlap * rmin {
                 return Err(DemError::InitialState(format!(
                     "particles {i} and {j} overlap by {:.1} % of the smaller radius at t = 0 \
-                     (allowed: {:.1} %, key `particles.max_initial_overlap`)",
+                     (allowed: {:.1} %, key `run.max_initial_overlap`)",
                     100.0 * delta / rmin,
                     100.0 * max_overlap
                 )));

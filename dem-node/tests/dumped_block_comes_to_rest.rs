@@ -1,0 +1,102 @@
+//! A dumped block settles (kinetic energy below 1e-6 of the released potential energy) and
+//! a pile at rest gains no energy over 1e5 steps. Also: bit-identical results on 1 and 2
+//! threads.
+use dem_node::energy::Energies;
+use dem_node::parallel::with_threads;
+use dem_node::scene::LoadedScene;
+use dem_node::DemWorld;
+
+/// A 6 x 6 x 8 block of soft glass beads dumped into a 3 x 3 cm box (the bench scene, small).
+fn block_scene(threads: usize) -> String {
+    format!(
+        r#"
+[run]
+duration = 1.0
+seed = 5
+threads = {threads}
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [0.03, 0.03, 0.12]
+walls = ["x-", "x+", "y-", "y+", "z-"]
+[[materials]]
+name = "glass"
+youngs_modulus = 1e7
+poisson_ratio = 0.25
+density = 2420.0
+friction = 0.5
+restitution = 0.5
+[neighbor]
+skin = 0.001
+[[particles]]
+material = "glass"
+diameter = 0.003
+diameter_spread = 0.05
+release = {{ kind = "lattice", origin = [0.006, 0.006, 0.04], counts = [6, 6, 8], spacing = 0.0034, jitter = 1e-4 }}
+"#
+    )
+}
+
+fn build(threads: usize) -> DemWorld {
+    LoadedScene::from_str(&block_scene(threads), "block.toml")
+        .expect("valid scene")
+        .build()
+        .expect("builds")
+        .0
+}
+
+#[test]
+fn dumped_block_comes_to_rest_and_the_pile_gains_no_energy() {
+    let mut w = build(0);
+    let pe0 = Energies::of(&w).potential;
+    // Settle: up to 3 s simulated.
+    let steps_per_check = 2000;
+    let mut released = 0.0;
+    let mut rested = false;
+    for _ in 0..(3.0 / w.dt) as u64 / steps_per_check {
+        w.run_steps(steps_per_check).expect("stable");
+        let e = Energies::of(&w);
+        released = pe0 - e.potential;
+        if w.time > 0.3 && e.kinetic() < 1e-6 * released {
+            rested = true;
+            break;
+        }
+    }
+    assert!(released > 0.0, "the block fell");
+    assert!(rested, "kinetic energy did not fall below 1e-6 of the released {released:e} J by t = {} s", w.time);
+
+    // The pile at rest: 1e5 more steps, mechanical energy never above its starting value.
+    let start = Energies::of(&w).mechanical();
+    let mut max_ke: f64 = 0.0;
+    for _ in 0..50 {
+        w.run_steps(2000).expect("stable");
+        let e = Energies::of(&w);
+        max_ke = max_ke.max(e.kinetic());
+        // Tolerance: round-off of the energy sums (|PE| ~ 1e-2 J, summed in f64).
+        assert!(
+            e.mechanical() <= start + 1e-12 * released.max(1.0),
+            "pile gained {:e} J at t = {} s",
+            e.mechanical() - start,
+            w.time
+        );
+    }
+    assert!(max_ke < 1e-6 * released, "pile woke up: KE {max_ke:e} J");
+}
+
+#[test]
+fn one_and_two_threads_give_identical_bits() {
+    let run = |threads: usize| {
+        with_threads(threads, || {
+            let mut w = build(threads);
+            w.run_steps(3000).expect("stable");
+            (w.particles.x.clone(), w.particles.v.clone(), w.particles.omega.clone(), w.dissipated)
+        })
+    };
+    let (x1, v1, w1, d1) = run(1);
+    let (x2, v2, w2, d2) = run(2);
+    assert!(x1.iter().zip(&x2).all(|(a, b)| a.iter().zip(b.iter()).all(|(p, q)| p.to_bits() == q.to_bits())));
+    assert!(v1.iter().zip(&v2).all(|(a, b)| a.iter().zip(b.iter()).all(|(p, q)| p.to_bits() == q.to_bits())));
+    assert!(w1.iter().zip(&w2).all(|(a, b)| a.iter().zip(b.iter()).all(|(p, q)| p.to_bits() == q.to_bits())));
+    assert_eq!(d1.to_bits(), d2.to_bits());
+    // And it did something: the block has moved and touched.
+    assert!(v1.iter().any(|v| v.norm() > 0.1));
+}
