@@ -11,8 +11,8 @@
 
 pub mod bench;
 pub mod contact;
-pub mod error;
 pub mod energy;
+pub mod error;
 pub mod integrate;
 pub mod material;
 pub mod metrics;

@@ -8,7 +8,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "dem-node", version, about = "Plunge DEM node: Hertz–Mindlin spheres, walls and container release")]
+#[command(
+    name = "dem-node",
+    version,
+    about = "Plunge DEM node: Hertz–Mindlin spheres, walls and container release"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -31,9 +35,7 @@ enum Command {
         quiet: bool,
     },
     /// Validate a scene and print the effective model, particle counts and time step.
-    Check {
-        scene: PathBuf,
-    },
+    Check { scene: PathBuf },
     /// Time the LIGGGHTS-identical dumped block; last line `particle-steps/s: N`.
     Bench {
         /// Worker threads (0 = all cores).
@@ -60,7 +62,12 @@ enum Case {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scene, out, threads, quiet } => {
+        Command::Run {
+            scene,
+            out,
+            threads,
+            quiet,
+        } => {
             let loaded = match LoadedScene::load(&scene) {
                 Ok(s) => s,
                 Err(e) => {
@@ -99,8 +106,18 @@ fn main() -> ExitCode {
             }
             println!("contact model: {}", s.describe_model());
             println!("time step: {}", info.step);
-            println!("steps: {}, neighbour skin {:.3e} m, walls: {}", info.steps, info.skin,
-                world.walls.walls.iter().map(|w| w.face.name()).collect::<Vec<_>>().join(" "));
+            println!(
+                "steps: {}, neighbour skin {:.3e} m, walls: {}",
+                info.steps,
+                info.skin,
+                world
+                    .walls
+                    .walls
+                    .iter()
+                    .map(|w| w.face.name())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
             Ok(())
         }) {
             Ok(()) => ExitCode::SUCCESS,
@@ -109,19 +126,37 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Bench { threads, case, stiff, steps } => {
+        Command::Bench {
+            threads,
+            case,
+            stiff,
+            steps,
+        } => {
             let case = match case {
                 Case::Dump => BenchCase::Dump,
                 Case::Bed => BenchCase::Bed,
             };
             eprintln!(
                 "dem-node bench: 10 000 spheres, {} {}, {} steps, {} thread(s)",
-                if stiff { "stiff (E = 6.3e10)" } else { "soft (E = 1e7)" },
-                if case == BenchCase::Dump { "dumped block" } else { "settled bed" },
+                if stiff {
+                    "stiff (E = 6.3e10)"
+                } else {
+                    "soft (E = 1e7)"
+                },
+                if case == BenchCase::Dump {
+                    "dumped block"
+                } else {
+                    "settled bed"
+                },
                 steps,
                 threads
             );
-            match bench::run(BenchOptions { threads, case, stiff, steps }) {
+            match bench::run(BenchOptions {
+                threads,
+                case,
+                stiff,
+                steps,
+            }) {
                 Ok(r) => {
                     println!("wall: {:.3} s", r.seconds);
                     println!("contacts at end: {}", r.contacts_at_end);

@@ -76,8 +76,16 @@ impl CloudMetrics {
             spread_y: ey,
             std_x: sxx.sqrt(),
             std_y: syy.sqrt(),
-            roundness_diagonal: if side > 0.0 { 0.5 * (e1 + e2) / side } else { 1.0 },
-            anisotropy: if l2 > 0.0 { (l1 / l2).sqrt() } else { f64::INFINITY },
+            roundness_diagonal: if side > 0.0 {
+                0.5 * (e1 + e2) / side
+            } else {
+                1.0
+            },
+            anisotropy: if l2 > 0.0 {
+                (l1 / l2).sqrt()
+            } else {
+                f64::INFINITY
+            },
         }
     }
 

@@ -198,14 +198,13 @@ impl CellGrid {
         let inv_cell = 1.0 / size;
         let ncell = dims[0] * dims[1] * dims[2];
         let mut cell_start = vec![0u32; ncell + 1];
-        let cells: Vec<u32> = p
-            .x
-            .iter()
-            .map(|x| {
-                let c = Self::coords(lo, inv_cell, dims, x);
-                ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as u32
-            })
-            .collect();
+        let cells: Vec<u32> =
+            p.x.iter()
+                .map(|x| {
+                    let c = Self::coords(lo, inv_cell, dims, x);
+                    ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as u32
+                })
+                .collect();
         for &c in &cells {
             cell_start[c as usize + 1] += 1;
         }

@@ -96,7 +96,11 @@ pub fn place(
             gap,
         } => {
             let height = bulk_volume / (size[0] * size[1]);
-            let lo = Vec3::new(center[0] - size[0] / 2.0, center[1] - size[1] / 2.0, *bottom);
+            let lo = Vec3::new(
+                center[0] - size[0] / 2.0,
+                center[1] - size[1] / 2.0,
+                *bottom,
+            );
             let hi = Vec3::new(
                 center[0] + size[0] / 2.0,
                 center[1] + size[1] / 2.0,
@@ -165,9 +169,8 @@ pub fn place(
                         }
                     };
                     let d = Vec3::new(jit(), jit(), jit());
-                    out.x.push(
-                        o + Vec3::new(i as f64, j as f64, k as f64) * *spacing + d,
-                    );
+                    out.x
+                        .push(o + Vec3::new(i as f64, j as f64, k as f64) * *spacing + d);
                 }
             }
             for _ in 0..out.x.len() {
@@ -213,7 +216,12 @@ fn lattice_in_box(lo: Vec3, hi: Vec3, r: f64, gap: f64, fcc: bool) -> Vec<Vec3> 
     let d = 2.0 * r * (1.0 + gap);
     let a = if fcc { d * 2f64.sqrt() } else { d };
     let basis: &[[f64; 3]] = if fcc {
-        &[[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]]
+        &[
+            [0.0, 0.0, 0.0],
+            [0.5, 0.5, 0.0],
+            [0.5, 0.0, 0.5],
+            [0.0, 0.5, 0.5],
+        ]
     } else {
         &[[0.0, 0.0, 0.0]]
     };
@@ -277,9 +285,7 @@ fn random_in_box(
     let cell = 2.0 * r_max;
     let dims = [0, 1, 2].map(|k| (((hi[k] - lo[k]) / cell).ceil() as usize).max(1));
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
-    let cell_of = |x: &Vec3| {
-        [0, 1, 2].map(|k| (((x[k] - lo[k]) / cell) as usize).min(dims[k] - 1))
-    };
+    let cell_of = |x: &Vec3| [0, 1, 2].map(|k| (((x[k] - lo[k]) / cell) as usize).min(dims[k] - 1));
     let mut solid = 0.0;
     let mut failures = 0usize;
     let mut r = radius(rng);

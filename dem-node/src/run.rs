@@ -169,7 +169,9 @@ fn run_in_pool(scene: &LoadedScene, opts: &RunOptions) -> Result<RunSummary, Run
 /// Stage timings and throughput, as printed at the end of a run.
 pub fn counters_report(world: &DemWorld, s: &RunSummary) -> String {
     let c = &world.counters;
-    let total = (c.neighbor + c.contacts + c.integrate + c.checks).as_secs_f64().max(1e-12);
+    let total = (c.neighbor + c.contacts + c.integrate + c.checks)
+        .as_secs_f64()
+        .max(1e-12);
     let pct = |d: std::time::Duration| 100.0 * d.as_secs_f64() / total;
     format!(
         "steps: {}\nsimulated time: {:.6} s\nwall time: {:.3} s\nparticle-steps/s: {:.4e}\n\

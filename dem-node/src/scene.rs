@@ -266,7 +266,12 @@ impl LoadedScene {
             .position(|m| m.name == name)
             .map(|i| i as u16)
             .ok_or_else(|| {
-                let names: Vec<&str> = self.scene.materials.iter().map(|m| m.name.as_str()).collect();
+                let names: Vec<&str> = self
+                    .scene
+                    .materials
+                    .iter()
+                    .map(|m| m.name.as_str())
+                    .collect();
                 self.err(
                     key,
                     format!("unknown material \"{name}\"; defined: {}", names.join(", ")),
@@ -289,7 +294,7 @@ impl LoadedScene {
             return Err(self.err("run.max_initial_overlap", "must be in [0, 1)"));
         }
         for a in 0..3 {
-            if !(s.domain.hi[a] > s.domain.lo[a]) {
+            if s.domain.hi[a].partial_cmp(&s.domain.lo[a]) != Some(std::cmp::Ordering::Greater) {
                 return Err(self.err(
                     "domain.hi",
                     format!("must be above `domain.lo` on every axis (axis {a})"),
@@ -306,24 +311,33 @@ impl LoadedScene {
             }
             positive(&key("density"), m.density)?;
             if !(-1.0 < m.poisson_ratio && m.poisson_ratio < 0.5) {
-                return Err(self.err(&key("poisson_ratio"), format!("is {}; must be in (-1, 0.5)", m.poisson_ratio)));
+                return Err(self.err(
+                    &key("poisson_ratio"),
+                    format!("is {}; must be in (-1, 0.5)", m.poisson_ratio),
+                ));
             }
             if !(m.friction >= 0.0 && m.friction.is_finite()) {
                 return Err(self.err(&key("friction"), "must be ≥ 0"));
             }
             if !(m.restitution > 0.0 && m.restitution <= 1.0) {
-                return Err(self.err(&key("restitution"), format!("is {}; must be in (0, 1]", m.restitution)));
+                return Err(self.err(
+                    &key("restitution"),
+                    format!("is {}; must be in (0, 1]", m.restitution),
+                ));
             }
             if let Some(et) = m.tangential_restitution {
                 if !(et > 0.0 && et <= 1.0) {
                     return Err(self.err(&key("tangential_restitution"), "must be in (0, 1]"));
                 }
             }
-            if !(m.rolling_friction >= 0.0) {
+            if m.rolling_friction.is_nan() || m.rolling_friction < 0.0 {
                 return Err(self.err(&key("rolling_friction"), "must be ≥ 0"));
             }
             if s.materials[..k].iter().any(|o| o.name == m.name) {
-                return Err(self.err(&key("name"), format!("material \"{}\" is defined twice", m.name)));
+                return Err(self.err(
+                    &key("name"),
+                    format!("material \"{}\" is defined twice", m.name),
+                ));
             }
         }
         if let Some(w) = &s.domain.wall_material {
@@ -339,9 +353,17 @@ impl LoadedScene {
         if let Some(skin) = s.neighbor.skin {
             positive("neighbor.skin", skin)?;
         }
-        if let TwistingModel::Linear { stiffness, damping, friction } = s.contact.twisting {
+        if let TwistingModel::Linear {
+            stiffness,
+            damping,
+            friction,
+        } = s.contact.twisting
+        {
             if !(stiffness >= 0.0 && damping >= 0.0 && friction >= 0.0) {
-                return Err(self.err("contact.twisting", "stiffness, damping and friction must be ≥ 0"));
+                return Err(self.err(
+                    "contact.twisting",
+                    "stiffness, damping and friction must be ≥ 0",
+                ));
             }
         }
         if s.particles.is_empty() {
@@ -355,7 +377,14 @@ impl LoadedScene {
                 return Err(self.err(&key("diameter_spread"), "must be in [0, 1)"));
             }
             match &set.release {
-                Release::Box { size, bulk_volume, packing, packing_fraction, gap, .. } => {
+                Release::Box {
+                    size,
+                    bulk_volume,
+                    packing,
+                    packing_fraction,
+                    gap,
+                    ..
+                } => {
                     positive(&key("release.size"), size[0].min(size[1]))?;
                     positive(&key("release.bulk_volume"), *bulk_volume)?;
                     if !(0.0..1.0).contains(gap) {
@@ -363,19 +392,32 @@ impl LoadedScene {
                     }
                     if let Some(phi) = packing_fraction {
                         if *packing != Packing::Random {
-                            return Err(self.err(&key("release.packing_fraction"), "applies only to packing = \"random\""));
+                            return Err(self.err(
+                                &key("release.packing_fraction"),
+                                "applies only to packing = \"random\"",
+                            ));
                         }
                         if !(*phi > 0.0 && *phi < 0.45) {
-                            return Err(self.err(&key("release.packing_fraction"), format!("is {phi}; must be in (0, 0.45) for random sequential addition")));
+                            return Err(self.err(
+                                &key("release.packing_fraction"),
+                                format!(
+                                    "is {phi}; must be in (0, 0.45) for random sequential addition"
+                                ),
+                            ));
                         }
                     }
                 }
-                Release::Lattice { spacing, counts, jitter, .. } => {
+                Release::Lattice {
+                    spacing,
+                    counts,
+                    jitter,
+                    ..
+                } => {
                     positive(&key("release.spacing"), *spacing)?;
-                    if counts.iter().any(|&c| c == 0) {
+                    if counts.contains(&0) {
                         return Err(self.err(&key("release.counts"), "every count must be ≥ 1"));
                     }
-                    if !(*jitter >= 0.0) {
+                    if jitter.is_nan() || *jitter < 0.0 {
                         return Err(self.err(&key("release.jitter"), "must be ≥ 0"));
                     }
                 }
@@ -433,7 +475,10 @@ impl LoadedScene {
         if s.output.trajectory && particles.len() > 100 {
             return Err(self.err(
                 "output.trajectory",
-                format!("is only for scenes of ≤ 100 particles (this one has {})", particles.len()),
+                format!(
+                    "is only for scenes of ≤ 100 particles (this one has {})",
+                    particles.len()
+                ),
             ));
         }
 
@@ -445,7 +490,10 @@ impl LoadedScene {
         let mut walls: Vec<(Face, u16)> = Vec::new();
         for f in &s.domain.walls {
             if walls.iter().any(|(g, _)| g == f) {
-                return Err(self.err("domain.walls", format!("face \"{}\" is listed twice", f.name())));
+                return Err(self.err(
+                    "domain.walls",
+                    format!("face \"{}\" is listed twice", f.name()),
+                ));
             }
             walls.push((*f, wall_mat));
         }
@@ -453,7 +501,11 @@ impl LoadedScene {
             .neighbor
             .skin
             .unwrap_or(2.0 * particles.max_radius() / 3.0);
-        let top = particles.x.iter().map(|x| x.z).fold(f64::NEG_INFINITY, f64::max);
+        let top = particles
+            .x
+            .iter()
+            .map(|x| x.z)
+            .fold(f64::NEG_INFINITY, f64::max);
         let config = WorldConfig {
             materials: s.materials.clone(),
             models: s.contact,
@@ -465,10 +517,19 @@ impl LoadedScene {
             skin,
             max_initial_overlap: s.run.max_initial_overlap,
         };
-        let world = DemWorld::new(config, particles)
-            .map_err(|e| self.err("particles", e.to_string()))?;
-        let steps = (s.run.duration / step.dt).ceil() as u64;
+        let world =
+            DemWorld::new(config, particles).map_err(|e| self.err("particles", e.to_string()))?;
         let output_interval = s.output.interval.unwrap_or(s.run.duration / 100.0);
+        // Frames fall on whole steps; when the duration is a whole number of intervals the
+        // run ends on a frame (the simulated time may differ from `duration` by < 1 step
+        // per frame).
+        let every = ((output_interval / step.dt).round() as u64).max(1);
+        let frames = s.run.duration / output_interval;
+        let steps = if (frames - frames.round()).abs() < 1e-9 {
+            (frames.round() as u64).max(1) * every
+        } else {
+            (s.run.duration / step.dt).ceil() as u64
+        };
         Ok((
             world,
             SceneInfo {
@@ -504,11 +565,7 @@ impl LoadedScene {
                         .flat_map(|(x, y)| [lo.z, hi.z].map(|z| Vec3::new(x, y, z)))
                         .map(|c| c.dot(&down))
                         .fold(f64::NEG_INFINITY, f64::max);
-                    let h = p
-                        .x
-                        .iter()
-                        .map(|x| floor - x.dot(&down))
-                        .fold(0.0, f64::max);
+                    let h = p.x.iter().map(|x| floor - x.dot(&down)).fold(0.0, f64::max);
                     (2.0 * gn * h).sqrt()
                 } else {
                     0.0
@@ -529,7 +586,13 @@ impl LoadedScene {
                 return Err(self.err(&format!("particles[{k}].material"), "unknown material"));
             };
             let r = set.diameter / 2.0 * (1.0 - set.diameter_spread);
-            tc = tc.min(hertz_contact_time(r, m.density, m.youngs_modulus, m.poisson_ratio, speed));
+            tc = tc.min(hertz_contact_time(
+                r,
+                m.density,
+                m.youngs_modulus,
+                m.poisson_ratio,
+                speed,
+            ));
         }
         let (dt, fixed) = match s.timestep.dt {
             Some(dt) => (dt, true),
@@ -553,17 +616,21 @@ impl LoadedScene {
         };
         let tangential = match c.tangential {
             TangentialModel::None => "none",
-            TangentialModel::Mindlin { coulomb: crate::contact::CoulombBasis::Total } => {
-                "mindlin + coulomb on the total normal force (eqs. 14-19, 26)"
-            }
-            TangentialModel::Mindlin { coulomb: crate::contact::CoulombBasis::Elastic } => {
-                "mindlin + coulomb on the elastic normal force (eqs. 14-19 as printed, 26)"
-            }
+            TangentialModel::Mindlin {
+                coulomb: crate::contact::CoulombBasis::Total,
+            } => "mindlin + coulomb on the total normal force (eqs. 14-19, 26)",
+            TangentialModel::Mindlin {
+                coulomb: crate::contact::CoulombBasis::Elastic,
+            } => "mindlin + coulomb on the elastic normal force (eqs. 14-19 as printed, 26)",
         };
         let twisting = match c.twisting {
             TwistingModel::None => "none".to_string(),
             TwistingModel::Marshall => "marshall (eqs. 20-24, Marshall 2009 constants)".to_string(),
-            TwistingModel::Linear { stiffness, damping, friction } => {
+            TwistingModel::Linear {
+                stiffness,
+                damping,
+                friction,
+            } => {
                 format!("linear (K_r = {stiffness}, eta_r = {damping}, limit {friction} e_n r*)")
             }
         };

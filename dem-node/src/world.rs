@@ -306,14 +306,11 @@ impl DemWorld {
             }
             (f, t, diss, el)
         };
-        let per_particle = force
-            .par_iter_mut()
-            .zip(torque.par_iter_mut())
-            .zip(
-                self.wall_dissipated
-                    .par_iter_mut()
-                    .zip(self.wall_elastic.par_iter_mut()),
-            );
+        let per_particle = force.par_iter_mut().zip(torque.par_iter_mut()).zip(
+            self.wall_dissipated
+                .par_iter_mut()
+                .zip(self.wall_elastic.par_iter_mut()),
+        );
         if nw > 0 {
             per_particle
                 .zip(self.walls.history.par_chunks_mut(nw))
@@ -322,11 +319,9 @@ impl DemWorld {
                     (*f, *t, *d, *e) = gather(i, wh);
                 });
         } else {
-            per_particle
-                .enumerate()
-                .for_each(|(i, ((f, t), (d, e)))| {
-                    (*f, *t, *d, *e) = gather(i, &mut []);
-                });
+            per_particle.enumerate().for_each(|(i, ((f, t), (d, e)))| {
+                (*f, *t, *d, *e) = gather(i, &mut []);
+            });
         }
 
         let pair_out = &self.pair_out;
@@ -387,7 +382,11 @@ impl DemWorld {
         });
         let Some(i) = bad else { return Ok(()) };
         let (step, time) = (self.step, self.time);
-        for (name, val) in [("position", p.x[i]), ("velocity", p.v[i]), ("angular velocity", p.omega[i])] {
+        for (name, val) in [
+            ("position", p.x[i]),
+            ("velocity", p.v[i]),
+            ("angular velocity", p.omega[i]),
+        ] {
             if !val.iter().all(|c| c.is_finite()) {
                 return Err(DemError::NonFinite {
                     step,

@@ -21,7 +21,14 @@ fn two_spheres(e: f64, nu: f64, rho: f64, steps_per_tc: f64, tc_ref: f64) -> (f6
 
 /// As [`two_spheres`] with initial surface gap `gap` on each side (sets where in a step
 /// the contact begins).
-fn two_spheres_gap(e: f64, nu: f64, rho: f64, steps_per_tc: f64, tc_ref: f64, gap: f64) -> (f64, f64, f64, f64) {
+fn two_spheres_gap(
+    e: f64,
+    nu: f64,
+    rho: f64,
+    steps_per_tc: f64,
+    tc_ref: f64,
+    gap: f64,
+) -> (f64, f64, f64, f64) {
     let r = 0.01;
     let mat = material("m", e, nu, rho, 0.35, 1.0);
     let dt = tc_ref / steps_per_tc;
@@ -34,8 +41,22 @@ fn two_spheres_gap(e: f64, nu: f64, rho: f64, steps_per_tc: f64, tc_ref: f64, ga
         Vec3::zeros(),
         dt,
         vec![
-            particle(Vec3::new(-r - gap, 0.0, 0.0), Vec3::new(10.0, 0.0, 0.0), Vec3::zeros(), r, rho, 0),
-            particle(Vec3::new(r + gap, 0.0, 0.0), Vec3::new(-10.0, 0.0, 0.0), Vec3::zeros(), r, rho, 0),
+            particle(
+                Vec3::new(-r - gap, 0.0, 0.0),
+                Vec3::new(10.0, 0.0, 0.0),
+                Vec3::zeros(),
+                r,
+                rho,
+                0,
+            ),
+            particle(
+                Vec3::new(r + gap, 0.0, 0.0),
+                Vec3::new(-10.0, 0.0, 0.0),
+                Vec3::zeros(),
+                r,
+                rho,
+                0,
+            ),
         ],
     );
     let overlap = |w: &dem_node::DemWorld| {
@@ -109,7 +130,13 @@ fn rebound_of_elastic_spheres_is_one_within_0_002_for_every_phase_at_tc_over_20(
 }
 
 /// Sphere r = 0.1 m at 0.2 m/s onto a rigid plane; returns (δ_max, F_max, t_c, e).
-fn sphere_on_plane(e: f64, nu: f64, rho: f64, steps_per_tc: f64, tc_ref: f64) -> (f64, f64, f64, f64) {
+fn sphere_on_plane(
+    e: f64,
+    nu: f64,
+    rho: f64,
+    steps_per_tc: f64,
+    tc_ref: f64,
+) -> (f64, f64, f64, f64) {
     let r = 0.1;
     let mat = material("m", e, nu, rho, 0.0, 1.0);
     let wall = rigid(&mat);
@@ -122,13 +149,25 @@ fn sphere_on_plane(e: f64, nu: f64, rho: f64, steps_per_tc: f64, tc_ref: f64) ->
         Vec3::new(1.0, 1.0, 1.0),
         Vec3::zeros(),
         dt,
-        vec![particle(Vec3::new(0.0, 0.0, r + 1e-6), Vec3::new(0.0, 0.0, -0.2), Vec3::zeros(), r, rho, 0)],
+        vec![particle(
+            Vec3::new(0.0, 0.0, r + 1e-6),
+            Vec3::new(0.0, 0.0, -0.2),
+            Vec3::zeros(),
+            r,
+            rho,
+            0,
+        )],
     );
     let overlap = |w: &dem_node::DemWorld| w.particles.radius[0] - w.particles.x[0].z;
     let rec = run_impact(&mut w, overlap, 100_000);
     let k_n = 4.0 / 3.0 * e / (1.0 - nu * nu) * r.sqrt(); // rigid plane: E* = E/(1−ν²)
     let f_max = k_n * rec.delta_max.powf(1.5);
-    (rec.delta_max, f_max, rec.duration(), w.particles.v[0].z / 0.2)
+    (
+        rec.delta_max,
+        f_max,
+        rec.duration(),
+        w.particles.v[0].z / 0.2,
+    )
 }
 
 #[test]

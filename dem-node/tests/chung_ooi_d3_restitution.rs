@@ -34,7 +34,10 @@ fn alpha_prime_with_tension_matches_the_table_and_the_closed_form() {
         assert!(rel(got, a) < 1e-3, "e = {e}: α′ = {got}, table {a}");
         let ln = e.ln();
         let closed = 5f64.sqrt() * (-ln) / (ln * ln + std::f64::consts::PI.powi(2)).sqrt();
-        assert!(rel(got, closed) < 2e-3, "e = {e}: α′ = {got}, closed form {closed}");
+        assert!(
+            rel(got, closed) < 2e-3,
+            "e = {e}: α′ = {got}, closed form {closed}"
+        );
     }
 }
 
@@ -65,9 +68,20 @@ fn simulated_restitution(e_in: f64, steps_per_tc: f64, rule: TensionRule) -> f64
         Vec3::new(1.0, 1.0, 1.0),
         Vec3::zeros(),
         tc / steps_per_tc,
-        vec![particle(Vec3::new(0.0, 0.0, r + 1e-7), Vec3::new(0.0, 0.0, -v), Vec3::zeros(), r, rho, 0)],
+        vec![particle(
+            Vec3::new(0.0, 0.0, r + 1e-7),
+            Vec3::new(0.0, 0.0, -v),
+            Vec3::zeros(),
+            r,
+            rho,
+            0,
+        )],
     );
-    run_impact(&mut w, |w| w.particles.radius[0] - w.particles.x[0].z, 100_000);
+    run_impact(
+        &mut w,
+        |w| w.particles.radius[0] - w.particles.x[0].z,
+        100_000,
+    );
     w.particles.v[0].z / v
 }
 
@@ -76,7 +90,10 @@ fn simulated_restitution_matches_input_at_tc_over_50() {
     for e in [0.2, 0.5, 0.7, 0.9] {
         for rule in [TensionRule::Clamp, TensionRule::Allow] {
             let got = simulated_restitution(e, 50.0, rule);
-            assert!((got - e).abs() <= 0.005, "{rule:?} e_in = {e}: e_out = {got}");
+            assert!(
+                (got - e).abs() <= 0.005,
+                "{rule:?} e_in = {e}: e_out = {got}"
+            );
         }
     }
 }

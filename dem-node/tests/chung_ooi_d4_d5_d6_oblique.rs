@@ -12,7 +12,13 @@ use dem_node::{DemWorld, Vec3};
 /// spin `omega`, at dt = t_c/50 (eq. 27 at the normal speed). Returns the world after the
 /// contact.
 fn impact(mat: Material, r: f64, v: Vec3, omega: Vec3) -> DemWorld {
-    let tc = hertz_contact_time(r, mat.density, mat.youngs_modulus, mat.poisson_ratio, v.z.abs());
+    let tc = hertz_contact_time(
+        r,
+        mat.density,
+        mat.youngs_modulus,
+        mat.poisson_ratio,
+        v.z.abs(),
+    );
     let rho = mat.density;
     let mut w = world(
         vec![mat],
@@ -22,9 +28,20 @@ fn impact(mat: Material, r: f64, v: Vec3, omega: Vec3) -> DemWorld {
         Vec3::new(10.0, 10.0, 10.0),
         Vec3::zeros(),
         tc / 50.0,
-        vec![particle(Vec3::new(0.0, 0.0, r * (1.0 + 1e-6)), v, omega, r, rho, 0)],
+        vec![particle(
+            Vec3::new(0.0, 0.0, r * (1.0 + 1e-6)),
+            v,
+            omega,
+            r,
+            rho,
+            0,
+        )],
     );
-    run_impact(&mut w, |w| w.particles.radius[0] - w.particles.x[0].z, 1_000_000);
+    run_impact(
+        &mut w,
+        |w| w.particles.radius[0] - w.particles.x[0].z,
+        1_000_000,
+    );
     w
 }
 
@@ -32,18 +49,33 @@ fn impact(mat: Material, r: f64, v: Vec3, omega: Vec3) -> DemWorld {
 fn oblique_impact_in_gross_sliding_matches_impulse_theory() {
     // Al oxide, r = 2.5 mm, |v| = 3.9 m/s, μ = 0.092, e = 0.98 (C&O test 4).
     let (r, speed, mu, e) = (2.5e-3, 3.9, 0.092, 0.98);
-    for (theta_deg, et_ref, w_ref) in [(40.0, 0.783, 544.1), (60.0, 0.895, 355.4), (80.0, 0.968, 123.1)] {
+    for (theta_deg, et_ref, w_ref) in [
+        (40.0, 0.783, 544.1),
+        (60.0, 0.895, 355.4),
+        (80.0, 0.968, 123.1),
+    ] {
         let th: f64 = f64::to_radians(theta_deg);
         // Impulse theory (the table's source): e_t = 1 − μ(1+e)/tan θ, ω′ = 5/2 μ(1+e) v cos θ / r.
         assert!((1.0 - mu * (1.0 + e) / th.tan() - et_ref).abs() < 1e-3);
         // (The table rounds: 123.1 against 123.36 from the formula at 80°.)
         assert!(rel(2.5 * mu * (1.0 + e) * speed * th.cos() / r, w_ref) < 3e-3);
         let v = Vec3::new(speed * th.sin(), 0.0, -speed * th.cos());
-        let w = impact(material("alox", 380e9, 0.23, 4000.0, mu, e), r, v, Vec3::zeros());
+        let w = impact(
+            material("alox", 380e9, 0.23, 4000.0, mu, e),
+            r,
+            v,
+            Vec3::zeros(),
+        );
         let et = w.particles.v[0].x / v.x;
         let omega = w.particles.omega[0].norm();
-        assert!((et - et_ref).abs() <= 0.01, "θ = {theta_deg}°: e_t = {et}, expected {et_ref}");
-        assert!(rel(omega, w_ref) <= 0.02, "θ = {theta_deg}°: ω′ = {omega}, expected {w_ref}");
+        assert!(
+            (et - et_ref).abs() <= 0.01,
+            "θ = {theta_deg}°: e_t = {et}, expected {et_ref}"
+        );
+        assert!(
+            rel(omega, w_ref) <= 0.02,
+            "θ = {theta_deg}°: ω′ = {omega}, expected {w_ref}"
+        );
         // Symmetry: nothing moves out of the plane of incidence.
         assert!(w.particles.v[0].y.abs() < 1e-12 && w.particles.omega[0].x.abs() < 1e-9);
     }
@@ -67,8 +99,14 @@ fn normalised_oblique_impact_gives_minus_five_and_psi_minus_seven() {
             // Contact-point tangential velocity after the impact: v + ω × (−r ẑ).
             let vcp = w.particles.v[0] + w.particles.omega[0].cross(&Vec3::new(0.0, 0.0, -r));
             let psi2 = vcp.x / (mu * vn);
-            assert!((spin + 5.0).abs() <= 0.05, "{name} ψ₁ = {psi1}: rω′/(μv_n) = {spin}");
-            assert!((psi2 - (psi1 - 7.0)).abs() <= 0.1, "{name} ψ₁ = {psi1}: ψ₂ = {psi2}");
+            assert!(
+                (spin + 5.0).abs() <= 0.05,
+                "{name} ψ₁ = {psi1}: rω′/(μv_n) = {spin}"
+            );
+            assert!(
+                (psi2 - (psi1 - 7.0)).abs() <= 0.1,
+                "{name} ψ₁ = {psi1}: ψ₂ = {psi2}"
+            );
         }
     }
 }
@@ -90,8 +128,15 @@ fn spinning_sphere_dropped_on_a_plane_slides_as_impulse_theory_says() {
         let vt = w.particles.v[0].x.abs();
         let omega = w.particles.omega[0].y;
         assert!(rel(vt, 0.12) <= 0.02, "ω₀ = {omega0}: v_t′ = {vt}");
-        assert!(rel(omega, omega0 - 3.0) <= 0.02, "ω₀ = {omega0}: ω′ = {omega}");
-        assert!(rel(w.particles.v[0].z, e * vn) <= 0.02, "rebound {}", w.particles.v[0].z);
+        assert!(
+            rel(omega, omega0 - 3.0) <= 0.02,
+            "ω₀ = {omega0}: ω′ = {omega}"
+        );
+        assert!(
+            rel(w.particles.v[0].z, e * vn) <= 0.02,
+            "rebound {}",
+            w.particles.v[0].z
+        );
     }
 }
 
@@ -102,7 +147,12 @@ fn oblique_impact_at_15_degrees_follows_the_published_mindlin_curve() {
     let (r, speed, mu, e) = (2.5e-3, 3.9, 0.092, 0.98);
     let th = 15f64.to_radians();
     let v = Vec3::new(speed * th.sin(), 0.0, -speed * th.cos());
-    let w = impact(material("alox", 380e9, 0.23, 4000.0, mu, e), r, v, Vec3::zeros());
+    let w = impact(
+        material("alox", 380e9, 0.23, 4000.0, mu, e),
+        r,
+        v,
+        Vec3::zeros(),
+    );
     let et = w.particles.v[0].x / v.x;
     let omega = w.particles.omega[0].norm();
     assert!((et - 0.624).abs() <= 0.03, "e_t = {et}");
@@ -119,7 +169,9 @@ fn coulomb_on_the_elastic_force_alone_falls_short_of_impulse_theory() {
     let mat = material("al", 70e9, 0.30, 2699.0, mu, e);
     let tc = hertz_contact_time(r, mat.density, mat.youngs_modulus, mat.poisson_ratio, vn);
     let mut models = paper_models();
-    models.tangential = TangentialModel::Mindlin { coulomb: CoulombBasis::Elastic };
+    models.tangential = TangentialModel::Mindlin {
+        coulomb: CoulombBasis::Elastic,
+    };
     let mut w = world(
         vec![mat],
         models,
@@ -128,9 +180,20 @@ fn coulomb_on_the_elastic_force_alone_falls_short_of_impulse_theory() {
         Vec3::new(10.0, 10.0, 10.0),
         Vec3::zeros(),
         tc / 50.0,
-        vec![particle(Vec3::new(0.0, 0.0, r * (1.0 + 1e-6)), Vec3::new(0.0, 0.0, -vn), Vec3::new(0.0, 21.0, 0.0), r, 2699.0, 0)],
+        vec![particle(
+            Vec3::new(0.0, 0.0, r * (1.0 + 1e-6)),
+            Vec3::new(0.0, 0.0, -vn),
+            Vec3::new(0.0, 21.0, 0.0),
+            r,
+            2699.0,
+            0,
+        )],
     );
-    run_impact(&mut w, |w| w.particles.radius[0] - w.particles.x[0].z, 1_000_000);
+    run_impact(
+        &mut w,
+        |w| w.particles.radius[0] - w.particles.x[0].z,
+        1_000_000,
+    );
     let vt = w.particles.v[0].x.abs();
     assert!(vt < 0.12 * 0.97 && vt > 0.12 * 0.85, "v_t′ = {vt}");
 }

@@ -62,7 +62,11 @@ fn dumped_block_comes_to_rest_and_the_pile_gains_no_energy() {
         }
     }
     assert!(released > 0.0, "the block fell");
-    assert!(rested, "kinetic energy did not fall below 1e-6 of the released {released:e} J by t = {} s", w.time);
+    assert!(
+        rested,
+        "kinetic energy did not fall below 1e-6 of the released {released:e} J by t = {} s",
+        w.time
+    );
 
     // The pile at rest: 1e5 more steps, mechanical energy never above its starting value.
     let start = Energies::of(&w).mechanical();
@@ -88,14 +92,28 @@ fn one_and_two_threads_give_identical_bits() {
         with_threads(threads, || {
             let mut w = build(threads);
             w.run_steps(3000).expect("stable");
-            (w.particles.x.clone(), w.particles.v.clone(), w.particles.omega.clone(), w.dissipated)
+            (
+                w.particles.x.clone(),
+                w.particles.v.clone(),
+                w.particles.omega.clone(),
+                w.dissipated,
+            )
         })
     };
     let (x1, v1, w1, d1) = run(1);
     let (x2, v2, w2, d2) = run(2);
-    assert!(x1.iter().zip(&x2).all(|(a, b)| a.iter().zip(b.iter()).all(|(p, q)| p.to_bits() == q.to_bits())));
-    assert!(v1.iter().zip(&v2).all(|(a, b)| a.iter().zip(b.iter()).all(|(p, q)| p.to_bits() == q.to_bits())));
-    assert!(w1.iter().zip(&w2).all(|(a, b)| a.iter().zip(b.iter()).all(|(p, q)| p.to_bits() == q.to_bits())));
+    assert!(x1.iter().zip(&x2).all(|(a, b)| a
+        .iter()
+        .zip(b.iter())
+        .all(|(p, q)| p.to_bits() == q.to_bits())));
+    assert!(v1.iter().zip(&v2).all(|(a, b)| a
+        .iter()
+        .zip(b.iter())
+        .all(|(p, q)| p.to_bits() == q.to_bits())));
+    assert!(w1.iter().zip(&w2).all(|(a, b)| a
+        .iter()
+        .zip(b.iter())
+        .all(|(p, q)| p.to_bits() == q.to_bits())));
     assert_eq!(d1.to_bits(), d2.to_bits());
     // And it did something: the block has moved and touched.
     assert!(v1.iter().any(|v| v.norm() > 0.1));

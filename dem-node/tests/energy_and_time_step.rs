@@ -11,7 +11,14 @@ use dem_node::Vec3;
 use rand::{Rng, SeedableRng};
 
 /// A gas of `n` spheres in a closed box, random velocities of ~`speed`.
-fn gas(models: ContactModels, mu: f64, e_n: f64, n_side: usize, speed: f64, steps_per_tc: f64) -> dem_node::DemWorld {
+fn gas(
+    models: ContactModels,
+    mu: f64,
+    e_n: f64,
+    n_side: usize,
+    speed: f64,
+    steps_per_tc: f64,
+) -> dem_node::DemWorld {
     let (r, rho, e, nu) = (1e-3, 2500.0, 1e8, 0.25);
     let mat = material("g", e, nu, rho, mu, e_n);
     let box_len = 2.5 * r * n_side as f64 + 2.0 * r;
@@ -20,8 +27,17 @@ fn gas(models: ContactModels, mu: f64, e_n: f64, n_side: usize, speed: f64, step
     for k in 0..n_side.pow(3) {
         let (i, j, l) = (k % n_side, (k / n_side) % n_side, k / n_side / n_side);
         let x = Vec3::new(i as f64, j as f64, l as f64) * 2.5 * r + Vec3::repeat(2.0 * r);
-        let v = Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)) * speed;
-        let w = Vec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)) * speed / r;
+        let v = Vec3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        ) * speed;
+        let w = Vec3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        ) * speed
+            / r;
         ps.push(particle(x, v, w, r, rho, 0));
     }
     let tc = hertz_contact_time(r, rho, e, nu, 2.0 * speed * 3f64.sqrt());
@@ -53,7 +69,10 @@ fn elastic_frictionless_collisions_conserve_energy() {
         w.run_steps(500).expect("stable");
         collisions_seen = collisions_seen.max(w.contact_count());
         let e = Energies::of(&w);
-        assert_eq!(e.dissipated, 0.0, "nothing dissipates without dashpots and sliders");
+        assert_eq!(
+            e.dissipated, 0.0,
+            "nothing dissipates without dashpots and sliders"
+        );
         max_dev = max_dev.max((e.total() - e0.total()).abs() / e0.kinetic());
     }
     // 125 spheres at 0.5 m/s in a 1.45 cm box: each hits something every ~10 ms, so the
@@ -62,7 +81,10 @@ fn elastic_frictionless_collisions_conserve_energy() {
     // Verlet at t_c/20: the rebound error per collision is ≤ 5e-4 (D1 test) with random sign
     // from the contact phase; the energy drift over the run stays below 0.5 % of the kinetic
     // energy.
-    assert!(max_dev < 5e-3, "energy drift {max_dev:e} of the kinetic energy");
+    assert!(
+        max_dev < 5e-3,
+        "energy drift {max_dev:e} of the kinetic energy"
+    );
 }
 
 /// |Δ(mechanical + dissipated)| over the run, relative to the initial kinetic energy.
@@ -86,9 +108,15 @@ fn dissipation_ledger_accounts_for_the_lost_energy_and_converges() {
     };
     let (coarse, e0, e) = balance_error(m, 0.0, 20.0);
     let (fine, _, _) = balance_error(m, 0.0, 50.0);
-    assert!(e.dissipated > 0.5 * e0.kinetic(), "restitution 0.7 dissipates: {e:?}");
+    assert!(
+        e.dissipated > 0.5 * e0.kinetic(),
+        "restitution 0.7 dissipates: {e:?}"
+    );
     assert!(fine < 6e-3, "balance off by {fine:e} at t_c/50");
-    assert!(fine < 0.5 * coarse, "ledger does not converge: {coarse:e} at t_c/20, {fine:e} at t_c/50");
+    assert!(
+        fine < 0.5 * coarse,
+        "ledger does not converge: {coarse:e} at t_c/20, {fine:e} at t_c/50"
+    );
 }
 
 #[test]
@@ -100,7 +128,10 @@ fn dissipation_with_friction_and_twisting_stays_balanced_at_a_fine_step() {
     // docs/dem-model.md, "Energy ledger"); the dynamics are unaffected.
     let (err, e0, e) = balance_error(ContactModels::default(), 0.5, 50.0);
     assert!(e.dissipated > 0.5 * e0.kinetic());
-    assert!(err < 0.02, "balance off by {err:e} of the initial kinetic energy");
+    assert!(
+        err < 0.02,
+        "balance off by {err:e} of the initial kinetic energy"
+    );
 }
 
 #[test]

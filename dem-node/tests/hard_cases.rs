@@ -51,7 +51,10 @@ release = {{ kind = "lattice", origin = [0.03, 0.03, 0.0025], counts = [3, 3, 3]
         w.step().expect("stable at 10 m/s with real glass");
         let e = Energies::of(&w);
         // Bounded: no energy is created (beyond round-off of the sums).
-        assert!(e.mechanical() <= e0.mechanical() * (1.0 + 1e-12), "energy grew: {e:?}");
+        assert!(
+            e.mechanical() <= e0.mechanical() * (1.0 + 1e-12),
+            "energy grew: {e:?}"
+        );
     }
     // The lone bead bounced once: e_out within 0.02 of e_n = 0.9 at t_c/10 (VALIDATION D3).
     let vz = w.particles.v[0].z;
@@ -90,19 +93,29 @@ release = { kind = "lattice", origin = [0.006, 0.006, 0.02], counts = [5, 5, 5],
     let e0 = Energies::of(&w);
     let steps = (0.25 / w.dt) as u64;
     for _ in 0..50 {
-        w.run_steps(steps / 50).expect("stable with radius ratio 10");
+        w.run_steps(steps / 50)
+            .expect("stable with radius ratio 10");
         // No energy is created: the mechanical energy never exceeds its initial value
         // (beyond round-off of the sums).
         let e = Energies::of(&w);
-        assert!(e.mechanical() <= e0.mechanical() * (1.0 + 1e-12), "{e:?} from {e0:?}");
+        assert!(
+            e.mechanical() <= e0.mechanical() * (1.0 + 1e-12),
+            "{e:?} from {e0:?}"
+        );
     }
     let e = Energies::of(&w);
-    assert!(e.kinetic() < 0.05 * (e0.potential - e.potential), "still agitated: {e:?}");
+    assert!(
+        e.kinetic() < 0.05 * (e0.potential - e.potential),
+        "still agitated: {e:?}"
+    );
     // Nothing sank into the big bead: every small bead is outside it.
     let big = w.particles.x[0];
     for i in 1..w.particles.len() {
         let d = (w.particles.x[i] - big).norm();
-        assert!(d > 0.0055 - 0.0001, "bead {i} inside the big one (distance {d})");
+        assert!(
+            d > 0.0055 - 0.0001,
+            "bead {i} inside the big one (distance {d})"
+        );
     }
 }
 
@@ -127,7 +140,10 @@ release = { kind = "list", positions = [[0.05, 0.05, 0.05], [0.0515, 0.05, 0.05]
 "#;
     let err = scene(text).build().expect_err("overlap refused");
     let msg = err.to_string();
-    assert!(msg.contains("particles 0 and 1 overlap by 100.0 %"), "{msg}");
+    assert!(
+        msg.contains("particles 0 and 1 overlap by 100.0 %"),
+        "{msg}"
+    );
     assert!(msg.contains("run.max_initial_overlap"), "{msg}");
     assert!(msg.starts_with("hard.toml"), "{msg}");
 }
@@ -159,25 +175,37 @@ interval = 0.005
 "#;
     let out = std::env::temp_dir().join(format!("plunge-leave-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let opts = RunOptions { out: out.clone(), progress: false, threads: Some(1), verbose: false };
+    let opts = RunOptions {
+        out: out.clone(),
+        progress: false,
+        threads: Some(1),
+        verbose: false,
+    };
     let err = run_scene(&scene(text), &opts).expect_err("leaves through the open top");
     match &err {
         RunError::Solver(DemError::LeftDomain { particle, .. }) => assert_eq!(*particle, 0),
         other => panic!("unexpected {other}"),
     }
     let msg = err.to_string();
-    assert!(msg.contains("particle 0 left the domain") && msg.contains("outputs up to this point"), "{msg}");
+    assert!(
+        msg.contains("particle 0 left the domain") && msg.contains("outputs up to this point"),
+        "{msg}"
+    );
     // Thrown up at 3 m/s with z_max 0.1 m: leaves after ~0.03 s; ≥ 5 frames were written.
     let energy = std::fs::read_to_string(out.join("energy.csv")).expect("energy.csv kept");
     assert!(energy.lines().count() >= 6, "{energy}");
     let pvd = std::fs::read_to_string(out.join("particles.pvd")).expect("pvd kept");
     assert!(pvd.matches("<DataSet").count() >= 5);
-    assert!(std::fs::read_to_string(out.join("run.log")).expect("log").contains("stopped: particle 0 left"));
+    assert!(std::fs::read_to_string(out.join("run.log"))
+        .expect("log")
+        .contains("stopped: particle 0 left"));
     let _ = std::fs::remove_dir_all(&out);
 }
 
 fn scene_error(text: &str) -> String {
-    LoadedScene::from_str(text, "bad.toml").expect_err("refused").to_string()
+    LoadedScene::from_str(text, "bad.toml")
+        .expect_err("refused")
+        .to_string()
 }
 
 const MINIMAL: &str = r#"[run]
@@ -201,23 +229,51 @@ release = { kind = "list", positions = [[0.05, 0.05, 0.05]] }
 fn zero_or_negative_diameter_or_density_is_refused_naming_file_key_and_line() {
     assert!(LoadedScene::from_str(MINIMAL, "ok.toml").is_ok());
     let msg = scene_error(&MINIMAL.replace("diameter = 0.003", "diameter = 0.0"));
-    assert_eq!(msg, "bad.toml:14: `particles[0].diameter`: is 0; must be a finite number > 0");
+    assert_eq!(
+        msg,
+        "bad.toml:14: `particles[0].diameter`: is 0; must be a finite number > 0"
+    );
     let msg = scene_error(&MINIMAL.replace("diameter = 0.003", "diameter = -0.003"));
-    assert!(msg.starts_with("bad.toml:14: `particles[0].diameter`: is -0.003"), "{msg}");
+    assert!(
+        msg.starts_with("bad.toml:14: `particles[0].diameter`: is -0.003"),
+        "{msg}"
+    );
     let msg = scene_error(&MINIMAL.replace("density = 2420.0", "density = -1.0"));
-    assert_eq!(msg, "bad.toml:10: `materials[0].density`: is -1; must be a finite number > 0");
+    assert_eq!(
+        msg,
+        "bad.toml:10: `materials[0].density`: is -1; must be a finite number > 0"
+    );
 }
 
 #[test]
 fn unknown_keys_and_model_names_are_refused_with_the_allowed_ones() {
     let msg = scene_error(&MINIMAL.replace("duration = 0.1", "duration = 0.1\nduraton = 2"));
-    assert!(msg.starts_with("bad.toml:3:") && msg.contains("unknown field `duraton`") && msg.contains("`duration`"), "{msg}");
-    let msg = scene_error(&format!("{MINIMAL}[contact]\ndamping = {{ model = \"tsugi\" }}\n"));
-    assert!(msg.contains("unknown variant `tsugi`") && msg.contains("`tsuji`") && msg.contains("`none`"), "{msg}");
+    assert!(
+        msg.starts_with("bad.toml:3:")
+            && msg.contains("unknown field `duraton`")
+            && msg.contains("`duration`"),
+        "{msg}"
+    );
+    let msg = scene_error(&format!(
+        "{MINIMAL}[contact]\ndamping = {{ model = \"tsugi\" }}\n"
+    ));
+    assert!(
+        msg.contains("unknown variant `tsugi`")
+            && msg.contains("`tsuji`")
+            && msg.contains("`none`"),
+        "{msg}"
+    );
     let msg = scene_error(&MINIMAL.replace("material = \"glass\"", "material = \"sand\""));
-    assert!(msg.contains("`particles[0].material`") && msg.contains("unknown material \"sand\"; defined: glass"), "{msg}");
+    assert!(
+        msg.contains("`particles[0].material`")
+            && msg.contains("unknown material \"sand\"; defined: glass"),
+        "{msg}"
+    );
     let msg = scene_error(&MINIMAL.replace("restitution = 0.5", "restitution = 1.5"));
-    assert!(msg.contains("`materials[0].restitution`: is 1.5; must be in (0, 1]"), "{msg}");
+    assert!(
+        msg.contains("`materials[0].restitution`: is 1.5; must be in (0, 1]"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -226,7 +282,12 @@ fn a_non_finite_value_stops_the_run_naming_particle_step_and_quantity() {
     w.run_steps(10).expect("fine so far");
     w.particles.ext_force[0].x = f64::NAN;
     match w.step() {
-        Err(DemError::NonFinite { particle, step, quantity, .. }) => {
+        Err(DemError::NonFinite {
+            particle,
+            step,
+            quantity,
+            ..
+        }) => {
             assert_eq!((particle, step, quantity), (0, 11, "velocity"));
         }
         other => panic!("expected NonFinite, got {other:?}"),

@@ -15,6 +15,10 @@ mod tests {
     #[test]
     fn shipped_scenes_exist() {
         let dir = super::scenes_dir();
-        assert!(dir.join("dry_dump.toml").is_file(), "missing {}", dir.display());
+        assert!(
+            dir.join("dry_dump.toml").is_file(),
+            "missing {}",
+            dir.display()
+        );
     }
 }

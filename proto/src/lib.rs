@@ -11,6 +11,10 @@ pub const PROTOCOL_VERSION: (u32, u32) = (0, 1);
 mod tests {
     #[test]
     fn version_is_pre_release() {
-        assert_eq!(super::PROTOCOL_VERSION.0, 0, "the contract is not frozen yet");
+        assert_eq!(
+            super::PROTOCOL_VERSION.0,
+            0,
+            "the contract is not frozen yet"
+        );
     }
 }

@@ -61,7 +61,13 @@ pub fn epsd(
         let s = s2.sqrt();
         *spring *= if s > 0.0 { limit / s } else { 0.0 };
     }
-    let stored = |m: &Vec3| if k_r > 0.0 { m.norm_squared() / (2.0 * k_r) } else { 0.0 };
+    let stored = |m: &Vec3| {
+        if k_r > 0.0 {
+            m.norm_squared() / (2.0 * k_r)
+        } else {
+            0.0
+        }
+    };
     let elastic = stored(spring);
     let dissipated = (-0.5 * (old + *spring).dot(&dtheta) - (elastic - stored(&old))).max(0.0);
     RollOutput {

@@ -96,7 +96,13 @@ pub fn mindlin(
     } else {
         (*spring - eta_t * v_t, eta_t * v_t.norm_squared() * dt)
     };
-    let stored = |s: &Vec3| if k_t > 0.0 { s.norm_squared() / (2.0 * k_t) } else { 0.0 };
+    let stored = |s: &Vec3| {
+        if k_t > 0.0 {
+            s.norm_squared() / (2.0 * k_t)
+        } else {
+            0.0
+        }
+    };
     let elastic = stored(spring);
     let slider_loss = (-0.5 * (old + *spring).dot(&ds) - (elastic - stored(&old))).max(0.0);
     TangentialOutput {

@@ -77,7 +77,10 @@ impl TwistingModel {
             *spring = limit * spring.signum();
             (*spring, 0.0)
         } else {
-            (*spring - eta * twist_rate, eta * twist_rate * twist_rate * dt)
+            (
+                *spring - eta * twist_rate,
+                eta * twist_rate * twist_rate * dt,
+            )
         };
         let stored = |m: f64| if k > 0.0 { m * m / (2.0 * k) } else { 0.0 };
         let elastic = stored(*spring);

@@ -56,7 +56,8 @@ impl VtuSeries {
         s.push_str("  </Collection>\n</VTKFile>\n");
         let tmp = path.with_extension("pvd.tmp");
         let mut f = std::fs::File::create(&tmp).map_err(|e| DemError::io(&tmp, e))?;
-        f.write_all(s.as_bytes()).map_err(|e| DemError::io(&tmp, e))?;
+        f.write_all(s.as_bytes())
+            .map_err(|e| DemError::io(&tmp, e))?;
         std::fs::rename(&tmp, &path).map_err(|e| DemError::io(&path, e))
     }
 }
@@ -75,7 +76,12 @@ pub fn frame_xml(p: &Particles) -> String {
     s.push_str("        </DataArray>\n      </Points>\n      <PointData Scalars=\"radius\" Vectors=\"velocity\">\n");
     scalar_array(&mut s, "id", "Int64", (0..n).map(|i| i.to_string()));
     scalar_array(&mut s, "set", "Int32", p.set.iter().map(|v| v.to_string()));
-    scalar_array(&mut s, "radius", "Float64", p.radius.iter().map(|v| format!("{v:.9e}")));
+    scalar_array(
+        &mut s,
+        "radius",
+        "Float64",
+        p.radius.iter().map(|v| format!("{v:.9e}")),
+    );
     vector_array(&mut s, "velocity", &p.v);
     vector_array(&mut s, "angular_velocity", &p.omega);
     vector_array(&mut s, "force", &p.force);
@@ -91,7 +97,9 @@ pub fn frame_xml(p: &Particles) -> String {
     for _ in 0..n {
         s.push_str("1\n");
     }
-    s.push_str("        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
+    s.push_str(
+        "        </DataArray>\n      </Cells>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n",
+    );
     s
 }
 
