@@ -28,7 +28,7 @@ pub struct BenchOptions {
 }
 
 /// Result of a benchmark.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct BenchResult {
     pub particles: usize,
     pub steps: u64,
@@ -36,6 +36,8 @@ pub struct BenchResult {
     pub contacts_at_end: usize,
     pub kinetic_energy_at_end: f64,
     pub top_at_end: f64,
+    /// Time per stage and neighbour builds of the timed steps.
+    pub stages: String,
 }
 
 impl BenchResult {
@@ -60,11 +62,22 @@ pub fn run(opts: BenchOptions) -> Result<BenchResult, String> {
             world.run_steps(20_000).map_err(|e| e.to_string())?;
         }
         world.counters = Default::default();
+        let builds_before = world.neighbors.builds;
         let start = Instant::now();
         world.run_steps(opts.steps).map_err(|e| e.to_string())?;
         let seconds = start.elapsed().as_secs_f64();
         let p = &world.particles;
+        let c = world.counters;
+        let stages = format!(
+            "stages: neighbour {:.2} s ({} builds), contacts {:.2} s, integration {:.2} s, checks {:.2} s",
+            c.neighbor.as_secs_f64(),
+            world.neighbors.builds - builds_before,
+            c.contacts.as_secs_f64(),
+            c.integrate.as_secs_f64(),
+            c.checks.as_secs_f64()
+        );
         Ok(BenchResult {
+            stages,
             particles: p.len(),
             steps: opts.steps,
             seconds,

@@ -5,8 +5,10 @@
 use crate::particles::Particles;
 use rayon::prelude::*;
 
-/// First half kick and drift: `v += h a`, `ω += h α`, `x += Δt v`.
-pub fn kick_drift(p: &mut Particles, dt: f64) {
+/// First half kick and drift: `v += h a`, `ω += h α`, `x += Δt v`. Returns true when a
+/// particle has moved more than `√lim2` from `x_ref` (the neighbour-list positions; an
+/// empty `x_ref` means "rebuild"), fused into the same pass.
+pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) -> bool {
     let h = 0.5 * dt;
     let Particles {
         x,
@@ -20,21 +22,37 @@ pub fn kick_drift(p: &mut Particles, dt: f64) {
         fluid_velocity,
         ..
     } = p;
+    if x_ref.len() != x.len() {
+        x.par_iter_mut()
+            .zip(v.par_iter_mut())
+            .zip(omega.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, ((x, v), w))| {
+                *v = half_kick(*v, force[i], mass[i], drag_coeff[i], fluid_velocity[i], h);
+                *w += h / inertia[i] * torque[i];
+                *x += dt * *v;
+            });
+        return true;
+    }
     x.par_iter_mut()
         .zip(v.par_iter_mut())
         .zip(omega.par_iter_mut())
         .enumerate()
-        .for_each(|(i, ((x, v), w))| {
+        .map(|(i, ((x, v), w))| {
             *v = half_kick(*v, force[i], mass[i], drag_coeff[i], fluid_velocity[i], h);
             *w += h / inertia[i] * torque[i];
             *x += dt * *v;
-        });
+            (*x - x_ref[i]).norm_squared() > lim2
+        })
+        .reduce(|| false, |a, b| a | b)
 }
 
-/// Second half kick with the forces of the new positions.
-pub fn kick(p: &mut Particles, dt: f64) {
+/// Second half kick with the forces of the new positions. Returns true when every particle
+/// is finite and inside `[lo, hi]` (checked in the same pass; NaN fails every comparison).
+pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3) -> bool {
     let h = 0.5 * dt;
     let Particles {
+        x,
         v,
         omega,
         force,
@@ -48,10 +66,26 @@ pub fn kick(p: &mut Particles, dt: f64) {
     v.par_iter_mut()
         .zip(omega.par_iter_mut())
         .enumerate()
-        .for_each(|(i, (v, w))| {
+        .map(|(i, (v, w))| {
             *v = half_kick(*v, force[i], mass[i], drag_coeff[i], fluid_velocity[i], h);
             *w += h / inertia[i] * torque[i];
-        });
+            state_ok(x[i], *v, *w, lo, hi)
+        })
+        .reduce(|| true, |a, b| a & b)
+}
+
+/// Finite and inside the box.
+#[inline(always)]
+pub fn state_ok(
+    x: crate::Vec3,
+    v: crate::Vec3,
+    w: crate::Vec3,
+    lo: crate::Vec3,
+    hi: crate::Vec3,
+) -> bool {
+    let inside =
+        x.x >= lo.x && x.y >= lo.y && x.z >= lo.z && x.x <= hi.x && x.y <= hi.y && x.z <= hi.z;
+    inside && (v.sum() + w.sum()).is_finite()
 }
 
 #[inline(always)]

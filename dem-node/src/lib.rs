@@ -13,6 +13,7 @@ pub mod bench;
 pub mod contact;
 pub mod energy;
 pub mod error;
+pub mod forces;
 pub mod integrate;
 pub mod material;
 pub mod metrics;

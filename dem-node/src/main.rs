@@ -162,6 +162,7 @@ fn main() -> ExitCode {
                     println!("contacts at end: {}", r.contacts_at_end);
                     println!("kinetic energy at end: {:.4e} J", r.kinetic_energy_at_end);
                     println!("top at end: {:.4} m", r.top_at_end);
+                    println!("{}", r.stages);
                     println!("particle-steps/s: {:.0}", r.rate());
                     ExitCode::SUCCESS
                 }

@@ -22,6 +22,8 @@ pub struct NeighborList {
     pub pair_j: Vec<u32>,
     /// Contact history of each pair (zero while the pair is apart).
     pub history: Vec<ContactHistory>,
+    /// Whether the pair was in contact at the last evaluation (its history may be non-zero).
+    pub active: Vec<bool>,
     /// Pairs with particle i first: `first_start[i]..first_start[i+1]`.
     pub first_start: Vec<u32>,
     /// Pairs with particle j second: `second_pairs[second_start[j]..second_start[j+1]]`.
@@ -52,6 +54,11 @@ impl NeighborList {
         self.pair_i.is_empty()
     }
 
+    /// Positions at the last build (empty before the first).
+    pub fn build_positions(&self) -> &[Vec3] {
+        &self.x_build
+    }
+
     /// True when some particle moved more than skin/2 since the last build (or never built).
     pub fn needs_rebuild(&self, p: &Particles) -> bool {
         if self.x_build.len() != p.len() {
@@ -73,6 +80,7 @@ impl NeighborList {
             self.pair_i.clear();
             self.pair_j.clear();
             self.history.clear();
+            self.active.clear();
             self.first_start = vec![0];
             self.second_start = vec![0];
             self.second_pairs.clear();
@@ -127,20 +135,22 @@ impl NeighborList {
         let old_first = std::mem::take(&mut self.first_start);
         let old_j = std::mem::take(&mut self.pair_j);
         let old_h = std::mem::take(&mut self.history);
-        let history: Vec<ContactHistory> = (0..total)
+        let old_a = std::mem::take(&mut self.active);
+        let carried: Vec<(ContactHistory, bool)> = (0..total)
             .into_par_iter()
             .map(|k| {
                 let i = pair_i[k] as usize;
                 if i + 1 >= old_first.len() {
-                    return ContactHistory::default();
+                    return (ContactHistory::default(), false);
                 }
                 let (a, b) = (old_first[i] as usize, old_first[i + 1] as usize);
                 match old_j[a..b].binary_search(&pair_j[k]) {
-                    Ok(pos) => old_h[a + pos],
-                    Err(_) => ContactHistory::default(),
+                    Ok(pos) => (old_h[a + pos], old_a[a + pos]),
+                    Err(_) => (ContactHistory::default(), false),
                 }
             })
             .collect();
+        let (history, active): (Vec<ContactHistory>, Vec<bool>) = carried.into_iter().unzip();
 
         // Incidence of each particle as the second member of a pair.
         let mut second_start = vec![0u32; n + 1];
@@ -161,6 +171,7 @@ impl NeighborList {
         self.pair_i = pair_i;
         self.pair_j = pair_j;
         self.history = history;
+        self.active = active;
         self.first_start = first_start;
         self.second_start = second_start;
         self.second_pairs = second_pairs;

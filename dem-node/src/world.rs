@@ -6,13 +6,12 @@
 //! particle in a fixed order (pairs as first member, then as second, then walls), half kick,
 //! state check. No atomics or locks: bit-identical results for any thread count.
 
-use crate::contact::geometry::{Body, ContactGeometry};
-use crate::contact::{self, ContactHistory, ContactModels};
+use crate::contact::{ContactHistory, ContactModels};
+use crate::forces::PairOut;
 use crate::error::DemError;
 use crate::integrate;
 use crate::material::{Material, PairTable};
 use crate::neighbor::NeighborList;
-use crate::parallel::det_sum;
 use crate::particles::Particles;
 use crate::walls::{Face, Walls};
 use crate::Vec3;
@@ -38,15 +37,6 @@ pub struct WorldConfig {
     pub max_initial_overlap: f64,
 }
 
-/// Per-pair result kept between the pair pass and the gather pass.
-#[derive(Debug, Clone, Copy, Default)]
-struct PairOut {
-    force: Vec3,
-    n_cross_ft: Vec3,
-    moment: Vec3,
-    dissipated: f64,
-    elastic: f64,
-}
 
 /// Wall-clock time per stage, summed over the run.
 #[derive(Debug, Clone, Copy, Default)]
@@ -75,9 +65,8 @@ pub struct DemWorld {
     /// Energy dissipated since t = 0 (J).
     pub dissipated: f64,
     pub counters: Counters,
-    pair_out: Vec<PairOut>,
-    wall_dissipated: Vec<f64>,
-    wall_elastic: Vec<f64>,
+    pub(crate) pair_out: Vec<PairOut>,
+    pub(crate) particle_dissipated: Vec<f64>,
 }
 
 impl DemWorld {
@@ -103,8 +92,7 @@ impl DemWorld {
             dissipated: 0.0,
             counters: Counters::default(),
             pair_out: Vec::new(),
-            wall_dissipated: vec![0.0; n],
-            wall_elastic: vec![0.0; n],
+            particle_dissipated: vec![0.0; n],
         };
         world.check_initial(config.max_initial_overlap)?;
         world.neighbors.build(&world.particles);
@@ -174,19 +162,25 @@ impl DemWorld {
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), DemError> {
         let t0 = Instant::now();
-        integrate::kick_drift(&mut self.particles, self.dt);
+        let lim2 = 0.25 * self.neighbors.skin * self.neighbors.skin;
+        let moved = integrate::kick_drift(
+            &mut self.particles,
+            self.dt,
+            self.neighbors.build_positions(),
+            lim2,
+        );
         let t1 = Instant::now();
-        if self.neighbors.needs_rebuild(&self.particles) {
+        if moved {
             self.neighbors.build(&self.particles);
         }
         let t2 = Instant::now();
         self.compute_forces();
         let t3 = Instant::now();
-        integrate::kick(&mut self.particles, self.dt);
+        let ok = integrate::kick(&mut self.particles, self.dt, self.domain_lo, self.domain_hi);
         self.time += self.dt;
         self.step += 1;
         let t4 = Instant::now();
-        let check = self.check_state();
+        let check = if ok { Ok(()) } else { self.check_state() };
         let t5 = Instant::now();
         self.counters.integrate += (t1 - t0) + (t4 - t3);
         self.counters.neighbor += t2 - t1;
@@ -201,140 +195,6 @@ impl DemWorld {
             self.step()?;
         }
         Ok(())
-    }
-
-    /// Contact, wall, body and coupling forces for the current positions and velocities.
-    pub fn compute_forces(&mut self) {
-        let dt = self.dt;
-        let models = self.models;
-        let table = &self.pairs;
-        let Particles {
-            x,
-            v,
-            omega,
-            radius,
-            mass,
-            material,
-            ext_force,
-            force,
-            torque,
-            ..
-        } = &mut self.particles;
-        let (x, v, omega, radius, mass, material, ext_force) =
-            (&*x, &*v, &*omega, &*radius, &*mass, &*material, &*ext_force);
-        let body = |i: usize| Body {
-            x: x[i],
-            v: v[i],
-            omega: omega[i],
-            radius: radius[i],
-            mass: mass[i],
-        };
-
-        // Pair pass: one output slot per pair.
-        let npairs = self.neighbors.len();
-        self.pair_out.resize(npairs, PairOut::default());
-        let NeighborList {
-            pair_i,
-            pair_j,
-            history,
-            first_start,
-            second_start,
-            second_pairs,
-            ..
-        } = &mut self.neighbors;
-        self.pair_out
-            .par_iter_mut()
-            .zip(history.par_iter_mut())
-            .zip(pair_i.par_iter().zip(pair_j.par_iter()))
-            .for_each(|((out, hist), (&i, &j))| {
-                let (i, j) = (i as usize, j as usize);
-                match ContactGeometry::spheres(&body(i), &body(j)) {
-                    Some(geom) => {
-                        let params = table.get(material[i], material[j]);
-                        let c = contact::evaluate(&models, params, &geom, hist, dt);
-                        *out = PairOut {
-                            force: c.force,
-                            n_cross_ft: c.n_cross_ft,
-                            moment: c.moment,
-                            dissipated: c.dissipated,
-                            elastic: c.elastic,
-                        };
-                    }
-                    None => {
-                        *hist = ContactHistory::default();
-                        *out = PairOut::default();
-                    }
-                }
-            });
-
-        // Gather pass: one output slot per particle, fixed summation order.
-        let pair_out = &self.pair_out;
-        let walls = &self.walls.walls;
-        let nw = walls.len();
-        let gravity = self.gravity;
-        let (first_start, second_start, second_pairs) =
-            (&*first_start, &*second_start, &*second_pairs);
-        let gather = |i: usize, wall_hist: &mut [ContactHistory]| -> (Vec3, Vec3, f64, f64) {
-            let mut f = mass[i] * gravity + ext_force[i];
-            let mut t = Vec3::zeros();
-            let ri = radius[i];
-            for o in &pair_out[first_start[i] as usize..first_start[i + 1] as usize] {
-                f += o.force;
-                t += ri * o.n_cross_ft + o.moment;
-            }
-            for &k in &second_pairs[second_start[i] as usize..second_start[i + 1] as usize] {
-                let o = &pair_out[k as usize];
-                f -= o.force;
-                t += ri * o.n_cross_ft - o.moment;
-            }
-            let (mut diss, mut el) = (0.0, 0.0);
-            if nw > 0 {
-                let body = body(i);
-                for (w, hist) in walls.iter().zip(wall_hist.iter_mut()) {
-                    match ContactGeometry::sphere_plane(&body, w.point, w.normal) {
-                        Some(geom) => {
-                            let params = table.get(material[i], w.material);
-                            let c = contact::evaluate(&models, params, &geom, hist, dt);
-                            f += c.force;
-                            t += ri * c.n_cross_ft + c.moment;
-                            diss += c.dissipated;
-                            el += c.elastic;
-                        }
-                        None => *hist = ContactHistory::default(),
-                    }
-                }
-            }
-            (f, t, diss, el)
-        };
-        let per_particle = force.par_iter_mut().zip(torque.par_iter_mut()).zip(
-            self.wall_dissipated
-                .par_iter_mut()
-                .zip(self.wall_elastic.par_iter_mut()),
-        );
-        if nw > 0 {
-            per_particle
-                .zip(self.walls.history.par_chunks_mut(nw))
-                .enumerate()
-                .for_each(|(i, (((f, t), (d, e)), wh))| {
-                    (*f, *t, *d, *e) = gather(i, wh);
-                });
-        } else {
-            per_particle.enumerate().for_each(|(i, ((f, t), (d, e)))| {
-                (*f, *t, *d, *e) = gather(i, &mut []);
-            });
-        }
-
-        let pair_out = &self.pair_out;
-        let wall_d = &self.wall_dissipated;
-        self.dissipated += det_sum(pair_out.len(), |k| pair_out[k].dissipated)
-            + det_sum(wall_d.len(), |i| wall_d[i]);
-    }
-
-    /// Elastic energy stored in all springs now (J).
-    pub fn elastic_energy(&self) -> f64 {
-        let po = &self.pair_out;
-        let we = &self.wall_elastic;
-        det_sum(po.len(), |k| po[k].elastic) + det_sum(we.len(), |i| we[i])
     }
 
     /// Number of closed contacts (pairs and walls) now.
@@ -364,22 +224,13 @@ impl DemWorld {
         pairs + walls
     }
 
-    /// Stop on non-finite state or a particle outside the domain.
+    /// Stop on non-finite state or a particle outside the domain (the fused check in the
+    /// second half kick found one; name the first offender).
     fn check_state(&self) -> Result<(), DemError> {
         let p = &self.particles;
         let (lo, hi) = (self.domain_lo, self.domain_hi);
-        let bad = (0..p.len()).into_par_iter().position_first(|i| {
-            let x = p.x[i];
-            !(x.iter().all(|c| c.is_finite())
-                && p.v[i].iter().all(|c| c.is_finite())
-                && p.omega[i].iter().all(|c| c.is_finite()))
-                || x.x < lo.x
-                || x.y < lo.y
-                || x.z < lo.z
-                || x.x > hi.x
-                || x.y > hi.y
-                || x.z > hi.z
-        });
+        let ok = |i: usize| integrate::state_ok(p.x[i], p.v[i], p.omega[i], lo, hi);
+        let bad = (0..p.len()).position(|i| !ok(i));
         let Some(i) = bad else { return Ok(()) };
         let (step, time) = (self.step, self.time);
         for (name, val) in [

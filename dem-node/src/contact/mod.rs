@@ -63,8 +63,6 @@ pub struct ContactOutput {
     pub moment: Vec3,
     /// Energy dissipated by dashpots and sliding during this step (J).
     pub dissipated: f64,
-    /// Elastic energy stored in the springs after this step (J).
-    pub elastic: f64,
     /// Elastic normal force e_n (N), for diagnostics.
     pub normal_elastic: f64,
 }
@@ -94,7 +92,6 @@ pub fn evaluate(
         }
         dissipated += (f_n - e_n) * v_n * dt;
     }
-    let mut elastic = models.normal.energy(k_n, geom.delta);
     let mut force = -f_n * n;
 
     // Tangential spring, dashpot and Coulomb slider (eqs. 14–19, 26).
@@ -119,7 +116,6 @@ pub fn evaluate(
             dt,
         );
         dissipated += out.dissipated;
-        elastic += out.elastic;
         force += out.force;
         n_cross_ft = n.cross(&out.force);
     }
@@ -140,7 +136,6 @@ pub fn evaluate(
     ) {
         moment += out.moment * n;
         dissipated += out.dissipated;
-        elastic += out.elastic;
     }
 
     // Rolling resistance (optional slot).
@@ -159,7 +154,6 @@ pub fn evaluate(
         );
         moment += out.moment;
         dissipated += out.dissipated;
-        elastic += out.elastic;
     }
 
     ContactOutput {
@@ -167,7 +161,38 @@ pub fn evaluate(
         n_cross_ft,
         moment,
         dissipated,
-        elastic,
         normal_elastic: e_n,
     }
+}
+
+/// Elastic energy stored in a closed contact's springs (J): Hertz `(2/5) K_n δ^{5/2}` plus
+/// `|e|²/(2k)` of the tangential, twisting and rolling springs at the current stiffness.
+pub fn stored_energy(
+    models: &ContactModels,
+    params: &PairParams,
+    geom: &ContactGeometry,
+    history: &ContactHistory,
+) -> f64 {
+    let (e_n, k_n) = models.normal.force(params, geom);
+    let mut e = models.normal.energy(k_n, geom.delta);
+    let spring = |s2: f64, k: f64| if k > 0.0 { s2 / (2.0 * k) } else { 0.0 };
+    let a = (geom.r_eff * geom.delta).sqrt();
+    let mut k_t = 0.0;
+    let mut eta_t = 0.0;
+    if let TangentialModel::Mindlin { .. } = models.tangential {
+        k_t = params.kt_factor * a;
+        eta_t = params.beta_t * (geom.m_eff * k_t).sqrt();
+        e += spring(history.spring_t.norm_squared(), k_t);
+    }
+    if let Some((k, _, _)) = models
+        .twisting
+        .constants(a, geom.r_eff, k_t, eta_t, params.friction, e_n)
+    {
+        e += spring(history.spring_twist * history.spring_twist, k);
+    }
+    if let RollingModel::Epsd = models.rolling {
+        let k = rolling::stiffness(k_n, geom.delta, geom.r_eff, params.rolling_friction);
+        e += spring(history.spring_roll.norm_squared(), k);
+    }
+    e
 }

@@ -23,7 +23,12 @@ pub struct RollOutput {
     /// Moment on i (tangent-plane vector).
     pub moment: Vec3,
     pub dissipated: f64,
-    pub elastic: f64,
+}
+
+/// Rolling stiffness `k_r = 2.25 μ_r² r*² (1.5 K_n δ^½)` (Ai et al. 2011, eq. 6).
+#[inline(always)]
+pub fn stiffness(k_n_hertz: f64, delta: f64, r_eff: f64, mu_r: f64) -> f64 {
+    2.25 * mu_r * mu_r * r_eff * r_eff * 1.5 * k_n_hertz * delta.sqrt()
 }
 
 /// EPSD rolling spring; `w_roll` is the tangential part of `ωᵢ − ωⱼ`.
@@ -40,8 +45,7 @@ pub fn epsd(
     f_n: f64,
     dt: f64,
 ) -> RollOutput {
-    let k_tan = 1.5 * k_n_hertz * delta.sqrt();
-    let k_r = 2.25 * mu_r * mu_r * r_eff * r_eff * k_tan;
+    let k_r = stiffness(k_n_hertz, delta, r_eff, mu_r);
     let old2 = spring.norm_squared();
     if old2 > 0.0 {
         let proj = *spring - spring.dot(&n) * n;
@@ -73,6 +77,5 @@ pub fn epsd(
     RollOutput {
         moment: *spring,
         dissipated,
-        elastic,
     }
 }

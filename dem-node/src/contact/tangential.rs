@@ -53,8 +53,6 @@ pub struct TangentialOutput {
     pub force: Vec3,
     /// Energy dissipated by the dashpot and by sliding (J).
     pub dissipated: f64,
-    /// Energy stored in the spring, `|e_t|²/(2K_t)` (J).
-    pub elastic: f64,
 }
 
 /// Mindlin spring with Coulomb slider. `spring` is the history `e_t`; `v_t` the tangential
@@ -108,6 +106,5 @@ pub fn mindlin(
     TangentialOutput {
         force,
         dissipated: damping_loss + slider_loss,
-        elastic,
     }
 }

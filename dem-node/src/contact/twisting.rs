@@ -31,10 +31,41 @@ pub struct TwistOutput {
     /// Moment on i about n (N·m).
     pub moment: f64,
     pub dissipated: f64,
-    pub elastic: f64,
 }
 
 impl TwistingModel {
+    /// `(K_r r², η_r r², limit)` of the slot, or `None` when it is off.
+    #[inline(always)]
+    pub fn constants(
+        &self,
+        contact_radius: f64,
+        r_eff: f64,
+        k_t: f64,
+        eta_t: f64,
+        mu: f64,
+        e_n: f64,
+    ) -> Option<(f64, f64, f64)> {
+        match *self {
+            TwistingModel::None => None,
+            TwistingModel::Marshall => {
+                let a2 = contact_radius * contact_radius;
+                Some((
+                    0.5 * k_t * a2,
+                    0.5 * eta_t * a2,
+                    2.0 / 3.0 * mu * contact_radius * e_n,
+                ))
+            }
+            TwistingModel::Linear {
+                stiffness,
+                damping,
+                friction,
+            } => {
+                let r2 = r_eff * r_eff;
+                Some((stiffness * r2, damping * r2, friction * e_n * r_eff))
+            }
+        }
+    }
+
     /// Update the twisting spring `spring` from the relative twist rate `(ωᵢ−ωⱼ)·n` and
     /// return the moment, or `None` when the slot is off.
     #[allow(clippy::too_many_arguments)]
@@ -51,25 +82,8 @@ impl TwistingModel {
         e_n: f64,
         dt: f64,
     ) -> Option<TwistOutput> {
-        let (k, eta, limit) = match *self {
-            TwistingModel::None => return None,
-            TwistingModel::Marshall => {
-                let a2 = contact_radius * contact_radius;
-                (
-                    0.5 * k_t * a2,
-                    0.5 * eta_t * a2,
-                    2.0 / 3.0 * mu * contact_radius * e_n,
-                )
-            }
-            TwistingModel::Linear {
-                stiffness,
-                damping,
-                friction,
-            } => {
-                let r2 = r_eff * r_eff;
-                (stiffness * r2, damping * r2, friction * e_n * r_eff)
-            }
-        };
+        let (k, eta, limit) =
+            self.constants(contact_radius, r_eff, k_t, eta_t, mu, e_n)?;
         let old = *spring;
         let dphi = twist_rate * dt;
         *spring -= k * dphi;
@@ -88,7 +102,6 @@ impl TwistingModel {
         Some(TwistOutput {
             moment,
             dissipated: damping_loss + slider_loss,
-            elastic,
         })
     }
 }

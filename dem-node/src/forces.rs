@@ -1,0 +1,297 @@
+//! The force passes of one step: contact forces of every pair, walls, gravity and the
+//! coupling force.
+//!
+//! Two code paths with the same arithmetic in the same order, so that 1 and N threads give
+//! bit-identical results:
+//! - one thread: a single sweep over the pairs in list order that adds each contact's force
+//!   to both particles at once (no per-pair buffer), then a sweep over particles for walls;
+//! - N threads: a parallel map of the pairs into a per-pair buffer, then a parallel gather
+//!   per particle. A particle's pairs as second member all precede its pairs as first
+//!   member in list order (the list is sorted by the first member), so gathering the
+//!   second-member pairs, then the first-member ones, then the walls adds exactly the
+//!   same terms in exactly the same order as the sweep.
+//!
+//! Energies dissipated are summed in fixed chunks of [`CHUNK`] in both paths.
+
+use crate::contact::geometry::{Body, ContactGeometry};
+use crate::contact::{self, ContactHistory, ContactModels};
+use crate::material::PairTable;
+use crate::neighbor::NeighborList;
+use crate::parallel::{det_sum, CHUNK};
+use crate::particles::Particles;
+use crate::walls::Wall;
+use crate::world::DemWorld;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// Per-pair result kept between the pair pass and the gather pass (parallel path).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PairOut {
+    force: Vec3,
+    n_cross_ft: Vec3,
+    moment: Vec3,
+    dissipated: f64,
+}
+
+/// Read-only particle view for the force passes.
+#[derive(Clone, Copy)]
+struct View<'a> {
+    x: &'a [Vec3],
+    v: &'a [Vec3],
+    omega: &'a [Vec3],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    material: &'a [u16],
+}
+
+impl View<'_> {
+    #[inline(always)]
+    fn body(&self, i: usize) -> Body {
+        Body {
+            x: self.x[i],
+            v: self.v[i],
+            omega: self.omega[i],
+            radius: self.radius[i],
+            mass: self.mass[i],
+        }
+    }
+}
+
+/// The contact of pair (i, j): its output, or `None` when apart (history cleared once,
+/// when the pair opens: `active` says whether it held history).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_contact(
+    p: View,
+    table: &PairTable,
+    models: &ContactModels,
+    i: usize,
+    j: usize,
+    hist: &mut ContactHistory,
+    active: &mut bool,
+    dt: f64,
+) -> Option<contact::ContactOutput> {
+    // Cheap rejection on positions and radii before the full kinematics are loaded.
+    let rsum = p.radius[i] + p.radius[j];
+    if (p.x[j] - p.x[i]).norm_squared() >= rsum * rsum {
+        if *active {
+            *hist = ContactHistory::default();
+            *active = false;
+        }
+        return None;
+    }
+    match ContactGeometry::spheres(&p.body(i), &p.body(j)) {
+        Some(geom) => {
+            *active = true;
+            let params = table.get(p.material[i], p.material[j]);
+            Some(contact::evaluate(models, params, &geom, hist, dt))
+        }
+        None => {
+            *hist = ContactHistory::default();
+            *active = false;
+            None
+        }
+    }
+}
+
+/// Wall forces on particle i, added to `f`, `t`; returns the energy dissipated.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn wall_forces(
+    p: View,
+    table: &PairTable,
+    models: &ContactModels,
+    walls: &[Wall],
+    i: usize,
+    hist: &mut [ContactHistory],
+    dt: f64,
+    f: &mut Vec3,
+    t: &mut Vec3,
+) -> f64 {
+    let mut diss = 0.0;
+    if walls.is_empty() {
+        return diss;
+    }
+    let body = p.body(i);
+    let ri = p.radius[i];
+    for (w, h) in walls.iter().zip(hist.iter_mut()) {
+        match ContactGeometry::sphere_plane(&body, w.point, w.normal) {
+            Some(geom) => {
+                let params = table.get(p.material[i], w.material);
+                let c = contact::evaluate(models, params, &geom, h, dt);
+                *f += c.force;
+                *t += ri * c.n_cross_ft + c.moment;
+                diss += c.dissipated;
+            }
+            None => {
+                if *h != ContactHistory::default() {
+                    *h = ContactHistory::default();
+                }
+            }
+        }
+    }
+    diss
+}
+
+impl DemWorld {
+    /// Contact, wall, body and coupling forces for the current positions and velocities;
+    /// adds this step's dissipation to the ledger.
+    pub fn compute_forces(&mut self) {
+        let serial = rayon::current_num_threads() == 1;
+        let dt = self.dt;
+        let models = self.models;
+        let gravity = self.gravity;
+        let table = &self.pairs;
+        let walls = &self.walls.walls;
+        let nw = walls.len();
+        let Particles {
+            x,
+            v,
+            omega,
+            radius,
+            mass,
+            material,
+            ext_force,
+            force,
+            torque,
+            ..
+        } = &mut self.particles;
+        let p = View {
+            x,
+            v,
+            omega,
+            radius,
+            mass,
+            material,
+        };
+        let n = x.len();
+        let NeighborList {
+            pair_i,
+            pair_j,
+            history,
+            active,
+            first_start,
+            second_start,
+            second_pairs,
+            ..
+        } = &mut self.neighbors;
+        let wall_hist = &mut self.walls.history;
+        let wall_diss = &mut self.particle_dissipated;
+
+        if serial {
+            for i in 0..n {
+                force[i] = mass[i] * gravity + ext_force[i];
+                torque[i] = Vec3::zeros();
+            }
+            wall_diss.fill(0.0);
+            for (k, (hist, act)) in history.iter_mut().zip(active.iter_mut()).enumerate() {
+                let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+                if let Some(c) = pair_contact(p, table, &models, i, j, hist, act, dt) {
+                    force[j] -= c.force;
+                    torque[j] += radius[j] * c.n_cross_ft - c.moment;
+                    force[i] += c.force;
+                    torque[i] += radius[i] * c.n_cross_ft + c.moment;
+                    wall_diss[i] += c.dissipated;
+                }
+            }
+            for i in 0..n {
+                let h = &mut wall_hist[i * nw..(i + 1) * nw];
+                wall_diss[i] +=
+                    wall_forces(p, table, &models, walls, i, h, dt, &mut force[i], &mut torque[i]);
+            }
+        } else {
+            let out = &mut self.pair_out;
+            out.resize(history.len(), PairOut::default());
+            // Only pairs in contact write their slot; the gather reads a slot only when
+            // its pair is active (in contact this step), so stale slots are never read.
+            out.par_iter_mut()
+                .zip(history.par_iter_mut().zip(active.par_iter_mut()))
+                .enumerate()
+                .with_min_len(CHUNK)
+                .for_each(|(k, (o, (hist, act)))| {
+                    let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+                    if let Some(c) = pair_contact(p, table, &models, i, j, hist, act, dt) {
+                        *o = PairOut {
+                            force: c.force,
+                            n_cross_ft: c.n_cross_ft,
+                            moment: c.moment,
+                            dissipated: c.dissipated,
+                        };
+                    }
+                });
+            let out = &*out;
+            let active = &*active;
+            let (first_start, second_start, second_pairs) =
+                (&*first_start, &*second_start, &*second_pairs);
+            let gather = |i: usize, f: &mut Vec3, t: &mut Vec3, h: &mut [ContactHistory]| {
+                *f = mass[i] * gravity + ext_force[i];
+                *t = Vec3::zeros();
+                let ri = radius[i];
+                for &k in &second_pairs[second_start[i] as usize..second_start[i + 1] as usize] {
+                    if active[k as usize] {
+                        let o = &out[k as usize];
+                        *f -= o.force;
+                        *t += ri * o.n_cross_ft - o.moment;
+                    }
+                }
+                let mut diss = 0.0;
+                for k in first_start[i] as usize..first_start[i + 1] as usize {
+                    if active[k] {
+                        let o = &out[k];
+                        *f += o.force;
+                        *t += ri * o.n_cross_ft + o.moment;
+                        diss += o.dissipated;
+                    }
+                }
+                diss + wall_forces(p, table, &models, walls, i, h, dt, f, t)
+            };
+            let per_particle = force
+                .par_iter_mut()
+                .zip(torque.par_iter_mut())
+                .zip(wall_diss.par_iter_mut())
+                .enumerate()
+                .with_min_len(CHUNK / 4);
+            if nw > 0 {
+                per_particle
+                    .zip(wall_hist.par_chunks_mut(nw))
+                    .for_each(|((i, ((f, t), d)), h)| *d = gather(i, f, t, h));
+            } else {
+                per_particle.for_each(|(i, ((f, t), d))| *d = gather(i, f, t, &mut []));
+            }
+        }
+        // Dissipation of this step, per particle (its pairs as first member, then its
+        // walls), summed in fixed chunks.
+        let wd = &self.particle_dissipated;
+        self.dissipated += det_sum(wd.len(), |i| wd[i]);
+    }
+
+    /// Elastic energy stored in all springs now (J), recomputed from the geometry and the
+    /// contact history.
+    pub fn elastic_energy(&self) -> f64 {
+        let p = &self.particles;
+        let nl = &self.neighbors;
+        let pairs = det_sum(nl.len(), |k| {
+            let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+            ContactGeometry::spheres(&p.body(i), &p.body(j)).map_or(0.0, |g| {
+                let params = self.pairs.get(p.material[i], p.material[j]);
+                contact::stored_energy(&self.models, params, &g, &nl.history[k])
+            })
+        });
+        let nw = self.walls.walls.len();
+        let walls = det_sum(p.len(), |i| {
+            let body = p.body(i);
+            self.walls
+                .walls
+                .iter()
+                .enumerate()
+                .filter_map(|(w, wall)| {
+                    ContactGeometry::sphere_plane(&body, wall.point, wall.normal).map(|g| {
+                        let params = self.pairs.get(p.material[i], wall.material);
+                        contact::stored_energy(&self.models, params, &g, &self.walls.history[i * nw + w])
+                    })
+                })
+                .sum::<f64>()
+        });
+        pairs + walls
+    }
+}
