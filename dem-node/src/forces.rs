@@ -24,13 +24,56 @@ use crate::world::DemWorld;
 use crate::Vec3;
 use rayon::prelude::*;
 
-/// Per-pair result kept between the pair pass and the gather pass (parallel path).
+/// Per-pair result kept for the second member between the two passes (parallel path).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct PairOut {
     force: Vec3,
     n_cross_ft: Vec3,
     moment: Vec3,
-    dissipated: f64,
+}
+
+/// Sum of a particle's first-member contributions: force, torque, dissipation.
+pub(crate) type FirstSum = (Vec3, Vec3, f64);
+
+/// Particles per block of the parallel pair pass.
+const BLOCK: usize = 256;
+
+/// One block of the parallel pair pass: its first particle and its slices.
+type Block<'a> = (
+    usize,
+    &'a mut [PairOut],
+    &'a mut [ContactHistory],
+    &'a mut [bool],
+    &'a mut [FirstSum],
+);
+
+/// Split the pair arrays into the contiguous ranges owned by blocks of `block` particles.
+fn split_by_first<'a>(
+    first_start: &[u32],
+    block: usize,
+    mut out: &'a mut [PairOut],
+    mut hist: &'a mut [ContactHistory],
+    mut act: &'a mut [bool],
+    mut sums: &'a mut [FirstSum],
+) -> Vec<Block<'a>> {
+    let n = first_start.len() - 1;
+    let mut blocks = Vec::with_capacity(n.div_ceil(block));
+    let mut i0 = 0;
+    while i0 < n {
+        let i1 = (i0 + block).min(n);
+        let len = (first_start[i1] - first_start[i0]) as usize;
+        let (o, o_rest) = std::mem::take(&mut out).split_at_mut(len);
+        let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(len);
+        let (a, a_rest) = std::mem::take(&mut act).split_at_mut(len);
+        let (s, s_rest) = std::mem::take(&mut sums).split_at_mut(i1 - i0);
+        blocks.push((i0, o, h, a, s));
+        out = o_rest;
+        hist = h_rest;
+        act = a_rest;
+        sums = s_rest;
+        i0 = i1;
+    }
+    blocks
 }
 
 /// Read-only particle view for the force passes.
@@ -166,7 +209,6 @@ impl DemWorld {
         };
         let n = x.len();
         let NeighborList {
-            pair_i,
             pair_j,
             history,
             active,
@@ -176,53 +218,74 @@ impl DemWorld {
             ..
         } = &mut self.neighbors;
         let wall_hist = &mut self.walls.history;
-        let wall_diss = &mut self.particle_dissipated;
+        let particle_diss = &mut self.particle_dissipated;
 
         if serial {
             for i in 0..n {
                 force[i] = mass[i] * gravity + ext_force[i];
                 torque[i] = Vec3::zeros();
             }
-            wall_diss.fill(0.0);
-            for (k, (hist, act)) in history.iter_mut().zip(active.iter_mut()).enumerate() {
-                let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                if let Some(c) = pair_contact(p, table, &models, i, j, hist, act, dt) {
-                    force[j] -= c.force;
-                    torque[j] += radius[j] * c.n_cross_ft - c.moment;
-                    force[i] += c.force;
-                    torque[i] += radius[i] * c.n_cross_ft + c.moment;
-                    wall_diss[i] += c.dissipated;
-                }
-            }
             for i in 0..n {
+                let range = first_start[i] as usize..first_start[i + 1] as usize;
+                let (mut f_first, mut t_first, mut d_first) = (Vec3::zeros(), Vec3::zeros(), 0.0);
+                for k in range {
+                    let j = pair_j[k] as usize;
+                    let (hist, act) = (&mut history[k], &mut active[k]);
+                    if let Some(c) = pair_contact(p, table, &models, i, j, hist, act, dt) {
+                        force[j] -= c.force;
+                        torque[j] += radius[j] * c.n_cross_ft - c.moment;
+                        f_first += c.force;
+                        t_first += radius[i] * c.n_cross_ft + c.moment;
+                        d_first += c.dissipated;
+                    }
+                }
+                force[i] += f_first;
+                torque[i] += t_first;
                 let h = &mut wall_hist[i * nw..(i + 1) * nw];
-                wall_diss[i] +=
-                    wall_forces(p, table, &models, walls, i, h, dt, &mut force[i], &mut torque[i]);
+                particle_diss[i] = d_first
+                    + wall_forces(p, table, &models, walls, i, h, dt, &mut force[i], &mut torque[i]);
             }
         } else {
+            // Pass 1, parallel over blocks of particles: each block owns the contiguous
+            // range of pairs whose first member it holds. It sums its particles'
+            // first-member contributions and leaves the second-member ones in the buffer.
+            // Only pairs in contact write their slot; pass 2 reads a slot only when its pair
+            // is active, so stale slots are never read.
             let out = &mut self.pair_out;
             out.resize(history.len(), PairOut::default());
-            // Only pairs in contact write their slot; the gather reads a slot only when
-            // its pair is active (in contact this step), so stale slots are never read.
-            out.par_iter_mut()
-                .zip(history.par_iter_mut().zip(active.par_iter_mut()))
-                .enumerate()
-                .with_min_len(CHUNK)
-                .for_each(|(k, (o, (hist, act)))| {
-                    let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                    if let Some(c) = pair_contact(p, table, &models, i, j, hist, act, dt) {
-                        *o = PairOut {
-                            force: c.force,
-                            n_cross_ft: c.n_cross_ft,
-                            moment: c.moment,
-                            dissipated: c.dissipated,
-                        };
+            let first_sums = &mut self.first_sums;
+            first_sums.resize(n, (Vec3::zeros(), Vec3::zeros(), 0.0));
+            let blocks = split_by_first(first_start, BLOCK, out, history, active, first_sums);
+            blocks.into_par_iter().for_each(|(i0, out, hist, act, sums)| {
+                let base = first_start[i0] as usize;
+                for (di, sum) in sums.iter_mut().enumerate() {
+                    let i = i0 + di;
+                    let (mut f_first, mut t_first, mut d_first) = (Vec3::zeros(), Vec3::zeros(), 0.0);
+                    for k in first_start[i] as usize..first_start[i + 1] as usize {
+                        let j = pair_j[k] as usize;
+                        let kk = k - base;
+                        if let Some(c) =
+                            pair_contact(p, table, &models, i, j, &mut hist[kk], &mut act[kk], dt)
+                        {
+                            out[kk] = PairOut {
+                                force: c.force,
+                                n_cross_ft: c.n_cross_ft,
+                                moment: c.moment,
+                            };
+                            f_first += c.force;
+                            t_first += radius[i] * c.n_cross_ft + c.moment;
+                            d_first += c.dissipated;
+                        }
                     }
-                });
+                    *sum = (f_first, t_first, d_first);
+                }
+            });
+            // Pass 2, parallel over particles: body force, then the second-member pairs in
+            // list order, then the first-member sum, then the walls (the sweep's order).
             let out = &*out;
             let active = &*active;
-            let (first_start, second_start, second_pairs) =
-                (&*first_start, &*second_start, &*second_pairs);
+            let sums = &*first_sums;
+            let (second_start, second_pairs) = (&*second_start, &*second_pairs);
             let gather = |i: usize, f: &mut Vec3, t: &mut Vec3, h: &mut [ContactHistory]| {
                 *f = mass[i] * gravity + ext_force[i];
                 *t = Vec3::zeros();
@@ -234,21 +297,15 @@ impl DemWorld {
                         *t += ri * o.n_cross_ft - o.moment;
                     }
                 }
-                let mut diss = 0.0;
-                for k in first_start[i] as usize..first_start[i + 1] as usize {
-                    if active[k] {
-                        let o = &out[k];
-                        *f += o.force;
-                        *t += ri * o.n_cross_ft + o.moment;
-                        diss += o.dissipated;
-                    }
-                }
-                diss + wall_forces(p, table, &models, walls, i, h, dt, f, t)
+                let (f_first, t_first, d_first) = sums[i];
+                *f += f_first;
+                *t += t_first;
+                d_first + wall_forces(p, table, &models, walls, i, h, dt, f, t)
             };
             let per_particle = force
                 .par_iter_mut()
                 .zip(torque.par_iter_mut())
-                .zip(wall_diss.par_iter_mut())
+                .zip(particle_diss.par_iter_mut())
                 .enumerate()
                 .with_min_len(CHUNK / 4);
             if nw > 0 {

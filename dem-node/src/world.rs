@@ -66,6 +66,7 @@ pub struct DemWorld {
     pub dissipated: f64,
     pub counters: Counters,
     pub(crate) pair_out: Vec<PairOut>,
+    pub(crate) first_sums: Vec<crate::forces::FirstSum>,
     pub(crate) particle_dissipated: Vec<f64>,
 }
 
@@ -92,6 +93,7 @@ impl DemWorld {
             dissipated: 0.0,
             counters: Counters::default(),
             pair_out: Vec::new(),
+            first_sums: Vec::new(),
             particle_dissipated: vec![0.0; n],
         };
         world.check_initial(config.max_initial_overlap)?;
