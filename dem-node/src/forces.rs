@@ -13,12 +13,12 @@
 //!
 //! Energies dissipated are summed in fixed chunks of [`CHUNK`] in both paths.
 
-use crate::contact::geometry::{Body, ContactGeometry};
+use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
 use crate::material::PairTable;
 use crate::neighbor::NeighborList;
 use crate::parallel::{det_sum, CHUNK};
-use crate::particles::Particles;
+use crate::particles::{ParticleView as View, Particles};
 use crate::walls::Wall;
 use crate::world::DemWorld;
 use crate::Vec3;
@@ -74,30 +74,6 @@ fn split_by_first<'a>(
         i0 = i1;
     }
     blocks
-}
-
-/// Read-only particle view for the force passes.
-#[derive(Clone, Copy)]
-struct View<'a> {
-    x: &'a [Vec3],
-    v: &'a [Vec3],
-    omega: &'a [Vec3],
-    radius: &'a [f64],
-    mass: &'a [f64],
-    material: &'a [u16],
-}
-
-impl View<'_> {
-    #[inline(always)]
-    fn body(&self, i: usize) -> Body {
-        Body {
-            x: self.x[i],
-            v: self.v[i],
-            omega: self.omega[i],
-            radius: self.radius[i],
-            mass: self.mass[i],
-        }
-    }
 }
 
 /// The contact of pair (i, j): its output, or `None` when apart (history cleared once,
@@ -243,7 +219,17 @@ impl DemWorld {
                 torque[i] += t_first;
                 let h = &mut wall_hist[i * nw..(i + 1) * nw];
                 particle_diss[i] = d_first
-                    + wall_forces(p, table, &models, walls, i, h, dt, &mut force[i], &mut torque[i]);
+                    + wall_forces(
+                        p,
+                        table,
+                        &models,
+                        walls,
+                        i,
+                        h,
+                        dt,
+                        &mut force[i],
+                        &mut torque[i],
+                    );
             }
         } else {
             // Pass 1, parallel over blocks of particles: each block owns the contiguous
@@ -256,30 +242,41 @@ impl DemWorld {
             let first_sums = &mut self.first_sums;
             first_sums.resize(n, (Vec3::zeros(), Vec3::zeros(), 0.0));
             let blocks = split_by_first(first_start, BLOCK, out, history, active, first_sums);
-            blocks.into_par_iter().for_each(|(i0, out, hist, act, sums)| {
-                let base = first_start[i0] as usize;
-                for (di, sum) in sums.iter_mut().enumerate() {
-                    let i = i0 + di;
-                    let (mut f_first, mut t_first, mut d_first) = (Vec3::zeros(), Vec3::zeros(), 0.0);
-                    for k in first_start[i] as usize..first_start[i + 1] as usize {
-                        let j = pair_j[k] as usize;
-                        let kk = k - base;
-                        if let Some(c) =
-                            pair_contact(p, table, &models, i, j, &mut hist[kk], &mut act[kk], dt)
-                        {
-                            out[kk] = PairOut {
-                                force: c.force,
-                                n_cross_ft: c.n_cross_ft,
-                                moment: c.moment,
-                            };
-                            f_first += c.force;
-                            t_first += radius[i] * c.n_cross_ft + c.moment;
-                            d_first += c.dissipated;
+            blocks
+                .into_par_iter()
+                .for_each(|(i0, out, hist, act, sums)| {
+                    let base = first_start[i0] as usize;
+                    for (di, sum) in sums.iter_mut().enumerate() {
+                        let i = i0 + di;
+                        let (mut f_first, mut t_first, mut d_first) =
+                            (Vec3::zeros(), Vec3::zeros(), 0.0);
+                        let range = first_start[i] as usize..first_start[i + 1] as usize;
+                        for (k, &j) in range.clone().zip(&pair_j[range]) {
+                            let j = j as usize;
+                            let kk = k - base;
+                            if let Some(c) = pair_contact(
+                                p,
+                                table,
+                                &models,
+                                i,
+                                j,
+                                &mut hist[kk],
+                                &mut act[kk],
+                                dt,
+                            ) {
+                                out[kk] = PairOut {
+                                    force: c.force,
+                                    n_cross_ft: c.n_cross_ft,
+                                    moment: c.moment,
+                                };
+                                f_first += c.force;
+                                t_first += radius[i] * c.n_cross_ft + c.moment;
+                                d_first += c.dissipated;
+                            }
                         }
+                        *sum = (f_first, t_first, d_first);
                     }
-                    *sum = (f_first, t_first, d_first);
-                }
-            });
+                });
             // Pass 2, parallel over particles: body force, then the second-member pairs in
             // list order, then the first-member sum, then the walls (the sweep's order).
             let out = &*out;
@@ -344,7 +341,12 @@ impl DemWorld {
                 .filter_map(|(w, wall)| {
                     ContactGeometry::sphere_plane(&body, wall.point, wall.normal).map(|g| {
                         let params = self.pairs.get(p.material[i], wall.material);
-                        contact::stored_energy(&self.models, params, &g, &self.walls.history[i * nw + w])
+                        contact::stored_energy(
+                            &self.models,
+                            params,
+                            &g,
+                            &self.walls.history[i * nw + w],
+                        )
                     })
                 })
                 .sum::<f64>()

@@ -21,7 +21,8 @@ pub struct CloudMetrics {
     pub std_x: f64,
     pub std_y: f64,
     /// Plan-view diagonal/side extent ratio: mean percentile extent along the two
-    /// diagonals over the mean along x and y. √2 for a square, 1 for a disc.
+    /// diagonals over the mean along x and y. 1.24 for a uniformly filled square (√2 for
+    /// its hull; the percentiles trim the sparse corners), 1 for a disc.
     pub roundness_diagonal: f64,
     /// Second-moment anisotropy √(λ_max/λ_min) of the plan-view covariance (1 = isotropic).
     pub anisotropy: f64,
@@ -106,5 +107,62 @@ impl CloudMetrics {
             self.roundness_diagonal,
             self.anisotropy
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::NewParticle;
+    use crate::Vec3;
+
+    fn cloud(points: impl Iterator<Item = (f64, f64)>) -> Particles {
+        let mut p = Particles::default();
+        for (x, y) in points {
+            p.push(NewParticle {
+                x: Vec3::new(x, y, 0.0),
+                v: Vec3::new(0.0, 0.0, -0.1),
+                omega: Vec3::zeros(),
+                radius: 1e-3,
+                density: 2500.0,
+                material: 0,
+                set: 0,
+            });
+        }
+        p
+    }
+
+    #[test]
+    fn a_square_footprint_has_diagonal_ratio_1_24_and_a_disc_one() {
+        let n = 101;
+        let grid = (0..n * n).map(|k| ((k % n) as f64 / 100.0, (k / n) as f64 / 100.0));
+        let sq = CloudMetrics::of(&cloud(grid), 0.0);
+        // Uniform square of side L: axis extent (1st–99th percentile) 0.98 L; along a
+        // diagonal x + y is triangular on [0, 2L], its 1 % tail ends at √0.02 L, so the
+        // extent is (2 − 2√0.02) L / √2 = 1.2142 L: ratio 1.239 (the hull would give √2).
+        let expected = (2.0 - 2.0 * 0.02f64.sqrt()) / 2f64.sqrt() / 0.98;
+        assert!((sq.roundness_diagonal - expected).abs() < 0.02, "{sq:?}");
+        assert!((sq.anisotropy - 1.0).abs() < 1e-9);
+        // Uniform disc (rings of equal area density).
+        let mut pts = Vec::new();
+        for r in 1..60 {
+            let m = 6 * r;
+            for a in 0..m {
+                let t = a as f64 / m as f64 * std::f64::consts::TAU;
+                pts.push((r as f64 * t.cos(), r as f64 * t.sin()));
+            }
+        }
+        let disc = CloudMetrics::of(&cloud(pts.into_iter()), 0.0);
+        assert!((disc.roundness_diagonal - 1.0).abs() < 0.02, "{disc:?}");
+        assert!((disc.settling_speed - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_elongated_cloud_is_anisotropic() {
+        let pts = (0..2000).map(|k| ((k % 100) as f64 * 3.0, (k / 100) as f64));
+        let m = CloudMetrics::of(&cloud(pts), 0.0);
+        // x = 3·(0…99), y = 0…19 uniform: std ratio 3 √((100² − 1)/(20² − 1)) = 15.018.
+        let expected = 3.0 * (9999.0f64 / 399.0).sqrt();
+        assert!((m.anisotropy - expected).abs() < 1e-9, "{m:?}");
     }
 }

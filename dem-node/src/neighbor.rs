@@ -264,3 +264,88 @@ impl CellGrid {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::NewParticle;
+    use rand::{Rng, SeedableRng};
+
+    fn random_cloud(n: usize, seed: u64) -> Particles {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut p = Particles::default();
+        for _ in 0..n {
+            p.push(NewParticle {
+                x: Vec3::new(
+                    rng.gen_range(0.0..0.05),
+                    rng.gen_range(0.0..0.03),
+                    rng.gen_range(0.0..0.2),
+                ),
+                v: Vec3::zeros(),
+                omega: Vec3::zeros(),
+                radius: rng.gen_range(0.5e-3..2.5e-3),
+                density: 2500.0,
+                material: 0,
+                set: 0,
+            });
+        }
+        p
+    }
+
+    #[test]
+    fn list_holds_exactly_the_pairs_within_cutoff_as_brute_force_finds_them() {
+        let p = random_cloud(800, 4);
+        let mut nl = NeighborList::new(1e-3);
+        nl.build(&p);
+        let mut brute = Vec::new();
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                let cut = p.radius[i] + p.radius[j] + 1e-3;
+                if (p.x[j] - p.x[i]).norm_squared() < cut * cut {
+                    brute.push((i as u32, j as u32));
+                }
+            }
+        }
+        let listed: Vec<(u32, u32)> = nl
+            .pair_i
+            .iter()
+            .copied()
+            .zip(nl.pair_j.iter().copied())
+            .collect();
+        assert_eq!(listed, brute, "sorted by (i, j) and complete");
+        // Incidence: every pair appears once under its first and once under its second member.
+        for (k, &(i, j)) in listed.iter().enumerate() {
+            let (a, b) = (
+                nl.first_start[i as usize] as usize,
+                nl.first_start[i as usize + 1] as usize,
+            );
+            assert!((a..b).contains(&k));
+            let sec = &nl.second_pairs
+                [nl.second_start[j as usize] as usize..nl.second_start[j as usize + 1] as usize];
+            assert!(sec.contains(&(k as u32)));
+        }
+    }
+
+    #[test]
+    fn history_survives_a_rebuild_and_follows_its_pair() {
+        let mut p = random_cloud(300, 9);
+        let mut nl = NeighborList::new(1e-3);
+        nl.build(&p);
+        for (k, h) in nl.history.iter_mut().enumerate() {
+            h.spring_twist = (nl.pair_i[k] * 100_000 + nl.pair_j[k]) as f64;
+        }
+        // Move everything a little and rebuild: surviving pairs keep their tag.
+        for x in p.x.iter_mut() {
+            x.z += 1e-4;
+        }
+        p.x[0].x += 0.01;
+        nl.build(&p);
+        for k in 0..nl.len() {
+            let tag = nl.history[k].spring_twist;
+            if tag != 0.0 {
+                assert_eq!(tag, (nl.pair_i[k] * 100_000 + nl.pair_j[k]) as f64);
+            }
+        }
+        assert!(nl.history.iter().any(|h| h.spring_twist != 0.0));
+    }
+}

@@ -71,12 +71,18 @@ impl Particles {
     /// Kinematic view of particle `i` for the contact geometry.
     #[inline(always)]
     pub fn body(&self, i: usize) -> Body {
-        Body {
-            x: self.x[i],
-            v: self.v[i],
-            omega: self.omega[i],
-            radius: self.radius[i],
-            mass: self.mass[i],
+        self.view().body(i)
+    }
+
+    /// Read-only view of the fields the contact law reads.
+    pub fn view(&self) -> ParticleView<'_> {
+        ParticleView {
+            x: &self.x,
+            v: &self.v,
+            omega: &self.omega,
+            radius: &self.radius,
+            mass: &self.mass,
+            material: &self.material,
         }
     }
 
@@ -88,5 +94,31 @@ impl Particles {
     /// Volume of particle `i`.
     pub fn volume(&self, i: usize) -> f64 {
         4.0 / 3.0 * std::f64::consts::PI * self.radius[i].powi(3)
+    }
+}
+
+/// Borrowed view of the fields the contact law reads, so that the force passes can read
+/// particles while writing their forces.
+#[derive(Clone, Copy)]
+pub struct ParticleView<'a> {
+    pub x: &'a [Vec3],
+    pub v: &'a [Vec3],
+    pub omega: &'a [Vec3],
+    pub radius: &'a [f64],
+    pub mass: &'a [f64],
+    pub material: &'a [u16],
+}
+
+impl ParticleView<'_> {
+    /// Kinematic view of particle `i`.
+    #[inline(always)]
+    pub fn body(&self, i: usize) -> Body {
+        Body {
+            x: self.x[i],
+            v: self.v[i],
+            omega: self.omega[i],
+            radius: self.radius[i],
+            mass: self.mass[i],
+        }
     }
 }

@@ -332,3 +332,62 @@ fn random_in_box(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn a_cubic_box_holds_the_lattice_count_and_stays_inside() {
+        let release = Release::Box {
+            center: [0.0, 0.0],
+            size: [0.03, 0.03],
+            bottom: 0.1,
+            bulk_volume: 0.03 * 0.03 * 0.015,
+            packing: Packing::Cubic,
+            packing_fraction: None,
+            gap: 0.01,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let placed = place(&release, 1.5e-3, |_| 1.5e-3, &mut rng).expect("fits");
+        // Spacing 3.03 mm: 9 sites across 3 cm (centres in [1.5, 28.5] mm), 4 layers in 1.5 cm.
+        assert_eq!(placed.x.len(), 9 * 9 * 4);
+        for x in &placed.x {
+            assert!(x.x.abs() <= 0.015 - 1.5e-3 + 1e-12 && x.y.abs() <= 0.015 - 1.5e-3 + 1e-12);
+            assert!(x.z >= 0.1 + 1.5e-3 - 1e-12 && x.z <= 0.115 - 1.5e-3 + 1e-12);
+        }
+    }
+
+    #[test]
+    fn random_packing_reaches_its_fraction_without_overlap_and_repeats_by_seed() {
+        let release = Release::Box {
+            center: [0.0, 0.0],
+            size: [0.02, 0.02],
+            bottom: 0.0,
+            bulk_volume: 0.02 * 0.02 * 0.02,
+            packing: Packing::Random,
+            packing_fraction: Some(0.3),
+            gap: 0.0,
+        };
+        let run = |seed| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            place(&release, 1e-3, |_| 1e-3, &mut rng).expect("places")
+        };
+        let a = run(3);
+        let solid: f64 = a
+            .radius
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .sum();
+        assert!(solid / 8e-6 >= 0.3);
+        for i in 0..a.x.len() {
+            for j in i + 1..a.x.len() {
+                assert!((a.x[i] - a.x[j]).norm() >= 2e-3 - 1e-12);
+            }
+        }
+        let b = run(3);
+        assert_eq!(a.x, b.x);
+        assert_ne!(a.x, run(4).x);
+    }
+}

@@ -7,8 +7,8 @@
 //! state check. No atomics or locks: bit-identical results for any thread count.
 
 use crate::contact::{ContactHistory, ContactModels};
-use crate::forces::PairOut;
 use crate::error::DemError;
+use crate::forces::PairOut;
 use crate::integrate;
 use crate::material::{Material, PairTable};
 use crate::neighbor::NeighborList;
@@ -36,7 +36,6 @@ pub struct WorldConfig {
     /// Largest initial overlap allowed, as a fraction of the smaller radius.
     pub max_initial_overlap: f64,
 }
-
 
 /// Wall-clock time per stage, summed over the run.
 #[derive(Debug, Clone, Copy, Default)]

@@ -77,15 +77,18 @@ pub fn evaluate(
     dt: f64,
 ) -> ContactOutput {
     let n = geom.normal;
-    let sqrt_rd = (geom.r_eff * geom.delta).sqrt();
+    let sqrt_d = geom.delta.sqrt();
+    // Contact radius a = √(r* δ).
+    let sqrt_rd = geom.r_eff.sqrt() * sqrt_d;
 
     // Normal spring and dashpot (eqs. 10–13, 25).
-    let (e_n, k_n) = models.normal.force(params, geom);
+    let (e_n, k_n) = models.normal.force_with(params, geom, sqrt_d);
     let v_n = geom.v_rel.dot(&n); // approach speed, > 0 when closing
     let mut f_n = e_n;
     let mut dissipated = 0.0;
     if let DampingModel::Tsuji { tension } = models.damping {
-        let eta_n = params.alpha_n * (geom.m_eff * k_n).sqrt() * geom.delta.sqrt().sqrt();
+        // η_n = α′ √(m* K_n) δ^¼ = α′ √(m* K_n √δ).
+        let eta_n = params.alpha_n * (geom.m_eff * k_n * sqrt_d).sqrt();
         f_n = e_n + eta_n * v_n;
         if tension == TensionRule::Clamp && f_n < 0.0 {
             f_n = 0.0;
@@ -123,17 +126,12 @@ pub fn evaluate(
     // Twisting moment about n (eqs. 20–24).
     let mut moment = Vec3::zeros();
     let twist_rate = geom.w_rel.dot(&n);
-    if let Some(out) = models.twisting.moment(
-        &mut history.spring_twist,
-        twist_rate,
-        sqrt_rd,
-        geom.r_eff,
-        k_t,
-        eta_t,
-        params.friction,
-        e_n,
-        dt,
-    ) {
+    if let Some(consts) =
+        models
+            .twisting
+            .constants(sqrt_rd, geom.r_eff, k_t, eta_t, params.friction, e_n)
+    {
+        let out = twisting::moment(&mut history.spring_twist, twist_rate, consts, dt);
         moment += out.moment * n;
         dissipated += out.dissipated;
     }
@@ -184,9 +182,10 @@ pub fn stored_energy(
         eta_t = params.beta_t * (geom.m_eff * k_t).sqrt();
         e += spring(history.spring_t.norm_squared(), k_t);
     }
-    if let Some((k, _, _)) = models
-        .twisting
-        .constants(a, geom.r_eff, k_t, eta_t, params.friction, e_n)
+    if let Some((k, _, _)) =
+        models
+            .twisting
+            .constants(a, geom.r_eff, k_t, eta_t, params.friction, e_n)
     {
         e += spring(history.spring_twist * history.spring_twist, k);
     }

@@ -16,10 +16,21 @@ impl NormalModel {
     /// Elastic normal force `e_n` and the Hertz constant `K_n`.
     #[inline(always)]
     pub fn force(&self, params: &PairParams, geom: &ContactGeometry) -> (f64, f64) {
+        self.force_with(params, geom, geom.delta.sqrt())
+    }
+
+    /// As [`NormalModel::force`] with `√δ` already at hand.
+    #[inline(always)]
+    pub fn force_with(
+        &self,
+        params: &PairParams,
+        geom: &ContactGeometry,
+        sqrt_d: f64,
+    ) -> (f64, f64) {
         match self {
             NormalModel::Hertz => {
                 let k_n = params.kn_factor * geom.r_eff.sqrt();
-                (k_n * geom.delta * geom.delta.sqrt(), k_n)
+                (k_n * geom.delta * sqrt_d, k_n)
             }
         }
     }

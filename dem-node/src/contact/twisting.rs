@@ -65,43 +65,35 @@ impl TwistingModel {
             }
         }
     }
+}
 
-    /// Update the twisting spring `spring` from the relative twist rate `(ωᵢ−ωⱼ)·n` and
-    /// return the moment, or `None` when the slot is off.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    pub fn moment(
-        &self,
-        spring: &mut f64,
-        twist_rate: f64,
-        contact_radius: f64,
-        r_eff: f64,
-        k_t: f64,
-        eta_t: f64,
-        mu: f64,
-        e_n: f64,
-        dt: f64,
-    ) -> Option<TwistOutput> {
-        let (k, eta, limit) =
-            self.constants(contact_radius, r_eff, k_t, eta_t, mu, e_n)?;
-        let old = *spring;
-        let dphi = twist_rate * dt;
-        *spring -= k * dphi;
-        let (moment, damping_loss) = if spring.abs() > limit {
-            *spring = limit * spring.signum();
-            (*spring, 0.0)
-        } else {
-            (
-                *spring - eta * twist_rate,
-                eta * twist_rate * twist_rate * dt,
-            )
-        };
-        let stored = |m: f64| if k > 0.0 { m * m / (2.0 * k) } else { 0.0 };
-        let elastic = stored(*spring);
-        let slider_loss = -0.5 * (old + *spring) * dphi - (elastic - stored(old));
-        Some(TwistOutput {
-            moment,
-            dissipated: damping_loss + slider_loss,
-        })
+/// Update the twisting spring `spring` from the relative twist rate `(ωᵢ−ωⱼ)·n` with the
+/// slot's `(k, η, limit)` from [`TwistingModel::constants`] and return the moment.
+#[inline(always)]
+pub fn moment(
+    spring: &mut f64,
+    twist_rate: f64,
+    constants: (f64, f64, f64),
+    dt: f64,
+) -> TwistOutput {
+    let (k, eta, limit) = constants;
+    let old = *spring;
+    let dphi = twist_rate * dt;
+    *spring -= k * dphi;
+    let (moment, damping_loss) = if spring.abs() > limit {
+        *spring = limit * spring.signum();
+        (*spring, 0.0)
+    } else {
+        (
+            *spring - eta * twist_rate,
+            eta * twist_rate * twist_rate * dt,
+        )
+    };
+    let stored = |m: f64| if k > 0.0 { m * m / (2.0 * k) } else { 0.0 };
+    let elastic = stored(*spring);
+    let slider_loss = -0.5 * (old + *spring) * dphi - (elastic - stored(old));
+    TwistOutput {
+        moment,
+        dissipated: damping_loss + slider_loss,
     }
 }
