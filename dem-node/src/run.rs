@@ -72,10 +72,20 @@ impl Log {
 }
 
 /// Run `scene` into `opts.out`.
+///
+/// Threads: `opts.threads`, else the scene's `run.threads`; 0 means all cores, except for
+/// scenes of fewer than [`SMALL_SCENE`] particles, which run on one thread (below that,
+/// parallel overhead costs more than it gains; the results are the same bits either way).
 pub fn run_scene(scene: &LoadedScene, opts: &RunOptions) -> Result<RunSummary, RunError> {
-    let threads = opts.threads.unwrap_or(scene.scene.run.threads);
+    let mut threads = opts.threads.unwrap_or(scene.scene.run.threads);
+    if threads == 0 && scene.particle_estimate() < SMALL_SCENE {
+        threads = 1;
+    }
     with_threads(threads, || run_in_pool(scene, opts))
 }
+
+/// Particle count below which "all cores" means one thread.
+pub const SMALL_SCENE: usize = 4000;
 
 fn run_in_pool(scene: &LoadedScene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let out = &opts.out;

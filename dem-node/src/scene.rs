@@ -607,6 +607,25 @@ impl LoadedScene {
         })
     }
 
+    /// Rough particle count (exact for lists and lattices, from the bulk volume for boxes),
+    /// to size the thread pool before the world is built.
+    pub fn particle_estimate(&self) -> usize {
+        self.scene
+            .particles
+            .iter()
+            .map(|set| match &set.release {
+                Release::List { positions, .. } => positions.len(),
+                Release::Lattice { counts, count, .. } => {
+                    count.unwrap_or(counts[0] * counts[1] * counts[2])
+                }
+                Release::Box { bulk_volume, .. } => {
+                    let v = std::f64::consts::PI / 6.0 * set.diameter.powi(3);
+                    (0.74 * bulk_volume / v) as usize
+                }
+            })
+            .sum()
+    }
+
     /// One-paragraph description of the effective contact model.
     pub fn describe_model(&self) -> String {
         let c = &self.scene.contact;
