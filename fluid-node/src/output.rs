@@ -1,0 +1,95 @@
+//! ParaView output of the fluid: VTK XML RectilinearGrid (`.vtr`, ASCII) snapshots with
+//! cell data (velocity at cell centres, pressure departure, ε) and a `.pvd` collection
+//! rewritten after each snapshot, plus a centreline probe CSV.
+use crate::solver::FluidSolver;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Snapshot series in one directory.
+#[derive(Debug)]
+pub struct VtrSeries {
+    dir: PathBuf,
+    entries: Vec<(f64, String)>,
+}
+
+impl VtrSeries {
+    pub fn new(dir: impl AsRef<Path>) -> Self {
+        VtrSeries {
+            dir: dir.as_ref().to_path_buf(),
+            entries: Vec::new(),
+        }
+    }
+
+    /// Write a snapshot of `s` and update `fluid.pvd`.
+    pub fn write(&mut self, s: &FluidSolver) -> std::io::Result<()> {
+        let name = format!("fluid_{:05}.vtr", self.entries.len());
+        std::fs::write(self.dir.join(&name), snapshot_xml(s))?;
+        self.entries.push((s.time, name));
+        let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
+        for (t, n) in &self.entries {
+            let _ = writeln!(
+                pvd,
+                "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{n}\"/>"
+            );
+        }
+        pvd.push_str("  </Collection>\n</VTKFile>\n");
+        let tmp = self.dir.join("fluid.pvd.tmp");
+        std::fs::write(&tmp, pvd)?;
+        std::fs::rename(tmp, self.dir.join("fluid.pvd"))
+    }
+}
+
+/// The VTR document of the current state.
+pub fn snapshot_xml(s: &FluidSolver) -> String {
+    let g = s.cfg.grid;
+    let [nx, ny, nz] = g.n;
+    let mut x = String::new();
+    let _ = write!(
+        x,
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"RectilinearGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <RectilinearGrid WholeExtent=\"0 {nx} 0 {ny} 0 {nz}\">\n    <Piece Extent=\"0 {nx} 0 {ny} 0 {nz}\">\n      <CellData Vectors=\"velocity\" Scalars=\"pressure\">\n"
+    );
+    x.push_str("        <DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let v = [0, 1, 2].map(|a| s.centre_velocity(a, i, j, k));
+                let _ = writeln!(x, "{:.9e} {:.9e} {:.9e}", v[0], v[1], v[2]);
+            }
+        }
+    }
+    x.push_str("        </DataArray>\n        <DataArray type=\"Float64\" Name=\"pressure\" format=\"ascii\">\n");
+    for v in &s.phi {
+        let _ = writeln!(x, "{v:.9e}");
+    }
+    x.push_str("        </DataArray>\n        <DataArray type=\"Float64\" Name=\"void_fraction\" format=\"ascii\">\n");
+    for v in &s.eps {
+        let _ = writeln!(x, "{v:.9e}");
+    }
+    x.push_str("        </DataArray>\n      </CellData>\n      <Coordinates>\n");
+    for a in 0..3 {
+        let _ = writeln!(
+            x,
+            "        <DataArray type=\"Float64\" Name=\"{}\" format=\"ascii\">",
+            ["x", "y", "z"][a]
+        );
+        for i in 0..=g.n[a] {
+            let _ = writeln!(x, "{:.9e}", g.origin[a] + i as f64 * g.h[a]);
+        }
+        x.push_str("        </DataArray>\n");
+    }
+    x.push_str("      </Coordinates>\n    </Piece>\n  </RectilinearGrid>\n</VTKFile>\n");
+    x
+}
+
+/// CSV of the x-velocity along the vertical line through the middle of the box
+/// (`z,u_x` at cell centres), the cavity's centreline.
+pub fn centreline_csv(s: &FluidSolver) -> String {
+    let g = s.cfg.grid;
+    let (i, j) = (g.n[0] / 2, g.n[1] / 2);
+    let mut out = String::from("z,u_x\n");
+    for k in 0..g.n[2] {
+        let z = g.origin[2] + (k as f64 + 0.5) * g.h[2];
+        let _ = writeln!(out, "{z:.9e},{:.9e}", s.u[0][g.f(0, i, j, k)]);
+    }
+    out
+}

@@ -1,0 +1,496 @@
+//! The ε-weighted pressure Poisson equation `∇·(β ∇φ) = s` on cell centres (β = ε on
+//! faces, zero on wall faces: Neumann), solved by conjugate gradients preconditioned with
+//! one geometric multigrid V-cycle (MG-PCG, Tatebe 1993): iteration counts that do not grow
+//! with the grid.
+//!
+//! Multigrid: cell-centred, coarsening by 2 along every axis with an even count ≥ 4
+//! (an axis of one cell, the quasi-2D mode, is never coarsened), coarse face coefficients
+//! the mean of the fine faces they cover, restriction by averaging the children, piecewise
+//! constant prolongation, red–black Gauss–Seidel smoothing (red→black before, black→red
+//! after, so the V-cycle is symmetric as CG needs). Pure-Neumann problems are solved in the
+//! space orthogonal to constants (the mean of the right-hand side and of φ is removed).
+
+use crate::grid::Grid;
+
+/// Solver settings (faer-style parameter struct).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoissonParams {
+    /// Stop when ‖r‖₂ ≤ tolerance · ‖b‖₂.
+    pub tolerance: f64,
+    pub max_iterations: usize,
+    /// Smoothing sweeps before and after the coarse correction.
+    pub sweeps: usize,
+}
+
+impl Default for PoissonParams {
+    fn default() -> Self {
+        PoissonParams {
+            tolerance: 1e-9,
+            max_iterations: 200,
+            sweeps: 2,
+        }
+    }
+}
+
+/// What a solve did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoissonInfo {
+    pub iterations: usize,
+    /// Final ‖r‖₂ / ‖b‖₂.
+    pub relative_residual: f64,
+}
+
+/// The solve did not reach the tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("pressure solve did not converge: relative residual {relative_residual:.3e} after {iterations} iterations")]
+pub struct PoissonError {
+    pub iterations: usize,
+    pub relative_residual: f64,
+}
+
+/// One multigrid level: operator `(Aφ)_c = Σ β_f (φ_c − φ_nb) / h²` (A = −∇·β∇).
+#[derive(Debug, Clone)]
+struct Level {
+    n: [usize; 3],
+    h2: [f64; 3],
+    periodic: [bool; 3],
+    /// β on the faces normal to each axis, `(n_a + 1)` faces along `a`.
+    beta: [Vec<f64>; 3],
+    diag: Vec<f64>,
+}
+
+impl Level {
+    fn cells(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+
+    #[inline(always)]
+    fn fidx(&self, a: usize, i: usize, j: usize, k: usize) -> usize {
+        let mut d = self.n;
+        d[a] += 1;
+        i + d[0] * (j + d[1] * k)
+    }
+
+    fn new(n: [usize; 3], h: [f64; 3], periodic: [bool; 3], beta: [Vec<f64>; 3]) -> Self {
+        let mut l = Level {
+            n,
+            h2: h.map(|x| x * x),
+            periodic,
+            beta,
+            diag: Vec::new(),
+        };
+        l.diag = vec![0.0; l.cells()];
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    let c = i + n[0] * (j + n[1] * k);
+                    let mut d = 0.0;
+                    for a in 0..3 {
+                        if n[a] == 1 && periodic[a] {
+                            continue;
+                        }
+                        let lo = [i, j, k];
+                        let mut hi = lo;
+                        hi[a] += 1;
+                        d += (l.beta[a][l.fidx(a, lo[0], lo[1], lo[2])]
+                            + l.beta[a][l.fidx(a, hi[0], hi[1], hi[2])])
+                            / l.h2[a];
+                    }
+                    l.diag[c] = d;
+                }
+            }
+        }
+        l
+    }
+
+    /// Visit the neighbours of cell (i, j, k): `f(neighbour index, β/h²)`.
+    #[inline(always)]
+    fn neighbours(&self, i: usize, j: usize, k: usize, mut f: impl FnMut(usize, f64)) {
+        let n = self.n;
+        let idx = [i, j, k];
+        for a in 0..3 {
+            if n[a] == 1 {
+                continue;
+            }
+            let lo_face = self.fidx(a, i, j, k);
+            let mut hi = idx;
+            hi[a] += 1;
+            let hi_face = self.fidx(a, hi[0], hi[1], hi[2]);
+            let (bl, bh) = (
+                self.beta[a][lo_face] / self.h2[a],
+                self.beta[a][hi_face] / self.h2[a],
+            );
+            let stride = match a {
+                0 => 1,
+                1 => n[0],
+                _ => n[0] * n[1],
+            };
+            let c = i + n[0] * (j + n[1] * k);
+            if idx[a] > 0 {
+                f(c - stride, bl);
+            } else if self.periodic[a] {
+                f(c + (n[a] - 1) * stride, bl);
+            }
+            if idx[a] + 1 < n[a] {
+                f(c + stride, bh);
+            } else if self.periodic[a] {
+                f(c - (n[a] - 1) * stride, bh);
+            }
+        }
+    }
+
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let n = self.n;
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    let c = i + n[0] * (j + n[1] * k);
+                    let mut s = self.diag[c] * x[c];
+                    self.neighbours(i, j, k, |nb, b| s -= b * x[nb]);
+                    y[c] = s;
+                }
+            }
+        }
+    }
+
+    /// One red–black Gauss–Seidel sweep; `order` = [first colour, second colour].
+    fn smooth(&self, x: &mut [f64], b: &[f64], order: [usize; 2]) {
+        let n = self.n;
+        for colour in order {
+            for k in 0..n[2] {
+                for j in 0..n[1] {
+                    let start = (colour + j + k) % 2;
+                    for i in (start..n[0]).step_by(2) {
+                        let c = i + n[0] * (j + n[1] * k);
+                        if self.diag[c] <= 0.0 {
+                            continue;
+                        }
+                        let mut s = b[c];
+                        self.neighbours(i, j, k, |nb, bb| s += bb * x[nb]);
+                        x[c] = s / self.diag[c];
+                    }
+                }
+            }
+        }
+    }
+
+    /// The next coarser level, or `None` when no axis can be halved.
+    fn coarsen(&self, h: [f64; 3]) -> Option<(Level, [usize; 3], [f64; 3])> {
+        let ratio = [0, 1, 2].map(|a| {
+            if self.n[a].is_multiple_of(2) && self.n[a] >= 4 {
+                2
+            } else {
+                1
+            }
+        });
+        if ratio == [1, 1, 1] {
+            return None;
+        }
+        let nc = [0, 1, 2].map(|a| self.n[a] / ratio[a]);
+        let hc = [0, 1, 2].map(|a| h[a] * ratio[a] as f64);
+        let mut beta: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        for a in 0..3 {
+            let mut d = nc;
+            d[a] += 1;
+            let mut b = vec![0.0; d[0] * d[1] * d[2]];
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        // Fine faces covering coarse face (i, j, k) normal to a.
+                        let ci = [i, j, k];
+                        let mut sum = 0.0;
+                        let mut cnt = 0.0;
+                        let ranges = [0, 1, 2].map(|b2| {
+                            if b2 == a {
+                                (ci[b2] * ratio[b2], ci[b2] * ratio[b2] + 1)
+                            } else {
+                                (ci[b2] * ratio[b2], (ci[b2] + 1) * ratio[b2])
+                            }
+                        });
+                        for fk in ranges[2].0..ranges[2].1 {
+                            for fj in ranges[1].0..ranges[1].1 {
+                                for fi in ranges[0].0..ranges[0].1 {
+                                    sum += self.beta[a][self.fidx(a, fi, fj, fk)];
+                                    cnt += 1.0;
+                                }
+                            }
+                        }
+                        b[i + d[0] * (j + d[1] * k)] = sum / cnt;
+                    }
+                }
+            }
+            beta[a] = b;
+        }
+        Some((Level::new(nc, hc, self.periodic, beta), ratio, hc))
+    }
+}
+
+/// MG-PCG solver for one grid and one β field (rebuild it when β changes).
+#[derive(Debug, Clone)]
+pub struct PoissonSolver {
+    levels: Vec<Level>,
+    ratios: Vec<[usize; 3]>,
+    params: PoissonParams,
+    /// True when no face carries a Dirichlet condition (φ is defined up to a constant);
+    /// always so until fixed-pressure outflow faces exist.
+    singular: bool,
+    work: Vec<Vec<f64>>,
+}
+
+impl PoissonSolver {
+    /// Build the hierarchy. `beta[a]` holds β on the faces normal to `a` (grid face order);
+    /// wall faces must be 0 and periodic faces equal at both ends.
+    pub fn new(
+        grid: &Grid,
+        periodic: [bool; 3],
+        beta: [Vec<f64>; 3],
+        params: PoissonParams,
+    ) -> Self {
+        let mut levels = vec![Level::new(grid.n, grid.h, periodic, beta)];
+        let mut ratios = Vec::new();
+        let mut h = grid.h;
+        while levels.last().map_or(0, |l| l.cells()) > 8 {
+            let Some((coarse, ratio, hc)) = levels.last().and_then(|l| l.coarsen(h)) else {
+                break;
+            };
+            h = hc;
+            levels.push(coarse);
+            ratios.push(ratio);
+        }
+        let work = levels.iter().map(|l| vec![0.0; l.cells()]).collect();
+        PoissonSolver {
+            levels,
+            ratios,
+            params,
+            singular: true,
+            work,
+        }
+    }
+
+    /// Number of multigrid levels.
+    pub fn depth(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Solve `−∇·(β∇φ) = rhs` (A φ = rhs) for φ, starting from the φ given (a warm start
+    /// from the previous step saves most iterations). For the pure-Neumann problem the mean
+    /// of `rhs` is removed first (the compatible part is solved) and φ has zero mean.
+    /// Converged when ‖rhs − Aφ‖₂ ≤ tolerance · ‖rhs‖₂.
+    pub fn solve(&mut self, rhs: &[f64], phi: &mut [f64]) -> Result<PoissonInfo, PoissonError> {
+        let n = rhs.len();
+        let mut b = rhs.to_vec();
+        if self.singular {
+            remove_mean(&mut b);
+            remove_mean(phi);
+        }
+        let bnorm = dot(&b, &b).sqrt();
+        if bnorm == 0.0 {
+            phi.iter_mut().for_each(|v| *v = 0.0);
+            return Ok(PoissonInfo {
+                iterations: 0,
+                relative_residual: 0.0,
+            });
+        }
+        let mut r = vec![0.0; n];
+        self.levels[0].apply(phi, &mut r);
+        for c in 0..n {
+            r[c] = b[c] - r[c];
+        }
+        if dot(&r, &r).sqrt() <= self.params.tolerance * bnorm {
+            return Ok(PoissonInfo {
+                iterations: 0,
+                relative_residual: dot(&r, &r).sqrt() / bnorm,
+            });
+        }
+        let mut z = vec![0.0; n];
+        self.precondition(&r, &mut z);
+        let mut p = z.clone();
+        let mut ap = vec![0.0; n];
+        let mut rz = dot(&r, &z);
+        let mut rel = 1.0;
+        for it in 1..=self.params.max_iterations {
+            self.levels[0].apply(&p, &mut ap);
+            let pap = dot(&p, &ap);
+            if pap <= 0.0 {
+                break;
+            }
+            let alpha = rz / pap;
+            for c in 0..n {
+                phi[c] += alpha * p[c];
+                r[c] -= alpha * ap[c];
+            }
+            rel = dot(&r, &r).sqrt() / bnorm;
+            if rel <= self.params.tolerance {
+                if self.singular {
+                    remove_mean(phi);
+                }
+                return Ok(PoissonInfo {
+                    iterations: it,
+                    relative_residual: rel,
+                });
+            }
+            self.precondition(&r, &mut z);
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for c in 0..n {
+                p[c] = z[c] + beta * p[c];
+            }
+        }
+        Err(PoissonError {
+            iterations: self.params.max_iterations,
+            relative_residual: rel,
+        })
+    }
+
+    /// z = M⁻¹ r: one symmetric V-cycle from zero.
+    fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
+        z.iter_mut().for_each(|v| *v = 0.0);
+        let mut rhs = r.to_vec();
+        if self.singular {
+            remove_mean(&mut rhs);
+        }
+        self.vcycle(0, &rhs, z);
+        if self.singular {
+            remove_mean(z);
+        }
+    }
+
+    fn vcycle(&mut self, lev: usize, b: &[f64], x: &mut [f64]) {
+        let sweeps = self.params.sweeps;
+        if lev + 1 == self.levels.len() {
+            for _ in 0..40 {
+                self.levels[lev].smooth(x, b, [0, 1]);
+                self.levels[lev].smooth(x, b, [1, 0]);
+            }
+            return;
+        }
+        for _ in 0..sweeps {
+            self.levels[lev].smooth(x, b, [0, 1]);
+        }
+        // Residual, restricted by averaging the children.
+        let fine = &self.levels[lev];
+        let mut res = std::mem::take(&mut self.work[lev]);
+        fine.apply(x, &mut res);
+        for c in 0..res.len() {
+            res[c] = b[c] - res[c];
+        }
+        let ratio = self.ratios[lev];
+        let nc = self.levels[lev + 1].n;
+        let nf = fine.n;
+        let mut bc = vec![0.0; nc[0] * nc[1] * nc[2]];
+        let inv = 1.0 / (ratio[0] * ratio[1] * ratio[2]) as f64;
+        for k in 0..nf[2] {
+            for j in 0..nf[1] {
+                for i in 0..nf[0] {
+                    let cc = i / ratio[0] + nc[0] * (j / ratio[1] + nc[1] * (k / ratio[2]));
+                    bc[cc] += inv * res[i + nf[0] * (j + nf[1] * k)];
+                }
+            }
+        }
+        self.work[lev] = res;
+        let mut xc = vec![0.0; bc.len()];
+        self.vcycle(lev + 1, &bc, &mut xc);
+        // Piecewise-constant prolongation.
+        for k in 0..nf[2] {
+            for j in 0..nf[1] {
+                for i in 0..nf[0] {
+                    let cc = i / ratio[0] + nc[0] * (j / ratio[1] + nc[1] * (k / ratio[2]));
+                    x[i + nf[0] * (j + nf[1] * k)] += xc[cc];
+                }
+            }
+        }
+        for _ in 0..sweeps {
+            self.levels[lev].smooth(x, b, [1, 0]);
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn remove_mean(v: &mut [f64]) {
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    v.iter_mut().for_each(|x| *x -= m);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit_beta(grid: &Grid, periodic: [bool; 3]) -> [Vec<f64>; 3] {
+        [0, 1, 2].map(|a| {
+            let d = grid.face_dims(a);
+            let mut b = vec![1.0; grid.faces(a)];
+            if !periodic[a] {
+                for k in 0..d[2] {
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            let idx = [i, j, k];
+                            if idx[a] == 0 || idx[a] == d[a] - 1 {
+                                b[grid.f(a, i, j, k)] = 0.0;
+                            }
+                        }
+                    }
+                }
+            }
+            b
+        })
+    }
+
+    fn manufactured(n: usize) -> (usize, f64) {
+        // A φ = b with φ = cos(πx)cos(πy)cos(πz) on the unit cube, Neumann walls.
+        let grid = Grid::new([n, n, n], [1.0; 3], [0.0; 3]);
+        let mut s = PoissonSolver::new(
+            &grid,
+            [false; 3],
+            unit_beta(&grid, [false; 3]),
+            PoissonParams::default(),
+        );
+        let pi = std::f64::consts::PI;
+        let mut exact = vec![0.0; grid.cells()];
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let x = [
+                        (i as f64 + 0.5) / n as f64,
+                        (j as f64 + 0.5) / n as f64,
+                        (k as f64 + 0.5) / n as f64,
+                    ];
+                    exact[grid.c(i, j, k)] =
+                        (pi * x[0]).cos() * (pi * x[1]).cos() * (pi * x[2]).cos();
+                }
+            }
+        }
+        let mut b = vec![0.0; grid.cells()];
+        s.levels[0].apply(&exact, &mut b);
+        let mut phi = vec![0.0; grid.cells()];
+        let info = s.solve(&b, &mut phi).expect("converges");
+        // A warm start from the answer needs no iteration.
+        let mut again = phi.clone();
+        assert_eq!(s.solve(&b, &mut again).expect("converges").iterations, 0);
+        remove_mean(&mut exact);
+        let err = phi
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        (info.iterations, err)
+    }
+
+    #[test]
+    fn mg_pcg_solves_the_discrete_problem_and_iterations_do_not_grow_with_the_grid() {
+        let (it16, e16) = manufactured(16);
+        let (it32, e32) = manufactured(32);
+        let (it64, e64) = manufactured(64);
+        // The discrete solution is recovered to the solver tolerance.
+        assert!(
+            e16 < 1e-7 && e32 < 1e-7 && e64 < 1e-7,
+            "{e16:e} {e32:e} {e64:e}"
+        );
+        // Grid-independent convergence: 64³ needs at most 3 more iterations than 16³.
+        assert!(it64 <= it16 + 3, "iterations {it16} {it32} {it64}");
+        assert!(it64 <= 25, "iterations {it64}");
+    }
+}

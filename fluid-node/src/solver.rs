@@ -1,0 +1,590 @@
+//! Projection method for the volume-averaged equations (MODEL.md §2, paper eqs. 32–33):
+//!
+//! ```text
+//!   ∂ε/∂t + ∇·(ε u) = 0
+//!   ∂u/∂t + (u·∇)u = −∇φ + ν ∇²u + g_b + S/ε − D u        (φ = p'/ρ)
+//! ```
+//!
+//! with `u` the interstitial velocity on the MAC faces, `p'` the pressure departure from
+//! hydrostatic (so gravity balances exactly and still water stays still), `S` the momentum
+//! source per unit fluid mass from the particles, `D` an optional per-face linear drag
+//! coefficient treated implicitly, and `g_b` a uniform body force (driven channels). The
+//! pressure term is the common CFD-DEM form `ε ∇p` divided by ε (Anderson–Jackson "set II"),
+//! see `docs/fluid-model.md`; the viscous term keeps ν∇²u (exact for uniform ε).
+//!
+//! One step (Chorin 1968 projection): `u* = uⁿ + Δt(−A + ν∇²uⁿ + g_b + S/ε)` with the
+//! advection `A` by Adams–Bashforth 2, then `∇·(ε∇φ) = (∇·(ε u*) + ∂ε/∂t)/Δt` by MG-PCG,
+//! then `uⁿ⁺¹ = u* − Δt ∇φ`. Discrete continuity `∇·(ε uⁿ⁺¹) + ∂ε/∂t = 0` holds to the
+//! solver tolerance.
+
+use crate::bc::{Bc, Boundaries};
+use crate::grid::Grid;
+use crate::poisson::{PoissonError, PoissonInfo, PoissonParams, PoissonSolver};
+use serde::{Deserialize, Serialize};
+
+/// Advection discretisation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Advection {
+    /// Second-order central differences.
+    #[default]
+    Central,
+    /// First-order upwind: bounded at any cell Reynolds number, diffusive.
+    Upwind,
+}
+
+/// Everything that defines a fluid run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FluidConfig {
+    pub grid: Grid,
+    pub boundaries: Boundaries,
+    /// Kinematic viscosity ν (m²/s).
+    pub viscosity: f64,
+    /// Uniform body force per unit mass (m/s²), e.g. a driving pressure gradient.
+    pub body_force: [f64; 3],
+    /// Target Courant number for the adaptive step.
+    pub cfl: f64,
+    /// Fixed step (s); must satisfy the stability limits.
+    pub dt: Option<f64>,
+    pub advection: Advection,
+    pub poisson: PoissonParams,
+}
+
+/// Bad input or a failed step.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FluidError {
+    #[error("invalid fluid input: {0}")]
+    Input(String),
+    #[error("fixed time step {dt:e} s exceeds the stability limit {limit:e} s ({reason})")]
+    StepTooLarge {
+        dt: f64,
+        limit: f64,
+        reason: &'static str,
+    },
+    #[error(transparent)]
+    Pressure(#[from] PoissonError),
+    #[error("non-finite velocity at step {step}")]
+    NonFinite { step: u64 },
+}
+
+/// Fluid state and solver.
+#[derive(Debug, Clone)]
+pub struct FluidSolver {
+    pub cfg: FluidConfig,
+    /// Face velocities, one array per component (grid face order).
+    pub u: [Vec<f64>; 3],
+    /// Kinematic pressure departure φ = p'/ρ at cell centres (m²/s²).
+    pub phi: Vec<f64>,
+    /// Void fraction ε per cell.
+    pub eps: Vec<f64>,
+    /// ∂ε/∂t per cell (1/s), from the particle side.
+    pub deps_dt: Vec<f64>,
+    /// Momentum source per unit fluid mass on the faces (m/s²).
+    pub source: [Vec<f64>; 3],
+    /// Linear drag coefficient per face (1/s), implicit.
+    pub drag: [Vec<f64>; 3],
+    pub time: f64,
+    pub steps: u64,
+    eps_face: [Vec<f64>; 3],
+    poisson: PoissonSolver,
+    adv_prev: Option<[Vec<f64>; 3]>,
+    /// Pressure iterations of the last step.
+    pub last_pressure: PoissonInfo,
+}
+
+impl FluidSolver {
+    /// A fluid at rest with uniform ε = 1.
+    pub fn new(cfg: FluidConfig) -> Result<Self, FluidError> {
+        let g = cfg.grid;
+        if g.n.contains(&0) {
+            return Err(FluidError::Input(format!(
+                "grid has zero cells: n = {:?}",
+                g.n
+            )));
+        }
+        if !(g.h.iter().all(|h| h.is_finite() && *h > 0.0)) {
+            return Err(FluidError::Input(format!(
+                "cell sizes must be > 0: h = {:?}",
+                g.h
+            )));
+        }
+        if !(cfg.viscosity.is_finite() && cfg.viscosity > 0.0) {
+            return Err(FluidError::Input(format!(
+                "viscosity is {}; must be a finite number > 0",
+                cfg.viscosity
+            )));
+        }
+        if !(cfg.cfl > 0.0 && cfg.cfl <= 1.0) {
+            return Err(FluidError::Input(format!(
+                "cfl is {}; must be in (0, 1]",
+                cfg.cfl
+            )));
+        }
+        cfg.boundaries.validate().map_err(FluidError::Input)?;
+        let n = g.cells();
+        let periodic = [0, 1, 2].map(|a| cfg.boundaries.periodic(a));
+        let (eps_face, beta) = face_coefficients(&g, &cfg.boundaries, &vec![1.0; n]);
+        let s = FluidSolver {
+            u: [0, 1, 2].map(|a| vec![0.0; g.faces(a)]),
+            phi: vec![0.0; n],
+            eps: vec![1.0; n],
+            deps_dt: vec![0.0; n],
+            source: [0, 1, 2].map(|a| vec![0.0; g.faces(a)]),
+            drag: [0, 1, 2].map(|a| vec![0.0; g.faces(a)]),
+            time: 0.0,
+            steps: 0,
+            eps_face,
+            poisson: PoissonSolver::new(&g, periodic, beta, cfg.poisson),
+            adv_prev: None,
+            last_pressure: PoissonInfo {
+                iterations: 0,
+                relative_residual: 0.0,
+            },
+            cfg,
+        };
+        Ok(s)
+    }
+
+    /// Set ε per cell (0 < ε ≤ 1) and rebuild the pressure operator.
+    pub fn set_void_fraction(&mut self, eps: Vec<f64>) -> Result<(), FluidError> {
+        let g = self.cfg.grid;
+        if eps.len() != g.cells() {
+            return Err(FluidError::Input(format!(
+                "void fraction has {} values for {} cells",
+                eps.len(),
+                g.cells()
+            )));
+        }
+        if let Some((c, e)) = eps
+            .iter()
+            .enumerate()
+            .find(|(_, e)| !(**e > 0.0 && **e <= 1.0))
+        {
+            return Err(FluidError::Input(format!(
+                "void fraction {e} in cell {c} is outside (0, 1]"
+            )));
+        }
+        self.eps = eps;
+        let periodic = [0, 1, 2].map(|a| self.cfg.boundaries.periodic(a));
+        let (eps_face, beta) = face_coefficients(&g, &self.cfg.boundaries, &self.eps);
+        self.eps_face = eps_face;
+        self.poisson = PoissonSolver::new(&g, periodic, beta, self.cfg.poisson);
+        Ok(())
+    }
+
+    /// Cells on the low and high side of face `idx` normal to `a` (wrapping when periodic).
+    fn face_cells(&self, a: usize, idx: [usize; 3]) -> (Option<usize>, Option<usize>) {
+        face_cells(&self.cfg.grid, &self.cfg.boundaries, a, idx)
+    }
+
+    /// Explicit-diffusion limit `1 / (2ν Σ 1/h²)` (axes of one cell excluded).
+    pub fn diffusion_limit(&self) -> f64 {
+        let g = self.cfg.grid;
+        let inv_h2: f64 = (0..3)
+            .filter(|&a| g.n[a] > 1)
+            .map(|a| 1.0 / (g.h[a] * g.h[a]))
+            .sum();
+        1.0 / (2.0 * self.cfg.viscosity * inv_h2.max(1e-300))
+    }
+
+    /// Step at which the Courant number `max |u| Δt / h` equals `courant` (∞ at rest;
+    /// moving walls count).
+    pub fn advective_limit(&self, courant: f64) -> f64 {
+        let g = self.cfg.grid;
+        let mut adv = f64::INFINITY;
+        for a in 0..3 {
+            let umax = self.u[a].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let lid = self
+                .cfg
+                .boundaries
+                .0
+                .iter()
+                .flatten()
+                .map(|bc| match bc {
+                    Bc::NoSlip { velocity } => velocity[a].abs(),
+                    _ => 0.0,
+                })
+                .fold(0.0f64, f64::max);
+            let umax = umax.max(lid);
+            if umax > 0.0 {
+                adv = adv.min(courant * g.h[a] / umax);
+            }
+        }
+        adv
+    }
+
+    /// The step the next `step()` takes: the fixed one (checked against the limits) or the
+    /// smaller of the CFL and diffusion limits.
+    pub fn next_dt(&self) -> Result<f64, FluidError> {
+        let diff = self.diffusion_limit();
+        match self.cfg.dt {
+            Some(dt) => {
+                if dt > diff {
+                    return Err(FluidError::StepTooLarge {
+                        dt,
+                        limit: diff,
+                        reason: "explicit diffusion",
+                    });
+                }
+                let adv = self.advective_limit(1.0);
+                if dt > adv {
+                    return Err(FluidError::StepTooLarge {
+                        dt,
+                        limit: adv,
+                        reason: "advective Courant number 1",
+                    });
+                }
+                Ok(dt)
+            }
+            None => Ok(diff.min(self.advective_limit(self.cfg.cfl))),
+        }
+    }
+
+    /// Advance one step; returns the step taken.
+    pub fn step(&mut self) -> Result<f64, FluidError> {
+        let dt = self.next_dt()?;
+        let g = self.cfg.grid;
+        // Advection terms now, Adams–Bashforth 2 with the previous ones.
+        let adv: [Vec<f64>; 3] = [0, 1, 2].map(|a| self.advection(a));
+        let mut ustar = self.u.clone();
+        for a in 0..3 {
+            if g.n[a] == 1 && !self.cfg.boundaries.periodic(a) {
+                continue; // no interior faces normal to a one-cell axis
+            }
+            let d = g.face_dims(a);
+            let periodic = self.cfg.boundaries.periodic(a);
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let idx = [i, j, k];
+                        if !periodic && (idx[a] == 0 || idx[a] == g.n[a]) {
+                            continue;
+                        }
+                        if periodic && idx[a] == g.n[a] {
+                            continue;
+                        }
+                        let f = g.f(a, i, j, k);
+                        let a_now = adv[a][f];
+                        let a_ab = match &self.adv_prev {
+                            Some(prev) => 1.5 * a_now - 0.5 * prev[a][f],
+                            None => a_now,
+                        };
+                        let rhs = -a_ab
+                            + self.cfg.viscosity * self.laplacian(a, idx)
+                            + self.cfg.body_force[a]
+                            + self.source[a][f] / self.eps_face[a][f];
+                        ustar[a][f] = (self.u[a][f] + dt * rhs) / (1.0 + dt * self.drag[a][f]);
+                    }
+                }
+            }
+            if periodic {
+                self.sync_periodic(&mut ustar[a], a);
+            }
+        }
+        self.adv_prev = Some(adv);
+
+        // Projection: A φ = −(∇·(ε u*) + ∂ε/∂t)/Δt with A = −∇·ε∇.
+        let mut rhs = self.divergence(&ustar);
+        for (r, de) in rhs.iter_mut().zip(&self.deps_dt) {
+            *r = -(*r + de) / dt;
+        }
+        let mut phi = std::mem::take(&mut self.phi);
+        let info = self.poisson.solve(&rhs, &mut phi)?;
+        self.last_pressure = info;
+        for (a, comp) in ustar.iter_mut().enumerate() {
+            let d = g.face_dims(a);
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let idx = [i, j, k];
+                        let f = g.f(a, i, j, k);
+                        if let (Some(lo), Some(hi)) = self.face_cells(a, idx) {
+                            comp[f] -= dt * (phi[hi] - phi[lo]) / g.h[a];
+                        }
+                    }
+                }
+            }
+        }
+        self.phi = phi;
+        if ustar.iter().any(|c| c.iter().any(|v| !v.is_finite())) {
+            return Err(FluidError::NonFinite {
+                step: self.steps + 1,
+            });
+        }
+        self.u = ustar;
+        self.time += dt;
+        self.steps += 1;
+        Ok(dt)
+    }
+
+    fn sync_periodic(&self, comp: &mut [f64], a: usize) {
+        let g = self.cfg.grid;
+        let d = g.face_dims(a);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let idx = [i, j, k];
+                    if idx[a] == g.n[a] {
+                        let mut z = idx;
+                        z[a] = 0;
+                        comp[g.f(a, i, j, k)] = comp[g.f(a, z[0], z[1], z[2])];
+                    }
+                }
+            }
+        }
+    }
+
+    /// `∇·(ε u)` per cell for face velocities `u`.
+    pub fn divergence(&self, u: &[Vec<f64>; 3]) -> Vec<f64> {
+        let g = self.cfg.grid;
+        let mut div = vec![0.0; g.cells()];
+        for k in 0..g.n[2] {
+            for j in 0..g.n[1] {
+                for i in 0..g.n[0] {
+                    let mut s = 0.0;
+                    for a in 0..3 {
+                        let mut hi = [i, j, k];
+                        hi[a] += 1;
+                        let (fl, fh) = (g.f(a, i, j, k), g.f(a, hi[0], hi[1], hi[2]));
+                        s += (self.eps_face[a][fh] * u[a][fh] - self.eps_face[a][fl] * u[a][fl])
+                            / g.h[a];
+                    }
+                    div[g.c(i, j, k)] = s;
+                }
+            }
+        }
+        div
+    }
+
+    /// Largest |∇·(ε u) + ∂ε/∂t| over the cells (1/s).
+    pub fn max_continuity_error(&self) -> f64 {
+        self.divergence(&self.u)
+            .iter()
+            .zip(&self.deps_dt)
+            .map(|(d, e)| (d + e).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Value of component `a` at the face next to `idx` along `b` (`dir` = ±1), with the
+    /// ghost value of the boundary condition when it lies outside.
+    #[inline(always)]
+    fn neighbour(&self, a: usize, idx: [usize; 3], b: usize, dir: isize) -> f64 {
+        let g = self.cfg.grid;
+        let here = self.u[a][g.f(a, idx[0], idx[1], idx[2])];
+        let mut j = idx;
+        if b == a {
+            let n = g.n[a];
+            if self.cfg.boundaries.periodic(a) {
+                j[a] = ((idx[a] as isize + dir).rem_euclid(n as isize)) as usize;
+            } else {
+                j[a] = (idx[a] as isize + dir) as usize;
+            }
+            return self.u[a][g.f(a, j[0], j[1], j[2])];
+        }
+        let n = g.n[b] as isize;
+        let t = idx[b] as isize + dir;
+        if (0..n).contains(&t) {
+            j[b] = t as usize;
+            return self.u[a][g.f(a, j[0], j[1], j[2])];
+        }
+        match self.cfg.boundaries.0[b][if dir < 0 { 0 } else { 1 }] {
+            Bc::Periodic => {
+                j[b] = t.rem_euclid(n) as usize;
+                self.u[a][g.f(a, j[0], j[1], j[2])]
+            }
+            Bc::NoSlip { velocity } => 2.0 * velocity[a] - here,
+            Bc::Slip => here,
+        }
+    }
+
+    /// ∇²u_a at face `idx` (ghost values at walls).
+    fn laplacian(&self, a: usize, idx: [usize; 3]) -> f64 {
+        let g = self.cfg.grid;
+        let here = self.u[a][g.f(a, idx[0], idx[1], idx[2])];
+        let mut s = 0.0;
+        for b in 0..3 {
+            if b == a && g.n[a] == 1 {
+                continue;
+            }
+            let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
+            s += (m - 2.0 * here + p) / (g.h[b] * g.h[b]);
+        }
+        s
+    }
+
+    /// Velocity component `b` interpolated to face `idx` of component `a` (mean of the four
+    /// surrounding b-faces).
+    fn velocity_at_face(&self, a: usize, idx: [usize; 3], b: usize) -> f64 {
+        let g = self.cfg.grid;
+        let n = g.n[a];
+        let lo_a = if idx[a] > 0 {
+            idx[a] - 1
+        } else if self.cfg.boundaries.periodic(a) {
+            n - 1
+        } else {
+            0
+        };
+        let hi_a = if idx[a] < n {
+            idx[a]
+        } else if self.cfg.boundaries.periodic(a) {
+            0
+        } else {
+            n - 1
+        };
+        let mut s = 0.0;
+        for ca in [lo_a, hi_a] {
+            for fb in [idx[b], idx[b] + 1] {
+                let mut j = idx;
+                j[a] = ca;
+                j[b] = fb;
+                s += self.u[b][g.f(b, j[0], j[1], j[2])];
+            }
+        }
+        0.25 * s
+    }
+
+    /// Advection term `(u·∇)u_a` on every face of component `a` (zero on boundary faces).
+    fn advection(&self, a: usize) -> Vec<f64> {
+        let g = self.cfg.grid;
+        let mut out = vec![0.0; g.faces(a)];
+        if g.n[a] == 1 && !self.cfg.boundaries.periodic(a) {
+            return out;
+        }
+        let d = g.face_dims(a);
+        let periodic = self.cfg.boundaries.periodic(a);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let idx = [i, j, k];
+                    if !periodic && (idx[a] == 0 || idx[a] == g.n[a]) {
+                        continue;
+                    }
+                    if periodic && idx[a] == g.n[a] {
+                        continue;
+                    }
+                    let here = self.u[a][g.f(a, i, j, k)];
+                    let mut s = 0.0;
+                    for b in 0..3 {
+                        if g.n[b] == 1 {
+                            continue;
+                        }
+                        let vel = if b == a {
+                            here
+                        } else {
+                            self.velocity_at_face(a, idx, b)
+                        };
+                        let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
+                        let grad = match self.cfg.advection {
+                            Advection::Central => (p - m) / (2.0 * g.h[b]),
+                            Advection::Upwind => {
+                                if vel > 0.0 {
+                                    (here - m) / g.h[b]
+                                } else {
+                                    (p - here) / g.h[b]
+                                }
+                            }
+                        };
+                        s += vel * grad;
+                    }
+                    out[g.f(a, i, j, k)] = s;
+                }
+            }
+        }
+        out
+    }
+
+    /// Velocity component `a` at the centre of cell (i, j, k) (mean of its two faces).
+    pub fn centre_velocity(&self, a: usize, i: usize, j: usize, k: usize) -> f64 {
+        let g = self.cfg.grid;
+        let mut hi = [i, j, k];
+        hi[a] += 1;
+        0.5 * (self.u[a][g.f(a, i, j, k)] + self.u[a][g.f(a, hi[0], hi[1], hi[2])])
+    }
+
+    /// Kinetic energy per unit mass integrated over the domain, `½ Σ ε u² ΔV` on faces.
+    pub fn kinetic_energy(&self) -> f64 {
+        let g = self.cfg.grid;
+        let mut e = 0.0;
+        for a in 0..3 {
+            for (f, v) in self.u[a].iter().enumerate() {
+                e += 0.5 * self.eps_face[a][f] * v * v;
+            }
+            // Periodic duplicates counted once.
+            if self.cfg.boundaries.periodic(a) {
+                let d = g.face_dims(a);
+                for k in 0..d[2] {
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            if [i, j, k][a] == g.n[a] {
+                                let f = g.f(a, i, j, k);
+                                e -= 0.5 * self.eps_face[a][f] * self.u[a][f].powi(2);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        e * g.cell_volume()
+    }
+}
+
+/// Cells on the low and high side of face `idx` normal to `a` (wrapping when periodic).
+fn face_cells(
+    g: &Grid,
+    bcs: &Boundaries,
+    a: usize,
+    idx: [usize; 3],
+) -> (Option<usize>, Option<usize>) {
+    let n = g.n[a];
+    let periodic = bcs.periodic(a);
+    let cell = |ia: usize| {
+        let mut c = idx;
+        c[a] = ia;
+        g.c(c[0], c[1], c[2])
+    };
+    let lo = if idx[a] > 0 {
+        Some(cell(idx[a] - 1))
+    } else if periodic {
+        Some(cell(n - 1))
+    } else {
+        None
+    };
+    let hi = if idx[a] < n {
+        Some(cell(idx[a]))
+    } else if periodic {
+        Some(cell(0))
+    } else {
+        None
+    };
+    (lo, hi)
+}
+
+/// ε on every face (mean of the two cells; the inner cell at a wall) and the Poisson
+/// coefficient β (ε on interior and periodic faces, 0 on walls).
+fn face_coefficients(g: &Grid, bcs: &Boundaries, eps: &[f64]) -> ([Vec<f64>; 3], [Vec<f64>; 3]) {
+    let mut eps_face: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    let mut beta: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    for a in 0..3 {
+        let d = g.face_dims(a);
+        let mut ef = vec![0.0; g.faces(a)];
+        let mut bf = vec![0.0; g.faces(a)];
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let f = g.f(a, i, j, k);
+                    let (lo, hi) = face_cells(g, bcs, a, [i, j, k]);
+                    let e = match (lo, hi) {
+                        (Some(l), Some(h)) => 0.5 * (eps[l] + eps[h]),
+                        (Some(c), None) | (None, Some(c)) => eps[c],
+                        (None, None) => 1.0,
+                    };
+                    ef[f] = e;
+                    bf[f] = if lo.is_some() && hi.is_some() { e } else { 0.0 };
+                }
+            }
+        }
+        eps_face[a] = ef;
+        beta[a] = bf;
+    }
+    (eps_face, beta)
+}

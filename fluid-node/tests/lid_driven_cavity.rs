@@ -1,0 +1,122 @@
+//! Lid-driven cavity in the quasi-2D mode (one cell across y, slip walls on the y faces)
+//! against Ghia, Ghia & Shin (1982), VALIDATION.md F1.
+use fluid_node::bc::{Bc, Boundaries};
+use fluid_node::poisson::PoissonParams;
+use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
+use fluid_node::Grid;
+
+/// Ghia et al. Table I: u on the vertical centreline, (y, Re 100, Re 1000); lid row excluded.
+const GHIA_U: [(f64, f64, f64); 11] = [
+    (0.9766, 0.84123, 0.65928),
+    (0.9531, 0.68717, 0.46604),
+    (0.8516, 0.23151, 0.33304),
+    (0.7344, 0.00332, 0.18719),
+    (0.6172, -0.13641, 0.05702),
+    (0.5000, -0.20581, -0.06080),
+    (0.4531, -0.21090, -0.10648),
+    (0.2813, -0.15662, -0.27805),
+    (0.1719, -0.10150, -0.38289),
+    (0.1016, -0.06434, -0.29730),
+    (0.0625, -0.04192, -0.20196),
+];
+
+/// Quasi-2D cavity in x–z (z is Ghia's y), lid at z = 1 moving in +x.
+fn cavity(n: usize, re: f64) -> FluidSolver {
+    let mut b = Boundaries::all(Bc::NoSlip { velocity: [0.0; 3] });
+    b.0[1] = [Bc::Slip, Bc::Slip];
+    b.0[2][1] = Bc::NoSlip {
+        velocity: [1.0, 0.0, 0.0],
+    };
+    FluidSolver::new(FluidConfig {
+        grid: Grid::new([n, 1, n], [1.0, 1.0 / n as f64, 1.0], [0.0; 3]),
+        boundaries: b,
+        viscosity: 1.0 / re,
+        body_force: [0.0; 3],
+        cfl: 0.5,
+        dt: None,
+        advection: Advection::Central,
+        poisson: PoissonParams {
+            tolerance: 1e-8,
+            ..PoissonParams::default()
+        },
+    })
+    .expect("valid cavity")
+}
+
+/// Run to steady state: until the largest change of u over 1 time unit is below `tol`.
+fn run_steady(s: &mut FluidSolver, tol: f64, t_max: f64) {
+    let mut last = s.u[0].clone();
+    let mut next_check = 1.0;
+    while s.time < t_max {
+        s.step().expect("stable step");
+        if s.time >= next_check {
+            let change = s.u[0]
+                .iter()
+                .zip(&last)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if change < tol {
+                return;
+            }
+            last.clone_from(&s.u[0]);
+            next_check += 1.0;
+        }
+    }
+    panic!("not steady by t = {t_max}");
+}
+
+/// u on x = 0.5 interpolated to height z (u faces at x = i h; centres at z = (k + ½) h).
+fn centreline_u(s: &FluidSolver, z: f64) -> f64 {
+    let g = s.cfg.grid;
+    let n = g.n[2];
+    let i = g.n[0] / 2;
+    let zc = z / g.h[2] - 0.5;
+    let k0 = (zc.floor() as usize).min(n - 2);
+    let t = zc - k0 as f64;
+    let u = |k: usize| s.u[0][g.f(0, i, 0, k)];
+    (1.0 - t) * u(k0) + t * u(k0 + 1)
+}
+
+fn max_deviation(s: &FluidSolver, col: usize) -> f64 {
+    GHIA_U
+        .iter()
+        .map(|row| {
+            let reference = if col == 1 { row.1 } else { row.2 };
+            (centreline_u(s, row.0) - reference).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn cavity_re_100_matches_ghia_within_0_02_on_64_squared() {
+    // VALIDATION.md allows ≥ 128²; the coarser grid is the harder test of the same tolerance
+    // (OpenFOAM's icoFoam: 0.0034 at 64²).
+    let mut s = cavity(64, 100.0);
+    run_steady(&mut s, 1e-3, 60.0);
+    let dev = max_deviation(&s, 1);
+    eprintln!(
+        "64²: max deviation {dev} at t = {}, steps {}",
+        s.time, s.steps
+    );
+    assert!(dev <= 0.02, "max deviation {dev} at t = {}", s.time);
+    assert!(
+        s.max_continuity_error() < 1e-5,
+        "{}",
+        s.max_continuity_error()
+    );
+}
+
+#[test]
+fn cavity_re_100_matches_ghia_within_0_02_on_128_squared() {
+    // The VALIDATION.md grid (≈ 1–1.5 min here, the slowest test).
+    let mut s = cavity(128, 100.0);
+    run_steady(&mut s, 1e-3, 60.0);
+    let dev = max_deviation(&s, 1);
+    assert!(dev <= 0.02, "max deviation {dev} at t = {}", s.time);
+    // Mass is conserved to the solver tolerance every step (checked at the end here).
+    assert!(
+        s.max_continuity_error() < 1e-5,
+        "{}",
+        s.max_continuity_error()
+    );
+}

@@ -1,0 +1,87 @@
+//! The real `fluid-node` binary on the shipped cavity scene (shortened): ParaView series,
+//! centreline CSV, and a refused bad scene.
+use plunge_tests::{scratch_dir, workspace_binary};
+use std::process::Command;
+
+#[test]
+fn cavity_run_writes_a_paraview_series_and_the_centreline() {
+    let dir = scratch_dir("fluid-run");
+    let text = std::fs::read_to_string(plunge_launch::scenes_dir().join("fluid_cavity_re100.toml"))
+        .expect("shipped scene")
+        .replace("duration = 15.0", "duration = 0.5")
+        .replace("interval = 1.0", "interval = 0.25");
+    let scene = dir.join("cavity.toml");
+    std::fs::write(&scene, text).expect("write");
+    let out = dir.join("out");
+    let res = Command::new(workspace_binary("fluid-node"))
+        .args([
+            "run",
+            scene.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("runs");
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    let pvd = std::fs::read_to_string(out.join("fluid.pvd")).expect("pvd");
+    let files: Vec<&str> = pvd
+        .split("file=\"")
+        .skip(1)
+        .filter_map(|s| s.split('"').next())
+        .collect();
+    assert_eq!(files.len(), 3, "t = 0, 0.25, 0.5: {pvd}");
+    for f in files {
+        let vtr = std::fs::read_to_string(out.join(f)).expect("snapshot");
+        assert!(vtr.contains("WholeExtent=\"0 64 0 1 0 64\""));
+        let start = vtr.find("Name=\"velocity\"").expect("velocity");
+        let body = &vtr[start..];
+        let values = body
+            [body.find('>').expect("tag") + 1..body.find("</DataArray>").expect("end")]
+            .lines()
+            .filter(|l| !l.trim().is_empty())
+            .count();
+        assert_eq!(values, 64 * 64);
+    }
+    let csv = std::fs::read_to_string(out.join("centreline.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 65);
+    // The lid drags the top row forward: the highest centreline value is the top cell's.
+    let u: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).expect("u").parse().expect("number"))
+        .collect();
+    assert!(
+        u[63] > 0.3 && u.iter().all(|&v| v <= u[63]),
+        "{:?}",
+        &u[60..]
+    );
+}
+
+#[test]
+fn a_bad_fluid_scene_exits_2_naming_the_key() {
+    let dir = scratch_dir("fluid-bad");
+    let text = std::fs::read_to_string(plunge_launch::scenes_dir().join("fluid_cavity_re100.toml"))
+        .expect("shipped scene")
+        .replace("viscosity = 0.01", "viscosity = -0.01");
+    let scene = dir.join("bad.toml");
+    std::fs::write(&scene, text).expect("write");
+    let res = Command::new(workspace_binary("fluid-node"))
+        .args([
+            "run",
+            scene.to_str().expect("utf-8"),
+            "--out",
+            dir.join("out").to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("runs");
+    assert_eq!(res.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(
+        err.contains("bad.toml: `fluid.viscosity`: is -0.01; must be a finite number > 0"),
+        "{err}"
+    );
+}
