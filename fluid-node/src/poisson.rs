@@ -11,6 +11,13 @@
 //! space orthogonal to constants (the mean of the right-hand side and of φ is removed).
 
 use crate::grid::Grid;
+use rayon::prelude::*;
+
+/// A raw pointer that may be shared between the tasks of the parallel smoother.
+struct SharedMut(*mut f64);
+// SAFETY: used only by `Level::smooth`, whose tasks write disjoint cells and read only
+// cells that no task writes in the same half-sweep.
+unsafe impl Sync for SharedMut {}
 
 /// Solver settings (faer-style parameter struct).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +64,10 @@ struct Level {
     /// β on the faces normal to each axis, `(n_a + 1)` faces along `a`.
     beta: [Vec<f64>; 3],
     diag: Vec<f64>,
+    /// β/h² per face (zero along an axis of one cell), for the row kernels.
+    coef: [Vec<f64>; 3],
+    /// 1/diag (0 where diag is 0).
+    inv_diag: Vec<f64>,
 }
 
 impl Level {
@@ -72,12 +83,22 @@ impl Level {
     }
 
     fn new(n: [usize; 3], h: [f64; 3], periodic: [bool; 3], beta: [Vec<f64>; 3]) -> Self {
+        let h2 = h.map(|x| x * x);
+        let coef = [0, 1, 2].map(|a| {
+            if n[a] == 1 {
+                vec![0.0; beta[a].len()]
+            } else {
+                beta[a].iter().map(|b| b / h2[a]).collect()
+            }
+        });
         let mut l = Level {
             n,
-            h2: h.map(|x| x * x),
+            h2,
             periodic,
             beta,
             diag: Vec::new(),
+            coef,
+            inv_diag: Vec::new(),
         };
         l.diag = vec![0.0; l.cells()];
         for k in 0..n[2] {
@@ -100,78 +121,212 @@ impl Level {
                 }
             }
         }
+        l.inv_diag = l
+            .diag
+            .iter()
+            .map(|d| if *d > 0.0 { 1.0 / d } else { 0.0 })
+            .collect();
         l
     }
 
-    /// Visit the neighbours of cell (i, j, k): `f(neighbour index, β/h²)`.
+    /// Row starts of the y and z neighbours of row (j, k): the neighbour row, its periodic
+    /// image, or the row itself where there is none (its coefficient is then 0).
     #[inline(always)]
-    fn neighbours(&self, i: usize, j: usize, k: usize, mut f: impl FnMut(usize, f64)) {
-        let n = self.n;
-        let idx = [i, j, k];
-        for a in 0..3 {
-            if n[a] == 1 {
-                continue;
-            }
-            let lo_face = self.fidx(a, i, j, k);
-            let mut hi = idx;
-            hi[a] += 1;
-            let hi_face = self.fidx(a, hi[0], hi[1], hi[2]);
-            let (bl, bh) = (
-                self.beta[a][lo_face] / self.h2[a],
-                self.beta[a][hi_face] / self.h2[a],
-            );
-            let stride = match a {
-                0 => 1,
-                1 => n[0],
-                _ => n[0] * n[1],
-            };
-            let c = i + n[0] * (j + n[1] * k);
-            if idx[a] > 0 {
-                f(c - stride, bl);
-            } else if self.periodic[a] {
-                f(c + (n[a] - 1) * stride, bl);
-            }
-            if idx[a] + 1 < n[a] {
-                f(c + stride, bh);
-            } else if self.periodic[a] {
-                f(c - (n[a] - 1) * stride, bh);
-            }
-        }
+    fn neighbour_rows(&self, j: usize, k: usize) -> [usize; 4] {
+        let [n0, n1, n2] = self.n;
+        let row = |j: usize, k: usize| n0 * (j + n1 * k);
+        let here = row(j, k);
+        let ym = if j > 0 {
+            row(j - 1, k)
+        } else if self.periodic[1] && n1 > 1 {
+            row(n1 - 1, k)
+        } else {
+            here
+        };
+        let yp = if j + 1 < n1 {
+            row(j + 1, k)
+        } else if self.periodic[1] && n1 > 1 {
+            row(0, k)
+        } else {
+            here
+        };
+        let zm = if k > 0 {
+            row(j, k - 1)
+        } else if self.periodic[2] && n2 > 1 {
+            row(j, n2 - 1)
+        } else {
+            here
+        };
+        let zp = if k + 1 < n2 {
+            row(j, k + 1)
+        } else if self.periodic[2] && n2 > 1 {
+            row(j, 0)
+        } else {
+            here
+        };
+        [ym, yp, zm, zp]
+    }
+
+    /// `Σ coef · x_neighbour` for cell i of row (j, k) with row data precomputed.
+    #[inline(always)]
+    fn off_diagonal(
+        &self,
+        x: &[f64],
+        i: usize,
+        base: usize,
+        rows: [usize; 4],
+        fx: usize,
+        fy: usize,
+    ) -> f64 {
+        let n0 = self.n[0];
+        let c = base + i;
+        let xm = if i > 0 {
+            c - 1
+        } else if self.periodic[0] && n0 > 1 {
+            base + n0 - 1
+        } else {
+            c
+        };
+        let xp = if i + 1 < n0 {
+            c + 1
+        } else if self.periodic[0] && n0 > 1 {
+            base
+        } else {
+            c
+        };
+        let [cx, cy, cz] = &self.coef;
+        let plane = n0 * self.n[1];
+        cx[fx + i] * x[xm]
+            + cx[fx + i + 1] * x[xp]
+            + cy[fy + i] * x[rows[0] + i]
+            + cy[fy + n0 + i] * x[rows[1] + i]
+            + cz[c] * x[rows[2] + i]
+            + cz[c + plane] * x[rows[3] + i]
     }
 
     fn apply(&self, x: &[f64], y: &mut [f64]) {
-        let n = self.n;
-        for k in 0..n[2] {
-            for j in 0..n[1] {
-                for i in 0..n[0] {
-                    let c = i + n[0] * (j + n[1] * k);
-                    let mut s = self.diag[c] * x[c];
-                    self.neighbours(i, j, k, |nb, b| s -= b * x[nb]);
-                    y[c] = s;
+        let [n0, n1, _] = self.n;
+        y.par_chunks_mut(n0 * n1)
+            .enumerate()
+            .for_each(|(k, plane)| {
+                for j in 0..n1 {
+                    let base = n0 * (j + n1 * k);
+                    let rows = self.neighbour_rows(j, k);
+                    let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
+                    for i in 0..n0 {
+                        let c = base + i;
+                        plane[n0 * j + i] =
+                            self.diag[c] * x[c] - self.off_diagonal(x, i, base, rows, fx, fy);
+                    }
                 }
-            }
-        }
+            });
+    }
+
+    /// True when red–black is a proper two-colouring (every periodic axis has an even
+    /// count or a single cell), so that a colour's updates read only the other colour.
+    fn two_colourable(&self) -> bool {
+        (0..3).all(|a| !self.periodic[a] || self.n[a] == 1 || self.n[a].is_multiple_of(2))
     }
 
     /// One red–black Gauss–Seidel sweep; `order` = [first colour, second colour].
+    ///
+    /// Within one colour every update reads only cells of the other colour, so the planes
+    /// can be updated in parallel and the result is the same, bit for bit, as the serial
+    /// sweep (when the grid is not two-colourable the sweep runs serially).
     fn smooth(&self, x: &mut [f64], b: &[f64], order: [usize; 2]) {
-        let n = self.n;
+        let [n0, n1, n2] = self.n;
+        let parallel = self.two_colourable()
+            && n2 > 1
+            && self.cells() >= 4096
+            && rayon::current_num_threads() > 1;
         for colour in order {
-            for k in 0..n[2] {
-                for j in 0..n[1] {
-                    let start = (colour + j + k) % 2;
-                    for i in (start..n[0]).step_by(2) {
-                        let c = i + n[0] * (j + n[1] * k);
-                        if self.diag[c] <= 0.0 {
-                            continue;
+            if parallel {
+                let ptr = SharedMut(x.as_mut_ptr());
+                let len = x.len();
+                (0..n2).into_par_iter().for_each(|k| {
+                    let ptr = &ptr;
+                    for j in 0..n1 {
+                        let base = n0 * (j + n1 * k);
+                        let rows = self.neighbour_rows(j, k);
+                        let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
+                        let start = (colour + j + k) % 2;
+                        for i in (start..n0).step_by(2) {
+                            let c = base + i;
+                            // SAFETY: cells of `colour` are written, each by exactly one
+                            // task (its plane); every read below is of the other colour
+                            // (or of cell c itself with coefficient 0), which no task
+                            // writes during this half-sweep. All indices are < len.
+                            let s = b[c]
+                                + unsafe {
+                                    self.off_diagonal_ptr(ptr.0, len, i, base, rows, fx, fy)
+                                };
+                            unsafe { *ptr.0.add(c) = s * self.inv_diag[c] };
                         }
-                        let mut s = b[c];
-                        self.neighbours(i, j, k, |nb, bb| s += bb * x[nb]);
-                        x[c] = s / self.diag[c];
+                    }
+                });
+            } else {
+                for k in 0..n2 {
+                    for j in 0..n1 {
+                        let base = n0 * (j + n1 * k);
+                        let rows = self.neighbour_rows(j, k);
+                        let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
+                        let start = (colour + j + k) % 2;
+                        for i in (start..n0).step_by(2) {
+                            let c = base + i;
+                            let s = b[c] + self.off_diagonal(x, i, base, rows, fx, fy);
+                            x[c] = s * self.inv_diag[c];
+                        }
                     }
                 }
             }
         }
+    }
+
+    /// [`Level::off_diagonal`] reading through a raw pointer (parallel smoother).
+    ///
+    /// # Safety
+    /// `x` must point to `len` valid values, none of the neighbours read may be written
+    /// concurrently.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn off_diagonal_ptr(
+        &self,
+        x: *const f64,
+        len: usize,
+        i: usize,
+        base: usize,
+        rows: [usize; 4],
+        fx: usize,
+        fy: usize,
+    ) -> f64 {
+        let n0 = self.n[0];
+        let c = base + i;
+        let xm = if i > 0 {
+            c - 1
+        } else if self.periodic[0] && n0 > 1 {
+            base + n0 - 1
+        } else {
+            c
+        };
+        let xp = if i + 1 < n0 {
+            c + 1
+        } else if self.periodic[0] && n0 > 1 {
+            base
+        } else {
+            c
+        };
+        let [cx, cy, cz] = &self.coef;
+        let plane = n0 * self.n[1];
+        let at = |m: usize| {
+            debug_assert!(m < len);
+            unsafe { *x.add(m) }
+        };
+        cx[fx + i] * at(xm)
+            + cx[fx + i + 1] * at(xp)
+            + cy[fy + i] * at(rows[0] + i)
+            + cy[fy + n0 + i] * at(rows[1] + i)
+            + cz[c] * at(rows[2] + i)
+            + cz[c + plane] * at(rows[3] + i)
     }
 
     /// The next coarser level, or `None` when no axis can be halved.

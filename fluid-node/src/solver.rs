@@ -20,6 +20,7 @@
 use crate::bc::{Bc, Boundaries};
 use crate::grid::Grid;
 use crate::poisson::{PoissonError, PoissonInfo, PoissonParams, PoissonSolver};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Advection discretisation.
@@ -245,40 +246,34 @@ impl FluidSolver {
         let dt = self.next_dt()?;
         let g = self.cfg.grid;
         // Advection terms now, Adams–Bashforth 2 with the previous ones.
-        let adv: [Vec<f64>; 3] = [0, 1, 2].map(|a| self.advection(a));
+        let adv: [Vec<f64>; 3] = [self.advection(0), self.advection(1), self.advection(2)];
         let mut ustar = self.u.clone();
-        for a in 0..3 {
+        for (a, comp) in ustar.iter_mut().enumerate() {
             if g.n[a] == 1 && !self.cfg.boundaries.periodic(a) {
                 continue; // no interior faces normal to a one-cell axis
             }
-            let d = g.face_dims(a);
-            let periodic = self.cfg.boundaries.periodic(a);
-            for k in 0..d[2] {
-                for j in 0..d[1] {
-                    for i in 0..d[0] {
-                        let idx = [i, j, k];
-                        if !periodic && (idx[a] == 0 || idx[a] == g.n[a]) {
-                            continue;
-                        }
-                        if periodic && idx[a] == g.n[a] {
-                            continue;
-                        }
-                        let f = g.f(a, i, j, k);
-                        let a_now = adv[a][f];
-                        let a_ab = match &self.adv_prev {
-                            Some(prev) => 1.5 * a_now - 0.5 * prev[a][f],
-                            None => a_now,
-                        };
-                        let rhs = -a_ab
-                            + self.cfg.viscosity * self.laplacian(a, idx)
-                            + self.cfg.body_force[a]
-                            + self.source[a][f] / self.eps_face[a][f];
-                        ustar[a][f] = (self.u[a][f] + dt * rhs) / (1.0 + dt * self.drag[a][f]);
-                    }
-                }
-            }
-            if periodic {
-                self.sync_periodic(&mut ustar[a], a);
+            let this = &*self;
+            let adv_a = &adv[a];
+            comp.par_iter_mut()
+                .enumerate()
+                .with_min_len(256)
+                .for_each(|(f, out)| {
+                    let Some(idx) = this.interior_face(a, f) else {
+                        return;
+                    };
+                    let a_now = adv_a[f];
+                    let a_ab = match &this.adv_prev {
+                        Some(prev) => 1.5 * a_now - 0.5 * prev[a][f],
+                        None => a_now,
+                    };
+                    let rhs = -a_ab
+                        + this.cfg.viscosity * this.laplacian(a, idx)
+                        + this.cfg.body_force[a]
+                        + this.source[a][f] / this.eps_face[a][f];
+                    *out = (this.u[a][f] + dt * rhs) / (1.0 + dt * this.drag[a][f]);
+                });
+            if self.cfg.boundaries.periodic(a) {
+                self.sync_periodic(comp, a);
             }
         }
         self.adv_prev = Some(adv);
@@ -291,6 +286,7 @@ impl FluidSolver {
         let mut phi = std::mem::take(&mut self.phi);
         let info = self.poisson.solve(&rhs, &mut phi)?;
         self.last_pressure = info;
+        let mut finite = true;
         for (a, comp) in ustar.iter_mut().enumerate() {
             let d = g.face_dims(a);
             for k in 0..d[2] {
@@ -301,12 +297,13 @@ impl FluidSolver {
                         if let (Some(lo), Some(hi)) = self.face_cells(a, idx) {
                             comp[f] -= dt * (phi[hi] - phi[lo]) / g.h[a];
                         }
+                        finite &= comp[f].is_finite();
                     }
                 }
             }
         }
         self.phi = phi;
-        if ustar.iter().any(|c| c.iter().any(|v| !v.is_finite())) {
+        if !finite {
             return Err(FluidError::NonFinite {
                 step: self.steps + 1,
             });
@@ -338,21 +335,21 @@ impl FluidSolver {
     pub fn divergence(&self, u: &[Vec<f64>; 3]) -> Vec<f64> {
         let g = self.cfg.grid;
         let mut div = vec![0.0; g.cells()];
-        for k in 0..g.n[2] {
-            for j in 0..g.n[1] {
-                for i in 0..g.n[0] {
-                    let mut s = 0.0;
-                    for a in 0..3 {
-                        let mut hi = [i, j, k];
-                        hi[a] += 1;
-                        let (fl, fh) = (g.f(a, i, j, k), g.f(a, hi[0], hi[1], hi[2]));
-                        s += (self.eps_face[a][fh] * u[a][fh] - self.eps_face[a][fl] * u[a][fl])
-                            / g.h[a];
-                    }
-                    div[g.c(i, j, k)] = s;
+        div.par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(c, out)| {
+                let (i, j, k) = (c % g.n[0], (c / g.n[0]) % g.n[1], c / (g.n[0] * g.n[1]));
+                let mut s = 0.0;
+                for a in 0..3 {
+                    let mut hi = [i, j, k];
+                    hi[a] += 1;
+                    let (fl, fh) = (g.f(a, i, j, k), g.f(a, hi[0], hi[1], hi[2]));
+                    s += (self.eps_face[a][fh] * u[a][fh] - self.eps_face[a][fl] * u[a][fl])
+                        / g.h[a];
                 }
-            }
-        }
+                *out = s;
+            });
         div
     }
 
@@ -450,47 +447,55 @@ impl FluidSolver {
         if g.n[a] == 1 && !self.cfg.boundaries.periodic(a) {
             return out;
         }
-        let d = g.face_dims(a);
-        let periodic = self.cfg.boundaries.periodic(a);
-        for k in 0..d[2] {
-            for j in 0..d[1] {
-                for i in 0..d[0] {
-                    let idx = [i, j, k];
-                    if !periodic && (idx[a] == 0 || idx[a] == g.n[a]) {
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(f, o)| {
+                let Some(idx) = self.interior_face(a, f) else {
+                    return;
+                };
+                let here = self.u[a][f];
+                let mut s = 0.0;
+                for b in 0..3 {
+                    if g.n[b] == 1 {
                         continue;
                     }
-                    if periodic && idx[a] == g.n[a] {
-                        continue;
-                    }
-                    let here = self.u[a][g.f(a, i, j, k)];
-                    let mut s = 0.0;
-                    for b in 0..3 {
-                        if g.n[b] == 1 {
-                            continue;
-                        }
-                        let vel = if b == a {
-                            here
-                        } else {
-                            self.velocity_at_face(a, idx, b)
-                        };
-                        let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
-                        let grad = match self.cfg.advection {
-                            Advection::Central => (p - m) / (2.0 * g.h[b]),
-                            Advection::Upwind => {
-                                if vel > 0.0 {
-                                    (here - m) / g.h[b]
-                                } else {
-                                    (p - here) / g.h[b]
-                                }
+                    let vel = if b == a {
+                        here
+                    } else {
+                        self.velocity_at_face(a, idx, b)
+                    };
+                    let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
+                    let grad = match self.cfg.advection {
+                        Advection::Central => (p - m) / (2.0 * g.h[b]),
+                        Advection::Upwind => {
+                            if vel > 0.0 {
+                                (here - m) / g.h[b]
+                            } else {
+                                (p - here) / g.h[b]
                             }
-                        };
-                        s += vel * grad;
-                    }
-                    out[g.f(a, i, j, k)] = s;
+                        }
+                    };
+                    s += vel * grad;
                 }
-            }
-        }
+                *o = s;
+            });
         out
+    }
+
+    /// Grid position of face `f` normal to `a` when it is updated by the momentum equation
+    /// (not a wall face, not the duplicate of a periodic pair).
+    #[inline(always)]
+    fn interior_face(&self, a: usize, f: usize) -> Option<[usize; 3]> {
+        let g = self.cfg.grid;
+        let d = g.face_dims(a);
+        let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+        let periodic = self.cfg.boundaries.periodic(a);
+        if (!periodic && idx[a] == 0) || idx[a] == g.n[a] {
+            None
+        } else {
+            Some(idx)
+        }
     }
 
     /// Velocity component `a` at the centre of cell (i, j, k) (mean of its two faces).
