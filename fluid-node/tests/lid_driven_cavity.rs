@@ -120,3 +120,16 @@ fn cavity_re_100_matches_ghia_within_0_02_on_128_squared() {
         s.max_continuity_error()
     );
 }
+
+#[test]
+fn cavity_re_1000_matches_ghia_within_0_03_on_128_squared() {
+    // VALIDATION.md F1, Re = 1000 (≈ 2 min here).
+    let mut s = cavity(128, 1000.0);
+    run_steady(&mut s, 1e-3, 150.0);
+    let dev = max_deviation(&s, 2);
+    eprintln!(
+        "Re 1000, 128²: max deviation {dev} at t = {}, steps {}",
+        s.time, s.steps
+    );
+    assert!(dev <= 0.03, "max deviation {dev} at t = {}", s.time);
+}
