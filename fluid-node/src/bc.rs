@@ -14,6 +14,11 @@ pub enum Bc {
     Slip,
     /// Periodic with the opposite face (both faces must say so).
     Periodic,
+    /// Prescribed velocity: the normal component sets the inflow, the tangential ones the
+    /// velocity of the fluid entering (no-slip with that velocity).
+    Inflow { velocity: [f64; 3] },
+    /// Outflow at fixed pressure (φ = 0 on the face), zero normal gradient of the velocity.
+    Outflow,
 }
 
 /// Conditions of the six faces, `[axis][0 = low, 1 = high]`.
@@ -29,6 +34,11 @@ impl Boundaries {
     /// Whether axis `a` is periodic.
     pub fn periodic(&self, a: usize) -> bool {
         matches!(self.0[a][0], Bc::Periodic)
+    }
+
+    /// Which faces hold a fixed pressure (outflow), `[axis][low, high]`.
+    pub fn dirichlet(&self) -> [[bool; 2]; 3] {
+        self.0.map(|sides| sides.map(|b| matches!(b, Bc::Outflow)))
     }
 
     /// Check that periodic faces come in pairs.

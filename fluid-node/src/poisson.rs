@@ -61,6 +61,8 @@ struct Level {
     n: [usize; 3],
     h2: [f64; 3],
     periodic: [bool; 3],
+    /// Faces with φ = 0 prescribed (fixed-pressure outflow), `[axis][low, high]`.
+    dirichlet: [[bool; 2]; 3],
     /// β on the faces normal to each axis, `(n_a + 1)` faces along `a`.
     beta: [Vec<f64>; 3],
     diag: Vec<f64>,
@@ -82,19 +84,33 @@ impl Level {
         i + d[0] * (j + d[1] * k)
     }
 
-    fn new(n: [usize; 3], h: [f64; 3], periodic: [bool; 3], beta: [Vec<f64>; 3]) -> Self {
+    fn new(
+        n: [usize; 3],
+        h: [f64; 3],
+        periodic: [bool; 3],
+        dirichlet: [[bool; 2]; 3],
+        beta: [Vec<f64>; 3],
+    ) -> Self {
         let h2 = h.map(|x| x * x);
+        // Off-diagonal coefficients: zero along an axis of one cell and on the boundary
+        // faces of non-periodic axes (walls carry none; a Dirichlet face enters the diagonal).
         let coef = [0, 1, 2].map(|a| {
-            if n[a] == 1 {
-                vec![0.0; beta[a].len()]
-            } else {
-                beta[a].iter().map(|b| b / h2[a]).collect()
+            let mut d = n;
+            d[a] += 1;
+            let mut c: Vec<f64> = beta[a].iter().map(|b| b / h2[a]).collect();
+            for (f, v) in c.iter_mut().enumerate() {
+                let ia = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])][a];
+                if n[a] == 1 || (!periodic[a] && (ia == 0 || ia == n[a])) {
+                    *v = 0.0;
+                }
             }
+            c
         });
         let mut l = Level {
             n,
             h2,
             periodic,
+            dirichlet,
             beta,
             diag: Vec::new(),
             coef,
@@ -113,8 +129,16 @@ impl Level {
                         let lo = [i, j, k];
                         let mut hi = lo;
                         hi[a] += 1;
-                        d += (l.beta[a][l.fidx(a, lo[0], lo[1], lo[2])]
-                            + l.beta[a][l.fidx(a, hi[0], hi[1], hi[2])])
+                        // A Dirichlet face (φ = 0 on it) is half a cell away: 2β/h².
+                        let w = |side: usize, at_boundary: bool| {
+                            if at_boundary && !periodic[a] && dirichlet[a][side] {
+                                2.0
+                            } else {
+                                1.0
+                            }
+                        };
+                        d += (w(0, lo[a] == 0) * l.beta[a][l.fidx(a, lo[0], lo[1], lo[2])]
+                            + w(1, hi[a] == n[a]) * l.beta[a][l.fidx(a, hi[0], hi[1], hi[2])])
                             / l.h2[a];
                     }
                     l.diag[c] = d;
@@ -376,7 +400,11 @@ impl Level {
             }
             beta[a] = b;
         }
-        Some((Level::new(nc, hc, self.periodic, beta), ratio, hc))
+        Some((
+            Level::new(nc, hc, self.periodic, self.dirichlet, beta),
+            ratio,
+            hc,
+        ))
     }
 }
 
@@ -386,22 +414,23 @@ pub struct PoissonSolver {
     levels: Vec<Level>,
     ratios: Vec<[usize; 3]>,
     params: PoissonParams,
-    /// True when no face carries a Dirichlet condition (φ is defined up to a constant);
-    /// always so until fixed-pressure outflow faces exist.
+    /// True when no face carries a Dirichlet condition (φ is defined up to a constant).
     singular: bool,
     work: Vec<Vec<f64>>,
 }
 
 impl PoissonSolver {
     /// Build the hierarchy. `beta[a]` holds β on the faces normal to `a` (grid face order);
-    /// wall faces must be 0 and periodic faces equal at both ends.
+    /// wall faces must be 0 and periodic faces equal at both ends; `dirichlet[a][side]`
+    /// marks boundary faces where φ = 0 (their β is the face's ε).
     pub fn new(
         grid: &Grid,
         periodic: [bool; 3],
+        dirichlet: [[bool; 2]; 3],
         beta: [Vec<f64>; 3],
         params: PoissonParams,
     ) -> Self {
-        let mut levels = vec![Level::new(grid.n, grid.h, periodic, beta)];
+        let mut levels = vec![Level::new(grid.n, grid.h, periodic, dirichlet, beta)];
         let mut ratios = Vec::new();
         let mut h = grid.h;
         while levels.last().map_or(0, |l| l.cells()) > 8 {
@@ -417,7 +446,7 @@ impl PoissonSolver {
             levels,
             ratios,
             params,
-            singular: true,
+            singular: !dirichlet.iter().flatten().any(|&d| d),
             work,
         }
     }
@@ -600,6 +629,7 @@ mod tests {
         let mut s = PoissonSolver::new(
             &grid,
             [false; 3],
+            [[false; 2]; 3],
             unit_beta(&grid, [false; 3]),
             PoissonParams::default(),
         );

@@ -135,7 +135,13 @@ impl FluidSolver {
             time: 0.0,
             steps: 0,
             eps_face,
-            poisson: PoissonSolver::new(&g, periodic, beta, cfg.poisson),
+            poisson: PoissonSolver::new(
+                &g,
+                periodic,
+                cfg.boundaries.dirichlet(),
+                beta,
+                cfg.poisson,
+            ),
             adv_prev: None,
             last_pressure: PoissonInfo {
                 iterations: 0,
@@ -143,6 +149,10 @@ impl FluidSolver {
             },
             cfg,
         };
+        let mut s = s;
+        let mut u = std::mem::take(&mut s.u);
+        s.set_open_boundary_faces(&mut u);
+        s.u = u;
         Ok(s)
     }
 
@@ -169,7 +179,13 @@ impl FluidSolver {
         let periodic = [0, 1, 2].map(|a| self.cfg.boundaries.periodic(a));
         let (eps_face, beta) = face_coefficients(&g, &self.cfg.boundaries, &self.eps);
         self.eps_face = eps_face;
-        self.poisson = PoissonSolver::new(&g, periodic, beta, self.cfg.poisson);
+        self.poisson = PoissonSolver::new(
+            &g,
+            periodic,
+            self.cfg.boundaries.dirichlet(),
+            beta,
+            self.cfg.poisson,
+        );
         Ok(())
     }
 
@@ -202,7 +218,7 @@ impl FluidSolver {
                 .iter()
                 .flatten()
                 .map(|bc| match bc {
-                    Bc::NoSlip { velocity } => velocity[a].abs(),
+                    Bc::NoSlip { velocity } | Bc::Inflow { velocity } => velocity[a].abs(),
                     _ => 0.0,
                 })
                 .fold(0.0f64, f64::max);
@@ -277,6 +293,7 @@ impl FluidSolver {
             }
         }
         self.adv_prev = Some(adv);
+        self.set_open_boundary_faces(&mut ustar);
 
         // Projection: A φ = −(∇·(ε u*) + ∂ε/∂t)/Δt with A = −∇·ε∇.
         let mut rhs = self.divergence(&ustar);
@@ -294,8 +311,20 @@ impl FluidSolver {
                     for i in 0..d[0] {
                         let idx = [i, j, k];
                         let f = g.f(a, i, j, k);
-                        if let (Some(lo), Some(hi)) = self.face_cells(a, idx) {
-                            comp[f] -= dt * (phi[hi] - phi[lo]) / g.h[a];
+                        match self.face_cells(a, idx) {
+                            (Some(lo), Some(hi)) => comp[f] -= dt * (phi[hi] - phi[lo]) / g.h[a],
+                            // Fixed-pressure face half a cell from the centre: φ = 0 there.
+                            (Some(lo), None)
+                                if matches!(self.cfg.boundaries.0[a][1], Bc::Outflow) =>
+                            {
+                                comp[f] -= dt * (0.0 - phi[lo]) / (0.5 * g.h[a])
+                            }
+                            (None, Some(hi))
+                                if matches!(self.cfg.boundaries.0[a][0], Bc::Outflow) =>
+                            {
+                                comp[f] -= dt * (phi[hi] - 0.0) / (0.5 * g.h[a])
+                            }
+                            _ => {}
                         }
                         finite &= comp[f].is_finite();
                     }
@@ -312,6 +341,44 @@ impl FluidSolver {
         self.time += dt;
         self.steps += 1;
         Ok(dt)
+    }
+
+    /// Normal velocity on inflow faces (the prescribed value) and outflow faces (that of the
+    /// adjacent interior face: zero normal gradient, before the pressure correction).
+    fn set_open_boundary_faces(&self, u: &mut [Vec<f64>; 3]) {
+        let g = self.cfg.grid;
+        for (a, comp) in u.iter_mut().enumerate() {
+            let d = g.face_dims(a);
+            for side in 0..2 {
+                let bc = self.cfg.boundaries.0[a][side];
+                if !matches!(bc, Bc::Inflow { .. } | Bc::Outflow) {
+                    continue;
+                }
+                let (ia, inner) = if side == 0 {
+                    (0, 1)
+                } else {
+                    (g.n[a], g.n[a] - 1)
+                };
+                for k in 0..d[2] {
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            let mut idx = [i, j, k];
+                            if idx[a] != ia {
+                                continue;
+                            }
+                            let f = g.f(a, idx[0], idx[1], idx[2]);
+                            comp[f] = match bc {
+                                Bc::Inflow { velocity } => velocity[a],
+                                _ => {
+                                    idx[a] = inner;
+                                    comp[g.f(a, idx[0], idx[1], idx[2])]
+                                }
+                            };
+                        }
+                    }
+                }
+            }
+        }
     }
 
     fn sync_periodic(&self, comp: &mut [f64], a: usize) {
@@ -389,8 +456,8 @@ impl FluidSolver {
                 j[b] = t.rem_euclid(n) as usize;
                 self.u[a][g.f(a, j[0], j[1], j[2])]
             }
-            Bc::NoSlip { velocity } => 2.0 * velocity[a] - here,
-            Bc::Slip => here,
+            Bc::NoSlip { velocity } | Bc::Inflow { velocity } => 2.0 * velocity[a] - here,
+            Bc::Slip | Bc::Outflow => here,
         }
     }
 
@@ -584,7 +651,13 @@ fn face_coefficients(g: &Grid, bcs: &Boundaries, eps: &[f64]) -> ([Vec<f64>; 3],
                         (None, None) => 1.0,
                     };
                     ef[f] = e;
-                    bf[f] = if lo.is_some() && hi.is_some() { e } else { 0.0 };
+                    let side = usize::from(hi.is_none());
+                    let outflow = matches!(bcs.0[a][side], Bc::Outflow);
+                    bf[f] = if (lo.is_some() && hi.is_some()) || outflow {
+                        e
+                    } else {
+                        0.0
+                    };
                 }
             }
         }
