@@ -34,7 +34,9 @@ impl Default for PoissonParams {
         PoissonParams {
             tolerance: 1e-9,
             max_iterations: 200,
-            sweeps: 2,
+            // V(1,1): as many CG iterations as V(2,2) on the cavity and channel cases, at
+            // two thirds of the cost.
+            sweeps: 1,
         }
     }
 }

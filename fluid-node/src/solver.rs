@@ -262,7 +262,11 @@ impl FluidSolver {
         let dt = self.next_dt()?;
         let g = self.cfg.grid;
         // Advection terms now, Adams–Bashforth 2 with the previous ones.
-        let adv: [Vec<f64>; 3] = [self.advection(0), self.advection(1), self.advection(2)];
+        let (adv0, lap0) = self.momentum_terms(0);
+        let (adv1, lap1) = self.momentum_terms(1);
+        let (adv2, lap2) = self.momentum_terms(2);
+        let adv: [Vec<f64>; 3] = [adv0, adv1, adv2];
+        let lap: [Vec<f64>; 3] = [lap0, lap1, lap2];
         let mut ustar = self.u.clone();
         for (a, comp) in ustar.iter_mut().enumerate() {
             if g.n[a] == 1 && !self.cfg.boundaries.periodic(a) {
@@ -270,20 +274,21 @@ impl FluidSolver {
             }
             let this = &*self;
             let adv_a = &adv[a];
+            let lap_a = &lap[a];
             comp.par_iter_mut()
                 .enumerate()
                 .with_min_len(256)
                 .for_each(|(f, out)| {
-                    let Some(idx) = this.interior_face(a, f) else {
+                    if this.interior_face(a, f).is_none() {
                         return;
-                    };
+                    }
                     let a_now = adv_a[f];
                     let a_ab = match &this.adv_prev {
                         Some(prev) => 1.5 * a_now - 0.5 * prev[a][f],
                         None => a_now,
                     };
                     let rhs = -a_ab
-                        + this.cfg.viscosity * this.laplacian(a, idx)
+                        + this.cfg.viscosity * lap_a[f]
                         + this.cfg.body_force[a]
                         + this.source[a][f] / this.eps_face[a][f];
                     *out = (this.u[a][f] + dt * rhs) / (1.0 + dt * this.drag[a][f]);
@@ -306,30 +311,45 @@ impl FluidSolver {
         let mut finite = true;
         for (a, comp) in ustar.iter_mut().enumerate() {
             let d = g.face_dims(a);
-            for k in 0..d[2] {
-                for j in 0..d[1] {
-                    for i in 0..d[0] {
-                        let idx = [i, j, k];
-                        let f = g.f(a, i, j, k);
-                        match self.face_cells(a, idx) {
-                            (Some(lo), Some(hi)) => comp[f] -= dt * (phi[hi] - phi[lo]) / g.h[a],
+            let n = g.n;
+            let cell_stride = [1, n[0], n[0] * n[1]][a];
+            let inv_h = 1.0 / g.h[a];
+            let this = &*self;
+            let phi = &phi;
+            finite &= comp
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(256)
+                .map(|(f, u)| {
+                    let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+                    if idx[a] > 0 && idx[a] < n[a] {
+                        // Interior face: the cells on both sides are one stride apart.
+                        let hi = g.c(
+                            idx[0].min(n[0] - 1),
+                            idx[1].min(n[1] - 1),
+                            idx[2].min(n[2] - 1),
+                        );
+                        *u -= dt * (phi[hi] - phi[hi - cell_stride]) * inv_h;
+                    } else {
+                        match this.face_cells(a, idx) {
+                            (Some(lo), Some(hi)) => *u -= dt * (phi[hi] - phi[lo]) * inv_h,
                             // Fixed-pressure face half a cell from the centre: φ = 0 there.
                             (Some(lo), None)
-                                if matches!(self.cfg.boundaries.0[a][1], Bc::Outflow) =>
+                                if matches!(this.cfg.boundaries.0[a][1], Bc::Outflow) =>
                             {
-                                comp[f] -= dt * (0.0 - phi[lo]) / (0.5 * g.h[a])
+                                *u -= dt * (0.0 - phi[lo]) * 2.0 * inv_h
                             }
                             (None, Some(hi))
-                                if matches!(self.cfg.boundaries.0[a][0], Bc::Outflow) =>
+                                if matches!(this.cfg.boundaries.0[a][0], Bc::Outflow) =>
                             {
-                                comp[f] -= dt * (phi[hi] - 0.0) / (0.5 * g.h[a])
+                                *u -= dt * (phi[hi] - 0.0) * 2.0 * inv_h
                             }
                             _ => {}
                         }
-                        finite &= comp[f].is_finite();
                     }
-                }
-            }
+                    u.is_finite()
+                })
+                .reduce(|| true, |x, y| x & y);
         }
         self.phi = phi;
         if !finite {
@@ -508,46 +528,112 @@ impl FluidSolver {
     }
 
     /// Advection term `(u·∇)u_a` on every face of component `a` (zero on boundary faces).
-    fn advection(&self, a: usize) -> Vec<f64> {
+    /// Advection `(u·∇)u_a` and Laplacian `∇²u_a` on every face of component `a` (zero on
+    /// faces the momentum equation does not update). Faces away from the boundary take a
+    /// fast path with fixed strides; the others the general one with ghost values. Both
+    /// evaluate the same formulas.
+    fn momentum_terms(&self, a: usize) -> (Vec<f64>, Vec<f64>) {
         let g = self.cfg.grid;
-        let mut out = vec![0.0; g.faces(a)];
+        let mut adv = vec![0.0; g.faces(a)];
+        let mut lap = vec![0.0; g.faces(a)];
         if g.n[a] == 1 && !self.cfg.boundaries.periodic(a) {
-            return out;
+            return (adv, lap);
         }
-        out.par_iter_mut()
+        let d = g.face_dims(a);
+        let stride = [1, d[0], d[0] * d[1]];
+        let ua = &self.u[a];
+        let central = self.cfg.advection == Advection::Central;
+        adv.par_iter_mut()
+            .zip(lap.par_iter_mut())
             .enumerate()
             .with_min_len(256)
-            .for_each(|(f, o)| {
+            .for_each(|(f, (adv_f, lap_f))| {
                 let Some(idx) = self.interior_face(a, f) else {
                     return;
                 };
-                let here = self.u[a][f];
-                let mut s = 0.0;
+                let fast = (0..3).all(|b| {
+                    if b == a {
+                        idx[a] >= 1 && idx[a] + 1 <= g.n[a]
+                    } else {
+                        g.n[b] == 1 || (idx[b] >= 1 && idx[b] + 2 <= g.n[b])
+                    }
+                });
+                if !fast {
+                    *adv_f = self.advection_at(a, idx);
+                    *lap_f = self.laplacian(a, idx);
+                    return;
+                }
+                let here = ua[f];
+                let (mut sa, mut sl) = (0.0, 0.0);
                 for b in 0..3 {
+                    let hb = g.h[b];
                     if g.n[b] == 1 {
+                        if b != a {
+                            // Ghost values of the one-cell axis (slip: no contribution).
+                            let (m, p) =
+                                (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
+                            sl += (m - 2.0 * here + p) / (hb * hb);
+                        }
                         continue;
                     }
+                    let (m, p) = (ua[f - stride[b]], ua[f + stride[b]]);
+                    sl += (m - 2.0 * here + p) / (hb * hb);
                     let vel = if b == a {
                         here
                     } else {
-                        self.velocity_at_face(a, idx, b)
+                        // Mean of the four b-faces around this a-face.
+                        let ub = &self.u[b];
+                        let mut db = g.n;
+                        db[b] += 1;
+                        let sb = [1, db[0], db[0] * db[1]];
+                        let mut c = idx;
+                        c[a] -= 1;
+                        let f0 = g.f(b, c[0], c[1], c[2]);
+                        0.25 * (ub[f0] + ub[f0 + sb[a]] + ub[f0 + sb[b]] + ub[f0 + sb[a] + sb[b]])
                     };
-                    let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
-                    let grad = match self.cfg.advection {
-                        Advection::Central => (p - m) / (2.0 * g.h[b]),
-                        Advection::Upwind => {
-                            if vel > 0.0 {
-                                (here - m) / g.h[b]
-                            } else {
-                                (p - here) / g.h[b]
-                            }
-                        }
+                    let grad = if central {
+                        (p - m) / (2.0 * hb)
+                    } else if vel > 0.0 {
+                        (here - m) / hb
+                    } else {
+                        (p - here) / hb
                     };
-                    s += vel * grad;
+                    sa += vel * grad;
                 }
-                *o = s;
+                *adv_f = sa;
+                *lap_f = sl;
             });
-        out
+        (adv, lap)
+    }
+
+    /// Advection `(u·∇)u_a` at one face (general path, ghost values at the boundary).
+    fn advection_at(&self, a: usize, idx: [usize; 3]) -> f64 {
+        let g = self.cfg.grid;
+        let here = self.u[a][g.f(a, idx[0], idx[1], idx[2])];
+        let mut s = 0.0;
+        for b in 0..3 {
+            if g.n[b] == 1 {
+                continue;
+            }
+            let vel = if b == a {
+                here
+            } else {
+                self.velocity_at_face(a, idx, b)
+            };
+            let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
+            let grad = match self.cfg.advection {
+                Advection::Central => (p - m) / (2.0 * g.h[b]),
+                Advection::Upwind => {
+                    if vel > 0.0 {
+                        (here - m) / g.h[b]
+                    } else {
+                        (p - here) / g.h[b]
+                    }
+                }
+            };
+            s += vel * grad;
+        }
+        s
     }
 
     /// Grid position of face `f` normal to `a` when it is updated by the momentum equation
