@@ -553,7 +553,7 @@ impl FluidSolver {
                 };
                 let fast = (0..3).all(|b| {
                     if b == a {
-                        idx[a] >= 1 && idx[a] + 1 <= g.n[a]
+                        idx[a] >= 1 && idx[a] < g.n[a]
                     } else {
                         g.n[b] == 1 || (idx[b] >= 1 && idx[b] + 2 <= g.n[b])
                     }
