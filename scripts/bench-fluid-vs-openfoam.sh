@@ -33,7 +33,7 @@ PY
 )
 of_rate=$(python3 -c "print($of_rate * $N**3)")
 for t in 1 2; do
-  r=$(RAYON_NUM_THREADS=$t "$fluid" bench --n "$N" --steps 30 2>/dev/null | awk -F': ' '/^cell-steps/ {print $2}')
+  r=$("$fluid" bench --threads "$t" --n "$N" --steps 30 2>/dev/null | awk -F': ' '/^cell-steps/ {print $2}')
   printf "fluid-node %d thread(s): %.3e cell-steps/s, icoFoam 1 rank %.3e: ratio %.2f\n" "$t" "$r" "$of_rate" "$(python3 -c "print($r/$of_rate)")"
 done
 

@@ -37,6 +37,9 @@ enum Command {
         /// Timed steps.
         #[arg(long, default_value_t = 20)]
         steps: u64,
+        /// Worker threads (0 = all cores).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
     },
 }
 
@@ -49,7 +52,18 @@ fn main() -> ExitCode {
                 ExitCode::from(code)
             }
         },
-        Command::Bench { n, steps } => bench(n, steps),
+        Command::Bench { n, steps, threads } => {
+            if threads == 0 {
+                return bench(n, steps);
+            }
+            match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                Ok(pool) => pool.install(|| bench(n, steps)),
+                Err(e) => {
+                    eprintln!("error: cannot start {threads} threads: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
     }
 }
 
@@ -159,6 +173,13 @@ fn bench(n: usize, steps: u64) -> ExitCode {
     println!(
         "pressure iterations per step: {:.1}",
         iters as f64 / steps as f64
+    );
+    let t = s.timings;
+    println!(
+        "stages (incl. warm-up): momentum {:.2} s, pressure {:.2} s, projection {:.2} s",
+        t.momentum.as_secs_f64(),
+        t.pressure.as_secs_f64(),
+        t.projection.as_secs_f64()
     );
     println!(
         "cell-steps/s: {:.0}",

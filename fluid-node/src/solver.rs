@@ -91,6 +91,19 @@ pub struct FluidSolver {
     adv_prev: Option<[Vec<f64>; 3]>,
     /// Pressure iterations of the last step.
     pub last_pressure: PoissonInfo,
+    /// Wall time per stage, summed over the run.
+    pub timings: StageTimes,
+}
+
+/// Wall time per stage of the fluid step.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StageTimes {
+    /// Advection, diffusion and sources (the predictor).
+    pub momentum: std::time::Duration,
+    /// The pressure solve.
+    pub pressure: std::time::Duration,
+    /// Divergence, correction and checks.
+    pub projection: std::time::Duration,
 }
 
 impl FluidSolver {
@@ -147,6 +160,7 @@ impl FluidSolver {
                 iterations: 0,
                 relative_residual: 0.0,
             },
+            timings: StageTimes::default(),
             cfg,
         };
         let mut s = s;
@@ -260,6 +274,7 @@ impl FluidSolver {
     /// Advance one step; returns the step taken.
     pub fn step(&mut self) -> Result<f64, FluidError> {
         let dt = self.next_dt()?;
+        let t0 = std::time::Instant::now();
         let g = self.cfg.grid;
         // Advection terms now, Adams–Bashforth 2 with the previous ones.
         let (adv0, lap0) = self.momentum_terms(0);
@@ -273,26 +288,37 @@ impl FluidSolver {
                 continue; // no interior faces normal to a one-cell axis
             }
             let this = &*self;
-            let adv_a = &adv[a];
-            let lap_a = &lap[a];
-            comp.par_iter_mut()
-                .enumerate()
-                .with_min_len(256)
-                .for_each(|(f, out)| {
-                    if this.interior_face(a, f).is_none() {
-                        return;
+            let (adv_a, lap_a) = (&adv[a], &lap[a]);
+            let prev = self.adv_prev.as_ref().map(|p| &p[a]);
+            let (ua, src, ef, drag) = (
+                &self.u[a],
+                &self.source[a],
+                &self.eps_face[a],
+                &self.drag[a],
+            );
+            let nu = self.cfg.viscosity;
+            let body = self.cfg.body_force[a];
+            let d = g.face_dims(a);
+            let periodic_a = this.cfg.boundaries.periodic(a);
+            let plane = d[0] * d[1];
+            comp.par_chunks_mut(plane).enumerate().for_each(|(k, out)| {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let ia = [i, j, k][a];
+                        if (!periodic_a && ia == 0) || ia == g.n[a] {
+                            continue;
+                        }
+                        let f = i + d[0] * (j + d[1] * k);
+                        let a_now = adv_a[f];
+                        let a_ab = match prev {
+                            Some(p) => 1.5 * a_now - 0.5 * p[f],
+                            None => a_now,
+                        };
+                        let rhs = -a_ab + nu * lap_a[f] + body + src[f] / ef[f];
+                        out[i + d[0] * j] = (ua[f] + dt * rhs) / (1.0 + dt * drag[f]);
                     }
-                    let a_now = adv_a[f];
-                    let a_ab = match &this.adv_prev {
-                        Some(prev) => 1.5 * a_now - 0.5 * prev[a][f],
-                        None => a_now,
-                    };
-                    let rhs = -a_ab
-                        + this.cfg.viscosity * lap_a[f]
-                        + this.cfg.body_force[a]
-                        + this.source[a][f] / this.eps_face[a][f];
-                    *out = (this.u[a][f] + dt * rhs) / (1.0 + dt * this.drag[a][f]);
-                });
+                }
+            });
             if self.cfg.boundaries.periodic(a) {
                 self.sync_periodic(comp, a);
             }
@@ -300,14 +326,17 @@ impl FluidSolver {
         self.adv_prev = Some(adv);
         self.set_open_boundary_faces(&mut ustar);
 
+        let t1 = std::time::Instant::now();
         // Projection: A φ = −(∇·(ε u*) + ∂ε/∂t)/Δt with A = −∇·ε∇.
         let mut rhs = self.divergence(&ustar);
         for (r, de) in rhs.iter_mut().zip(&self.deps_dt) {
             *r = -(*r + de) / dt;
         }
         let mut phi = std::mem::take(&mut self.phi);
+        let t2 = std::time::Instant::now();
         let info = self.poisson.solve(&rhs, &mut phi)?;
         self.last_pressure = info;
+        let t3 = std::time::Instant::now();
         let mut finite = true;
         for (a, comp) in ustar.iter_mut().enumerate() {
             let d = g.face_dims(a);
@@ -360,6 +389,9 @@ impl FluidSolver {
         self.u = ustar;
         self.time += dt;
         self.steps += 1;
+        self.timings.momentum += t1 - t0;
+        self.timings.pressure += t3 - t2;
+        self.timings.projection += (t2 - t1) + t3.elapsed();
         Ok(dt)
     }
 
@@ -543,65 +575,82 @@ impl FluidSolver {
         let stride = [1, d[0], d[0] * d[1]];
         let ua = &self.u[a];
         let central = self.cfg.advection == Advection::Central;
-        adv.par_iter_mut()
-            .zip(lap.par_iter_mut())
+        let periodic_a = self.cfg.boundaries.periodic(a);
+        // Strides of the other components' face arrays, for the four-face averages.
+        let strides_of = |b: usize| {
+            let mut db = g.n;
+            db[b] += 1;
+            [1, db[0], db[0] * db[1]]
+        };
+        let sb_all = [strides_of(0), strides_of(1), strides_of(2)];
+        let plane = d[0] * d[1];
+        let inv_h = g.h.map(|h| 1.0 / h);
+        let inv_h2 = g.h.map(|h| 1.0 / (h * h));
+        adv.par_chunks_mut(plane)
+            .zip(lap.par_chunks_mut(plane))
             .enumerate()
-            .with_min_len(256)
-            .for_each(|(f, (adv_f, lap_f))| {
-                let Some(idx) = self.interior_face(a, f) else {
-                    return;
-                };
-                let fast = (0..3).all(|b| {
-                    if b == a {
-                        idx[a] >= 1 && idx[a] < g.n[a]
-                    } else {
-                        g.n[b] == 1 || (idx[b] >= 1 && idx[b] + 2 <= g.n[b])
-                    }
-                });
-                if !fast {
-                    *adv_f = self.advection_at(a, idx);
-                    *lap_f = self.laplacian(a, idx);
-                    return;
-                }
-                let here = ua[f];
-                let (mut sa, mut sl) = (0.0, 0.0);
-                for b in 0..3 {
-                    let hb = g.h[b];
-                    if g.n[b] == 1 {
-                        if b != a {
-                            // Ghost values of the one-cell axis (slip: no contribution).
-                            let (m, p) =
-                                (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
-                            sl += (m - 2.0 * here + p) / (hb * hb);
+            .for_each(|(k, (adv_p, lap_p))| {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let idx = [i, j, k];
+                        if (!periodic_a && idx[a] == 0) || idx[a] == g.n[a] {
+                            continue;
                         }
-                        continue;
+                        let f = i + d[0] * (j + d[1] * k);
+                        let o = i + d[0] * j;
+                        let fast = (0..3).all(|b| {
+                            if b == a {
+                                idx[a] >= 1
+                            } else {
+                                g.n[b] == 1 || (idx[b] >= 1 && idx[b] + 2 <= g.n[b])
+                            }
+                        });
+                        if !fast {
+                            adv_p[o] = self.advection_at(a, idx);
+                            lap_p[o] = self.laplacian(a, idx);
+                            continue;
+                        }
+                        let here = ua[f];
+                        let (mut sa, mut sl) = (0.0, 0.0);
+                        for b in 0..3 {
+                            if g.n[b] == 1 {
+                                if b != a {
+                                    // Ghost values of the one-cell axis (slip: no contribution).
+                                    let m = self.neighbour(a, idx, b, -1);
+                                    let p = self.neighbour(a, idx, b, 1);
+                                    sl += (m - 2.0 * here + p) * inv_h2[b];
+                                }
+                                continue;
+                            }
+                            let (m, p) = (ua[f - stride[b]], ua[f + stride[b]]);
+                            sl += (m - 2.0 * here + p) * inv_h2[b];
+                            let vel = if b == a {
+                                here
+                            } else {
+                                // Mean of the four b-faces around this a-face.
+                                let ub = &self.u[b];
+                                let sb = sb_all[b];
+                                let mut c = idx;
+                                c[a] -= 1;
+                                let f0 = c[0] * sb[0] + c[1] * sb[1] + c[2] * sb[2];
+                                0.25 * (ub[f0]
+                                    + ub[f0 + sb[a]]
+                                    + ub[f0 + sb[b]]
+                                    + ub[f0 + sb[a] + sb[b]])
+                            };
+                            let grad = if central {
+                                0.5 * (p - m) * inv_h[b]
+                            } else if vel > 0.0 {
+                                (here - m) * inv_h[b]
+                            } else {
+                                (p - here) * inv_h[b]
+                            };
+                            sa += vel * grad;
+                        }
+                        adv_p[o] = sa;
+                        lap_p[o] = sl;
                     }
-                    let (m, p) = (ua[f - stride[b]], ua[f + stride[b]]);
-                    sl += (m - 2.0 * here + p) / (hb * hb);
-                    let vel = if b == a {
-                        here
-                    } else {
-                        // Mean of the four b-faces around this a-face.
-                        let ub = &self.u[b];
-                        let mut db = g.n;
-                        db[b] += 1;
-                        let sb = [1, db[0], db[0] * db[1]];
-                        let mut c = idx;
-                        c[a] -= 1;
-                        let f0 = g.f(b, c[0], c[1], c[2]);
-                        0.25 * (ub[f0] + ub[f0 + sb[a]] + ub[f0 + sb[b]] + ub[f0 + sb[a] + sb[b]])
-                    };
-                    let grad = if central {
-                        (p - m) / (2.0 * hb)
-                    } else if vel > 0.0 {
-                        (here - m) / hb
-                    } else {
-                        (p - here) / hb
-                    };
-                    sa += vel * grad;
                 }
-                *adv_f = sa;
-                *lap_f = sl;
             });
         (adv, lap)
     }
@@ -634,21 +683,6 @@ impl FluidSolver {
             s += vel * grad;
         }
         s
-    }
-
-    /// Grid position of face `f` normal to `a` when it is updated by the momentum equation
-    /// (not a wall face, not the duplicate of a periodic pair).
-    #[inline(always)]
-    fn interior_face(&self, a: usize, f: usize) -> Option<[usize; 3]> {
-        let g = self.cfg.grid;
-        let d = g.face_dims(a);
-        let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
-        let periodic = self.cfg.boundaries.periodic(a);
-        if (!periodic && idx[a] == 0) || idx[a] == g.n[a] {
-            None
-        } else {
-            Some(idx)
-        }
     }
 
     /// Velocity component `a` at the centre of cell (i, j, k) (mean of its two faces).
