@@ -150,7 +150,8 @@ fn bench(n: usize, steps: u64) -> ExitCode {
         }
     };
     eprintln!(
-        "fluid-node bench: 3D lid-driven cavity Re = 100, {n}^3 cells, {steps} steps, 1 thread"
+        "fluid-node bench: 3D lid-driven cavity Re = 100, {n}^3 cells, {steps} steps, {} thread(s)",
+        rayon::current_num_threads()
     );
     // Two warm-up steps (the first pressure solves from rest are the hardest).
     for _ in 0..2 {
