@@ -279,50 +279,47 @@ impl Level {
     /// can be updated in parallel and the result is the same, bit for bit, as the serial
     /// sweep (when the grid is not two-colourable the sweep runs serially).
     fn smooth(&self, x: &mut [f64], b: &[f64], order: [usize; 2]) {
-        let [n0, n1, n2] = self.n;
+        let n2 = self.n[2];
         let parallel = self.two_colourable()
             && n2 > 1
             && self.cells() >= 4096
             && rayon::current_num_threads() > 1;
+        let len = x.len();
+        let ptr = SharedMut(x.as_mut_ptr());
         for colour in order {
             if parallel {
-                let ptr = SharedMut(x.as_mut_ptr());
-                let len = x.len();
                 (0..n2).into_par_iter().for_each(|k| {
-                    let ptr = &ptr;
-                    for j in 0..n1 {
-                        let base = n0 * (j + n1 * k);
-                        let rows = self.neighbour_rows(j, k);
-                        let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
-                        let start = (colour + j + k) % 2;
-                        for i in (start..n0).step_by(2) {
-                            let c = base + i;
-                            // SAFETY: cells of `colour` are written, each by exactly one
-                            // task (its plane); every read below is of the other colour
-                            // (or of cell c itself with coefficient 0), which no task
-                            // writes during this half-sweep. All indices are < len.
-                            let s = b[c]
-                                + unsafe {
-                                    self.off_diagonal_ptr(ptr.0, len, i, base, rows, fx, fy)
-                                };
-                            unsafe { *ptr.0.add(c) = s * self.inv_diag[c] };
-                        }
-                    }
+                    // SAFETY: see `smooth_plane`; each task owns plane k's cells of `colour`.
+                    unsafe { self.smooth_plane(&ptr, len, b, k, colour) }
                 });
             } else {
                 for k in 0..n2 {
-                    for j in 0..n1 {
-                        let base = n0 * (j + n1 * k);
-                        let rows = self.neighbour_rows(j, k);
-                        let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
-                        let start = (colour + j + k) % 2;
-                        for i in (start..n0).step_by(2) {
-                            let c = base + i;
-                            let s = b[c] + self.off_diagonal(x, i, base, rows, fx, fy);
-                            x[c] = s * self.inv_diag[c];
-                        }
-                    }
+                    // SAFETY: one thread; `ptr` comes from the `&mut` slice of length `len`.
+                    unsafe { self.smooth_plane(&ptr, len, b, k, colour) }
                 }
+            }
+        }
+    }
+
+    /// Update the cells of `colour` in plane k.
+    ///
+    /// # Safety
+    /// `x` must point to `len` values; no other task may write the cells this call reads:
+    /// every read is of the other colour (or of the updated cell itself with coefficient 0),
+    /// so concurrent calls for different planes of one colour are race-free when the grid is
+    /// two-colourable.
+    unsafe fn smooth_plane(&self, x: &SharedMut, len: usize, b: &[f64], k: usize, colour: usize) {
+        let [n0, n1, _] = self.n;
+        for j in 0..n1 {
+            let base = n0 * (j + n1 * k);
+            let rows = self.neighbour_rows(j, k);
+            let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
+            let start = (colour + j + k) % 2;
+            for i in (start..n0).step_by(2) {
+                let c = base + i;
+                debug_assert!(c < len);
+                let s = b[c] + unsafe { self.off_diagonal_ptr(x.0, len, i, base, rows, fx, fy) };
+                unsafe { *x.0.add(c) = s * self.inv_diag[c] };
             }
         }
     }
