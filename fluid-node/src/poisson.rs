@@ -72,6 +72,11 @@ struct Level {
     coef: [Vec<f64>; 3],
     /// 1/diag (0 where diag is 0).
     inv_diag: Vec<f64>,
+    /// Constant coefficients `(c_x, c_y, c_z, 1/diag)` shared by the interior cells of every
+    /// row flagged in `uniform_row` (clear water, or porous regions of constant ε).
+    uniform: [f64; 4],
+    /// Rows (j, k) whose cells 1..n₀−1 all have exactly the `uniform` coefficients.
+    uniform_row: Vec<bool>,
 }
 
 impl Level {
@@ -117,6 +122,8 @@ impl Level {
             diag: Vec::new(),
             coef,
             inv_diag: Vec::new(),
+            uniform: [0.0; 4],
+            uniform_row: Vec::new(),
         };
         l.diag = vec![0.0; l.cells()];
         for k in 0..n[2] {
@@ -152,7 +159,41 @@ impl Level {
             .iter()
             .map(|d| if *d > 0.0 { 1.0 / d } else { 0.0 })
             .collect();
+        l.find_uniform_rows();
         l
+    }
+
+    /// Flag the rows whose interior cells share one set of coefficients (those of the
+    /// middle cell of the grid), so the smoother can skip the coefficient arrays there.
+    fn find_uniform_rows(&mut self) {
+        let [n0, n1, n2] = self.n;
+        self.uniform_row = vec![false; n1 * n2];
+        if n0 < 3 {
+            return;
+        }
+        let coefs = |l: &Level, i: usize, j: usize, k: usize| {
+            let c = i + n0 * (j + n1 * k);
+            let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
+            [
+                l.coef[0][fx + i],
+                l.coef[0][fx + i + 1],
+                l.coef[1][fy + i],
+                l.coef[1][fy + n0 + i],
+                l.coef[2][c],
+                l.coef[2][c + n0 * n1],
+                l.inv_diag[c],
+            ]
+        };
+        let m = coefs(self, n0 / 2, n1 / 2, n2 / 2);
+        if m[0] != m[1] || m[2] != m[3] || m[4] != m[5] {
+            return;
+        }
+        self.uniform = [m[0], m[2], m[4], m[6]];
+        for k in 0..n2 {
+            for j in 0..n1 {
+                self.uniform_row[j + n1 * k] = (1..n0 - 1).all(|i| coefs(self, i, j, k) == m);
+            }
+        }
     }
 
     /// Row starts of the y and z neighbours of row (j, k): the neighbour row, its periodic
@@ -239,13 +280,38 @@ impl Level {
                     let base = n0 * (j + n1 * k);
                     let rows = self.neighbour_rows(j, k);
                     let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
+                    let uniform = self.uniform_row[j + n1 * k];
                     for i in 0..n0 {
                         let c = base + i;
-                        plane[n0 * j + i] =
-                            self.diag[c] * x[c] - self.off_diagonal(x, i, base, rows, fx, fy);
+                        plane[n0 * j + i] = self.diag[c] * x[c]
+                            - self.off_diagonal_row(x, i, base, rows, fx, fy, uniform);
                     }
                 }
             });
+    }
+
+    /// `Σ coef · x_neighbour`, with the constant coefficients on uniform rows.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn off_diagonal_row(
+        &self,
+        x: &[f64],
+        i: usize,
+        base: usize,
+        rows: [usize; 4],
+        fx: usize,
+        fy: usize,
+        uniform: bool,
+    ) -> f64 {
+        let c = base + i;
+        if uniform && i > 0 && i + 1 < self.n[0] {
+            let [ux, uy, uz, _] = self.uniform;
+            ux * (x[c - 1] + x[c + 1])
+                + uy * (x[rows[0] + i] + x[rows[1] + i])
+                + uz * (x[rows[2] + i] + x[rows[3] + i])
+        } else {
+            self.off_diagonal(x, i, base, rows, fx, fy)
+        }
     }
 
     /// `out = b − A x`.
@@ -258,10 +324,12 @@ impl Level {
                     let base = n0 * (j + n1 * k);
                     let rows = self.neighbour_rows(j, k);
                     let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
+                    let uniform = self.uniform_row[j + n1 * k];
                     for i in 0..n0 {
                         let c = base + i;
                         plane[n0 * j + i] = b[c]
-                            - (self.diag[c] * x[c] - self.off_diagonal(x, i, base, rows, fx, fy));
+                            - (self.diag[c] * x[c]
+                                - self.off_diagonal_row(x, i, base, rows, fx, fy, uniform));
                     }
                 }
             });
@@ -310,16 +378,29 @@ impl Level {
     /// two-colourable.
     unsafe fn smooth_plane(&self, x: &SharedMut, len: usize, b: &[f64], k: usize, colour: usize) {
         let [n0, n1, _] = self.n;
+        let [ux, uy, uz, uinv] = self.uniform;
         for j in 0..n1 {
             let base = n0 * (j + n1 * k);
             let rows = self.neighbour_rows(j, k);
             let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
             let start = (colour + j + k) % 2;
+            let uniform = self.uniform_row[j + n1 * k];
             for i in (start..n0).step_by(2) {
                 let c = base + i;
                 debug_assert!(c < len);
-                let s = b[c] + unsafe { self.off_diagonal_ptr(x.0, len, i, base, rows, fx, fy) };
-                unsafe { *x.0.add(c) = s * self.inv_diag[c] };
+                let s = if uniform && i > 0 && i + 1 < n0 {
+                    // Constant coefficients: only x and b are read.
+                    let at = |m: usize| unsafe { *x.0.add(m) };
+                    (b[c]
+                        + ux * (at(c - 1) + at(c + 1))
+                        + uy * (at(rows[0] + i) + at(rows[1] + i))
+                        + uz * (at(rows[2] + i) + at(rows[3] + i)))
+                        * uinv
+                } else {
+                    (b[c] + unsafe { self.off_diagonal_ptr(x.0, len, i, base, rows, fx, fy) })
+                        * self.inv_diag[c]
+                };
+                unsafe { *x.0.add(c) = s };
             }
         }
     }
@@ -695,6 +776,37 @@ mod tests {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         (info.iterations, err)
+    }
+
+    #[test]
+    fn the_constant_coefficient_rows_compute_the_same_operator() {
+        let grid = Grid::new([12, 10, 8], [1.0, 0.8, 0.7], [0.0; 3]);
+        let s = PoissonSolver::new(
+            &grid,
+            [false; 3],
+            [[false; 2]; 3],
+            unit_beta(&grid, [false; 3]),
+            PoissonParams::default(),
+        );
+        let fast = &s.levels[0];
+        assert!(
+            fast.uniform_row.iter().filter(|&&u| u).count() > 40,
+            "interior rows are uniform"
+        );
+        let mut general = fast.clone();
+        general.uniform_row.iter_mut().for_each(|u| *u = false);
+        let x: Vec<f64> = (0..grid.cells())
+            .map(|c| ((c * 7919) % 101) as f64 / 101.0)
+            .collect();
+        let (mut y1, mut y2) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        fast.apply(&x, &mut y1);
+        general.apply(&x, &mut y2);
+        let scale = y2.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = y1
+            .iter()
+            .zip(&y2)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(diff <= 1e-13 * scale, "{diff:e} of {scale:e}");
     }
 
     #[test]
