@@ -74,7 +74,7 @@ fn run(scene: &PathBuf, out: &PathBuf) -> Result<(), (u8, String)> {
     let sc = FluidScene::parse(&text, &file).map_err(|e| (2, e))?;
     let mut s = FluidSolver::new(sc.config()).map_err(|e| (2, format!("{file}: {e}")))?;
     let g = s.cfg.grid;
-    s.set_void_fraction(vec![sc.fluid.void_fraction; g.cells()])
+    s.set_void_fraction(sc.void_fraction_field())
         .map_err(|e| (2, format!("{file}: {e}")))?;
     s.drag.iter_mut().flatten().for_each(|d| *d = sc.fluid.drag);
     std::fs::create_dir_all(out).map_err(|e| (1, format!("{}: {e}", out.display())))?;

@@ -45,7 +45,18 @@ pub struct FluidSpec {
     /// Uniform linear drag coefficient (1/s) on every face.
     #[serde(default)]
     pub drag: f64,
+    /// A prescribed porous layer at the bottom (cells whose centre is below `top`).
+    #[serde(default)]
+    pub porous_layer: Option<PorousLayer>,
     pub boundaries: FaceBcs,
+}
+
+/// `[fluid.porous_layer]`: void fraction `void_fraction` below height `top` (m).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PorousLayer {
+    pub top: f64,
+    pub void_fraction: f64,
 }
 
 /// Conditions per face, spelled as the DEM walls are: `x-`, `x+`, …
@@ -124,7 +135,35 @@ impl FluidScene {
         if f.drag.is_nan() || f.drag < 0.0 {
             return bad("drag", format!("is {}; must be ≥ 0", f.drag));
         }
+        if let Some(layer) = f.porous_layer {
+            if !(layer.void_fraction > 0.0 && layer.void_fraction <= 1.0) {
+                return bad(
+                    "porous_layer.void_fraction",
+                    format!("is {}; must be in (0, 1]", layer.void_fraction),
+                );
+            }
+        }
         Ok(scene)
+    }
+
+    /// Void fraction per cell: `void_fraction`, and the porous layer's value below its top.
+    pub fn void_fraction_field(&self) -> Vec<f64> {
+        let g = self.config().grid;
+        let f = &self.fluid;
+        let mut eps = vec![f.void_fraction; g.cells()];
+        if let Some(layer) = f.porous_layer {
+            for k in 0..g.n[2] {
+                let z = g.origin[2] + (k as f64 + 0.5) * g.h[2];
+                if z < layer.top {
+                    for j in 0..g.n[1] {
+                        for i in 0..g.n[0] {
+                            eps[g.c(i, j, k)] = layer.void_fraction;
+                        }
+                    }
+                }
+            }
+        }
+        eps
     }
 
     /// Solver configuration of the scene.

@@ -85,3 +85,43 @@ fn a_bad_fluid_scene_exits_2_naming_the_key() {
         "{err}"
     );
 }
+
+#[test]
+fn still_water_over_a_packed_bed_stays_still() {
+    let dir = scratch_dir("fluid-still");
+    let scene = plunge_launch::scenes_dir().join("fluid_still_water_bed.toml");
+    let out = dir.join("out");
+    let res = Command::new(workspace_binary("fluid-node"))
+        .args([
+            "run",
+            scene.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("runs");
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    let last = std::fs::read_to_string(out.join("fluid_00002.vtr")).expect("last snapshot");
+    let block = |name: &str| -> Vec<f64> {
+        let start = last.find(&format!("Name=\"{name}\"")).expect("array");
+        let body = &last[start..];
+        body[body.find('>').expect("tag") + 1..body.find("</DataArray>").expect("end")]
+            .split_whitespace()
+            .map(|v| v.parse().expect("number"))
+            .collect()
+    };
+    assert!(
+        block("velocity").iter().all(|&v| v == 0.0),
+        "a current appeared"
+    );
+    let eps = block("void_fraction");
+    assert_eq!(
+        eps.iter().filter(|&&e| e == 0.4).count(),
+        10 * 10 * 5,
+        "5 cm of a 20-cell column is 5 layers"
+    );
+}
