@@ -1,20 +1,19 @@
-//! The wire contract between the Plunge nodes.
+//! The wire contract between the Plunge nodes: protobuf messages (`proto/plunge.proto`,
+//! compiled by protox at build time, no system `protoc`), the Zenoh key-expression layout,
+//! and the frame codec with its checks (protocol version, run id, element counts, checksum).
 //!
-//! Today this crate holds only the protocol version; the protobuf messages, the Zenoh
-//! key-expression layout and the frame codec arrive with the coupling work (issue 4, see
-//! `docs/protocol.md` once it exists). Nothing here is used on a network path yet.
+//! This crate holds no physics. The Zenoh session and the coupling loop come with the
+//! coupling work (issue 4); `docs/protocol.md` will describe the sequence.
 
-/// Version of the exchange protocol. Nodes refuse a peer with a different major version.
+pub mod frame;
+pub mod keys;
+
+/// Generated message types (package `plunge.v0`).
+pub mod msg {
+    include!(concat!(env!("OUT_DIR"), "/plunge.v0.rs"));
+}
+
+/// Version of the exchange protocol: a peer with another major version is refused.
 pub const PROTOCOL_VERSION: (u32, u32) = (0, 1);
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn version_is_pre_release() {
-        assert_eq!(
-            super::PROTOCOL_VERSION.0,
-            0,
-            "the contract is not frozen yet"
-        );
-    }
-}
+pub use frame::{decode_frame, encode_frame, field_values, make_field, FrameError};

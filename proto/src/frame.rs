@@ -1,0 +1,200 @@
+//! Field frames: packing of float64 arrays into `bytes`, the frame checksum (FNV-1a 64 over
+//! every field's name, count and data, in order) and decoding with checks that name what
+//! differs.
+use crate::msg::{Field, FieldFrame};
+use crate::PROTOCOL_VERSION;
+use prost::Message;
+
+/// Why a frame was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FrameError {
+    #[error("frame is not a valid protobuf message: {0}")]
+    Decode(String),
+    #[error("peer speaks protocol {peer}.x, this node {ours}.x")]
+    Version { peer: u32, ours: u32 },
+    #[error("frame belongs to run {got:?}, this node is in run {expected:?}")]
+    RunId { expected: String, got: String },
+    #[error("field {name:?} says {count} values but carries {bytes} bytes (8 per value)")]
+    Count {
+        name: String,
+        count: u64,
+        bytes: usize,
+    },
+    #[error("frame checksum {got:#018x} does not match its content ({computed:#018x}): corrupted in transit")]
+    Checksum { got: u64, computed: u64 },
+    #[error("frame has no field {0:?}")]
+    MissingField(String),
+}
+
+/// A field of `values` packed as little-endian float64.
+pub fn make_field(name: &str, values: &[f64]) -> Field {
+    let mut data = Vec::with_capacity(values.len() * 8);
+    for v in values {
+        data.extend_from_slice(&v.to_le_bytes());
+    }
+    Field {
+        name: name.to_string(),
+        count: values.len() as u64,
+        data,
+    }
+}
+
+/// The values of field `name` of a (checked) frame.
+pub fn field_values(frame: &FieldFrame, name: &str) -> Result<Vec<f64>, FrameError> {
+    let f = frame
+        .fields
+        .iter()
+        .find(|f| f.name == name)
+        .ok_or_else(|| FrameError::MissingField(name.to_string()))?;
+    check_count(f)?;
+    Ok(f.data
+        .chunks_exact(8)
+        .map(|c| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(c);
+            f64::from_le_bytes(b)
+        })
+        .collect())
+}
+
+fn check_count(f: &Field) -> Result<(), FrameError> {
+    if f.data.len() as u64 != f.count * 8 {
+        return Err(FrameError::Count {
+            name: f.name.clone(),
+            count: f.count,
+            bytes: f.data.len(),
+        });
+    }
+    Ok(())
+}
+
+/// FNV-1a 64 (Fowler–Noll–Vo) over the fields' names, counts and data.
+pub fn checksum(fields: &[Field]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for b in bytes {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    for f in fields {
+        eat(f.name.as_bytes());
+        eat(&f.count.to_le_bytes());
+        eat(&f.data);
+    }
+    h
+}
+
+/// Fill in the protocol version and checksum and encode.
+pub fn encode_frame(mut frame: FieldFrame) -> Vec<u8> {
+    frame.protocol_major = PROTOCOL_VERSION.0;
+    frame.checksum = checksum(&frame.fields);
+    frame.encode_to_vec()
+}
+
+/// Decode a frame and check version, run id, counts and checksum.
+pub fn decode_frame(bytes: &[u8], run_id: &str) -> Result<FieldFrame, FrameError> {
+    let frame = FieldFrame::decode(bytes).map_err(|e| FrameError::Decode(e.to_string()))?;
+    if frame.protocol_major != PROTOCOL_VERSION.0 {
+        return Err(FrameError::Version {
+            peer: frame.protocol_major,
+            ours: PROTOCOL_VERSION.0,
+        });
+    }
+    if frame.run_id != run_id {
+        return Err(FrameError::RunId {
+            expected: run_id.to_string(),
+            got: frame.run_id,
+        });
+    }
+    for f in &frame.fields {
+        check_count(f)?;
+    }
+    let computed = checksum(&frame.fields);
+    if computed != frame.checksum {
+        return Err(FrameError::Checksum {
+            got: frame.checksum,
+            computed,
+        });
+    }
+    Ok(frame)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::Ledger;
+
+    fn sample() -> FieldFrame {
+        let eps: Vec<f64> = (0..1000).map(|i| 0.4 + 0.6 * (i as f64 / 999.0)).collect();
+        let src: Vec<f64> = (0..3000).map(|i| (i as f64).sin() * 1e-3).collect();
+        FieldFrame {
+            run_id: "test-run".into(),
+            step: 42,
+            time: 0.125,
+            dt: 1e-3,
+            grid_id: 7,
+            fields: vec![
+                make_field("void_fraction", &eps),
+                make_field("momentum_source", &src),
+            ],
+            ledger: Some(Ledger {
+                drag_on_particles: vec![0.0, 0.0, 1.5],
+                source_to_fluid: vec![0.0, 0.0, -1.5],
+                particle_volume: 2e-6,
+                solid_volume_from_eps: 2e-6,
+            }),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_frame_round_trips_bit_for_bit() {
+        let frame = sample();
+        let bytes = encode_frame(frame.clone());
+        let back = decode_frame(&bytes, "test-run").expect("valid");
+        for name in ["void_fraction", "momentum_source"] {
+            let a = field_values(&frame, name).expect("field");
+            let b = field_values(&back, name).expect("field");
+            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
+        assert_eq!(back.step, 42);
+        assert_eq!(back.ledger, frame.ledger);
+        // Packed bytes: 8 per value plus a small header.
+        assert!(bytes.len() < 8 * 4000 + 200, "{} bytes", bytes.len());
+    }
+
+    #[test]
+    fn a_flipped_data_byte_is_caught_by_the_checksum() {
+        let mut bytes = encode_frame(sample());
+        let at = bytes.len() / 2;
+        bytes[at] ^= 0x10;
+        match decode_frame(&bytes, "test-run") {
+            Err(FrameError::Checksum { .. }) | Err(FrameError::Decode(_)) => {}
+            other => panic!("corruption not caught: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn another_version_or_run_is_refused_saying_what_differs() {
+        let mut f = sample();
+        f.checksum = checksum(&f.fields);
+        f.protocol_major = 9;
+        let e = decode_frame(&f.encode_to_vec(), "test-run").expect_err("version");
+        assert_eq!(e.to_string(), "peer speaks protocol 9.x, this node 0.x");
+        let e = decode_frame(&encode_frame(sample()), "other-run").expect_err("run");
+        assert_eq!(
+            e.to_string(),
+            "frame belongs to run \"test-run\", this node is in run \"other-run\""
+        );
+    }
+
+    #[test]
+    fn a_field_whose_count_does_not_match_its_bytes_is_refused() {
+        let mut f = sample();
+        f.fields[0].count += 1;
+        let e = decode_frame(&encode_frame(f), "test-run").expect_err("count");
+        assert!(matches!(e, FrameError::Count { .. }), "{e}");
+        assert!(e.to_string().contains("void_fraction"), "{e}");
+    }
+}
