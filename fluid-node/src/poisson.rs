@@ -245,6 +245,20 @@ impl Level {
         fx: usize,
         fy: usize,
     ) -> f64 {
+        self.off_diagonal_with(|m| x[m], i, base, rows, fx, fy)
+    }
+
+    /// [`Level::off_diagonal`] with the values read by `at(index)`.
+    #[inline(always)]
+    fn off_diagonal_with(
+        &self,
+        at: impl Fn(usize) -> f64,
+        i: usize,
+        base: usize,
+        rows: [usize; 4],
+        fx: usize,
+        fy: usize,
+    ) -> f64 {
         let n0 = self.n[0];
         let c = base + i;
         let xm = if i > 0 {
@@ -263,12 +277,12 @@ impl Level {
         };
         let [cx, cy, cz] = &self.coef;
         let plane = n0 * self.n[1];
-        cx[fx + i] * x[xm]
-            + cx[fx + i + 1] * x[xp]
-            + cy[fy + i] * x[rows[0] + i]
-            + cy[fy + n0 + i] * x[rows[1] + i]
-            + cz[c] * x[rows[2] + i]
-            + cz[c + plane] * x[rows[3] + i]
+        cx[fx + i] * at(xm)
+            + cx[fx + i + 1] * at(xp)
+            + cy[fy + i] * at(rows[0] + i)
+            + cy[fy + n0 + i] * at(rows[1] + i)
+            + cz[c] * at(rows[2] + i)
+            + cz[c + plane] * at(rows[3] + i)
     }
 
     fn apply(&self, x: &[f64], y: &mut [f64]) {
@@ -422,34 +436,12 @@ impl Level {
         fx: usize,
         fy: usize,
     ) -> f64 {
-        let n0 = self.n[0];
-        let c = base + i;
-        let xm = if i > 0 {
-            c - 1
-        } else if self.periodic[0] && n0 > 1 {
-            base + n0 - 1
-        } else {
-            c
-        };
-        let xp = if i + 1 < n0 {
-            c + 1
-        } else if self.periodic[0] && n0 > 1 {
-            base
-        } else {
-            c
-        };
-        let [cx, cy, cz] = &self.coef;
-        let plane = n0 * self.n[1];
         let at = |m: usize| {
             debug_assert!(m < len);
+            // SAFETY: the caller guarantees m < len and no concurrent write to m.
             unsafe { *x.add(m) }
         };
-        cx[fx + i] * at(xm)
-            + cx[fx + i + 1] * at(xp)
-            + cy[fy + i] * at(rows[0] + i)
-            + cy[fy + n0 + i] * at(rows[1] + i)
-            + cz[c] * at(rows[2] + i)
-            + cz[c + plane] * at(rows[3] + i)
+        self.off_diagonal_with(at, i, base, rows, fx, fy)
     }
 
     /// The next coarser level, or `None` when no axis can be halved.
