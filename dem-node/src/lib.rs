@@ -11,6 +11,7 @@
 
 pub mod bench;
 pub mod contact;
+pub mod coupling;
 pub mod drag;
 pub mod energy;
 pub mod error;

@@ -1,0 +1,112 @@
+//! Fluid velocity at a particle from the staggered (MAC) grid: component a lives on the
+//! faces normal to a (at `origin + i h` along a, at cell centres along the other axes);
+//! each component is interpolated trilinearly from its own lattice, clamped at the box.
+use super::grid::FluidGrid;
+use crate::Vec3;
+
+/// Face velocities of the three components in the fluid node's face order
+/// (`i + (n₀+δ₀)(j + (n₁+δ₁)k)`, δ = 1 along the component's axis).
+#[derive(Debug, Clone, Default)]
+pub struct FaceVelocity {
+    pub u: [Vec<f64>; 3],
+}
+
+impl FaceVelocity {
+    /// Velocity at point `x`.
+    pub fn at(&self, grid: &FluidGrid, x: Vec3) -> Vec3 {
+        Vec3::new(
+            self.component(grid, 0, x),
+            self.component(grid, 1, x),
+            self.component(grid, 2, x),
+        )
+    }
+
+    fn component(&self, g: &FluidGrid, a: usize, x: Vec3) -> f64 {
+        let mut d = g.n;
+        d[a] += 1;
+        // Lattice coordinate along each axis: faces along a, centres elsewhere.
+        let mut base = [0usize; 3];
+        let mut w = [0.0; 3];
+        for b in 0..3 {
+            let s = (x[b] - g.origin[b]) / g.h[b] - if b == a { 0.0 } else { 0.5 };
+            let top = d[b] - 1;
+            if top == 0 {
+                base[b] = 0;
+                w[b] = 0.0;
+                continue;
+            }
+            let s = s.clamp(0.0, top as f64);
+            let i0 = (s.floor() as usize).min(top - 1);
+            base[b] = i0;
+            w[b] = s - i0 as f64;
+        }
+        let at = |i: usize, j: usize, k: usize| self.u[a][i + d[0] * (j + d[1] * k)];
+        let mut v = 0.0;
+        for (dk, wk) in [(0, 1.0 - w[2]), (1, w[2])] {
+            for (dj, wj) in [(0, 1.0 - w[1]), (1, w[1])] {
+                for (di, wi) in [(0, 1.0 - w[0]), (1, w[0])] {
+                    let weight = wi * wj * wk;
+                    if weight != 0.0 {
+                        v += weight * at(base[0] + di, base[1] + dj, base[2] + dk);
+                    }
+                }
+            }
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_linear_field_is_interpolated_exactly() {
+        let g = FluidGrid {
+            origin: Vec3::new(-0.1, 0.0, 0.2),
+            h: Vec3::new(0.02, 0.03, 0.05),
+            n: [6, 5, 4],
+        };
+        // u_a(x) = c_a + G_a · x, sampled at the face positions of component a.
+        let grad = [
+            Vec3::new(1.0, 2.0, -3.0),
+            Vec3::new(-0.5, 0.25, 4.0),
+            Vec3::new(0.1, -0.2, 0.3),
+        ];
+        let c = [0.3, -0.7, 1.1];
+        let mut fv = FaceVelocity::default();
+        for a in 0..3 {
+            let mut d = g.n;
+            d[a] += 1;
+            let mut u = vec![0.0; d[0] * d[1] * d[2]];
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let idx = [i, j, k];
+                        let p = Vec3::from_fn(|b, _| {
+                            g.origin[b] + (idx[b] as f64 + if b == a { 0.0 } else { 0.5 }) * g.h[b]
+                        });
+                        u[i + d[0] * (j + d[1] * k)] = c[a] + grad[a].dot(&p);
+                    }
+                }
+            }
+            fv.u[a] = u;
+        }
+        // Points well inside the lattice of every component.
+        for x in [
+            Vec3::new(-0.05, 0.05, 0.3),
+            Vec3::new(0.0, 0.07, 0.33),
+            Vec3::new(-0.03, 0.1, 0.27),
+        ] {
+            let v = fv.at(&g, x);
+            for a in 0..3 {
+                let exact = c[a] + grad[a].dot(&x);
+                assert!(
+                    (v[a] - exact).abs() < 1e-12,
+                    "component {a} at {x:?}: {} vs {exact}",
+                    v[a]
+                );
+            }
+        }
+    }
+}

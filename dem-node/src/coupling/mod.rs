@@ -1,0 +1,9 @@
+//! The particle side of the particle–fluid exchange (MODEL.md §3), independent of the
+//! transport: the fluid grid as the DEM node sees it, the void fraction and momentum source
+//! on it, and the fluid velocity interpolated to the particles.
+
+pub mod grid;
+pub mod interpolate;
+pub mod void_fraction;
+
+pub use grid::FluidGrid;
