@@ -1,7 +1,8 @@
 //! Velocity Verlet for translation and rotation (second order; LAMMPS `nve/sphere` order:
 //! half kick, drift, forces, half kick), with the coupling drag `β (u_f − v)` treated
 //! implicitly in each half kick so that small, strongly dragged particles stay stable for
-//! any step: `v ← (v + h/m (F + β u_f)) / (1 + h β/m)`, `h = Δt/2`.
+//! any step: `v ← (v + h/m (F + β u_f)) / (1 + h β/m)`, `h = Δt/2`, where m includes the
+//! added mass `C_m ρ_f V` when the scene turns it on (still fluid: `(m + m_a) dv/dt = F`).
 use crate::particles::Particles;
 use rayon::prelude::*;
 
@@ -20,6 +21,7 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
         inertia,
         drag_coeff,
         fluid_velocity,
+        added_mass,
         ..
     } = p;
     if x_ref.len() != x.len() {
@@ -28,7 +30,14 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
             .zip(omega.par_iter_mut())
             .enumerate()
             .for_each(|(i, ((x, v), w))| {
-                *v = half_kick(*v, force[i], mass[i], drag_coeff[i], fluid_velocity[i], h);
+                *v = half_kick(
+                    *v,
+                    force[i],
+                    mass[i] + added_mass[i],
+                    drag_coeff[i],
+                    fluid_velocity[i],
+                    h,
+                );
                 *w += h / inertia[i] * torque[i];
                 *x += dt * *v;
             });
@@ -39,7 +48,14 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
         .zip(omega.par_iter_mut())
         .enumerate()
         .map(|(i, ((x, v), w))| {
-            *v = half_kick(*v, force[i], mass[i], drag_coeff[i], fluid_velocity[i], h);
+            *v = half_kick(
+                *v,
+                force[i],
+                mass[i] + added_mass[i],
+                drag_coeff[i],
+                fluid_velocity[i],
+                h,
+            );
             *w += h / inertia[i] * torque[i];
             *x += dt * *v;
             (*x - x_ref[i]).norm_squared() > lim2
@@ -61,13 +77,21 @@ pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3) -> boo
         inertia,
         drag_coeff,
         fluid_velocity,
+        added_mass,
         ..
     } = p;
     v.par_iter_mut()
         .zip(omega.par_iter_mut())
         .enumerate()
         .map(|(i, (v, w))| {
-            *v = half_kick(*v, force[i], mass[i], drag_coeff[i], fluid_velocity[i], h);
+            *v = half_kick(
+                *v,
+                force[i],
+                mass[i] + added_mass[i],
+                drag_coeff[i],
+                fluid_velocity[i],
+                h,
+            );
             *w += h / inertia[i] * torque[i];
             state_ok(x[i], *v, *w, lo, hi)
         })

@@ -25,6 +25,9 @@ pub struct Particles {
     pub drag_coeff: Vec<f64>,
     /// Coupling hook: fluid velocity at the particle used with `drag_coeff`.
     pub fluid_velocity: Vec<Vec3>,
+    /// Coupling hook: added mass `C_m ρ_f V` (kg) of the fluid dragged along, treated
+    /// implicitly in the translational update (the paper's inertia term M).
+    pub added_mass: Vec<f64>,
 }
 
 /// One particle to add.
@@ -66,6 +69,7 @@ impl Particles {
         self.ext_force.push(Vec3::zeros());
         self.drag_coeff.push(0.0);
         self.fluid_velocity.push(Vec3::zeros());
+        self.added_mass.push(0.0);
     }
 
     /// Kinematic view of particle `i` for the contact geometry.

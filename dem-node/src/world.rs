@@ -67,6 +67,8 @@ pub struct DemWorld {
     pub(crate) pair_out: Vec<PairOut>,
     pub(crate) first_sums: Vec<crate::forces::FirstSum>,
     pub(crate) particle_dissipated: Vec<f64>,
+    /// Fluid forces from the frozen fluid state (none in a dry scene).
+    pub fluid: Option<crate::coupling::fluid_forces::FluidForces>,
 }
 
 impl DemWorld {
@@ -94,12 +96,14 @@ impl DemWorld {
             pair_out: Vec::new(),
             first_sums: Vec::new(),
             particle_dissipated: vec![0.0; n],
+            fluid: None,
         };
         world.check_initial(config.max_initial_overlap)?;
         world.neighbors.build(&world.particles);
         world.check_initial_overlaps(config.max_initial_overlap)?;
         world.compute_forces();
         // The t = 0 evaluation must not leave spring increments behind.
+        // (Fluid forces are set by `set_fluid`, which re-evaluates the t = 0 forces.)
         world.neighbors.history.fill(ContactHistory::default());
         world.walls.history.fill(ContactHistory::default());
         world.dissipated = 0.0;
@@ -160,6 +164,30 @@ impl DemWorld {
         Ok(())
     }
 
+    /// Put the particles in a fluid (or take them out with `None`) and re-evaluate the
+    /// forces of the current state with it.
+    pub fn set_fluid(&mut self, fluid: Option<crate::coupling::fluid_forces::FluidForces>) {
+        self.fluid = fluid;
+        match &self.fluid {
+            Some(f) => f.apply(&mut self.particles, self.gravity),
+            None => {
+                let p = &mut self.particles;
+                p.ext_force.iter_mut().for_each(|f| *f = Vec3::zeros());
+                p.drag_coeff.iter_mut().for_each(|b| *b = 0.0);
+                p.added_mass.iter_mut().for_each(|m| *m = 0.0);
+            }
+        }
+        let (springs, walls, diss) = (
+            self.neighbors.history.clone(),
+            self.walls.history.clone(),
+            self.dissipated,
+        );
+        self.compute_forces();
+        self.neighbors.history = springs;
+        self.walls.history = walls;
+        self.dissipated = diss;
+    }
+
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), DemError> {
         let t0 = Instant::now();
@@ -173,6 +201,9 @@ impl DemWorld {
         let t1 = Instant::now();
         if moved {
             self.neighbors.build(&self.particles);
+        }
+        if let Some(fluid) = &self.fluid {
+            fluid.apply(&mut self.particles, self.gravity);
         }
         let t2 = Instant::now();
         self.compute_forces();

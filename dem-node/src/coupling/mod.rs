@@ -2,6 +2,7 @@
 //! transport: the fluid grid as the DEM node sees it, the void fraction and momentum source
 //! on it, and the fluid velocity interpolated to the particles.
 
+pub mod fluid_forces;
 pub mod grid;
 pub mod interpolate;
 pub mod void_fraction;

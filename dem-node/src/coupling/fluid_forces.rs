@@ -1,0 +1,94 @@
+//! Fluid forces on the particles from a frozen fluid state (the last frame received), set
+//! as the integrator's coupling hooks before every DEM step, so drag is re-evaluated each
+//! sub-step and treated implicitly:
+//! - buoyancy `−ρ_f V g` (hydrostatic; with a moving fluid the coupling adds `−V ∇p′`,
+//!   never both, so buoyancy is counted once),
+//! - drag `β (u_f − v)` with β from the scene's drag law at the particle's slip and the void
+//!   fraction of its cell (MODEL.md §3),
+//! - added mass `C_m ρ_f V` in the particle's inertia (the paper's M; C_m = 0.5 for a
+//!   sphere), exact for still fluid.
+use super::grid::FluidGrid;
+use super::interpolate::FaceVelocity;
+use crate::drag::{DragLaw, FluidProps};
+use crate::particles::Particles;
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// The fluid the particles see between two exchanges.
+#[derive(Debug, Clone)]
+pub enum FrozenFluid {
+    /// Uniform velocity and void fraction everywhere (still water: zero velocity, ε = 1).
+    Uniform { velocity: Vec3, void_fraction: f64 },
+    /// Fields on the fluid grid: face velocities and ε per cell.
+    Grid {
+        grid: FluidGrid,
+        velocity: FaceVelocity,
+        void_fraction: Vec<f64>,
+    },
+}
+
+impl FrozenFluid {
+    fn at(&self, x: Vec3) -> (Vec3, f64) {
+        match self {
+            FrozenFluid::Uniform {
+                velocity,
+                void_fraction,
+            } => (*velocity, *void_fraction),
+            FrozenFluid::Grid {
+                grid,
+                velocity,
+                void_fraction,
+            } => (velocity.at(grid, x), void_fraction[grid.cell_of(x)]),
+        }
+    }
+}
+
+/// Which fluid forces are in the loop (only these are computed).
+#[derive(Debug, Clone)]
+pub struct FluidForces {
+    pub fluid: FluidProps,
+    pub drag: Option<DragLaw>,
+    pub buoyancy: bool,
+    /// Added-mass coefficient C_m, or `None` when the effect is off.
+    pub added_mass: Option<f64>,
+    pub state: FrozenFluid,
+}
+
+impl FluidForces {
+    /// Set every particle's external force, drag coefficient, fluid velocity and added mass.
+    pub fn apply(&self, p: &mut Particles, gravity: Vec3) {
+        let rho_f = self.fluid.density;
+        let Particles {
+            x,
+            v,
+            radius,
+            ext_force,
+            drag_coeff,
+            fluid_velocity,
+            added_mass,
+            ..
+        } = p;
+        ext_force
+            .par_iter_mut()
+            .zip(drag_coeff.par_iter_mut())
+            .zip(fluid_velocity.par_iter_mut().zip(added_mass.par_iter_mut()))
+            .enumerate()
+            .for_each(|(i, ((f, beta), (uf, ma)))| {
+                let vol = 4.0 / 3.0 * std::f64::consts::PI * radius[i].powi(3);
+                let (u, eps) = self.state.at(x[i]);
+                *f = if self.buoyancy {
+                    -rho_f * vol * gravity
+                } else {
+                    Vec3::zeros()
+                };
+                *uf = u;
+                *beta = match self.drag {
+                    Some(law) => {
+                        law.coefficient(&self.fluid, 2.0 * radius[i], eps, (u - v[i]).norm())
+                    }
+                    None => 0.0,
+                };
+                *ma = self.added_mass.map_or(0.0, |cm| cm * rho_f * vol);
+            });
+    }
+}

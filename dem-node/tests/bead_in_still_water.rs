@@ -1,0 +1,100 @@
+//! One glass bead in still water through the fluid-force hooks (the frozen-fluid side of the
+//! coupling, no transport): terminal speed of the drag law used (VALIDATION.md P1), initial
+//! acceleration with and without added mass, and a neutrally buoyant bead that stays at rest.
+mod common;
+use common::*;
+use dem_node::coupling::fluid_forces::{FluidForces, FrozenFluid};
+use dem_node::drag::{DragLaw, FluidProps};
+use dem_node::Vec3;
+
+const WATER: FluidProps = FluidProps {
+    density: 998.2,
+    viscosity: 1.0016e-3,
+};
+
+fn bead(rho: f64, d: f64, law: Option<DragLaw>, cm: Option<f64>, dt: f64) -> dem_node::DemWorld {
+    let mat = material("glass", 1e7, 0.25, rho, 0.3, 0.9);
+    let mut w = world(
+        vec![mat],
+        paper_models(),
+        vec![],
+        Vec3::new(-1.0, -1.0, -100.0),
+        Vec3::new(1.0, 1.0, 1.0),
+        Vec3::new(0.0, 0.0, -9.81),
+        dt,
+        vec![particle(
+            Vec3::zeros(),
+            Vec3::zeros(),
+            Vec3::zeros(),
+            d / 2.0,
+            rho,
+            0,
+        )],
+    );
+    w.set_fluid(Some(FluidForces {
+        fluid: WATER,
+        drag: law,
+        buoyancy: true,
+        added_mass: cm,
+        state: FrozenFluid::Uniform {
+            velocity: Vec3::zeros(),
+            void_fraction: 1.0,
+        },
+    }));
+    w
+}
+
+#[test]
+fn a_glass_bead_settles_at_the_terminal_speed_of_its_drag_law() {
+    // VALIDATION.md P1 (within 3 % of the law used): Schiller–Naumann 0.3783 / 0.3564,
+    // Dallavalle 0.3236 / 0.2991 m/s for d = 3.38 / 3.00 mm.
+    for (d, law, vt) in [
+        (3.38e-3, DragLaw::SchillerNaumann, 0.3783),
+        (3.00e-3, DragLaw::SchillerNaumann, 0.3564),
+        (3.38e-3, DragLaw::DiFelice, 0.3236),
+        (3.00e-3, DragLaw::DiFelice, 0.2991),
+    ] {
+        let mut w = bead(2420.0, d, Some(law), Some(0.5), 1e-4);
+        w.run_steps(10_000).expect("stable"); // 1 s: ≫ the relaxation time (~0.05 s)
+        let v = -w.particles.v[0].z;
+        // VALIDATION.md allows 3 %; the law itself is matched to the table's 4 digits.
+        assert!(
+            (v / vt - 1.0).abs() < 2e-3,
+            "{law:?} d = {d}: {v} m/s, expected {vt}"
+        );
+    }
+}
+
+#[test]
+fn initial_acceleration_is_the_reduced_gravity_with_and_without_added_mass() {
+    // (ρ_p − ρ_f) g / ρ_p = 5.764 m/s²; with C_m = 0.5: (ρ_p − ρ_f) g / (ρ_p + ½ρ_f) = 4.778.
+    for (cm, a_ref) in [(None, 5.764), (Some(0.5), 4.778)] {
+        let dt = 1e-6;
+        let mut w = bead(2420.0, 3.38e-3, Some(DragLaw::SchillerNaumann), cm, dt);
+        w.run_steps(10).expect("stable");
+        let a = -w.particles.v[0].z / w.time;
+        assert!(
+            (a / a_ref - 1.0).abs() < 1e-3,
+            "C_m = {cm:?}: {a} m/s², expected {a_ref}"
+        );
+    }
+}
+
+#[test]
+fn a_bead_of_fluid_density_released_at_rest_stays_at_rest() {
+    // Weight and buoyancy cancel exactly: any drift means buoyancy is counted twice or not at all.
+    let mut w = bead(
+        WATER.density,
+        3e-3,
+        Some(DragLaw::DiFelice),
+        Some(0.5),
+        1e-4,
+    );
+    w.run_steps(10_000).expect("stable");
+    assert!(
+        w.particles.v[0].norm() < 1e-12,
+        "drifted to {:?}",
+        w.particles.v[0]
+    );
+    assert!(w.particles.x[0].norm() < 1e-12);
+}
