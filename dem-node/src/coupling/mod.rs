@@ -5,6 +5,7 @@
 pub mod fluid_forces;
 pub mod grid;
 pub mod interpolate;
+pub mod momentum_source;
 pub mod void_fraction;
 
 pub use grid::FluidGrid;
