@@ -1,0 +1,203 @@
+//! Two-way coupling in one process: the DEM world and the fluid solver exchange void
+//! fraction, momentum source and velocity every coupling step as encoded `plunge-proto`
+//! frames (the wire contract, without the transport). One 3 mm glass bead settles in still
+//! water in a 8 × 8 × 40 cm tank with 1 cm cells (≥ 20 d wide, cells ≥ 3 d: VALIDATION.md P1).
+use dem_node::coupling::fluid_forces::{FluidForces, FrozenFluid};
+use dem_node::coupling::interpolate::FaceVelocity;
+use dem_node::coupling::momentum_source::momentum_source;
+use dem_node::coupling::void_fraction::{solid_volume, void_fraction, VoidFractionMethod};
+use dem_node::coupling::FluidGrid;
+use dem_node::drag::{DragLaw, FluidProps};
+use dem_node::material::Material;
+use dem_node::particles::{NewParticle, Particles};
+use dem_node::world::{DemWorld, WorldConfig};
+use dem_node::Vec3;
+use fluid_node::bc::{Bc, Boundaries};
+use fluid_node::poisson::PoissonParams;
+use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
+use fluid_node::Grid;
+use plunge_proto::msg::FieldFrame;
+use plunge_proto::{decode_frame, encode_frame, field_values, make_field};
+
+const WATER: FluidProps = FluidProps {
+    density: 998.2,
+    viscosity: 1.0016e-3,
+};
+const RUN: &str = "in-process-test";
+
+fn frame(step: u64, fields: Vec<plunge_proto::msg::Field>) -> Vec<u8> {
+    encode_frame(FieldFrame {
+        run_id: RUN.into(),
+        step,
+        fields,
+        ..Default::default()
+    })
+}
+
+#[test]
+fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
+    let (n, h) = ([8, 8, 40], 0.01);
+    let grid = FluidGrid {
+        origin: Vec3::zeros(),
+        h: Vec3::repeat(h),
+        n,
+    };
+    let mut b = Boundaries::all(Bc::NoSlip { velocity: [0.0; 3] });
+    b.0[2][1] = Bc::Slip; // rigid water surface
+    let dt_fluid = 2e-3;
+    let mut fluid = FluidSolver::new(FluidConfig {
+        grid: Grid::new(n, [0.08, 0.08, 0.40], [0.0; 3]),
+        boundaries: b,
+        viscosity: WATER.viscosity / WATER.density,
+        body_force: [0.0; 3],
+        cfl: 0.5,
+        dt: Some(dt_fluid),
+        advection: Advection::Central,
+        poisson: PoissonParams {
+            tolerance: 1e-10,
+            ..PoissonParams::default()
+        },
+    })
+    .expect("fluid");
+
+    let glass = Material {
+        name: "glass".into(),
+        youngs_modulus: 1e7,
+        poisson_ratio: 0.25,
+        density: 2420.0,
+        friction: 0.3,
+        restitution: 0.9,
+        tangential_restitution: None,
+        rolling_friction: 0.0,
+        rigid: false,
+    };
+    let mut p = Particles::default();
+    let d = 3e-3;
+    p.push(NewParticle {
+        x: Vec3::new(0.04, 0.04, 0.35),
+        v: Vec3::zeros(),
+        omega: Vec3::zeros(),
+        radius: d / 2.0,
+        density: 2420.0,
+        material: 0,
+        set: 0,
+    });
+    let substeps = 20;
+    let mut dem = DemWorld::new(
+        WorldConfig {
+            materials: vec![glass],
+            models: Default::default(),
+            domain_lo: Vec3::zeros(),
+            domain_hi: Vec3::new(0.08, 0.08, 0.40),
+            walls: vec![],
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            dt: dt_fluid / substeps as f64,
+            skin: 5e-4,
+            max_initial_overlap: 0.05,
+        },
+        p,
+    )
+    .expect("dem");
+
+    let method = VoidFractionMethod::Divided { divisions: 5 };
+    let vp = dem.particles.volume(0);
+    let mut eps_old: Option<Vec<f64>> = None;
+    let mut speeds = Vec::new();
+    for step in 0..300u64 {
+        // DEM → fluid: ε, ∂ε/∂t and the momentum source, as a frame.
+        let solid = solid_volume(&dem.particles, &grid, method);
+        let (eps, clipped) = void_fraction(&solid, &grid, 0.05);
+        assert_eq!(clipped, 0.0);
+        let ledger_volume: f64 = solid.iter().sum();
+        assert!(
+            (ledger_volume - vp).abs() < 1e-15,
+            "volume ledger {ledger_volume} vs {vp}"
+        );
+        let drag: Vec<Vec3> = (0..dem.particles.len())
+            .map(|i| {
+                dem.particles.drag_coeff[i] * (dem.particles.fluid_velocity[i] - dem.particles.v[i])
+            })
+            .collect();
+        let src = momentum_source(&grid, &dem.particles.x, &drag);
+        let deps: Vec<f64> = match &eps_old {
+            Some(old) => eps
+                .iter()
+                .zip(old)
+                .map(|(e, o)| (e - o) / dt_fluid)
+                .collect(),
+            None => vec![0.0; eps.len()],
+        };
+        let bytes = frame(
+            step,
+            vec![
+                make_field("void_fraction", &eps),
+                make_field("void_fraction_rate", &deps),
+                make_field("momentum_source_x", &src[0]),
+                make_field("momentum_source_y", &src[1]),
+                make_field("momentum_source_z", &src[2]),
+            ],
+        );
+        eps_old = Some(eps);
+
+        // Fluid side: decode, advance, answer with the face velocities.
+        let got = decode_frame(&bytes, RUN).expect("valid frame");
+        fluid
+            .set_void_fraction(field_values(&got, "void_fraction").expect("ε"))
+            .expect("ε in range");
+        fluid.deps_dt = field_values(&got, "void_fraction_rate").expect("dε/dt");
+        for (a, name) in [
+            "momentum_source_x",
+            "momentum_source_y",
+            "momentum_source_z",
+        ]
+        .iter()
+        .enumerate()
+        {
+            // N/m³ → per unit fluid mass.
+            fluid.source[a] = field_values(&got, name)
+                .expect("source")
+                .iter()
+                .map(|s| s / WATER.density)
+                .collect();
+        }
+        fluid.step().expect("fluid step");
+        let reply = frame(
+            step,
+            vec![
+                make_field("velocity_x", &fluid.u[0]),
+                make_field("velocity_y", &fluid.u[1]),
+                make_field("velocity_z", &fluid.u[2]),
+                make_field("void_fraction", &fluid.eps),
+            ],
+        );
+
+        // DEM side: freeze the received fluid and take the sub-steps.
+        let got = decode_frame(&reply, RUN).expect("valid reply");
+        let velocity = FaceVelocity {
+            u: ["velocity_x", "velocity_y", "velocity_z"]
+                .map(|k| field_values(&got, k).expect("velocity")),
+        };
+        dem.set_fluid(Some(FluidForces {
+            fluid: WATER,
+            drag: Some(DragLaw::SchillerNaumann),
+            buoyancy: true,
+            added_mass: Some(0.5),
+            state: FrozenFluid::Grid {
+                grid,
+                velocity,
+                void_fraction: field_values(&got, "void_fraction").expect("ε"),
+            },
+        }));
+        dem.run_steps(substeps).expect("dem sub-steps");
+        speeds.push(-dem.particles.v[0].z);
+        assert!(fluid.max_continuity_error() < 1e-6);
+    }
+    // Terminal speed: the mean over the last 0.2 s, within 3 % of Schiller–Naumann (0.3564).
+    let tail = &speeds[200..];
+    let v = tail.iter().sum::<f64>() / tail.len() as f64;
+    eprintln!("two-way coupled terminal speed {v:.4} m/s (Schiller–Naumann 0.3564)");
+    assert!((v / 0.3564 - 1.0).abs() < 0.03, "terminal speed {v} m/s");
+    // The fluid moved with it: momentum was handed over.
+    let umax = fluid.u[2].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    assert!(umax > 1e-4 && umax < 0.1, "fluid speed {umax}");
+}
