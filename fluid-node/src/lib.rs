@@ -1,10 +1,12 @@
 //! Plunge fluid node: volume-averaged incompressible flow with void fraction ε on a
 //! staggered (MAC) grid (paper eqs. 32–33, MODEL.md §2; the paper's DEMAC method is MAC-type).
 //!
-//! State of this crate: grid, boundary conditions, a projection step with explicit
-//! advection/diffusion and a multigrid-preconditioned CG pressure solve for the
-//! ε-weighted Poisson equation. The `fluid-node` binary, the ParaView output and the
-//! coupling port come next (issue 3 continues).
+//! Contents: the grid, boundary conditions, a projection step with explicit
+//! advection/diffusion and a multigrid-preconditioned CG pressure solve for the ε-weighted
+//! Poisson equation, fluid-only scenes and ParaView output; the `fluid-node` binary runs
+//! and benchmarks them (`docs/fluid-model.md`). The fields the coupling fills are public on
+//! [`FluidSolver`]: `eps` (via `set_void_fraction`), `deps_dt`, `source`, `drag`; the Zenoh
+//! port comes with the coupling work.
 
 pub mod bc;
 pub mod grid;
