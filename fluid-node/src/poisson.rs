@@ -285,9 +285,21 @@ impl Level {
             + cz[c + plane] * at(rows[3] + i)
     }
 
+    /// `y = A x`.
     fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.apply_with(x, y, |_, ax| ax);
+    }
+
+    /// `out = b − A x`.
+    fn residual(&self, x: &[f64], b: &[f64], out: &mut [f64]) {
+        self.apply_with(x, out, |c, ax| b[c] - ax);
+    }
+
+    /// `out[c] = f(c, (A x)_c)`, parallel over planes.
+    #[inline(always)]
+    fn apply_with(&self, x: &[f64], out: &mut [f64], f: impl Fn(usize, f64) -> f64 + Sync) {
         let [n0, n1, _] = self.n;
-        y.par_chunks_mut(n0 * n1)
+        out.par_chunks_mut(n0 * n1)
             .enumerate()
             .for_each(|(k, plane)| {
                 for j in 0..n1 {
@@ -297,8 +309,9 @@ impl Level {
                     let uniform = self.uniform_row[j + n1 * k];
                     for i in 0..n0 {
                         let c = base + i;
-                        plane[n0 * j + i] = self.diag[c] * x[c]
+                        let ax = self.diag[c] * x[c]
                             - self.off_diagonal_row(x, i, base, rows, fx, fy, uniform);
+                        plane[n0 * j + i] = f(c, ax);
                     }
                 }
             });
@@ -326,27 +339,6 @@ impl Level {
         } else {
             self.off_diagonal(x, i, base, rows, fx, fy)
         }
-    }
-
-    /// `out = b − A x`.
-    fn residual(&self, x: &[f64], b: &[f64], out: &mut [f64]) {
-        let [n0, n1, _] = self.n;
-        out.par_chunks_mut(n0 * n1)
-            .enumerate()
-            .for_each(|(k, plane)| {
-                for j in 0..n1 {
-                    let base = n0 * (j + n1 * k);
-                    let rows = self.neighbour_rows(j, k);
-                    let (fx, fy) = ((n0 + 1) * (j + n1 * k), n0 * (j + (n1 + 1) * k));
-                    let uniform = self.uniform_row[j + n1 * k];
-                    for i in 0..n0 {
-                        let c = base + i;
-                        plane[n0 * j + i] = b[c]
-                            - (self.diag[c] * x[c]
-                                - self.off_diagonal_row(x, i, base, rows, fx, fy, uniform));
-                    }
-                }
-            });
     }
 
     /// True when red–black is a proper two-colouring (every periodic axis has an even

@@ -87,49 +87,43 @@ fn max_deviation(s: &FluidSolver, col: usize) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Run the cavity to steady state and check it against Ghia's column (1: Re 100, 2: Re 1000)
+/// within `tol`, and continuity to the solver tolerance.
+fn assert_matches_ghia(n: usize, re: f64, col: usize, t_max: f64, tol: f64) {
+    let mut s = cavity(n, re);
+    run_steady(&mut s, 1e-3, t_max);
+    let dev = max_deviation(&s, col);
+    eprintln!(
+        "Re {re}, {n}²: max deviation {dev} at t = {}, steps {}",
+        s.time, s.steps
+    );
+    assert!(
+        dev <= tol,
+        "Re {re}, {n}²: max deviation {dev} at t = {}",
+        s.time
+    );
+    assert!(
+        s.max_continuity_error() < 1e-5,
+        "{}",
+        s.max_continuity_error()
+    );
+}
+
 #[test]
 fn cavity_re_100_matches_ghia_within_0_02_on_64_squared() {
     // VALIDATION.md allows ≥ 128²; the coarser grid is the harder test of the same tolerance
     // (OpenFOAM's icoFoam: 0.0034 at 64²).
-    let mut s = cavity(64, 100.0);
-    run_steady(&mut s, 1e-3, 60.0);
-    let dev = max_deviation(&s, 1);
-    eprintln!(
-        "64²: max deviation {dev} at t = {}, steps {}",
-        s.time, s.steps
-    );
-    assert!(dev <= 0.02, "max deviation {dev} at t = {}", s.time);
-    assert!(
-        s.max_continuity_error() < 1e-5,
-        "{}",
-        s.max_continuity_error()
-    );
+    assert_matches_ghia(64, 100.0, 1, 60.0, 0.02);
 }
 
 #[test]
 fn cavity_re_100_matches_ghia_within_0_02_on_128_squared() {
-    // The VALIDATION.md grid (≈ 1–1.5 min here, the slowest test).
-    let mut s = cavity(128, 100.0);
-    run_steady(&mut s, 1e-3, 60.0);
-    let dev = max_deviation(&s, 1);
-    assert!(dev <= 0.02, "max deviation {dev} at t = {}", s.time);
-    // Mass is conserved to the solver tolerance every step (checked at the end here).
-    assert!(
-        s.max_continuity_error() < 1e-5,
-        "{}",
-        s.max_continuity_error()
-    );
+    // The VALIDATION.md grid (≈ 45 s here).
+    assert_matches_ghia(128, 100.0, 1, 60.0, 0.02);
 }
 
 #[test]
 fn cavity_re_1000_matches_ghia_within_0_03_on_128_squared() {
-    // VALIDATION.md F1, Re = 1000 (≈ 2 min here).
-    let mut s = cavity(128, 1000.0);
-    run_steady(&mut s, 1e-3, 150.0);
-    let dev = max_deviation(&s, 2);
-    eprintln!(
-        "Re 1000, 128²: max deviation {dev} at t = {}, steps {}",
-        s.time, s.steps
-    );
-    assert!(dev <= 0.03, "max deviation {dev} at t = {}", s.time);
+    // VALIDATION.md F1, Re = 1000 (≈ 85 s here).
+    assert_matches_ghia(128, 1000.0, 2, 150.0, 0.03);
 }

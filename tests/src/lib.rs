@@ -26,3 +26,20 @@ pub fn scratch_dir(tag: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create scratch dir");
     dir
 }
+
+/// Run `<binary> run SCENE --out OUT` and return its output.
+pub fn run_scene(
+    binary: &str,
+    scene: &std::path::Path,
+    out: &std::path::Path,
+) -> std::process::Output {
+    std::process::Command::new(workspace_binary(binary))
+        .args([
+            "run",
+            scene.to_str().expect("utf-8 path"),
+            "--out",
+            out.to_str().expect("utf-8 path"),
+        ])
+        .output()
+        .expect("binary runs")
+}

@@ -1,7 +1,6 @@
 //! The real `fluid-node` binary on the shipped cavity scene (shortened): ParaView series,
 //! centreline CSV, and a refused bad scene.
-use plunge_tests::{scratch_dir, workspace_binary};
-use std::process::Command;
+use plunge_tests::{run_scene, scratch_dir};
 
 #[test]
 fn cavity_run_writes_a_paraview_series_and_the_centreline() {
@@ -13,15 +12,7 @@ fn cavity_run_writes_a_paraview_series_and_the_centreline() {
     let scene = dir.join("cavity.toml");
     std::fs::write(&scene, text).expect("write");
     let out = dir.join("out");
-    let res = Command::new(workspace_binary("fluid-node"))
-        .args([
-            "run",
-            scene.to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-        ])
-        .output()
-        .expect("runs");
+    let res = run_scene("fluid-node", &scene, &out);
     assert!(
         res.status.success(),
         "{}",
@@ -69,15 +60,7 @@ fn a_bad_fluid_scene_exits_2_naming_the_key() {
         .replace("viscosity = 0.01", "viscosity = -0.01");
     let scene = dir.join("bad.toml");
     std::fs::write(&scene, text).expect("write");
-    let res = Command::new(workspace_binary("fluid-node"))
-        .args([
-            "run",
-            scene.to_str().expect("utf-8"),
-            "--out",
-            dir.join("out").to_str().expect("utf-8"),
-        ])
-        .output()
-        .expect("runs");
+    let res = run_scene("fluid-node", &scene, &dir.join("out"));
     assert_eq!(res.status.code(), Some(2));
     let err = String::from_utf8_lossy(&res.stderr);
     assert!(
@@ -91,15 +74,7 @@ fn still_water_over_a_packed_bed_stays_still() {
     let dir = scratch_dir("fluid-still");
     let scene = plunge_launch::scenes_dir().join("fluid_still_water_bed.toml");
     let out = dir.join("out");
-    let res = Command::new(workspace_binary("fluid-node"))
-        .args([
-            "run",
-            scene.to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-        ])
-        .output()
-        .expect("runs");
+    let res = run_scene("fluid-node", &scene, &out);
     assert!(
         res.status.success(),
         "{}",
