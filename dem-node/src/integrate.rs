@@ -22,14 +22,15 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
         drag_coeff,
         fluid_velocity,
         added_mass,
+        drag_impulse,
         ..
     } = p;
     if x_ref.len() != x.len() {
         x.par_iter_mut()
             .zip(v.par_iter_mut())
-            .zip(omega.par_iter_mut())
+            .zip(omega.par_iter_mut().zip(drag_impulse.par_iter_mut()))
             .enumerate()
-            .for_each(|(i, ((x, v), w))| {
+            .for_each(|(i, ((x, v), (w, imp)))| {
                 *v = half_kick(
                     *v,
                     force[i],
@@ -38,6 +39,7 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
                     fluid_velocity[i],
                     h,
                 );
+                record_drag(imp, drag_coeff[i], fluid_velocity[i], *v, h);
                 *w += h / inertia[i] * torque[i];
                 *x += dt * *v;
             });
@@ -45,9 +47,9 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
     }
     x.par_iter_mut()
         .zip(v.par_iter_mut())
-        .zip(omega.par_iter_mut())
+        .zip(omega.par_iter_mut().zip(drag_impulse.par_iter_mut()))
         .enumerate()
-        .map(|(i, ((x, v), w))| {
+        .map(|(i, ((x, v), (w, imp)))| {
             *v = half_kick(
                 *v,
                 force[i],
@@ -56,6 +58,7 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
                 fluid_velocity[i],
                 h,
             );
+            record_drag(imp, drag_coeff[i], fluid_velocity[i], *v, h);
             *w += h / inertia[i] * torque[i];
             *x += dt * *v;
             (*x - x_ref[i]).norm_squared() > lim2
@@ -78,12 +81,13 @@ pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3) -> boo
         drag_coeff,
         fluid_velocity,
         added_mass,
+        drag_impulse,
         ..
     } = p;
     v.par_iter_mut()
-        .zip(omega.par_iter_mut())
+        .zip(omega.par_iter_mut().zip(drag_impulse.par_iter_mut()))
         .enumerate()
-        .map(|(i, (v, w))| {
+        .map(|(i, (v, (w, imp)))| {
             *v = half_kick(
                 *v,
                 force[i],
@@ -92,6 +96,7 @@ pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3) -> boo
                 fluid_velocity[i],
                 h,
             );
+            record_drag(imp, drag_coeff[i], fluid_velocity[i], *v, h);
             *w += h / inertia[i] * torque[i];
             state_ok(x[i], *v, *w, lo, hi)
         })
@@ -110,6 +115,15 @@ pub fn state_ok(
     let inside =
         x.x >= lo.x && x.y >= lo.y && x.z >= lo.z && x.x <= hi.x && x.y <= hi.y && x.z <= hi.z;
     inside && (v.sum() + w.sum()).is_finite()
+}
+
+/// Add the drag impulse `h β (u_f − v_new)` of one implicit half kick to the ledger, so the
+/// momentum handed to the fluid is exactly what the particle received.
+#[inline(always)]
+fn record_drag(imp: &mut crate::Vec3, beta: f64, u: crate::Vec3, v_new: crate::Vec3, h: f64) {
+    if beta != 0.0 {
+        *imp += (h * beta) * (u - v_new);
+    }
 }
 
 #[inline(always)]

@@ -28,6 +28,9 @@ pub struct Particles {
     /// Coupling hook: added mass `C_m ρ_f V` (kg) of the fluid dragged along, treated
     /// implicitly in the translational update (the paper's inertia term M).
     pub added_mass: Vec<f64>,
+    /// Coupling ledger: drag impulse `∫ β (u_f − v) dt` (N·s) received since the last
+    /// exchange reset it; divided by the interval it is the drag the fluid gets back.
+    pub drag_impulse: Vec<Vec3>,
 }
 
 /// One particle to add.
@@ -70,6 +73,7 @@ impl Particles {
         self.drag_coeff.push(0.0);
         self.fluid_velocity.push(Vec3::zeros());
         self.added_mass.push(0.0);
+        self.drag_impulse.push(Vec3::zeros());
     }
 
     /// Kinematic view of particle `i` for the contact geometry.

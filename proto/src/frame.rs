@@ -24,6 +24,16 @@ pub enum FrameError {
     Checksum { got: u64, computed: u64 },
     #[error("frame has no field {0:?}")]
     MissingField(String),
+    #[error("field {name:?} has {got} values, the grid needs {expected}")]
+    Length {
+        name: String,
+        expected: usize,
+        got: usize,
+    },
+    #[error("frame is for grid {got}, this node's grid is {expected}")]
+    GridId { expected: u64, got: u64 },
+    #[error("frame is for step {got}, this node expects step {expected}")]
+    Step { expected: u64, got: u64 },
 }
 
 /// A field of `values` packed as little-endian float64.

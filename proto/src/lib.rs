@@ -2,11 +2,15 @@
 //! compiled by protox at build time, no system `protoc`), the Zenoh key-expression layout,
 //! and the frame codec with its checks (protocol version, run id, element counts, checksum).
 //!
-//! This crate holds no physics. The Zenoh session and the coupling loop come with the
-//! coupling work (issue 4); `docs/protocol.md` will describe the sequence.
+//! With the `transport` feature (on by default) it also holds the one Zenoh session builder
+//! and the lock-step [`transport::Link`] every participant uses. This crate holds no
+//! physics; `docs/protocol.md` describes the sequence.
 
+pub mod fields;
 pub mod frame;
 pub mod keys;
+#[cfg(feature = "transport")]
+pub mod transport;
 
 /// Generated message types (package `plunge.v0`).
 pub mod msg {
@@ -14,6 +18,7 @@ pub mod msg {
 }
 
 /// Version of the exchange protocol: a peer with another major version is refused.
-pub const PROTOCOL_VERSION: (u32, u32) = (0, 1);
+pub const PROTOCOL_VERSION: (u32, u32) = (0, 2);
 
+pub use fields::{FluidFields, GridDims, LedgerValues, ParticleFields};
 pub use frame::{decode_frame, encode_frame, field_values, make_field, FrameError};

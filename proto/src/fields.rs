@@ -1,0 +1,306 @@
+//! The two field sets of a coupling step as plain Rust values, and their conversion to and
+//! from [`FieldFrame`]s. Solver code uses these types and never touches prost messages; the
+//! field names and array lengths are fixed here, once, for every participant
+//! (`docs/protocol.md`, "Fields").
+use crate::frame::{decode_frame, encode_frame, field_values, make_field, FrameError};
+use crate::msg::{FieldFrame, GridDescription, Ledger};
+
+/// Cell counts of the fluid grid, from which every array length follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GridDims(pub [usize; 3]);
+
+impl GridDims {
+    /// From a handshake's grid description.
+    pub fn of(grid: &GridDescription) -> Result<Self, String> {
+        if grid.cells.len() != 3 || grid.cells.contains(&0) {
+            return Err(format!(
+                "grid description has cells {:?}; need 3 counts ≥ 1",
+                grid.cells
+            ));
+        }
+        Ok(GridDims([0, 1, 2].map(|a| grid.cells[a] as usize)))
+    }
+
+    /// Number of cells.
+    pub fn cells(&self) -> usize {
+        self.0.iter().product()
+    }
+
+    /// Number of faces normal to `axis` on the MAC grid: n_axis + 1 along that axis.
+    pub fn faces(&self, axis: usize) -> usize {
+        let mut n = self.0;
+        n[axis] += 1;
+        n.iter().product()
+    }
+}
+
+/// The conservation ledger of one frame (see [`Ledger`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LedgerValues {
+    /// Total fluid force on the particles (N) that the momentum source answers.
+    pub drag_on_particles: [f64; 3],
+    /// Sum over the faces of source × face volume (N).
+    pub source_to_fluid: [f64; 3],
+    /// Sum of the particle volumes (m³).
+    pub particle_volume: f64,
+    /// ∫(1 − ε) dV over the grid (m³).
+    pub solid_volume_from_eps: f64,
+}
+
+impl LedgerValues {
+    /// Largest relative imbalance of momentum (|drag + source| / max(|drag|, floor)) and
+    /// of volume (|V_p − ∫(1−ε)| / max(V_p, floor)).
+    pub fn imbalance(&self) -> (f64, f64) {
+        let d: f64 = (0..3)
+            .map(|a| (self.drag_on_particles[a] + self.source_to_fluid[a]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let scale = (0..3)
+            .map(|a| self.drag_on_particles[a].powi(2))
+            .sum::<f64>()
+            .sqrt()
+            .max(1e-300);
+        let v = (self.particle_volume - self.solid_volume_from_eps).abs()
+            / self.particle_volume.max(1e-300);
+        (d / scale, v)
+    }
+
+    fn to_msg(self) -> Ledger {
+        Ledger {
+            drag_on_particles: self.drag_on_particles.to_vec(),
+            source_to_fluid: self.source_to_fluid.to_vec(),
+            particle_volume: self.particle_volume,
+            solid_volume_from_eps: self.solid_volume_from_eps,
+        }
+    }
+
+    fn from_msg(l: &Ledger) -> Self {
+        let three = |v: &[f64]| [0, 1, 2].map(|a| v.get(a).copied().unwrap_or(0.0));
+        LedgerValues {
+            drag_on_particles: three(&l.drag_on_particles),
+            source_to_fluid: three(&l.source_to_fluid),
+            particle_volume: l.particle_volume,
+            solid_volume_from_eps: l.solid_volume_from_eps,
+        }
+    }
+}
+
+/// Particle side → fluid side, once per coupling step: the state at `time`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ParticleFields {
+    pub step: u64,
+    pub time: f64,
+    pub dt: f64,
+    /// ε per cell.
+    pub void_fraction: Vec<f64>,
+    /// ∂ε/∂t per cell (1/s).
+    pub void_fraction_rate: Vec<f64>,
+    /// Force per unit volume on the fluid (N/m³), per face, one array per axis.
+    pub momentum_source: [Vec<f64>; 3],
+    pub ledger: LedgerValues,
+}
+
+/// Fluid side → particle side, once per coupling step.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FluidFields {
+    pub step: u64,
+    /// Time of the velocity field.
+    pub time: f64,
+    pub dt: f64,
+    /// Superficial-free (interstitial) fluid velocity on the faces (m/s), one array per axis.
+    pub velocity: [Vec<f64>; 3],
+}
+
+/// Names of the fields on the wire.
+pub mod names {
+    pub const VOID_FRACTION: &str = "void_fraction";
+    pub const VOID_FRACTION_RATE: &str = "void_fraction_rate";
+    pub const MOMENTUM_SOURCE: [&str; 3] = [
+        "momentum_source_x",
+        "momentum_source_y",
+        "momentum_source_z",
+    ];
+    pub const VELOCITY: [&str; 3] = ["velocity_x", "velocity_y", "velocity_z"];
+}
+
+/// Extra check on top of [`decode_frame`]: the field has the length the grid implies.
+fn sized(frame: &FieldFrame, name: &str, expected: usize) -> Result<Vec<f64>, FrameError> {
+    let v = field_values(frame, name)?;
+    if v.len() != expected {
+        return Err(FrameError::Length {
+            name: name.to_string(),
+            expected,
+            got: v.len(),
+        });
+    }
+    Ok(v)
+}
+
+fn check_grid(frame: &FieldFrame, grid_id: u64) -> Result<(), FrameError> {
+    if frame.grid_id != grid_id {
+        return Err(FrameError::GridId {
+            expected: grid_id,
+            got: frame.grid_id,
+        });
+    }
+    Ok(())
+}
+
+impl ParticleFields {
+    /// Encode as a frame of run `run_id` on grid `grid_id`.
+    pub fn encode(&self, run_id: &str, grid_id: u64) -> Vec<u8> {
+        let mut fields = vec![
+            make_field(names::VOID_FRACTION, &self.void_fraction),
+            make_field(names::VOID_FRACTION_RATE, &self.void_fraction_rate),
+        ];
+        for a in 0..3 {
+            fields.push(make_field(
+                names::MOMENTUM_SOURCE[a],
+                &self.momentum_source[a],
+            ));
+        }
+        encode_frame(FieldFrame {
+            run_id: run_id.to_string(),
+            step: self.step,
+            time: self.time,
+            dt: self.dt,
+            grid_id,
+            fields,
+            ledger: Some(self.ledger.to_msg()),
+            ..Default::default()
+        })
+    }
+
+    /// Decode and check a frame against the run, the grid id and the grid's sizes.
+    pub fn decode(
+        bytes: &[u8],
+        run_id: &str,
+        grid_id: u64,
+        dims: GridDims,
+    ) -> Result<Self, FrameError> {
+        let f = decode_frame(bytes, run_id)?;
+        check_grid(&f, grid_id)?;
+        Ok(ParticleFields {
+            step: f.step,
+            time: f.time,
+            dt: f.dt,
+            void_fraction: sized(&f, names::VOID_FRACTION, dims.cells())?,
+            void_fraction_rate: sized(&f, names::VOID_FRACTION_RATE, dims.cells())?,
+            momentum_source: [
+                sized(&f, names::MOMENTUM_SOURCE[0], dims.faces(0))?,
+                sized(&f, names::MOMENTUM_SOURCE[1], dims.faces(1))?,
+                sized(&f, names::MOMENTUM_SOURCE[2], dims.faces(2))?,
+            ],
+            ledger: f
+                .ledger
+                .as_ref()
+                .map(LedgerValues::from_msg)
+                .unwrap_or_default(),
+        })
+    }
+}
+
+impl FluidFields {
+    /// Encode as a frame of run `run_id` on grid `grid_id`.
+    pub fn encode(&self, run_id: &str, grid_id: u64) -> Vec<u8> {
+        let fields = (0..3)
+            .map(|a| make_field(names::VELOCITY[a], &self.velocity[a]))
+            .collect();
+        encode_frame(FieldFrame {
+            run_id: run_id.to_string(),
+            step: self.step,
+            time: self.time,
+            dt: self.dt,
+            grid_id,
+            fields,
+            ..Default::default()
+        })
+    }
+
+    /// Decode and check a frame against the run, the grid id and the grid's sizes.
+    pub fn decode(
+        bytes: &[u8],
+        run_id: &str,
+        grid_id: u64,
+        dims: GridDims,
+    ) -> Result<Self, FrameError> {
+        let f = decode_frame(bytes, run_id)?;
+        check_grid(&f, grid_id)?;
+        Ok(FluidFields {
+            step: f.step,
+            time: f.time,
+            dt: f.dt,
+            velocity: [
+                sized(&f, names::VELOCITY[0], dims.faces(0))?,
+                sized(&f, names::VELOCITY[1], dims.faces(1))?,
+                sized(&f, names::VELOCITY[2], dims.faces(2))?,
+            ],
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dims() -> GridDims {
+        GridDims([3, 2, 4])
+    }
+
+    fn particle_fields() -> ParticleFields {
+        let d = dims();
+        ParticleFields {
+            step: 5,
+            time: 0.01,
+            dt: 2e-3,
+            void_fraction: (0..d.cells()).map(|i| 1.0 - 0.01 * i as f64).collect(),
+            void_fraction_rate: vec![0.0; d.cells()],
+            momentum_source: [0, 1, 2].map(|a| (0..d.faces(a)).map(|i| i as f64).collect()),
+            ledger: LedgerValues {
+                drag_on_particles: [0.0, 0.0, 2.0],
+                source_to_fluid: [0.0, 0.0, -2.0],
+                particle_volume: 1e-6,
+                solid_volume_from_eps: 1e-6,
+            },
+        }
+    }
+
+    #[test]
+    fn particle_fields_round_trip_and_faces_are_counted_per_axis() {
+        let d = dims();
+        assert_eq!([d.faces(0), d.faces(1), d.faces(2)], [32, 36, 30]);
+        let p = particle_fields();
+        let back = ParticleFields::decode(&p.encode("r", 9), "r", 9, d).expect("valid");
+        assert_eq!(back, p);
+        assert_eq!(back.ledger.imbalance(), (0.0, 0.0));
+    }
+
+    #[test]
+    fn a_frame_for_another_grid_is_refused_saying_what_differs() {
+        let p = particle_fields();
+        let e = ParticleFields::decode(&p.encode("r", 9), "r", 10, dims()).expect_err("id");
+        assert_eq!(e.to_string(), "frame is for grid 9, this node's grid is 10");
+        let e = ParticleFields::decode(&p.encode("r", 9), "r", 9, GridDims([3, 2, 5]))
+            .expect_err("size");
+        assert!(
+            e.to_string()
+                .contains("field \"void_fraction\" has 24 values, the grid needs 30"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn fluid_fields_round_trip() {
+        let d = dims();
+        let f = FluidFields {
+            step: 3,
+            time: 0.5,
+            dt: 1e-3,
+            velocity: [0, 1, 2].map(|a| (0..d.faces(a)).map(|i| 0.1 * i as f64).collect()),
+        };
+        assert_eq!(
+            FluidFields::decode(&f.encode("r", 1), "r", 1, d).expect("ok"),
+            f
+        );
+    }
+}

@@ -1,0 +1,489 @@
+//! The Zenoh side of the contract: one session builder for every participant and a
+//! lock-step [`Link`] between two peers of one run (handshake, frames, control, liveliness).
+//!
+//! Choices (measured in `../shared/notes/zenoh-measured.md`, reasons in `docs/decisions.md`):
+//! peer mode, multicast scouting off, explicit endpoints (loopback by default), a 2 s lease
+//! so a frozen peer is noticed within about 2–3 s, blocking congestion control on every
+//! publisher (the default drops), bounded subscriber queues, and step 0 gated on the peer's
+//! liveliness token and on our publishers matching its subscribers (a put before that is a
+//! silent no-op).
+use crate::keys::{key, validate_run_id, Topic};
+use crate::msg::{Control, ControlKind, Handshake, Role};
+use crate::PROTOCOL_VERSION;
+use prost::Message;
+use std::time::{Duration, Instant};
+use zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::{Sample, SampleKind};
+use zenoh::Session;
+
+/// Where a node listens and which peers it connects to (Zenoh locators such as
+/// `tcp/127.0.0.1:7447` or `unixsock-stream//tmp/plunge.sock`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Endpoints {
+    pub listen: Vec<String>,
+    pub connect: Vec<String>,
+}
+
+/// Why the link failed. Every variant says what to do or what differed.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error("bad link setting: {0}")]
+    Config(String),
+    #[error("no {peer} node appeared within {secs:.1} s (run id {run_id:?}; is it started with the same run id and endpoints?)")]
+    NoPeer {
+        peer: &'static str,
+        run_id: String,
+        secs: f64,
+    },
+    #[error("the {peer} node is gone (its liveliness token was withdrawn: it exited, crashed or stopped answering for a lease of {lease_ms} ms)")]
+    PeerGone { peer: &'static str, lease_ms: u64 },
+    #[error("the {peer} node stopped the run: {reason}")]
+    PeerStopped { peer: &'static str, reason: String },
+    #[error("waited {secs:.1} s for {what} from the {peer} node (it is alive but silent; raise --step-timeout for slow steps)")]
+    Timeout {
+        what: &'static str,
+        peer: &'static str,
+        secs: f64,
+    },
+    #[error("handshake refused: {0}")]
+    Refused(String),
+}
+
+fn z<E: std::fmt::Display>(e: E) -> LinkError {
+    LinkError::Zenoh(e.to_string())
+}
+
+/// The name of a role in keys and messages.
+pub fn role_name(role: Role) -> &'static str {
+    match role {
+        Role::Dem => "dem",
+        Role::Fluid => "fluid",
+        Role::Launcher => "launcher",
+        Role::Unspecified => "unspecified",
+    }
+}
+
+/// Settings of a [`Link`].
+#[derive(Debug, Clone)]
+pub struct LinkConfig {
+    pub run_id: String,
+    pub role: Role,
+    pub peer: Role,
+    pub endpoints: Endpoints,
+    /// How long to wait for the peer to appear and answer the handshake.
+    pub peer_timeout: Duration,
+    /// How long to wait for one frame from a live peer.
+    pub step_timeout: Duration,
+    /// Zenoh link lease (ms): a frozen peer is declared gone after about this long.
+    pub lease_ms: u64,
+}
+
+impl LinkConfig {
+    /// Defaults: 30 s for the peer to appear, 600 s per frame, 2 s lease.
+    pub fn new(run_id: &str, role: Role, peer: Role, endpoints: Endpoints) -> Self {
+        LinkConfig {
+            run_id: run_id.to_string(),
+            role,
+            peer,
+            endpoints,
+            peer_timeout: Duration::from_secs(30),
+            step_timeout: Duration::from_secs(600),
+            lease_ms: 2000,
+        }
+    }
+}
+
+/// The Zenoh configuration every Plunge participant uses: peer mode, multicast scouting
+/// off, the given endpoints (nothing else is listened on), a short lease and fast connect
+/// retries (a peer that starts a little later is reached within ~0.1 s of listening).
+pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Config, LinkError> {
+    let mut c = zenoh::Config::default();
+    let list = |v: &[String]| -> Result<String, LinkError> {
+        for e in v {
+            if e.contains('"') || !e.contains('/') {
+                return Err(LinkError::Config(format!(
+                    "endpoint {e:?} is not a Zenoh locator like tcp/127.0.0.1:7447"
+                )));
+            }
+        }
+        Ok(format!(
+            "[{}]",
+            v.iter()
+                .map(|e| format!("\"{e}\""))
+                .collect::<Vec<_>>()
+                .join(",")
+        ))
+    };
+    let set = |c: &mut zenoh::Config, k: &str, v: &str| {
+        c.insert_json5(k, v)
+            .map_err(|e| LinkError::Config(format!("{k} = {v}: {e}")))
+    };
+    set(&mut c, "mode", "\"peer\"")?;
+    set(&mut c, "scouting/multicast/enabled", "false")?;
+    set(&mut c, "listen/endpoints", &list(&endpoints.listen)?)?;
+    set(&mut c, "connect/endpoints", &list(&endpoints.connect)?)?;
+    set(
+        &mut c,
+        "connect/retry",
+        "{period_init_ms: 50, period_max_ms: 500, period_increase_factor: 1.5}",
+    )?;
+    set(&mut c, "transport/link/tx/lease", &lease_ms.to_string())?;
+    Ok(c)
+}
+
+/// Time spent in the link, for the run counters.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LinkStats {
+    pub frames_sent: u64,
+    pub frames_received: u64,
+    pub bytes_sent: u64,
+    pub bytes_received: u64,
+    /// Inside `put` (serialisation into Zenoh's queues).
+    pub send: Duration,
+    /// Waiting for a frame (the peer computing, plus transfer).
+    pub wait: Duration,
+}
+
+type Fifo = Subscriber<FifoChannelHandler<Sample>>;
+
+/// A lock-step link to the one peer of a run.
+pub struct Link {
+    rt: tokio::runtime::Runtime,
+    session: Session,
+    cfg: LinkConfig,
+    frame_pub: Publisher<'static>,
+    control_pub: Publisher<'static>,
+    handshake_pub: Publisher<'static>,
+    frame_sub: Fifo,
+    control_sub: Fifo,
+    handshake_sub: Fifo,
+    alive_sub: Fifo,
+    _token: LivelinessToken,
+    pub stats: LinkStats,
+}
+
+impl Link {
+    /// Open the session, declare everything, and wait (event-driven, no sleeping) until the
+    /// peer's liveliness token is seen and our publishers match its subscribers.
+    pub fn open(cfg: LinkConfig) -> Result<Link, LinkError> {
+        validate_run_id(&cfg.run_id).map_err(LinkError::Config)?;
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .map_err(|e| LinkError::Zenoh(format!("tokio runtime: {e}")))?;
+        let zcfg = session_config(&cfg.endpoints, cfg.lease_ms)?;
+        let me = role_name(cfg.role);
+        let peer = role_name(cfg.peer);
+        let run = cfg.run_id.clone();
+        let parts = rt.block_on(async {
+            let session = zenoh::open(zcfg).await.map_err(z)?;
+            let sub = |topic| {
+                let s = session.clone();
+                let k = key(&run, peer, topic);
+                async move {
+                    s.declare_subscriber(k)
+                        .with(FifoChannel::new(4))
+                        .await
+                        .map_err(z)
+                }
+            };
+            let frame_sub = sub(Topic::Frame).await?;
+            let control_sub = sub(Topic::Control).await?;
+            let handshake_sub = sub(Topic::Handshake).await?;
+            let alive_sub = session
+                .liveliness()
+                .declare_subscriber(key(&run, peer, Topic::Alive))
+                .history(true)
+                .with(FifoChannel::new(16))
+                .await
+                .map_err(z)?;
+            let publ = |topic| {
+                let s = session.clone();
+                let k = key(&run, me, topic);
+                async move {
+                    s.declare_publisher(k)
+                        .congestion_control(CongestionControl::Block)
+                        .express(true)
+                        .await
+                        .map_err(z)
+                }
+            };
+            let frame_pub = publ(Topic::Frame).await?;
+            let control_pub = publ(Topic::Control).await?;
+            let handshake_pub = publ(Topic::Handshake).await?;
+            let token = session
+                .liveliness()
+                .declare_token(key(&run, me, Topic::Alive))
+                .await
+                .map_err(z)?;
+            Ok::<_, LinkError>((
+                session,
+                frame_sub,
+                control_sub,
+                handshake_sub,
+                alive_sub,
+                frame_pub,
+                control_pub,
+                handshake_pub,
+                token,
+            ))
+        })?;
+        let (
+            session,
+            frame_sub,
+            control_sub,
+            handshake_sub,
+            alive_sub,
+            frame_pub,
+            control_pub,
+            handshake_pub,
+            token,
+        ) = parts;
+        let link = Link {
+            rt,
+            session,
+            cfg,
+            frame_pub,
+            control_pub,
+            handshake_pub,
+            frame_sub,
+            control_sub,
+            handshake_sub,
+            alive_sub,
+            _token: token,
+            stats: LinkStats::default(),
+        };
+        link.wait_for_peer()?;
+        Ok(link)
+    }
+
+    fn peer(&self) -> &'static str {
+        role_name(self.cfg.peer)
+    }
+
+    fn no_peer(&self) -> LinkError {
+        LinkError::NoPeer {
+            peer: self.peer(),
+            run_id: self.cfg.run_id.clone(),
+            secs: self.cfg.peer_timeout.as_secs_f64(),
+        }
+    }
+
+    /// Block until the peer's token is alive and every publisher has a matching subscriber.
+    fn wait_for_peer(&self) -> Result<(), LinkError> {
+        let deadline = tokio::time::Instant::now() + self.cfg.peer_timeout;
+        self.rt.block_on(async {
+            loop {
+                let s = tokio::time::timeout_at(deadline, self.alive_sub.recv_async())
+                    .await
+                    .map_err(|_| self.no_peer())?
+                    .map_err(z)?;
+                if s.kind() == SampleKind::Put {
+                    break;
+                }
+            }
+            for p in [&self.handshake_pub, &self.frame_pub, &self.control_pub] {
+                let listener = p.matching_listener().await.map_err(z)?;
+                if p.matching_status().await.map_err(z)?.matching() {
+                    continue;
+                }
+                loop {
+                    let st = tokio::time::timeout_at(deadline, listener.recv_async())
+                        .await
+                        .map_err(|_| self.no_peer())?
+                        .map_err(z)?;
+                    if st.matching() {
+                        break;
+                    }
+                }
+            }
+            Ok(())
+        })
+    }
+
+    /// Send our handshake and return the peer's, refused when the protocol major version,
+    /// the run id or the role differs.
+    pub fn handshake(&mut self, mut mine: Handshake) -> Result<Handshake, LinkError> {
+        mine.protocol_major = PROTOCOL_VERSION.0;
+        mine.protocol_minor = PROTOCOL_VERSION.1;
+        mine.run_id = self.cfg.run_id.clone();
+        mine.role = self.cfg.role as i32;
+        let bytes = mine.encode_to_vec();
+        let timeout = self.cfg.peer_timeout;
+        let theirs = self.rt.block_on(async {
+            self.handshake_pub.put(bytes).await.map_err(z)?;
+            let s = self
+                .next(&self.handshake_sub, timeout, "the handshake")
+                .await?;
+            Handshake::decode(&*s.payload().to_bytes())
+                .map_err(|e| LinkError::Refused(format!("handshake is not a valid message: {e}")))
+        })?;
+        if theirs.protocol_major != PROTOCOL_VERSION.0 {
+            let e = LinkError::Refused(format!(
+                "the {} node speaks protocol {}.{}, this node {}.{}",
+                self.peer(),
+                theirs.protocol_major,
+                theirs.protocol_minor,
+                PROTOCOL_VERSION.0,
+                PROTOCOL_VERSION.1
+            ));
+            let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
+            return Err(e);
+        }
+        if theirs.run_id != self.cfg.run_id {
+            return Err(LinkError::Refused(format!(
+                "the peer is in run {:?}, this node in {:?}",
+                theirs.run_id, self.cfg.run_id
+            )));
+        }
+        if theirs.role != self.cfg.peer as i32 {
+            return Err(LinkError::Refused(format!(
+                "expected a {} node, the peer says it is role {}",
+                self.peer(),
+                theirs.role
+            )));
+        }
+        Ok(theirs)
+    }
+
+    /// Wait for the next sample on `sub`, watching the peer's token and control messages.
+    async fn next(
+        &self,
+        sub: &Fifo,
+        timeout: Duration,
+        what: &'static str,
+    ) -> Result<Sample, LinkError> {
+        let deadline = tokio::time::sleep(timeout);
+        tokio::pin!(deadline);
+        loop {
+            tokio::select! {
+                biased;
+                s = sub.recv_async() => return s.map_err(z),
+                c = self.control_sub.recv_async() => {
+                    let c = c.map_err(z)?;
+                    if let Ok(msg) = Control::decode(&*c.payload().to_bytes()) {
+                        if msg.kind == ControlKind::ControlStop as i32 || msg.kind == ControlKind::ControlError as i32 {
+                            return Err(LinkError::PeerStopped { peer: self.peer(), reason: msg.reason });
+                        }
+                    }
+                }
+                a = self.alive_sub.recv_async() => {
+                    if a.map_err(z)?.kind() == SampleKind::Delete {
+                        return Err(LinkError::PeerGone { peer: self.peer(), lease_ms: self.cfg.lease_ms });
+                    }
+                }
+                _ = &mut deadline => {
+                    return Err(LinkError::Timeout { what, peer: self.peer(), secs: timeout.as_secs_f64() });
+                }
+            }
+        }
+    }
+
+    /// Publish one encoded frame (blocking congestion control: never dropped).
+    pub fn send_frame(&mut self, bytes: Vec<u8>) -> Result<(), LinkError> {
+        let t = Instant::now();
+        let n = bytes.len() as u64;
+        self.rt
+            .block_on(async { self.frame_pub.put(bytes).await.map_err(z) })?;
+        self.stats.send += t.elapsed();
+        self.stats.frames_sent += 1;
+        self.stats.bytes_sent += n;
+        Ok(())
+    }
+
+    /// The next frame from the peer (one contiguous copy of the reassembled payload).
+    pub fn recv_frame(&mut self) -> Result<Vec<u8>, LinkError> {
+        let t = Instant::now();
+        let timeout = self.cfg.step_timeout;
+        let bytes = self.rt.block_on(async {
+            let s = self.next(&self.frame_sub, timeout, "a frame").await?;
+            Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
+        })?;
+        self.stats.wait += t.elapsed();
+        self.stats.frames_received += 1;
+        self.stats.bytes_received += bytes.len() as u64;
+        Ok(bytes)
+    }
+
+    /// Send a control message (STOP or ERROR carry a reason).
+    pub fn send_control(
+        &self,
+        kind: ControlKind,
+        step: u64,
+        reason: &str,
+    ) -> Result<(), LinkError> {
+        let msg = Control {
+            kind: kind as i32,
+            run_id: self.cfg.run_id.clone(),
+            step,
+            reason: reason.to_string(),
+        };
+        self.rt
+            .block_on(async { self.control_pub.put(msg.encode_to_vec()).await.map_err(z) })
+    }
+
+    /// End of run: tell the peer we are done (STOP "finished"), then wait up to `grace`
+    /// for its STOP or its token to go, so our last frame is delivered before we close.
+    pub fn finish(self, step: u64, grace: Duration) -> Result<(), LinkError> {
+        self.send_control(ControlKind::ControlStop, step, "finished")?;
+        let _ = self.rt.block_on(async {
+            let deadline = tokio::time::sleep(grace);
+            tokio::pin!(deadline);
+            loop {
+                tokio::select! {
+                    c = self.control_sub.recv_async() => {
+                        if let Ok(c) = c {
+                            if let Ok(m) = Control::decode(&*c.payload().to_bytes()) {
+                                if m.kind == ControlKind::ControlStop as i32 || m.kind == ControlKind::ControlError as i32 { break; }
+                            }
+                        } else { break; }
+                    }
+                    a = self.alive_sub.recv_async() => {
+                        match a { Ok(s) if s.kind() == SampleKind::Put => {}, _ => break }
+                    }
+                    _ = &mut deadline => break,
+                }
+            }
+        });
+        self.close()
+    }
+
+    /// Close the session explicitly (never rely on exit handlers; see the Zenoh note §9.11).
+    pub fn close(self) -> Result<(), LinkError> {
+        let Link { rt, session, .. } = self;
+        rt.block_on(async { session.close().await.map_err(z) })
+    }
+
+    /// The run id.
+    pub fn run_id(&self) -> &str {
+        &self.cfg.run_id
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_session_config_is_peer_mode_without_multicast() {
+        let e = Endpoints {
+            listen: vec!["tcp/127.0.0.1:7447".into()],
+            connect: vec![],
+        };
+        let c = session_config(&e, 2000).expect("config");
+        let text = format!("{c}");
+        assert!(text.contains("\"mode\":\"peer\""), "{text}");
+        let bad = Endpoints {
+            listen: vec!["localhost".into()],
+            connect: vec![],
+        };
+        let err = session_config(&bad, 2000).expect_err("bad endpoint");
+        assert!(err.to_string().contains("\"localhost\""), "{err}");
+    }
+}
