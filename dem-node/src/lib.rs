@@ -29,6 +29,8 @@ pub mod scene;
 pub mod timestep;
 pub mod walls;
 pub mod world;
+#[cfg(feature = "zenoh")]
+pub mod zenoh_port;
 
 /// 3-vector of `f64` used throughout the solver.
 pub type Vec3 = nalgebra::Vector3<f64>;

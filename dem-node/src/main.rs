@@ -1,11 +1,18 @@
-//! `dem-node`: run a dry DEM scene, check a scene, or benchmark the solver.
+//! `dem-node`: run a dry DEM scene, run the particle side of a coupled scene over Zenoh,
+//! check a scene, or benchmark the solver.
 use clap::{Parser, Subcommand, ValueEnum};
 use dem_node::bench::{self, BenchCase, BenchOptions};
-use dem_node::run::{run_scene, RunOptions};
+use dem_node::run::{coupling_steps, run_coupled, run_scene, RunOptions};
 use dem_node::scene::LoadedScene;
+use dem_node::zenoh_port::{close_after, DemAnnouncement, ZenohFluidPort};
+use plunge_proto::msg::Role;
 use std::io::IsTerminal;
+use std::path::Path;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
 
 #[derive(Parser)]
 #[command(
@@ -33,6 +40,23 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Run the particle side of a coupled scene, exchanging fields with a fluid node over
+    /// Zenoh (the fluid node listens on tcp/127.0.0.1:7447 unless told otherwise).
+    Couple {
+        /// Scene file with [coupling] and [fluid] tables.
+        scene: PathBuf,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: the scene's run.threads, 0 = all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print `progress STEP STEPS TIME` lines on stdout (for a launcher).
+        #[arg(long)]
+        progress_lines: bool,
+        #[command(flatten)]
+        link: plunge_proto::cli::LinkArgs,
     },
     /// Validate a scene and print the effective model, particle counts and time step.
     Check { scene: PathBuf },
@@ -76,10 +100,11 @@ fn main() -> ExitCode {
                 }
             };
             let opts = RunOptions {
-                out: out.clone(),
                 progress: !quiet && std::io::stderr().is_terminal(),
                 threads,
                 verbose: true,
+                stop: Some(stop_flag()),
+                ..RunOptions::new(&out)
             };
             match run_scene(&loaded, &opts) {
                 Ok(s) => {
@@ -98,6 +123,13 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Command::Couple {
+            scene,
+            out,
+            threads,
+            progress_lines,
+            link,
+        } => couple(&scene, &out, threads, progress_lines, &link),
         Command::Check { scene } => match LoadedScene::load(&scene).and_then(|s| {
             let (world, info) = s.build()?;
             println!("scene: {}", scene.display());
@@ -171,6 +203,96 @@ fn main() -> ExitCode {
                     ExitCode::from(1)
                 }
             }
+        }
+    }
+}
+
+/// A flag set by Ctrl-C or SIGTERM: the run stops at the next step and keeps its outputs.
+fn stop_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    if let Err(e) = ctrlc::set_handler(move || f.store(true, Ordering::Relaxed)) {
+        eprintln!("warning: cannot catch Ctrl-C ({e}); an interrupt will lose buffered output");
+    }
+    flag
+}
+
+fn couple(
+    scene: &Path,
+    out: &Path,
+    threads: Option<usize>,
+    progress_lines: bool,
+    link: &plunge_proto::cli::LinkArgs,
+) -> ExitCode {
+    let loaded = match LoadedScene::load(scene) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let Some(spec) = loaded.scene.coupling.clone() else {
+        eprintln!(
+            "error: {}: no [coupling] table; a dry scene runs with `dem-node run`",
+            scene.display()
+        );
+        return ExitCode::from(2);
+    };
+    let info = match loaded.build() {
+        Ok((_, info)) => info,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let cfg = match link.config(Role::Dem, Role::Fluid) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let me = DemAnnouncement {
+        interval: info.step.dt * f64::from(spec.substeps),
+        steps: coupling_steps(info.steps, spec.substeps),
+        spec,
+        expected_grid: loaded.expected_fluid_grid(),
+    };
+    eprintln!(
+        "dem-node: run {:?}, waiting for the fluid node ({} exchanges of {:.4e} s)",
+        cfg.run_id, me.steps, me.interval
+    );
+    let (mut port, setup) = match ZenohFluidPort::connect(cfg, &me) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(3);
+        }
+    };
+    let opts = RunOptions {
+        threads,
+        verbose: true,
+        progress_lines,
+        stop: Some(stop_flag()),
+        ..RunOptions::new(out)
+    };
+    let result = run_coupled(&loaded, &opts, &mut port, setup);
+    let grace = if result.is_ok() { 2.0 } else { 0.0 };
+    close_after(port, Duration::from_secs_f64(grace));
+    match result {
+        Ok(s) => {
+            eprintln!(
+                "done: {} steps, {:.4} s simulated in {:.2} s wall; outputs in {}",
+                s.steps,
+                s.simulated,
+                s.wall_seconds,
+                out.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
         }
     }
 }

@@ -3,6 +3,8 @@
 //! counters into the output directory. A run that stops on an error keeps everything
 //! written so far and says why in `run.log`.
 
+use crate::coupling::port::{FluidPort, FluidSetup, ParticleSide};
+use crate::coupling::spec::CouplingSpec;
 use crate::energy::Energies;
 use crate::error::DemError;
 use crate::metrics::CloudMetrics;
@@ -26,6 +28,25 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Print the log to stderr too.
     pub verbose: bool,
+    /// Print `progress STEP STEPS TIME` lines on stdout about twice a second (for the
+    /// launcher's progress bar).
+    pub progress_lines: bool,
+    /// Set from outside (Ctrl-C) to stop the run cleanly; outputs are kept.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+}
+
+impl RunOptions {
+    /// Defaults: no progress, scene threads, log to file only.
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        RunOptions {
+            out: out.into(),
+            progress: false,
+            threads: None,
+            verbose: false,
+            progress_lines: false,
+            stop: None,
+        }
+    }
 }
 
 /// What a finished (or stopped) run reports.
@@ -53,6 +74,10 @@ pub enum RunError {
     Scene(#[from] SceneError),
     #[error("{0} (outputs up to this point are in the run directory)")]
     Solver(#[from] DemError),
+    #[error("coupling: {0} (outputs up to this point are in the run directory)")]
+    Coupling(String),
+    #[error("interrupted (outputs up to this point are in the run directory)")]
+    Interrupted,
 }
 
 struct Log {
@@ -77,17 +102,58 @@ impl Log {
 /// scenes of fewer than [`SMALL_SCENE`] particles, which run on one thread (below that,
 /// parallel overhead costs more than it gains; the results are the same bits either way).
 pub fn run_scene(scene: &LoadedScene, opts: &RunOptions) -> Result<RunSummary, RunError> {
-    let mut threads = opts.threads.unwrap_or(scene.scene.run.threads);
+    with_threads(scene_threads(scene, opts), || {
+        run_in_pool(scene, opts, None)
+    })
+}
+
+/// Run a coupled scene: every `coupling.substeps` DEM steps the particle fields go out
+/// through `port` and the fluid's frame comes back (see [`crate::coupling::port`]).
+pub fn run_coupled(
+    scene: &LoadedScene,
+    opts: &RunOptions,
+    port: &mut (dyn FluidPort + Send),
+    setup: FluidSetup,
+) -> Result<RunSummary, RunError> {
+    let Some(spec) = scene.scene.coupling.clone() else {
+        return Err(RunError::Coupling(format!(
+            "{} has no [coupling] table",
+            scene.path.display()
+        )));
+    };
+    with_threads(scene_threads(scene, opts), || {
+        run_in_pool(scene, opts, Some(Coupled { port, spec, setup }))
+    })
+}
+
+fn scene_threads(scene: &LoadedScene, opts: &RunOptions) -> usize {
+    let threads = opts.threads.unwrap_or(scene.scene.run.threads);
     if threads == 0 && scene.particle_estimate() < SMALL_SCENE {
-        threads = 1;
+        1
+    } else {
+        threads
     }
-    with_threads(threads, || run_in_pool(scene, opts))
+}
+
+struct Coupled<'a> {
+    port: &'a mut (dyn FluidPort + Send),
+    spec: CouplingSpec,
+    setup: FluidSetup,
+}
+
+/// Coupling steps of a coupled run: the scene's DEM steps rounded up to whole intervals.
+pub fn coupling_steps(dem_steps: u64, substeps: u32) -> u64 {
+    dem_steps.div_ceil(u64::from(substeps.max(1)))
 }
 
 /// Particle count below which "all cores" means one thread.
 pub const SMALL_SCENE: usize = 4000;
 
-fn run_in_pool(scene: &LoadedScene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+fn run_in_pool(
+    scene: &LoadedScene,
+    opts: &RunOptions,
+    mut coupled: Option<Coupled<'_>>,
+) -> Result<RunSummary, RunError> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| DemError::io(out, e))?;
     let mut log = Log {
@@ -113,12 +179,41 @@ fn run_in_pool(scene: &LoadedScene, opts: &RunOptions) -> Result<RunSummary, Run
         rayon::current_num_threads()
     ));
 
+    let mut side = coupled
+        .as_ref()
+        .map(|c| ParticleSide::new(c.spec.clone(), c.setup.clone(), world.dt));
+    let mut steps = info.steps;
+    if let Some(s) = &side {
+        let k = coupling_steps(info.steps, s.spec.substeps);
+        steps = k * u64::from(s.spec.substeps);
+        log.line(&format!(
+            "coupling: {} scheme, {} DEM steps per fluid step, interval {:.4e} s, {k} exchanges; \
+             drag {}, buoyancy {}, added mass {}; grid {:?} cells of {:.3e} x {:.3e} x {:.3e} m",
+            s.spec.scheme.name(),
+            s.spec.substeps,
+            s.interval,
+            s.spec.drag.map_or("none".to_string(), |d| format!("{d:?}")),
+            if s.spec.buoyancy { "on" } else { "off" },
+            s.spec.added_mass,
+            s.setup.grid.n,
+            s.setup.grid.h.x,
+            s.setup.grid.h.y,
+            s.setup.grid.h.z
+        ));
+    }
+    let mut ledger = match &side {
+        Some(_) => Some(CsvSeries::create(
+            out.join("ledger.csv"),
+            "step,t,drag_x,drag_y,drag_z,source_x,source_y,source_z,particle_volume,solid_volume_from_eps",
+        )?),
+        None => None,
+    };
     let every = ((info.output_interval / world.dt).round() as u64).max(1);
     let mut outputs = Outputs::create(out, scene.scene.output.vtu, scene.scene.output.trajectory)?;
     outputs.write(&world, info.reference_z, true)?;
 
     let bar = if opts.progress {
-        let b = ProgressBar::with_draw_target(Some(info.steps), ProgressDrawTarget::stderr());
+        let b = ProgressBar::with_draw_target(Some(steps), ProgressDrawTarget::stderr());
         b.set_style(
             ProgressStyle::with_template(
                 "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps ({per_sec}, eta {eta}) {msg}",
@@ -131,20 +226,91 @@ fn run_in_pool(scene: &LoadedScene, opts: &RunOptions) -> Result<RunSummary, Run
     };
 
     let start = Instant::now();
-    let mut result = Ok(());
-    while world.step < info.steps {
-        if let Err(e) = world.step() {
-            result = Err(e);
+    let mut last_line = start;
+    let mut result: Result<(), RunError> = Ok(());
+    while world.step < steps {
+        if opts
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+        {
+            result = Err(RunError::Interrupted);
             break;
         }
-        let frame = world.step % every == 0 || world.step == info.steps;
+        if let (Some(c), Some(s)) = (&mut coupled, &mut side) {
+            let sub = u64::from(s.spec.substeps);
+            if world.step % sub == 0 {
+                let k = world.step / sub;
+                let fields = s.fields(&mut world, k);
+                if let Some(l) = &mut ledger {
+                    let g = &fields.ledger;
+                    l.row(&format!(
+                        "{k},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+                        world.time,
+                        g.drag_on_particles[0],
+                        g.drag_on_particles[1],
+                        g.drag_on_particles[2],
+                        g.source_to_fluid[0],
+                        g.source_to_fluid[1],
+                        g.source_to_fluid[2],
+                        g.particle_volume,
+                        g.solid_volume_from_eps
+                    ))?;
+                }
+                match c.port.exchange(fields) {
+                    Ok(f) if f.step == k => s.receive(&mut world, f),
+                    Ok(f) => {
+                        result = Err(RunError::Coupling(format!(
+                            "the fluid answered step {} to step {k}",
+                            f.step
+                        )));
+                        break;
+                    }
+                    Err(e) => {
+                        result = Err(RunError::Coupling(e.to_string()));
+                        break;
+                    }
+                }
+            }
+        }
+        if let Err(e) = world.step() {
+            result = Err(e.into());
+            break;
+        }
+        let frame = world.step % every == 0 || world.step == steps;
         if outputs.trajectory.is_some() || frame {
             outputs.write(&world, info.reference_z, frame)?;
         }
         if world.step % 256 == 0 {
             bar.set_position(world.step);
             bar.set_message(format!("t = {:.4} s", world.time));
+            if opts.progress_lines && last_line.elapsed().as_secs_f64() > 0.5 {
+                last_line = Instant::now();
+                println!("progress {} {steps} {:.6e}", world.step, world.time);
+            }
         }
+    }
+    if let (Some(c), Some(s)) = (&mut coupled, &side) {
+        match &result {
+            Ok(()) => {
+                if let Err(e) = c.port.finish(world.step / u64::from(s.spec.substeps)) {
+                    log.line(&format!("coupling: closing: {e}"));
+                }
+            }
+            Err(RunError::Coupling(_)) => {}
+            Err(e) => c.port.abort(&format!("the DEM node stopped: {e}")),
+        }
+        log.line(&format!(
+            "coupling ledger: largest momentum imbalance {:.3e} (relative), largest clipped solid volume {:.3e} m³",
+            s.ledger_max, s.clipped_max
+        ));
+        let report = c.port.report();
+        if !report.is_empty() {
+            log.line(&report);
+        }
+    }
+    if let Some(l) = &mut ledger {
+        l.flush()?;
     }
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
@@ -171,7 +337,7 @@ fn run_in_pool(scene: &LoadedScene, opts: &RunOptions) -> Result<RunSummary, Run
         }
         Err(e) => {
             log.line(&format!("stopped: {e}"));
-            Err(RunError::Solver(e))
+            Err(e)
         }
     }
 }

@@ -53,6 +53,13 @@ pub struct Scene {
     pub particles: Vec<ParticleSet>,
     #[serde(default)]
     pub output: OutputSpec,
+    /// How the particles meet the fluid; absent = a dry scene.
+    #[serde(default)]
+    pub coupling: Option<crate::coupling::spec::CouplingSpec>,
+    /// The fluid node's table (validated by the fluid node; the DEM node only reads the
+    /// grid it expects from it, to refuse a peer with another grid).
+    #[serde(default)]
+    pub fluid: Option<toml::Table>,
 }
 
 /// `[run]`
@@ -279,6 +286,30 @@ impl LoadedScene {
             })
     }
 
+    /// The grid the scene's `[fluid]` table describes (cells, size, origin), if it says.
+    pub fn expected_fluid_grid(&self) -> Option<crate::coupling::FluidGrid> {
+        let f = self.scene.fluid.as_ref()?;
+        let nums = |k: &str| -> Option<Vec<f64>> {
+            f.get(k)?
+                .as_array()?
+                .iter()
+                .map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+                .collect()
+        };
+        let cells = nums("cells")?;
+        let size = nums("size")?;
+        let origin = nums("origin").unwrap_or_else(|| vec![0.0; 3]);
+        if cells.len() != 3 || size.len() != 3 || origin.len() != 3 || cells.contains(&0.0) {
+            return None;
+        }
+        let n = [0, 1, 2].map(|a| cells[a] as usize);
+        Some(crate::coupling::FluidGrid {
+            origin: Vec3::new(origin[0], origin[1], origin[2]),
+            h: Vec3::new(size[0] / cells[0], size[1] / cells[1], size[2] / cells[2]),
+            n,
+        })
+    }
+
     /// Check every value against its allowed range.
     pub fn validate(&self) -> Result<(), SceneError> {
         let s = &self.scene;
@@ -290,6 +321,48 @@ impl LoadedScene {
             }
         };
         positive("run.duration", s.run.duration)?;
+        match (&s.coupling, &s.fluid) {
+            (Some(_), None) => {
+                return Err(self.err(
+                    "coupling",
+                    "a scene with [coupling] needs a [fluid] table for the fluid node",
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(self.err(
+                    "fluid",
+                    "a scene with [fluid] needs [coupling] (substeps, drag, …) for the particles",
+                ))
+            }
+            _ => {}
+        }
+        if let Some(c) = &s.coupling {
+            if c.substeps == 0 {
+                return Err(self.err(
+                    "coupling.substeps",
+                    "must be ≥ 1 (DEM steps per fluid step)",
+                ));
+            }
+            if !(c.added_mass >= 0.0 && c.added_mass.is_finite()) {
+                return Err(self.err(
+                    "coupling.added_mass",
+                    format!("is {}; must be ≥ 0 (0 turns the effect off)", c.added_mass),
+                ));
+            }
+            if !(c.min_void_fraction > 0.0 && c.min_void_fraction < 1.0) {
+                return Err(self.err("coupling.min_void_fraction", "must be in (0, 1)"));
+            }
+            if let crate::coupling::void_fraction::VoidFractionMethod::Divided { divisions } =
+                c.void_fraction
+            {
+                if !(2..=20).contains(&divisions) {
+                    return Err(self.err(
+                        "coupling.void_fraction.divisions",
+                        format!("is {divisions}; must be in 2..=20"),
+                    ));
+                }
+            }
+        }
         if !(0.0..1.0).contains(&s.run.max_initial_overlap) {
             return Err(self.err("run.max_initial_overlap", "must be in [0, 1)"));
         }

@@ -188,6 +188,17 @@ impl DemWorld {
         self.dissipated = diss;
     }
 
+    /// Replace the frozen fluid between two exchanges: the hooks (buoyancy, β, u_f, added
+    /// mass) are re-evaluated at the current positions; contact forces are not recomputed.
+    /// The first call (no fluid yet) does the full [`DemWorld::set_fluid`].
+    pub fn update_fluid(&mut self, fluid: crate::coupling::fluid_forces::FluidForces) {
+        if self.fluid.is_none() {
+            return self.set_fluid(Some(fluid));
+        }
+        fluid.apply(&mut self.particles, self.gravity);
+        self.fluid = Some(fluid);
+    }
+
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), DemError> {
         let t0 = Instant::now();

@@ -5,10 +5,12 @@
 //! advection/diffusion and a multigrid-preconditioned CG pressure solve for the ε-weighted
 //! Poisson equation, fluid-only scenes and ParaView output; the `fluid-node` binary runs
 //! and benchmarks them (`docs/fluid-model.md`). The fields the coupling fills are public on
-//! [`FluidSolver`]: `eps` (via `set_void_fraction`), `deps_dt`, `source`, `drag`; the Zenoh
-//! port comes with the coupling work.
+//! [`FluidSolver`]: `eps` (via `set_void_fraction`), `deps_dt`, `source`, `drag`;
+//! [`coupled`] is the fluid side of a coupling step, which the binary's `couple` command
+//! runs over Zenoh.
 
 pub mod bc;
+pub mod coupled;
 pub mod grid;
 pub mod output;
 pub mod poisson;

@@ -1,4 +1,5 @@
-//! `fluid-node`: run a fluid-only scene or benchmark the solver.
+//! `fluid-node`: run a fluid-only scene, run the fluid side of a coupled scene over Zenoh,
+//! or benchmark the solver.
 use clap::{Parser, Subcommand};
 use fluid_node::bc::{Bc, Boundaries};
 use fluid_node::output::{centreline_csv, VtrSeries};
@@ -9,6 +10,8 @@ use fluid_node::Grid;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
+
+mod couple;
 
 #[derive(Parser)]
 #[command(
@@ -28,6 +31,19 @@ enum Command {
         scene: PathBuf,
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Run the fluid side of a coupled scene over Zenoh (listens on tcp/127.0.0.1:7447
+    /// unless told otherwise); the DEM node sets the interval, the step count and the scheme.
+    Couple {
+        /// Scene file with a [fluid] table.
+        scene: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        #[command(flatten)]
+        link: plunge_proto::cli::LinkArgs,
     },
     /// 3D lid-driven cavity at Re = 100 from rest; last line `cell-steps/s: N`.
     Bench {
@@ -52,6 +68,30 @@ fn main() -> ExitCode {
                 ExitCode::from(code)
             }
         },
+        Command::Couple {
+            scene,
+            out,
+            threads,
+            link,
+        } => {
+            let go = || match couple::run(&scene, &out, &link) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err((code, msg)) => {
+                    eprintln!("error: {msg}");
+                    ExitCode::from(code)
+                }
+            };
+            if threads == 0 {
+                return go();
+            }
+            match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                Ok(pool) => pool.install(go),
+                Err(e) => {
+                    eprintln!("error: cannot start {threads} threads: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Command::Bench { n, steps, threads } => {
             if threads == 0 {
                 return bench(n, steps);
@@ -81,7 +121,7 @@ fn run(scene: &PathBuf, out: &PathBuf) -> Result<(), (u8, String)> {
     let io = |e: std::io::Error| (1, format!("{}: {e}", out.display()));
     let mut series = VtrSeries::new(out);
     series.write(&s).map_err(io)?;
-    let interval = sc.output.interval.unwrap_or(sc.fluid.duration / 20.0);
+    let interval = sc.output.interval.unwrap_or(sc.duration() / 20.0);
     let mut next = interval;
     let start = Instant::now();
     let mut pressure_iters = 0usize;
@@ -93,7 +133,7 @@ fn run(scene: &PathBuf, out: &PathBuf) -> Result<(), (u8, String)> {
         s.next_dt().map_err(|e| (2, e.to_string()))?
     );
     let result = loop {
-        if s.time >= sc.fluid.duration - 1e-12 {
+        if s.time >= sc.duration() - 1e-12 {
             break Ok(());
         }
         if let Err(e) = s.step() {

@@ -29,8 +29,15 @@ pub struct FluidSpec {
     pub origin: [f64; 3],
     /// Kinematic viscosity (m²/s); water at 20 °C: 1.0034e-6.
     pub viscosity: f64,
-    /// Simulated time (s).
-    pub duration: f64,
+    /// Simulated time (s); in a coupled scene the DEM node's `run.duration` rules instead.
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// Density (kg/m³), for the particle forces in coupled scenes; water at 20 °C: 998.2.
+    #[serde(default = "water_density")]
+    pub density: f64,
+    /// Time between ParaView snapshots in coupled runs (s); default: 20 per run.
+    #[serde(default)]
+    pub snapshot_interval: Option<f64>,
     #[serde(default = "default_cfl")]
     pub cfl: f64,
     #[serde(default)]
@@ -92,18 +99,55 @@ fn default_cfl() -> f64 {
 fn one() -> f64 {
     1.0
 }
+fn water_density() -> f64 {
+    998.2
+}
+
+/// The fluid node's view of a coupled scene: only `[fluid]` (other tables belong to the
+/// DEM node; `[fluid]` itself still refuses unknown keys).
+#[derive(Debug, Clone, Deserialize)]
+pub struct CoupledFluidScene {
+    pub fluid: FluidSpec,
+}
+
+fn toml_error(text: &str, file: &str, e: toml::de::Error) -> String {
+    let line = e
+        .span()
+        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+        .unwrap_or(0);
+    format!("{file}:{line}: {}", e.message().trim())
+}
+
+impl CoupledFluidScene {
+    /// Parse the `[fluid]` table of a coupled scene; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<FluidScene, String> {
+        let c: CoupledFluidScene = toml::from_str(text).map_err(|e| toml_error(text, file, e))?;
+        let scene = FluidScene {
+            title: None,
+            fluid: c.fluid,
+            output: FluidOutput::default(),
+        };
+        scene.check(file, false)?;
+        Ok(scene)
+    }
+}
 
 impl FluidScene {
     /// Parse scene text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, String> {
-        let scene: FluidScene = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
-                .unwrap_or(0);
-            format!("{file}:{line}: {}", e.message().trim())
-        })?;
-        let f = &scene.fluid;
+        let scene: FluidScene = toml::from_str(text).map_err(|e| toml_error(text, file, e))?;
+        scene.check(file, true)?;
+        Ok(scene)
+    }
+
+    /// The simulated time of a fluid-only scene.
+    pub fn duration(&self) -> f64 {
+        self.fluid.duration.unwrap_or(0.0)
+    }
+
+    /// Check every value; `alone` = a fluid-only scene (needs its own duration).
+    fn check(&self, file: &str, alone: bool) -> Result<(), String> {
+        let f = &self.fluid;
         let bad = |key: &str, msg: String| Err(format!("{file}: `fluid.{key}`: {msg}"));
         if f.cells.contains(&0) {
             return bad(
@@ -120,8 +164,20 @@ impl FluidScene {
                 format!("is {}; must be a finite number > 0", f.viscosity),
             );
         }
-        if !(f.duration.is_finite() && f.duration > 0.0) {
-            return bad("duration", format!("is {}; must be > 0", f.duration));
+        match f.duration {
+            Some(d) if !(d.is_finite() && d > 0.0) => {
+                return bad("duration", format!("is {d}; must be > 0"));
+            }
+            None if alone => {
+                return bad(
+                    "duration",
+                    "is missing; a fluid-only scene needs it (s)".into(),
+                );
+            }
+            _ => {}
+        }
+        if !(f.density.is_finite() && f.density > 0.0) {
+            return bad("density", format!("is {}; must be > 0 (kg/m³)", f.density));
         }
         if !(f.void_fraction > 0.0 && f.void_fraction <= 1.0) {
             return bad(
@@ -143,7 +199,7 @@ impl FluidScene {
                 );
             }
         }
-        Ok(scene)
+        Ok(())
     }
 
     /// Void fraction per cell: `void_fraction`, and the porous layer's value below its top.

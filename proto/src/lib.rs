@@ -6,6 +6,8 @@
 //! and the lock-step [`transport::Link`] every participant uses. This crate holds no
 //! physics; `docs/protocol.md` describes the sequence.
 
+#[cfg(feature = "transport")]
+pub mod cli;
 pub mod fields;
 pub mod frame;
 pub mod keys;

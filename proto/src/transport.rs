@@ -432,7 +432,13 @@ impl Link {
     /// for its STOP or its token to go, so our last frame is delivered before we close.
     pub fn finish(self, step: u64, grace: Duration) -> Result<(), LinkError> {
         self.send_control(ControlKind::ControlStop, step, "finished")?;
-        let _ = self.rt.block_on(async {
+        self.linger(grace);
+        self.close()
+    }
+
+    /// Wait up to `grace` for the peer's STOP or ERROR, or for its token to go.
+    pub fn linger(&self, grace: Duration) {
+        self.rt.block_on(async {
             let deadline = tokio::time::sleep(grace);
             tokio::pin!(deadline);
             loop {
@@ -451,7 +457,6 @@ impl Link {
                 }
             }
         });
-        self.close()
     }
 
     /// Close the session explicitly (never rely on exit handlers; see the Zenoh note §9.11).

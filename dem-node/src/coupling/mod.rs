@@ -6,6 +6,8 @@ pub mod fluid_forces;
 pub mod grid;
 pub mod interpolate;
 pub mod momentum_source;
+pub mod port;
+pub mod spec;
 pub mod void_fraction;
 
 pub use grid::FluidGrid;

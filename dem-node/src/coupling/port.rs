@@ -1,0 +1,140 @@
+//! The coupling port: what the particle side sends and receives each coupling step, with
+//! the transport behind a trait. The node binary implements it over Zenoh; tests and the
+//! FMU implement it in-process. The solver core sees only plain field sets.
+//!
+//! One coupling step k (both schemes look the same from here):
+//! 1. [`ParticleSide::fields`]: ε and ∂ε/∂t at t_k, the momentum source (the mean drag of
+//!    the last interval, so the fluid receives exactly the impulse the particles got), the
+//!    ledger;
+//! 2. the port sends them and returns the fluid's velocity frame k;
+//! 3. [`ParticleSide::receive`] freezes that fluid; the DEM then takes `substeps` steps,
+//!    re-evaluating drag from the frozen fluid at every one (implicit in v).
+use super::fluid_forces::{FluidForces, FrozenFluid};
+use super::interpolate::FaceVelocity;
+use super::momentum_source::momentum_source;
+use super::spec::CouplingSpec;
+use super::void_fraction::{solid_volume, void_fraction};
+use super::FluidGrid;
+use crate::drag::FluidProps;
+use crate::world::DemWorld;
+use crate::Vec3;
+use plunge_proto::{FluidFields, LedgerValues, ParticleFields};
+
+/// What the fluid side announced in its handshake.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FluidSetup {
+    pub grid: FluidGrid,
+    pub grid_id: u64,
+    pub fluid: FluidProps,
+}
+
+/// A failed exchange, with the transport's message (peer gone, refused, timeout…).
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{0}")]
+pub struct PortError(pub String);
+
+/// The transport seen from the particle side.
+pub trait FluidPort {
+    /// Send frame k and return the fluid's frame k.
+    fn exchange(&mut self, out: ParticleFields) -> Result<FluidFields, PortError>;
+    /// The run ended normally after `steps` coupling steps.
+    fn finish(&mut self, steps: u64) -> Result<(), PortError>;
+    /// The run stops on an error: tell the peer why (best effort).
+    fn abort(&mut self, reason: &str);
+    /// Counters for the run report (exchange time, bytes).
+    fn report(&self) -> String {
+        String::new()
+    }
+}
+
+/// The particle side of the exchange: fields out, frozen fluid in.
+#[derive(Debug, Clone)]
+pub struct ParticleSide {
+    pub spec: CouplingSpec,
+    pub setup: FluidSetup,
+    /// Coupling interval (s).
+    pub interval: f64,
+    eps: Vec<f64>,
+    eps_old: Option<Vec<f64>>,
+    /// Largest solid volume clipped from a too-full cell in any step (m³).
+    pub clipped_max: f64,
+    /// Largest relative momentum imbalance of a frame's ledger.
+    pub ledger_max: f64,
+}
+
+impl ParticleSide {
+    /// `dem_dt` is the DEM step; the interval is `spec.substeps` of them.
+    pub fn new(spec: CouplingSpec, setup: FluidSetup, dem_dt: f64) -> Self {
+        let interval = dem_dt * f64::from(spec.substeps);
+        ParticleSide {
+            spec,
+            setup,
+            interval,
+            eps: Vec::new(),
+            eps_old: None,
+            clipped_max: 0.0,
+            ledger_max: 0.0,
+        }
+    }
+
+    /// The fields of coupling step `step` at the world's current state; resets the drag
+    /// impulse ledger of the particles.
+    pub fn fields(&mut self, world: &mut DemWorld, step: u64) -> ParticleFields {
+        let grid = &self.setup.grid;
+        let p = &mut world.particles;
+        let solid = solid_volume(p, grid, self.spec.void_fraction);
+        let (eps, clipped) = void_fraction(&solid, grid, self.spec.min_void_fraction);
+        self.clipped_max = self.clipped_max.max(clipped);
+        let rate = match &self.eps_old {
+            Some(old) => eps
+                .iter()
+                .zip(old)
+                .map(|(e, o)| (e - o) / self.interval)
+                .collect(),
+            None => vec![0.0; eps.len()],
+        };
+        // Mean drag over the last interval: impulse / interval (zero before the first).
+        let drag: Vec<Vec3> = p.drag_impulse.iter().map(|j| j / self.interval).collect();
+        p.drag_impulse.iter_mut().for_each(|j| *j = Vec3::zeros());
+        let source = momentum_source(grid, &p.x, &drag);
+        let total = drag.iter().fold(Vec3::zeros(), |a, f| a + f);
+        let vc = grid.cell_volume();
+        let given = [0, 1, 2].map(|a| source[a].iter().sum::<f64>() * vc);
+        let ledger = LedgerValues {
+            drag_on_particles: [total.x, total.y, total.z],
+            source_to_fluid: given,
+            particle_volume: (0..p.len()).map(|i| p.volume(i)).sum(),
+            solid_volume_from_eps: eps.iter().map(|e| (1.0 - e) * vc).sum(),
+        };
+        if total.norm() > 0.0 {
+            self.ledger_max = self.ledger_max.max(ledger.imbalance().0);
+        }
+        self.eps_old = Some(eps.clone());
+        self.eps = eps.clone();
+        ParticleFields {
+            step,
+            time: world.time,
+            dt: self.interval,
+            void_fraction_rate: rate,
+            void_fraction: eps,
+            momentum_source: source,
+            ledger,
+        }
+    }
+
+    /// Freeze the fluid of `frame` for the next sub-steps.
+    pub fn receive(&self, world: &mut DemWorld, frame: FluidFields) {
+        let cm = self.spec.added_mass;
+        world.update_fluid(FluidForces {
+            fluid: self.setup.fluid,
+            drag: self.spec.drag,
+            buoyancy: self.spec.buoyancy,
+            added_mass: (cm > 0.0).then_some(cm),
+            state: FrozenFluid::Grid {
+                grid: self.setup.grid,
+                velocity: FaceVelocity { u: frame.velocity },
+                void_fraction: self.eps.clone(),
+            },
+        });
+    }
+}

@@ -1,0 +1,96 @@
+//! `[coupling]` of a scene: how the particles meet the fluid. Only the effects named here
+//! are computed (a scene without `[coupling]` is dry, and no fluid node is started).
+use super::void_fraction::VoidFractionMethod;
+use crate::drag::DragLaw;
+use serde::{Deserialize, Serialize};
+
+/// Order of the two solvers within a coupling step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scheme {
+    /// Fluid first (from the particles at t_k), then the particles with the new fluid.
+    #[default]
+    Serial,
+    /// Both advance at once from the other's frame at t_k (uses both cores).
+    Parallel,
+}
+
+impl Scheme {
+    /// Name on the wire (handshake).
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Serial => "serial",
+            Scheme::Parallel => "parallel",
+        }
+    }
+}
+
+/// `[coupling]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSpec {
+    #[serde(default)]
+    pub scheme: Scheme,
+    /// DEM steps per fluid step (the coupling interval is this many DEM steps).
+    pub substeps: u32,
+    /// Drag law, or "none".
+    #[serde(default = "default_drag", with = "drag_or_none")]
+    pub drag: Option<DragLaw>,
+    /// Buoyancy (hydrostatic pressure on the particle volume).
+    #[serde(default = "yes")]
+    pub buoyancy: bool,
+    /// Added-mass coefficient C_m (the paper's inertia term; 0 turns it off).
+    #[serde(default = "default_cm")]
+    pub added_mass: f64,
+    /// How particle volume is put on the fluid grid.
+    #[serde(default = "default_method")]
+    pub void_fraction: VoidFractionMethod,
+    /// Smallest void fraction handed to the fluid (a fuller cell is clipped, and the clipped
+    /// volume is reported).
+    #[serde(default = "default_eps_min")]
+    pub min_void_fraction: f64,
+}
+
+fn default_drag() -> Option<DragLaw> {
+    Some(DragLaw::DiFelice)
+}
+fn yes() -> bool {
+    true
+}
+fn default_cm() -> f64 {
+    0.5
+}
+fn default_method() -> VoidFractionMethod {
+    VoidFractionMethod::Divided { divisions: 5 }
+}
+fn default_eps_min() -> f64 {
+    0.05
+}
+
+/// `drag = "di_felice" | "gidaspow" | "schiller_naumann" | "beetstra" | "none"`.
+mod drag_or_none {
+    use crate::drag::DragLaw;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &Option<DragLaw>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(l) => l.serialize(s),
+            None => s.serialize_str("none"),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<DragLaw>, D::Error> {
+        let name = String::deserialize(d)?;
+        if name == "none" {
+            return Ok(None);
+        }
+        DragLaw::deserialize(serde::de::value::StrDeserializer::<D::Error>::new(&name))
+            .map(Some)
+            .map_err(|_| {
+                serde::de::Error::custom(format!(
+                    "unknown drag law {name:?}; allowed: \"di_felice\", \"gidaspow\", \
+                     \"schiller_naumann\", \"beetstra\", \"none\""
+                ))
+            })
+    }
+}

@@ -1,0 +1,180 @@
+//! The coupling port over Zenoh (the node binary's edge; the solver core never sees it):
+//! opens the [`Link`], shakes hands with the fluid node, converts the handshake into a
+//! [`FluidSetup`] and refuses a grid that differs from the one the scene describes.
+use crate::coupling::port::{FluidPort, FluidSetup, PortError};
+use crate::coupling::spec::CouplingSpec;
+use crate::coupling::FluidGrid;
+use crate::drag::FluidProps;
+use crate::Vec3;
+use plunge_proto::msg::{ControlKind, Handshake};
+use plunge_proto::transport::{Link, LinkConfig};
+use plunge_proto::{FluidFields, GridDims, ParticleFields};
+use std::time::Duration;
+
+/// The particle side's Zenoh port.
+pub struct ZenohFluidPort {
+    link: Link,
+    grid_id: u64,
+    dims: GridDims,
+    run_id: String,
+}
+
+/// What this node announces in its handshake.
+#[derive(Debug, Clone)]
+pub struct DemAnnouncement {
+    pub interval: f64,
+    pub steps: u64,
+    pub spec: CouplingSpec,
+    /// The grid the scene expects (refuse another), if it says.
+    pub expected_grid: Option<FluidGrid>,
+}
+
+fn e<E: std::fmt::Display>(x: E) -> PortError {
+    PortError(x.to_string())
+}
+
+/// Compare the announced grid with the expected one; the message says what differs.
+pub fn grid_difference(expected: &FluidGrid, got: &FluidGrid) -> Option<String> {
+    if expected.n != got.n {
+        return Some(format!(
+            "the fluid node's grid has {:?} cells, the scene expects {:?}",
+            got.n, expected.n
+        ));
+    }
+    let close = |a: Vec3, b: Vec3, scale: f64| (a - b).amax() <= 1e-9 * scale.max(1e-30);
+    if !close(expected.h, got.h, expected.h.amax()) {
+        return Some(format!(
+            "the fluid node's cells are {:?} m, the scene expects {:?} m",
+            got.h.as_slice(),
+            expected.h.as_slice()
+        ));
+    }
+    if !close(expected.origin, got.origin, expected.h.amax()) {
+        return Some(format!(
+            "the fluid node's grid starts at {:?} m, the scene expects {:?} m",
+            got.origin.as_slice(),
+            expected.origin.as_slice()
+        ));
+    }
+    None
+}
+
+impl ZenohFluidPort {
+    /// Open the link, exchange handshakes and return the port and what the fluid announced.
+    pub fn connect(cfg: LinkConfig, me: &DemAnnouncement) -> Result<(Self, FluidSetup), PortError> {
+        let run_id = cfg.run_id.clone();
+        let mut link = Link::open(cfg).map_err(e)?;
+        let theirs = link
+            .handshake(Handshake {
+                software: format!("plunge dem-node {}", env!("CARGO_PKG_VERSION")),
+                capabilities: vec!["implicit_drag".into(), "drag_impulse_ledger".into()],
+                dt: me.interval,
+                steps: me.steps,
+                scheme: me.spec.scheme.name().into(),
+                substeps: me.spec.substeps,
+                ..Default::default()
+            })
+            .map_err(e)?;
+        let refuse = |link: &Link, why: String| {
+            let _ = link.send_control(ControlKind::ControlError, 0, &why);
+            PortError(format!("handshake refused: {why}"))
+        };
+        let Some(g) = theirs.grid.as_ref() else {
+            return Err(refuse(&link, "the fluid node sent no grid".into()));
+        };
+        let dims = GridDims::of(g).map_err(|w| refuse(&link, w))?;
+        if g.origin.len() != 3 || g.spacing.len() != 3 {
+            return Err(refuse(
+                &link,
+                "the grid needs 3 origin and 3 spacing values".into(),
+            ));
+        }
+        let grid = FluidGrid {
+            origin: Vec3::new(g.origin[0], g.origin[1], g.origin[2]),
+            h: Vec3::new(g.spacing[0], g.spacing[1], g.spacing[2]),
+            n: dims.0,
+        };
+        if let Some(exp) = &me.expected_grid {
+            if let Some(why) = grid_difference(exp, &grid) {
+                return Err(refuse(&link, why));
+            }
+        }
+        let Some(props) = theirs.fluid.as_ref() else {
+            return Err(refuse(
+                &link,
+                "the fluid node sent no fluid properties".into(),
+            ));
+        };
+        if !(props.density > 0.0 && props.kinematic_viscosity > 0.0) {
+            return Err(refuse(
+                &link,
+                format!(
+                    "fluid density {} and viscosity {} must be > 0",
+                    props.density, props.kinematic_viscosity
+                ),
+            ));
+        }
+        let setup = FluidSetup {
+            grid,
+            grid_id: g.grid_id,
+            fluid: FluidProps {
+                density: props.density,
+                viscosity: props.kinematic_viscosity * props.density,
+            },
+        };
+        Ok((
+            ZenohFluidPort {
+                link,
+                grid_id: g.grid_id,
+                dims,
+                run_id,
+            },
+            setup,
+        ))
+    }
+}
+
+impl FluidPort for ZenohFluidPort {
+    fn exchange(&mut self, out: ParticleFields) -> Result<FluidFields, PortError> {
+        self.link
+            .send_frame(out.encode(&self.run_id, self.grid_id))
+            .map_err(e)?;
+        let bytes = self.link.recv_frame().map_err(e)?;
+        FluidFields::decode(&bytes, &self.run_id, self.grid_id, self.dims).map_err(|x| {
+            let why = format!("bad frame from the fluid node: {x}");
+            let _ = self
+                .link
+                .send_control(ControlKind::ControlError, out.step, &why);
+            PortError(why)
+        })
+    }
+
+    fn finish(&mut self, steps: u64) -> Result<(), PortError> {
+        self.link
+            .send_control(ControlKind::ControlStop, steps, "finished")
+            .map_err(e)
+    }
+
+    fn abort(&mut self, reason: &str) {
+        let _ = self.link.send_control(ControlKind::ControlError, 0, reason);
+    }
+
+    fn report(&self) -> String {
+        let s = &self.link.stats;
+        format!(
+            "exchange: {} frames out ({:.3} MB), {} in ({:.3} MB); time in put {:.3} s, waiting for the fluid {:.3} s",
+            s.frames_sent,
+            s.bytes_sent as f64 / 1e6,
+            s.frames_received,
+            s.bytes_received as f64 / 1e6,
+            s.send.as_secs_f64(),
+            s.wait.as_secs_f64()
+        )
+    }
+}
+
+/// Give the peer up to `grace` to answer our STOP (so our last frame is read), then close.
+pub fn close_after(port: ZenohFluidPort, grace: Duration) {
+    port.link.linger(grace);
+    let _ = port.link.close();
+}

@@ -1,0 +1,179 @@
+//! `fluid-node couple`: the fluid side of a coupled run over Zenoh. The DEM node sets the
+//! coupling interval, the number of steps and the scheme in its handshake; this node
+//! announces the grid and the fluid properties. A run that stops keeps its snapshots and
+//! `exchange.csv`, and tells the peer why.
+use fluid_node::coupled::{advance, apply, fields, fluid_properties, grid_description};
+use fluid_node::output::VtrSeries;
+use fluid_node::scene::CoupledFluidScene;
+use fluid_node::solver::FluidSolver;
+use plunge_proto::cli::LinkArgs;
+use plunge_proto::msg::{ControlKind, Handshake, Role};
+use plunge_proto::transport::Link;
+use plunge_proto::{GridDims, ParticleFields};
+use std::io::Write;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+type Failure = (u8, String);
+
+/// Run the coupled fluid side of `scene` into `out`.
+pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
+    let file = scene.display().to_string();
+    let text =
+        std::fs::read_to_string(scene).map_err(|e| (2, format!("{file}: cannot read: {e}")))?;
+    let sc = CoupledFluidScene::parse(&text, &file).map_err(|e| (2, e))?;
+    let density = sc.fluid.density;
+    let mut cfg = sc.config();
+    cfg.dt = None;
+    let mut s = FluidSolver::new(cfg).map_err(|e| (2, format!("{file}: {e}")))?;
+    let link_cfg = args.config(Role::Fluid, Role::Dem).map_err(|e| (2, e))?;
+    std::fs::create_dir_all(out).map_err(|e| (1, format!("{}: {e}", out.display())))?;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+        eprintln!("warning: cannot catch Ctrl-C: {e}");
+    }
+
+    eprintln!(
+        "fluid-node: run {:?}, grid {:?} cells, waiting for the DEM node",
+        link_cfg.run_id, s.cfg.grid.n
+    );
+    let mut link = Link::open(link_cfg).map_err(|e| (3, e.to_string()))?;
+    let grid = grid_description(&s);
+    let grid_id = grid.grid_id;
+    let dims = GridDims(s.cfg.grid.n);
+    let theirs = link
+        .handshake(Handshake {
+            software: format!("plunge fluid-node {}", env!("CARGO_PKG_VERSION")),
+            capabilities: vec!["void_fraction_rate".into()],
+            grid: Some(grid),
+            fluid: Some(fluid_properties(&s, density)),
+            ..Default::default()
+        })
+        .map_err(|e| (3, e.to_string()))?;
+    let refuse = |link: &Link, why: String| -> Failure {
+        let _ = link.send_control(ControlKind::ControlError, 0, &why);
+        (3, format!("handshake refused: {why}"))
+    };
+    let interval = theirs.dt;
+    if !(interval.is_finite() && interval > 0.0) || theirs.steps == 0 {
+        return Err(refuse(
+            &link,
+            format!(
+                "the DEM node asks for {} steps of {interval} s; need ≥ 1 step of > 0 s",
+                theirs.steps
+            ),
+        ));
+    }
+    let parallel = match theirs.scheme.as_str() {
+        "serial" | "" => false,
+        "parallel" => true,
+        other => {
+            return Err(refuse(
+                &link,
+                format!("unknown scheme {other:?}; allowed: \"serial\", \"parallel\""),
+            ))
+        }
+    };
+    let run_id = link.run_id().to_string();
+
+    let io = |e: std::io::Error| (1, format!("{}: {e}", out.display()));
+    let mut series = VtrSeries::new(out);
+    series.write(&s).map_err(io)?;
+    let mut log = std::fs::File::create(out.join("exchange.csv")).map_err(io)?;
+    writeln!(
+        log,
+        "step,t,fluid_substeps,pressure_iterations,max_continuity_error,ledger_momentum_imbalance,ledger_volume_imbalance,kinetic_energy,max_speed"
+    )
+    .map_err(io)?;
+    let snapshot = sc
+        .fluid
+        .snapshot_interval
+        .unwrap_or(interval * theirs.steps as f64 / 20.0);
+    let mut next_snapshot = snapshot;
+    let start = Instant::now();
+    let mut substeps_total = 0u64;
+
+    let result = (|| -> Result<(), Failure> {
+        for k in 0..theirs.steps {
+            if stop.load(Ordering::Relaxed) {
+                return Err((130, "interrupted".into()));
+            }
+            if parallel {
+                link.send_frame(fields(&s, k, interval).encode(&run_id, grid_id))
+                    .map_err(|e| (3, e.to_string()))?;
+            }
+            let bytes = link.recv_frame().map_err(|e| (3, e.to_string()))?;
+            let p = ParticleFields::decode(&bytes, &run_id, grid_id, dims)
+                .map_err(|e| (3, format!("bad frame from the DEM node: {e}")))?;
+            if p.step != k {
+                return Err((3, format!("the DEM node sent step {} for step {k}", p.step)));
+            }
+            let (dm, dv) = p.ledger.imbalance();
+            apply(&mut s, p, density).map_err(|e| (1, e.to_string()))?;
+            let m = advance(&mut s, interval).map_err(|e| (1, e.to_string()))?;
+            substeps_total += u64::from(m);
+            if !parallel {
+                link.send_frame(fields(&s, k, interval).encode(&run_id, grid_id))
+                    .map_err(|e| (3, e.to_string()))?;
+            }
+            let umax =
+                s.u.iter()
+                    .flat_map(|c| c.iter())
+                    .fold(0.0f64, |a, x| a.max(x.abs()));
+            writeln!(
+                log,
+                "{k},{:.9e},{m},{},{:.3e},{:.3e},{:.3e},{:.9e},{:.6e}",
+                s.time,
+                s.last_pressure.iterations,
+                s.max_continuity_error(),
+                dm,
+                dv,
+                s.kinetic_energy(),
+                umax
+            )
+            .map_err(io)?;
+            if s.time >= next_snapshot - 1e-12 {
+                series.write(&s).map_err(io)?;
+                next_snapshot += snapshot;
+            }
+        }
+        Ok(())
+    })();
+    let _ = log.flush();
+    let wall = start.elapsed().as_secs_f64();
+    let st = link.stats;
+    eprintln!(
+        "fluid-node: {} coupling steps ({substeps_total} fluid steps) to t = {:.4} s in {wall:.2} s wall; \
+         waiting for the DEM {:.2} s, in put {:.3} s; max continuity error {:.2e} 1/s",
+        st.frames_received,
+        s.time,
+        st.wait.as_secs_f64(),
+        st.send.as_secs_f64(),
+        s.max_continuity_error()
+    );
+    match result {
+        Ok(()) => {
+            let _ = link.finish(theirs.steps, Duration::from_secs(2));
+            Ok(())
+        }
+        Err((code, msg)) => {
+            let _ = link.send_control(
+                ControlKind::ControlError,
+                0,
+                &format!("the fluid node stopped: {msg}"),
+            );
+            let _ = link.close();
+            Err((
+                code,
+                format!(
+                    "{msg} (snapshots up to this point are in {})",
+                    out.display()
+                ),
+            ))
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! The fluid side of a coupling step, independent of the transport: announce the grid,
+//! take the particle fields (ε, ∂ε/∂t, momentum source), advance one coupling interval in
+//! as many equal sub-steps as stability needs, and return the face velocities. The node
+//! binary wraps this with the Zenoh link; tests run it in-process.
+use crate::solver::{FluidError, FluidSolver};
+use plunge_proto::msg::{FluidProperties, GridDescription};
+use plunge_proto::{FluidFields, ParticleFields};
+
+/// Names of the boundary kinds in the handshake.
+fn bc_name(b: &crate::Bc) -> &'static str {
+    match b {
+        crate::Bc::NoSlip { .. } => "no_slip",
+        crate::Bc::Slip => "slip",
+        crate::Bc::Periodic => "periodic",
+        crate::Bc::Inflow { .. } => "inflow",
+        crate::Bc::Outflow => "outflow",
+    }
+}
+
+/// The grid as announced in the handshake; `grid_id` is an FNV-1a hash of the cell counts,
+/// origin and spacing, so both sides can tell two grids apart.
+pub fn grid_description(s: &FluidSolver) -> GridDescription {
+    let g = s.cfg.grid;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for b in bytes {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    for a in 0..3 {
+        eat(&(g.n[a] as u64).to_le_bytes());
+        eat(&g.origin[a].to_le_bytes());
+        eat(&g.h[a].to_le_bytes());
+    }
+    GridDescription {
+        grid_id: h,
+        origin: g.origin.to_vec(),
+        spacing: g.h.to_vec(),
+        cells: g.n.iter().map(|&n| n as u32).collect(),
+        boundaries: s
+            .cfg
+            .boundaries
+            .0
+            .iter()
+            .flat_map(|f| f.iter().map(bc_name))
+            .map(String::from)
+            .collect(),
+    }
+}
+
+/// The fluid properties for the handshake.
+pub fn fluid_properties(s: &FluidSolver, density: f64) -> FluidProperties {
+    FluidProperties {
+        density,
+        kinematic_viscosity: s.cfg.viscosity,
+        gravity: vec![],
+    }
+}
+
+/// Load a particle frame into the solver: ε, ∂ε/∂t and the source (N/m³ → per unit mass).
+pub fn apply(s: &mut FluidSolver, p: ParticleFields, density: f64) -> Result<(), FluidError> {
+    s.set_void_fraction(p.void_fraction)?;
+    s.deps_dt = p.void_fraction_rate;
+    for (a, src) in p.momentum_source.into_iter().enumerate() {
+        s.source[a] = src.into_iter().map(|f| f / density).collect();
+    }
+    Ok(())
+}
+
+/// Advance exactly `interval` seconds in `m` equal steps, m the smallest count that keeps
+/// every step within the CFL and diffusion limits; returns m.
+pub fn advance(s: &mut FluidSolver, interval: f64) -> Result<u32, FluidError> {
+    let fixed = s.cfg.dt.take();
+    let limit = s.next_dt();
+    s.cfg.dt = fixed;
+    let m = (interval / limit?).ceil().max(1.0);
+    s.cfg.dt = Some(interval / m);
+    let mut result = Ok(m as u32);
+    for _ in 0..m as u32 {
+        if let Err(e) = s.step() {
+            result = Err(e);
+            break;
+        }
+    }
+    s.cfg.dt = fixed;
+    result
+}
+
+/// The velocity frame of coupling step `step`.
+pub fn fields(s: &FluidSolver, step: u64, dt: f64) -> FluidFields {
+    FluidFields {
+        step,
+        time: s.time,
+        dt,
+        velocity: s.u.clone(),
+    }
+}

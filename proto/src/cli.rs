@@ -1,0 +1,61 @@
+//! The command-line options every node shares for its link (`--run-id`, `--listen`,
+//! `--connect`, timeouts), so both nodes spell them alike.
+use crate::msg::Role;
+use crate::transport::{Endpoints, LinkConfig};
+use std::time::Duration;
+
+/// Default loopback endpoint: the fluid node listens, the DEM node connects.
+pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
+/// Link options of a node binary.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LinkArgs {
+    /// Run id shared by the two nodes of one run (1–64 of A-Z a-z 0-9 _ -).
+    #[arg(long, default_value = "plunge")]
+    pub run_id: String,
+    /// Zenoh locator to listen on (repeatable), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    pub listen: Vec<String>,
+    /// Zenoh locator of the peer to connect to (repeatable).
+    #[arg(long)]
+    pub connect: Vec<String>,
+    /// Seconds to wait for the peer to appear and shake hands.
+    #[arg(long, default_value_t = 30.0)]
+    pub peer_timeout: f64,
+    /// Seconds to wait for one frame from a live peer.
+    #[arg(long, default_value_t = 600.0)]
+    pub step_timeout: f64,
+    /// Zenoh lease (ms): a frozen peer is declared gone after about this long.
+    #[arg(long, default_value_t = 2000)]
+    pub lease_ms: u64,
+}
+
+impl LinkArgs {
+    /// The link configuration; with neither `--listen` nor `--connect`, the fluid node
+    /// listens on and the DEM node connects to [`DEFAULT_ENDPOINT`].
+    pub fn config(&self, role: Role, peer: Role) -> Result<LinkConfig, String> {
+        let mut ep = Endpoints {
+            listen: self.listen.clone(),
+            connect: self.connect.clone(),
+        };
+        if ep.listen.is_empty() && ep.connect.is_empty() {
+            match role {
+                Role::Fluid => ep.listen.push(DEFAULT_ENDPOINT.into()),
+                _ => ep.connect.push(DEFAULT_ENDPOINT.into()),
+            }
+        }
+        for (name, v) in [
+            ("--peer-timeout", self.peer_timeout),
+            ("--step-timeout", self.step_timeout),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} is {v}; must be a number of seconds > 0"));
+            }
+        }
+        let mut c = LinkConfig::new(&self.run_id, role, peer, ep);
+        c.peer_timeout = Duration::from_secs_f64(self.peer_timeout);
+        c.step_timeout = Duration::from_secs_f64(self.step_timeout);
+        c.lease_ms = self.lease_ms.max(200);
+        Ok(c)
+    }
+}
