@@ -1,7 +1,9 @@
-//! Scene files of the Plunge toolkit (`launch/scenes/`).
-//!
-//! The `plunge` launcher that starts the DEM and fluid nodes together arrives with the
-//! coupling work (issue 4). Until then the scenes here run with `dem-node run`.
+//! Scene files of the Plunge toolkit (`launch/scenes/`) and the `plunge` launcher's parts:
+//! finding the node binaries, checking a scene, and starting and watching the nodes.
+
+pub mod check;
+pub mod nodes;
+pub mod supervise;
 
 use std::path::PathBuf;
 
@@ -15,10 +17,8 @@ mod tests {
     #[test]
     fn shipped_scenes_exist() {
         let dir = super::scenes_dir();
-        assert!(
-            dir.join("dry_dump.toml").is_file(),
-            "missing {}",
-            dir.display()
-        );
+        for f in ["dry_dump.toml", "bead_settling.toml"] {
+            assert!(dir.join(f).is_file(), "missing {f} in {}", dir.display());
+        }
     }
 }

@@ -1,0 +1,110 @@
+//! `plunge check`: validate a scene for both nodes and print what will run: the effects in
+//! the loop, the DEM step and the Hertz contact time it came from, the fluid grid and its
+//! step limit, the coupling interval, and warnings (MODEL.md §3 rules of thumb).
+use dem_node::scene::LoadedScene;
+use fluid_node::scene::CoupledFluidScene;
+use fluid_node::solver::FluidSolver;
+use std::path::Path;
+
+/// What `check` found: lines to print and warnings.
+#[derive(Debug, Default)]
+pub struct CheckReport {
+    pub lines: Vec<String>,
+    pub warnings: Vec<String>,
+    /// The scene needs a fluid node.
+    pub coupled: bool,
+}
+
+/// Check `path`; an error names the file, the key and what is allowed.
+pub fn check(path: &Path) -> Result<CheckReport, String> {
+    let loaded = LoadedScene::load(path).map_err(|e| e.to_string())?;
+    let (world, info) = loaded.build().map_err(|e| e.to_string())?;
+    let mut r = CheckReport::default();
+    let s = &loaded.scene;
+    r.lines.push(format!("scene: {}", path.display()));
+    for (name, n) in info.set_names.iter().zip(&info.set_counts) {
+        r.lines.push(format!("particle set {name}: {n} particles"));
+    }
+    r.lines
+        .push(format!("contact model: {}", loaded.describe_model()));
+    r.lines.push(format!("DEM time step: {}", info.step));
+    r.lines.push(format!("DEM steps: {}", info.steps));
+    let (Some(c), Some(_)) = (&s.coupling, &s.fluid) else {
+        r.lines
+            .push("fluid: none (dry scene: only the DEM node runs)".into());
+        return Ok(r);
+    };
+    r.coupled = true;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let fluid = CoupledFluidScene::parse(&text, &path.display().to_string())?;
+    let mut cfg = fluid.config();
+    cfg.dt = None;
+    let solver = FluidSolver::new(cfg).map_err(|e| format!("{}: [fluid]: {e}", path.display()))?;
+    let g = solver.cfg.grid;
+    let interval = info.step.dt * f64::from(c.substeps);
+    let diffusion = solver.diffusion_limit();
+    r.lines.push(format!(
+        "fluid: {:?} cells of {:.3e} x {:.3e} x {:.3e} m, nu = {:.4e} m²/s, rho = {} kg/m³; diffusion step limit {:.4e} s",
+        g.n, g.h[0], g.h[1], g.h[2], fluid.fluid.viscosity, fluid.fluid.density, diffusion
+    ));
+    r.lines.push(format!(
+        "coupling: {} scheme, {} DEM steps per exchange = {:.4e} s, {} exchanges; fluid sub-steps per exchange ≥ {} (more if the CFL number {} asks)",
+        c.scheme.name(),
+        c.substeps,
+        interval,
+        dem_node::run::coupling_steps(info.steps, c.substeps),
+        (interval / diffusion).ceil().max(1.0),
+        fluid.fluid.cfl
+    ));
+    r.lines.push(format!(
+        "effects: drag {}, buoyancy {}, added mass {}, void fraction {:?} (min {})",
+        c.drag.map_or("none".into(), |d| format!("{d:?}")),
+        if c.buoyancy { "on" } else { "off" },
+        if c.added_mass > 0.0 {
+            format!("C_m = {}", c.added_mass)
+        } else {
+            "off".into()
+        },
+        c.void_fraction,
+        c.min_void_fraction
+    ));
+    // Warnings.
+    let cell = g.h[0] * g.h[1] * g.h[2];
+    let p = &world.particles;
+    let (mut vmax, mut tau_min) = (0.0f64, f64::INFINITY);
+    let mu = fluid.fluid.viscosity * fluid.fluid.density;
+    for i in 0..p.len() {
+        let v = p.volume(i);
+        vmax = vmax.max(v);
+        let d = 2.0 * p.radius[i];
+        let rho_p = p.mass[i] / v;
+        let tau = (rho_p + c.added_mass * fluid.fluid.density) * d * d / (18.0 * mu);
+        tau_min = tau_min.min(tau);
+    }
+    if vmax > 0.0 && cell < 3.0 * vmax {
+        r.warnings.push(format!(
+            "fluid cell {cell:.3e} m³ is smaller than 3 particle volumes ({:.3e} m³): the void fraction is noisy and may clip; use larger cells or the divided method",
+            3.0 * vmax
+        ));
+    }
+    if tau_min.is_finite() && interval > tau_min {
+        r.warnings.push(format!(
+            "coupling interval {interval:.3e} s is {:.1}× the Stokes relaxation time of the smallest particles ({tau_min:.3e} s): drag is implicit so it stays stable, but the fluid sees the drag one interval late",
+            interval / tau_min
+        ));
+    }
+    let lo = s.domain.lo;
+    let hi = s.domain.hi;
+    for a in 0..3 {
+        let glo = g.origin[a];
+        let ghi = g.origin[a] + g.h[a] * g.n[a] as f64;
+        if glo > lo[a] + 1e-12 || ghi < hi[a] - 1e-12 {
+            r.warnings.push(format!(
+                "the fluid grid spans [{glo}, {ghi}] m on axis {a}, the DEM domain [{}, {}] m: particles outside load the boundary cells",
+                lo[a], hi[a]
+            ));
+        }
+    }
+    Ok(r)
+}

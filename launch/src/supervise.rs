@@ -1,0 +1,172 @@
+//! Start the nodes of a run as child processes, forward their logs (prefixed, and into
+//! `launch.log`), draw one progress bar from the DEM node's `progress` lines, and stop
+//! everything cleanly: Ctrl-C is passed on as SIGINT (each node stops at its next step and
+//! keeps its outputs); when one node fails, the other is given a few seconds to notice
+//! (it does, through the peer's liveliness token) and is then killed.
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::{BufRead, BufReader, Write};
+use std::path::Path;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// One node to start.
+pub struct NodeSpec {
+    pub label: &'static str,
+    pub command: Command,
+    /// Parse `progress STEP STEPS TIME` lines from its stdout.
+    pub progress: bool,
+}
+
+/// How each node ended.
+#[derive(Debug)]
+pub struct Outcome {
+    pub label: &'static str,
+    pub status: Option<ExitStatus>,
+    pub killed: bool,
+}
+
+impl Outcome {
+    pub fn ok(&self) -> bool {
+        self.status.is_some_and(|s| s.success())
+    }
+}
+
+fn send_signal(child: &Child, sig: i32) {
+    if let Ok(pid) = i32::try_from(child.id()) {
+        // SAFETY: kill(2) on our own child's pid; no memory is touched.
+        unsafe {
+            libc::kill(pid, sig);
+        }
+    }
+}
+
+/// Run the nodes to the end; `log` collects every forwarded line.
+pub fn supervise(
+    nodes: Vec<NodeSpec>,
+    log_path: &Path,
+    stop: Arc<AtomicBool>,
+    show_bar: bool,
+) -> Result<Vec<Outcome>, String> {
+    let log = Arc::new(Mutex::new(
+        std::fs::File::create(log_path)
+            .map_err(|e| format!("cannot create {}: {e}", log_path.display()))?,
+    ));
+    let bar = if show_bar {
+        let b = ProgressBar::with_draw_target(Some(1), ProgressDrawTarget::stderr());
+        b.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:40} {percent:>3}% {msg} (eta {eta})",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let mut children: Vec<(&'static str, Child)> = Vec::new();
+    let mut readers = Vec::new();
+    for mut n in nodes {
+        n.command.stdout(Stdio::piped()).stderr(Stdio::piped());
+        let mut child = n.command.spawn().map_err(|e| {
+            for (_, c) in children.iter_mut() {
+                let _ = c.kill();
+            }
+            format!("cannot start the {} node: {e}", n.label)
+        })?;
+        let label = n.label;
+        if let Some(err) = child.stderr.take() {
+            let (bar, log) = (bar.clone(), log.clone());
+            readers.push(std::thread::spawn(move || {
+                for line in BufReader::new(err).lines().map_while(Result::ok) {
+                    let line = format!("[{label}] {line}");
+                    bar.println(&line);
+                    if let Ok(mut f) = log.lock() {
+                        let _ = writeln!(f, "{line}");
+                    }
+                }
+            }));
+        }
+        if let Some(out) = child.stdout.take() {
+            let (bar, log, progress) = (bar.clone(), log.clone(), n.progress);
+            readers.push(std::thread::spawn(move || {
+                for line in BufReader::new(out).lines().map_while(Result::ok) {
+                    let mut it = line.split_whitespace();
+                    if progress && it.next() == Some("progress") {
+                        let step = it.next().and_then(|s| s.parse::<u64>().ok());
+                        let total = it.next().and_then(|s| s.parse::<u64>().ok());
+                        let t = it.next().and_then(|s| s.parse::<f64>().ok());
+                        if let (Some(step), Some(total), Some(t)) = (step, total, t) {
+                            bar.set_length(total);
+                            bar.set_position(step);
+                            bar.set_message(format!("t = {t:.4} s"));
+                        }
+                        continue;
+                    }
+                    let line = format!("[{label}] {line}");
+                    bar.println(&line);
+                    if let Ok(mut f) = log.lock() {
+                        let _ = writeln!(f, "{line}");
+                    }
+                }
+            }));
+        }
+        children.push((label, child));
+    }
+
+    let mut outcomes: Vec<Option<Outcome>> = children.iter().map(|_| None).collect();
+    let mut first_failure: Option<Instant> = None;
+    let mut interrupted_at: Option<Instant> = None;
+    let grace = Duration::from_secs(5);
+    loop {
+        for (k, (label, child)) in children.iter_mut().enumerate() {
+            if outcomes[k].is_none() {
+                if let Ok(Some(st)) = child.try_wait() {
+                    if !st.success() && first_failure.is_none() {
+                        first_failure = Some(Instant::now());
+                    }
+                    outcomes[k] = Some(Outcome {
+                        label,
+                        status: Some(st),
+                        killed: false,
+                    });
+                }
+            }
+        }
+        if outcomes.iter().all(Option::is_some) {
+            break;
+        }
+        if stop.load(Ordering::Relaxed) && interrupted_at.is_none() {
+            interrupted_at = Some(Instant::now());
+            for (k, (_, child)) in children.iter().enumerate() {
+                if outcomes[k].is_none() {
+                    send_signal(child, libc::SIGINT);
+                }
+            }
+        }
+        let overdue = [first_failure, interrupted_at]
+            .iter()
+            .flatten()
+            .any(|t| t.elapsed() > grace);
+        if overdue {
+            for (k, (label, child)) in children.iter_mut().enumerate() {
+                if outcomes[k].is_none() {
+                    let _ = child.kill();
+                    outcomes[k] = Some(Outcome {
+                        label,
+                        status: child.wait().ok(),
+                        killed: true,
+                    });
+                }
+            }
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for r in readers {
+        let _ = r.join();
+    }
+    bar.finish_and_clear();
+    Ok(outcomes.into_iter().flatten().collect())
+}
