@@ -43,3 +43,44 @@ pub fn run_scene(
         .output()
         .expect("binary runs")
 }
+
+/// A free loopback TCP port (bound and released; good enough for tests on one machine).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free loopback port")
+}
+
+/// The numeric rows of a CSV file with a header line.
+pub fn csv_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    text.lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.trim().parse::<f64>().expect("a number"))
+                .collect()
+        })
+        .collect()
+}
+
+/// Write `text` as `name` into `dir` and return the path.
+pub fn write_scene(dir: &std::path::Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write scene");
+    p
+}
+
+/// The shipped coupled bead scene, with `edits` (from, to) applied to its text.
+pub fn bead_scene(edits: &[(&str, &str)]) -> String {
+    let path = plunge_launch::scenes_dir().join("bead_settling.toml");
+    let mut text = std::fs::read_to_string(&path).expect("bead scene");
+    for (from, to) in edits {
+        assert!(text.contains(from), "bead scene has no {from:?}");
+        text = text.replace(from, to);
+    }
+    text
+}

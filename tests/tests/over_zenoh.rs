@@ -1,0 +1,426 @@
+//! Coupled runs of the real binaries over real Zenoh on loopback (peer mode, no router):
+//! a bead at its terminal speed (VALIDATION.md P1) with and without added mass, a neutral
+//! bead at rest, the same numbers as the in-process port, a killed fluid node noticed
+//! within 3 s, another protocol version or grid refused, and two runs at once apart.
+use dem_node::coupling::port::{FluidPort, FluidSetup, PortError};
+use dem_node::coupling::FluidGrid;
+use dem_node::drag::FluidProps;
+use dem_node::run::{run_coupled, RunOptions};
+use dem_node::scene::LoadedScene;
+use dem_node::Vec3;
+use fluid_node::coupled::{advance, apply, fields, grid_description};
+use fluid_node::scene::CoupledFluidScene;
+use fluid_node::solver::FluidSolver;
+use plunge_proto::{FluidFields, ParticleFields};
+use plunge_tests::{bead_scene, csv_rows, free_port, scratch_dir, workspace_binary, write_scene};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// `plunge run SCENE --out OUT`.
+fn plunge_run(scene: &Path, out: &Path) -> Output {
+    Command::new(workspace_binary("plunge"))
+        .arg("run")
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .output()
+        .expect("plunge runs")
+}
+
+fn assert_ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "failed: {}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// (t, vz) of particle 0 from a trajectory CSV.
+fn bead_vz(dir: &Path) -> Vec<(f64, f64)> {
+    csv_rows(&dir.join("trajectory.csv"))
+        .iter()
+        .map(|r| (r[0], r[7]))
+        .collect()
+}
+
+#[test]
+fn a_bead_settles_at_its_terminal_speed_over_zenoh_and_the_ledger_balances() {
+    let dir = scratch_dir("zenoh-bead");
+    let scene = write_scene(&dir, "bead.toml", &bead_scene(&[]));
+    let o = plunge_run(&scene, &dir.join("run"));
+    assert_ok(&o);
+    let v = bead_vz(&dir.join("run/dem"));
+    // Terminal speed: mean over the last 0.2 s, within 3 % of Schiller–Naumann (0.3564 m/s,
+    // VALIDATION.md P1 for d = 3 mm).
+    let tail: Vec<f64> = v
+        .iter()
+        .filter(|(t, _)| *t > 0.4)
+        .map(|(_, w)| -w)
+        .collect();
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert!((mean / 0.3564 - 1.0).abs() < 0.03, "terminal speed {mean}");
+    // Initial acceleration with added mass C_m = 0.5: (1 − ρf/ρp) g / (1 + C_m ρf/ρp) = 4.778.
+    let (t1, w1) = v[1];
+    let a0 = -w1 / t1;
+    assert!((a0 / 4.778 - 1.0).abs() < 0.01, "initial acceleration {a0}");
+    // Ledger: the fluid got exactly the drag the particle felt, and ∫(1 − ε) = V_p.
+    let ledger = csv_rows(&dir.join("run/dem/ledger.csv"));
+    assert_eq!(ledger.len(), 300);
+    for r in &ledger[1..] {
+        let drag = (r[2].powi(2) + r[3].powi(2) + r[4].powi(2)).sqrt();
+        assert!(drag > 0.0);
+        for a in 0..3 {
+            assert!((r[2 + a] + r[5 + a]).abs() <= 1e-12 * drag, "row {r:?}");
+        }
+        assert!((r[8] - r[9]).abs() <= 1e-12 * r[8], "volume row {r:?}");
+    }
+    // The fluid node checked every frame's ledger and kept continuity.
+    for r in csv_rows(&dir.join("run/fluid/exchange.csv")) {
+        assert!(r[4] < 1e-8, "continuity error {}", r[4]);
+        assert!(r[5] < 1e-12 && r[6] < 1e-12, "ledger imbalance {r:?}");
+    }
+    assert!(dir.join("run/fluid/fluid.pvd").is_file());
+}
+
+#[test]
+fn without_added_mass_the_bead_starts_at_the_buoyant_acceleration() {
+    let dir = scratch_dir("zenoh-bead-no-am");
+    let text = bead_scene(&[
+        ("added_mass = 0.5", "added_mass = 0.0"),
+        ("duration = 0.6", "duration = 0.02"),
+    ]);
+    let scene = write_scene(&dir, "bead.toml", &text);
+    assert_ok(&plunge_run(&scene, &dir.join("run")));
+    let (t1, w1) = bead_vz(&dir.join("run/dem"))[1];
+    // (1 − ρf/ρp) g = 5.764 m/s² (VALIDATION.md P1).
+    assert!((-w1 / t1 / 5.764 - 1.0).abs() < 0.01, "{}", -w1 / t1);
+}
+
+#[test]
+fn a_bead_of_fluid_density_stays_at_rest() {
+    let dir = scratch_dir("zenoh-neutral");
+    let text = bead_scene(&[
+        ("density = 2420.0", "density = 998.2"),
+        ("duration = 0.6", "duration = 0.2"),
+    ]);
+    let scene = write_scene(&dir, "neutral.toml", &text);
+    assert_ok(&plunge_run(&scene, &dir.join("run")));
+    let worst = bead_vz(&dir.join("run/dem"))
+        .iter()
+        .fold(0.0f64, |m, (_, w)| m.max(w.abs()));
+    assert!(worst < 1e-9, "a neutral bead moved at {worst} m/s");
+    let umax = csv_rows(&dir.join("run/fluid/exchange.csv"))
+        .iter()
+        .fold(0.0f64, |m, r| m.max(r[8]));
+    assert!(umax < 1e-9, "the water moved at {umax} m/s");
+}
+
+/// The fluid node's side of a coupling step, called directly (no transport).
+struct InProcess {
+    solver: FluidSolver,
+    density: f64,
+    interval: f64,
+}
+
+impl FluidPort for InProcess {
+    fn exchange(&mut self, out: ParticleFields) -> Result<FluidFields, PortError> {
+        let k = out.step;
+        apply(&mut self.solver, out, self.density).map_err(|e| PortError(e.to_string()))?;
+        advance(&mut self.solver, self.interval).map_err(|e| PortError(e.to_string()))?;
+        Ok(fields(&self.solver, k, self.interval))
+    }
+    fn finish(&mut self, _: u64) -> Result<(), PortError> {
+        Ok(())
+    }
+    fn abort(&mut self, _: &str) {}
+}
+
+#[test]
+fn the_same_scene_over_zenoh_and_in_process_gives_the_same_bits() {
+    let dir = scratch_dir("zenoh-vs-in-process");
+    let text = bead_scene(&[("duration = 0.6", "duration = 0.2")]);
+    let scene = write_scene(&dir, "bead.toml", &text);
+    assert_ok(&plunge_run(&scene, &dir.join("zenoh")));
+
+    let loaded = LoadedScene::load(&scene).expect("scene");
+    let fluid = CoupledFluidScene::parse(&text, "bead.toml").expect("fluid");
+    let mut cfg = fluid.config();
+    cfg.dt = None;
+    let solver = FluidSolver::new(cfg).expect("solver");
+    let g = grid_description(&solver);
+    let setup = FluidSetup {
+        grid: FluidGrid {
+            origin: Vec3::from_column_slice(&g.origin),
+            h: Vec3::from_column_slice(&g.spacing),
+            n: solver.cfg.grid.n,
+        },
+        grid_id: g.grid_id,
+        fluid: FluidProps {
+            density: fluid.fluid.density,
+            viscosity: fluid.fluid.viscosity * fluid.fluid.density,
+        },
+    };
+    let dt = loaded.build().expect("build").1.step.dt;
+    let mut port = InProcess {
+        solver,
+        density: fluid.fluid.density,
+        interval: dt * 20.0,
+    };
+    let opts = RunOptions::new(dir.join("in-process"));
+    run_coupled(&loaded, &opts, &mut port, setup).expect("in-process run");
+    let a = std::fs::read_to_string(dir.join("zenoh/dem/trajectory.csv")).expect("zenoh");
+    let b = std::fs::read_to_string(dir.join("in-process/trajectory.csv")).expect("in-process");
+    assert_eq!(a.lines().count(), 2002, "header, t = 0 and 2000 steps");
+    assert!(a == b, "the trajectories differ");
+}
+
+fn spawn(bin: &str, args: &[&str], scene: &Path, out: &Path) -> std::process::Child {
+    Command::new(workspace_binary(bin))
+        .arg("couple")
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("node starts")
+}
+
+fn wait_with_deadline(child: &mut std::process::Child, limit: Duration) -> (bool, String) {
+    let t = Instant::now();
+    loop {
+        if let Ok(Some(st)) = child.try_wait() {
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                use std::io::Read;
+                let _ = e.read_to_string(&mut err);
+            }
+            return (st.success(), err);
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            panic!("process still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn killing_the_fluid_node_mid_run_is_reported_within_three_seconds() {
+    let dir = scratch_dir("zenoh-kill");
+    let text = bead_scene(&[("duration = 0.6", "duration = 30.0")]);
+    let scene = write_scene(&dir, "long.toml", &text);
+    let ep = format!("tcp/127.0.0.1:{}", free_port());
+    let mut fluid = spawn(
+        "fluid-node",
+        &["--run-id", "kill", "--listen", &ep],
+        &scene,
+        &dir.join("fluid"),
+    );
+    let mut dem = spawn(
+        "dem-node",
+        &["--run-id", "kill", "--connect", &ep],
+        &scene,
+        &dir.join("dem"),
+    );
+    // Let it run a while: the fluid node's exchange log (unbuffered) grows each step.
+    let t = Instant::now();
+    let lines =
+        || std::fs::read_to_string(dir.join("fluid/exchange.csv")).map_or(0, |s| s.lines().count());
+    while lines() < 50 {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    fluid.kill().expect("kill the fluid node");
+    let killed = Instant::now();
+    let _ = fluid.wait();
+    let (ok, err) = wait_with_deadline(&mut dem, Duration::from_secs(10));
+    let took = killed.elapsed();
+    assert!(!ok, "dem-node must fail when its peer dies");
+    assert!(took < Duration::from_secs(3), "noticed after {took:?}");
+    assert!(err.contains("fluid node is gone"), "{err}");
+    // The outputs so far are kept and the log says why it stopped.
+    let log = std::fs::read_to_string(dir.join("dem/run.log")).expect("run.log");
+    assert!(
+        log.contains("stopped: coupling: the fluid node is gone"),
+        "{log}"
+    );
+    assert!(csv_rows(&dir.join("dem/trajectory.csv")).len() > 100);
+}
+
+#[test]
+fn a_fluid_grid_other_than_the_scenes_is_refused_saying_what_differs() {
+    let dir = scratch_dir("zenoh-grid");
+    let dem_scene = write_scene(&dir, "dem.toml", &bead_scene(&[]));
+    let fluid_scene = write_scene(
+        &dir,
+        "fluid.toml",
+        &bead_scene(&[("cells = [8, 8, 40]", "cells = [8, 8, 20]")]),
+    );
+    let ep = format!("tcp/127.0.0.1:{}", free_port());
+    let mut fluid = spawn(
+        "fluid-node",
+        &["--run-id", "grid", "--listen", &ep],
+        &fluid_scene,
+        &dir.join("fluid"),
+    );
+    let mut dem = spawn(
+        "dem-node",
+        &["--run-id", "grid", "--connect", &ep],
+        &dem_scene,
+        &dir.join("dem"),
+    );
+    let (ok, err) = wait_with_deadline(&mut dem, Duration::from_secs(20));
+    assert!(!ok);
+    assert!(
+        err.contains("the fluid node's grid has [8, 8, 20] cells, the scene expects [8, 8, 40]"),
+        "{err}"
+    );
+    let (ok, err) = wait_with_deadline(&mut fluid, Duration::from_secs(20));
+    assert!(!ok, "the fluid node must stop too");
+    assert!(err.contains("grid has [8, 8, 20] cells"), "{err}");
+}
+
+#[test]
+fn a_peer_speaking_another_protocol_version_is_refused() {
+    use plunge_proto::keys::{key, Topic};
+    use plunge_proto::msg::{Handshake, Role};
+    use plunge_proto::transport::{session_config, Endpoints};
+    use prost::Message;
+    let dir = scratch_dir("zenoh-version");
+    let scene = write_scene(&dir, "bead.toml", &bead_scene(&[]));
+    let port = free_port();
+    // A hand-written fluid participant (raw Zenoh, following docs/protocol.md) that
+    // claims protocol 9.0.
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let cfg = session_config(
+        &Endpoints {
+            listen: vec![ep.clone()],
+            connect: vec![],
+        },
+        2000,
+    )
+    .expect("config");
+    let (session, hs_sub, _subs, hs_pub, _token) = rt.block_on(async {
+        let s = zenoh::open(cfg).await.expect("session");
+        let hs_sub = s
+            .declare_subscriber(key("v9", "dem", Topic::Handshake))
+            .await
+            .expect("sub");
+        let f = s
+            .declare_subscriber(key("v9", "dem", Topic::Frame))
+            .await
+            .expect("sub");
+        let c = s
+            .declare_subscriber(key("v9", "dem", Topic::Control))
+            .await
+            .expect("sub");
+        let p = s
+            .declare_publisher(key("v9", "fluid", Topic::Handshake))
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .await
+            .expect("pub");
+        let fp = s
+            .declare_publisher(key("v9", "fluid", Topic::Frame))
+            .await
+            .expect("pub");
+        let cp = s
+            .declare_publisher(key("v9", "fluid", Topic::Control))
+            .await
+            .expect("pub");
+        let t = s
+            .liveliness()
+            .declare_token(key("v9", "fluid", Topic::Alive))
+            .await
+            .expect("token");
+        (s, hs_sub, (f, c, fp, cp), p, t)
+    });
+    let mut dem = spawn(
+        "dem-node",
+        &["--run-id", "v9", "--connect", &ep],
+        &scene,
+        &dir.join("dem"),
+    );
+    rt.block_on(async {
+        let _theirs = tokio::time::timeout(Duration::from_secs(20), hs_sub.recv_async())
+            .await
+            .expect("the DEM node sends its handshake")
+            .expect("sample");
+        let mine = Handshake {
+            protocol_major: 9,
+            protocol_minor: 0,
+            run_id: "v9".into(),
+            role: Role::Fluid as i32,
+            ..Default::default()
+        };
+        hs_pub.put(mine.encode_to_vec()).await.expect("put");
+    });
+    let (ok, err) = wait_with_deadline(&mut dem, Duration::from_secs(20));
+    assert!(!ok);
+    assert!(
+        err.contains("the fluid node speaks protocol 9.0, this node 0.2"),
+        "{err}"
+    );
+    rt.block_on(async { session.close().await.expect("close") });
+}
+
+#[test]
+fn two_runs_on_one_zenoh_network_do_not_cross_talk() {
+    let dir = scratch_dir("zenoh-two-runs");
+    let text = bead_scene(&[("duration = 0.6", "duration = 0.1")]);
+    let scene = write_scene(&dir, "bead.toml", &text);
+    // Both DEM nodes listen; both fluid nodes connect to both: one network, two runs.
+    let (pa, pb) = (free_port(), free_port());
+    let (ea, eb) = (format!("tcp/127.0.0.1:{pa}"), format!("tcp/127.0.0.1:{pb}"));
+    let mut dem_a = spawn(
+        "dem-node",
+        &["--run-id", "run-a", "--listen", &ea],
+        &scene,
+        &dir.join("a/dem"),
+    );
+    let mut dem_b = spawn(
+        "dem-node",
+        &["--run-id", "run-b", "--listen", &eb],
+        &scene,
+        &dir.join("b/dem"),
+    );
+    let both = ["--connect", ea.as_str(), "--connect", eb.as_str()];
+    let mut fa = spawn(
+        "fluid-node",
+        &[&["--run-id", "run-a"][..], &both].concat(),
+        &scene,
+        &dir.join("a/fluid"),
+    );
+    let mut fb = spawn(
+        "fluid-node",
+        &[&["--run-id", "run-b"][..], &both].concat(),
+        &scene,
+        &dir.join("b/fluid"),
+    );
+    for c in [&mut dem_a, &mut dem_b, &mut fa, &mut fb] {
+        let (ok, err) = wait_with_deadline(c, Duration::from_secs(60));
+        assert!(ok, "{err}");
+    }
+    let a = std::fs::read_to_string(dir.join("a/dem/trajectory.csv")).expect("a");
+    let b = std::fs::read_to_string(dir.join("b/dem/trajectory.csv")).expect("b");
+    assert_eq!(a, b, "the two runs of one scene must agree");
+    // Each fluid node received exactly its own run's frames.
+    for r in ["a", "b"] {
+        assert_eq!(
+            csv_rows(&dir.join(format!("{r}/fluid/exchange.csv"))).len(),
+            50
+        );
+    }
+}
