@@ -176,10 +176,8 @@ interval = 0.005
     let out = std::env::temp_dir().join(format!("plunge-leave-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let opts = RunOptions {
-        out: out.clone(),
-        progress: false,
         threads: Some(1),
-        verbose: false,
+        ..RunOptions::new(&out)
     };
     let err = run_scene(&scene(text), &opts).expect_err("leaves through the open top");
     match &err {
