@@ -62,8 +62,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
     ))?;
     link.handshake(Handshake::default())?;
-    println!("| frame size | memcpy (one way) | Zenoh exchange, median | p90 | exchange / memcpy | MB/s (both ways) |");
-    println!("|---|---|---|---|---|---|");
+    println!("| frame size | memcpy (one way) | codec only (both ways) | Zenoh exchange, median | p90 | exchange / memcpy | MB/s (both ways) |");
+    println!("|---|---|---|---|---|---|---|");
     for &bytes in &SIZES {
         let values: Vec<f64> = (0..bytes / 8).map(|i| i as f64).collect();
         let mut dst = vec![0.0f64; values.len()];
@@ -74,6 +74,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             std::hint::black_box(&mut dst);
         }
         let memcpy = t.elapsed().as_secs_f64() / copies as f64;
+        // The codec alone: what both sides do to one frame each way, without the transport.
+        let t = Instant::now();
+        for k in 0..copies {
+            let f = decode_frame(&frame(&values, k as u64), "bench")?;
+            let back = decode_frame(&encode_frame(f), "bench")?;
+            std::hint::black_box(plunge_proto::field_values(&back, "payload")?);
+        }
+        let codec = t.elapsed().as_secs_f64() / copies as f64;
         let n = reps(bytes);
         let mut times = Vec::with_capacity(n);
         for k in 0..n + 3 {
@@ -95,8 +103,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             format!("{} KiB", bytes >> 10)
         };
         println!(
-            "| {label} | {:.3} ms | {:.3} ms | {:.3} ms | {:.0}× | {:.0} |",
+            "| {label} | {:.3} ms | {:.3} ms | {:.3} ms | {:.3} ms | {:.0}× | {:.0} |",
             memcpy * 1e3,
+            codec * 1e3,
             med * 1e3,
             p90 * 1e3,
             med / memcpy,

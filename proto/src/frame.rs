@@ -36,12 +36,13 @@ pub enum FrameError {
     Step { expected: u64, got: u64 },
 }
 
-/// A field of `values` packed as little-endian float64.
+/// A field of `values` packed as little-endian float64 (one copy on little-endian hosts).
 pub fn make_field(name: &str, values: &[f64]) -> Field {
-    let mut data = Vec::with_capacity(values.len() * 8);
-    for v in values {
-        data.extend_from_slice(&v.to_le_bytes());
-    }
+    let data = if cfg!(target_endian = "little") {
+        bytemuck::cast_slice::<f64, u8>(values).to_vec()
+    } else {
+        values.iter().flat_map(|v| v.to_le_bytes()).collect()
+    };
     Field {
         name: name.to_string(),
         count: values.len() as u64,
@@ -57,6 +58,12 @@ pub fn field_values(frame: &FieldFrame, name: &str) -> Result<Vec<f64>, FrameErr
         .find(|f| f.name == name)
         .ok_or_else(|| FrameError::MissingField(name.to_string()))?;
     check_count(f)?;
+    if cfg!(target_endian = "little") {
+        // The bytes need not be 8-aligned: copy them into a fresh (aligned) Vec<f64>.
+        let mut v = vec![0.0f64; f.data.len() / 8];
+        bytemuck::cast_slice_mut::<f64, u8>(&mut v).copy_from_slice(&f.data);
+        return Ok(v);
+    }
     Ok(f.data
         .chunks_exact(8)
         .map(|c| {
@@ -78,19 +85,30 @@ fn check_count(f: &Field) -> Result<(), FrameError> {
     Ok(())
 }
 
-/// FNV-1a 64 (Fowler–Noll–Vo) over the fields' names, counts and data.
+/// FNV-1a 64 (Fowler–Noll–Vo) over the fields: the bytes of each name and of its count,
+/// then the data as little-endian 64-bit words (one multiply per 8 bytes; a trailing
+/// partial word, which a valid field never has, is taken byte by byte).
 pub fn checksum(fields: &[Field]) -> u64 {
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |bytes: &[u8]| {
+    let bytes = |h: &mut u64, bytes: &[u8]| {
         for b in bytes {
-            h ^= u64::from(*b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            *h ^= u64::from(*b);
+            *h = h.wrapping_mul(PRIME);
         }
     };
     for f in fields {
-        eat(f.name.as_bytes());
-        eat(&f.count.to_le_bytes());
-        eat(&f.data);
+        bytes(&mut h, f.name.as_bytes());
+        bytes(&mut h, &f.count.to_le_bytes());
+        let words = f.data.chunks_exact(8);
+        let tail = words.remainder();
+        for w in words {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(w);
+            h ^= u64::from_le_bytes(b);
+            h = h.wrapping_mul(PRIME);
+        }
+        bytes(&mut h, tail);
     }
     h
 }

@@ -20,7 +20,7 @@ pub mod msg {
 }
 
 /// Version of the exchange protocol: a peer with another major version is refused.
-pub const PROTOCOL_VERSION: (u32, u32) = (0, 2);
+pub const PROTOCOL_VERSION: (u32, u32) = (0, 3);
 
 pub use fields::{FluidFields, GridDims, LedgerValues, ParticleFields};
 pub use frame::{decode_frame, encode_frame, field_values, make_field, FrameError};

@@ -25,6 +25,8 @@ fn plunge_run(scene: &Path, out: &Path) -> Output {
         .arg("--out")
         .arg(out)
         .arg("--quiet")
+        // Not under cargo: the launcher must use the binaries the test build made.
+        .env_remove("CARGO")
         .output()
         .expect("plunge runs")
 }
@@ -370,7 +372,7 @@ fn a_peer_speaking_another_protocol_version_is_refused() {
     let (ok, err) = wait_with_deadline(&mut dem, Duration::from_secs(20));
     assert!(!ok);
     assert!(
-        err.contains("the fluid node speaks protocol 9.0, this node 0.2"),
+        err.contains("the fluid node speaks protocol 9.0, this node 0.3"),
         "{err}"
     );
     rt.block_on(async { session.close().await.expect("close") });
