@@ -1,7 +1,9 @@
 //! Scene files of the Plunge toolkit (`launch/scenes/`) and the `plunge` launcher's parts:
 //! finding the node binaries, checking a scene, and starting and watching the nodes.
 
+pub mod bench;
 pub mod check;
+pub mod in_process;
 pub mod nodes;
 pub mod supervise;
 

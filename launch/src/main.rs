@@ -48,6 +48,23 @@ enum Cmd {
     },
     /// Validate a scene for both nodes and print the effects, steps and warnings.
     Check { scene: PathBuf },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// The share of a coupled step spent in the exchange: the scene in one process and over
+    /// Zenoh (serial scheme, one thread per node); last line `exchange share ...: N %`.
+    Coupling {
+        scene: PathBuf,
+        /// Scratch directory for the two runs' outputs.
+        #[arg(long, default_value = "runs/bench-coupling")]
+        out: PathBuf,
+    },
 }
 
 fn free_port() -> Result<u16, String> {
@@ -72,6 +89,21 @@ fn main() -> ExitCode {
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::from(2)
+            }
+        },
+        Cmd::Bench {
+            what: BenchCmd::Coupling { scene, out },
+        } => match locate(None, None)
+            .and_then(|bins| plunge_launch::bench::coupling_cost(&scene, &out, &bins))
+        {
+            Ok(c) => {
+                println!("scene: {}", scene.display());
+                println!("{}", c.report());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(1)
             }
         },
         Cmd::Run {

@@ -2,16 +2,6 @@
 //! a bead at its terminal speed (VALIDATION.md P1) with and without added mass, a neutral
 //! bead at rest, the same numbers as the in-process port, a killed fluid node noticed
 //! within 3 s, another protocol version or grid refused, and two runs at once apart.
-use dem_node::coupling::port::{FluidPort, FluidSetup, PortError};
-use dem_node::coupling::FluidGrid;
-use dem_node::drag::FluidProps;
-use dem_node::run::{run_coupled, RunOptions};
-use dem_node::scene::LoadedScene;
-use dem_node::Vec3;
-use fluid_node::coupled::{advance, apply, fields, grid_description};
-use fluid_node::scene::CoupledFluidScene;
-use fluid_node::solver::FluidSolver;
-use plunge_proto::{FluidFields, ParticleFields};
 use plunge_tests::{bead_scene, csv_rows, free_port, scratch_dir, workspace_binary, write_scene};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
@@ -120,26 +110,6 @@ fn a_bead_of_fluid_density_stays_at_rest() {
     assert!(umax < 1e-9, "the water moved at {umax} m/s");
 }
 
-/// The fluid node's side of a coupling step, called directly (no transport).
-struct InProcess {
-    solver: FluidSolver,
-    density: f64,
-    interval: f64,
-}
-
-impl FluidPort for InProcess {
-    fn exchange(&mut self, out: ParticleFields) -> Result<FluidFields, PortError> {
-        let k = out.step;
-        apply(&mut self.solver, out, self.density).map_err(|e| PortError(e.to_string()))?;
-        advance(&mut self.solver, self.interval).map_err(|e| PortError(e.to_string()))?;
-        Ok(fields(&self.solver, k, self.interval))
-    }
-    fn finish(&mut self, _: u64) -> Result<(), PortError> {
-        Ok(())
-    }
-    fn abort(&mut self, _: &str) {}
-}
-
 #[test]
 fn the_same_scene_over_zenoh_and_in_process_gives_the_same_bits() {
     let dir = scratch_dir("zenoh-vs-in-process");
@@ -147,32 +117,8 @@ fn the_same_scene_over_zenoh_and_in_process_gives_the_same_bits() {
     let scene = write_scene(&dir, "bead.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("zenoh")));
 
-    let loaded = LoadedScene::load(&scene).expect("scene");
-    let fluid = CoupledFluidScene::parse(&text, "bead.toml").expect("fluid");
-    let mut cfg = fluid.config();
-    cfg.dt = None;
-    let solver = FluidSolver::new(cfg).expect("solver");
-    let g = grid_description(&solver);
-    let setup = FluidSetup {
-        grid: FluidGrid {
-            origin: Vec3::from_column_slice(&g.origin),
-            h: Vec3::from_column_slice(&g.spacing),
-            n: solver.cfg.grid.n,
-        },
-        grid_id: g.grid_id,
-        fluid: FluidProps {
-            density: fluid.fluid.density,
-            viscosity: fluid.fluid.viscosity * fluid.fluid.density,
-        },
-    };
-    let dt = loaded.build().expect("build").1.step.dt;
-    let mut port = InProcess {
-        solver,
-        density: fluid.fluid.density,
-        interval: dt * 20.0,
-    };
-    let opts = RunOptions::new(dir.join("in-process"));
-    run_coupled(&loaded, &opts, &mut port, setup).expect("in-process run");
+    plunge_launch::in_process::run_in_process(&scene, &dir.join("in-process"))
+        .expect("in-process run");
     let a = std::fs::read_to_string(dir.join("zenoh/dem/trajectory.csv")).expect("zenoh");
     let b = std::fs::read_to_string(dir.join("in-process/trajectory.csv")).expect("in-process");
     assert_eq!(a.lines().count(), 2002, "header, t = 0 and 2000 steps");

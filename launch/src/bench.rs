@@ -1,0 +1,108 @@
+//! `plunge bench coupling SCENE`: what the transport costs in a real coupled step. The
+//! same scene runs twice with the serial scheme and one thread per node: once with both
+//! sides in one process (`in_process`), once as two processes over Zenoh on loopback. The
+//! solvers do the same work (the results are the same bits, tested), so the difference of
+//! the DEM loop's wall times is the exchange: encode, send, receive, decode, and the
+//! process hand-over.
+use crate::in_process::run_in_process;
+use crate::nodes::NodeBinaries;
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+/// The two wall times and what follows from them.
+#[derive(Debug, Clone)]
+pub struct CouplingCost {
+    pub exchanges: u64,
+    pub in_process: f64,
+    pub over_zenoh: f64,
+    pub bytes_per_exchange: f64,
+}
+
+impl CouplingCost {
+    /// Share of the coupled step spent in the exchange.
+    pub fn share(&self) -> f64 {
+        (self.over_zenoh - self.in_process) / self.over_zenoh
+    }
+
+    /// The report printed by the command.
+    pub fn report(&self) -> String {
+        format!(
+            "exchanges: {}\nbytes per exchange (both ways): {:.0}\nin-process wall: {:.3} s\nover Zenoh wall: {:.3} s\n\
+             exchange per step: {:.3} ms\nexchange share of the coupled step: {:.1} %",
+            self.exchanges,
+            self.bytes_per_exchange,
+            self.in_process,
+            self.over_zenoh,
+            1e3 * (self.over_zenoh - self.in_process) / self.exchanges.max(1) as f64,
+            100.0 * self.share()
+        )
+    }
+}
+
+fn number_after(text: &str, label: &str) -> Option<f64> {
+    text.lines()
+        .find_map(|l| l.strip_prefix(label))
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+}
+
+/// Measure `scene` (a coupled scene) with outputs under `out`.
+pub fn coupling_cost(
+    scene: &Path,
+    out: &Path,
+    bins: &NodeBinaries,
+) -> Result<CouplingCost, String> {
+    let inproc = run_in_process(scene, &out.join("in-process"))?;
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| format!("no free port: {e}"))?;
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let id = format!("bench-{}", std::process::id());
+    let mut fluid = Command::new(&bins.fluid)
+        .arg("couple")
+        .arg(scene)
+        .arg("--out")
+        .arg(out.join("zenoh/fluid"))
+        .args(["--run-id", &id, "--listen", &ep, "--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", bins.fluid.display()))?;
+    let dem = Command::new(&bins.dem)
+        .arg("couple")
+        .arg(scene)
+        .arg("--out")
+        .arg(out.join("zenoh/dem"))
+        .args(["--run-id", &id, "--connect", &ep, "--threads", "1"])
+        .output()
+        .map_err(|e| format!("cannot start {}: {e}", bins.dem.display()))?;
+    let fluid_ok = fluid.wait().map(|s| s.success()).unwrap_or(false);
+    if !dem.status.success() || !fluid_ok {
+        return Err(format!(
+            "the coupled run failed: {}",
+            String::from_utf8_lossy(&dem.stderr)
+        ));
+    }
+    let counters = std::fs::read_to_string(out.join("zenoh/dem/counters.txt"))
+        .map_err(|e| format!("no counters from the DEM node: {e}"))?;
+    let log = std::fs::read_to_string(out.join("zenoh/dem/run.log")).unwrap_or_default();
+    let over_zenoh = number_after(&counters, "wall time: ")
+        .ok_or("the DEM node's counters.txt has no wall time")?;
+    let exchanges = number_after(&log, "exchange: ").unwrap_or(0.0) as u64;
+    let mb = |key: &str| -> f64 {
+        log.lines()
+            .find(|l| l.starts_with("exchange: "))
+            .and_then(|l| l.split(key).next())
+            .and_then(|l| l.rsplit('(').next())
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    let bytes = (mb(" MB), ") + mb(" MB); ")) * 1e6 / exchanges.max(1) as f64;
+    Ok(CouplingCost {
+        exchanges,
+        in_process: inproc.wall_seconds,
+        over_zenoh,
+        bytes_per_exchange: bytes,
+    })
+}
