@@ -2,6 +2,8 @@
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed=proto/plunge.proto");
     let fds = protox::compile(["proto/plunge.proto"], ["proto"])?;
-    prost_build::Config::new().compile_fds(fds)?;
+    // `bytes` fields as `bytes::Bytes`: decoding a frame slices the received buffer instead
+    // of copying every field (measured: prost's Vec<u8> path ran at ~1 GB/s).
+    prost_build::Config::new().bytes(["."]).compile_fds(fds)?;
     Ok(())
 }

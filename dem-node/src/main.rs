@@ -84,6 +84,7 @@ enum Case {
 }
 
 fn main() -> ExitCode {
+    plunge_proto::transport::keep_large_buffers();
     let cli = Cli::parse();
     match cli.command {
         Command::Run {

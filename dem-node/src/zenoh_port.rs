@@ -140,7 +140,7 @@ impl FluidPort for ZenohFluidPort {
             .send_frame(out.encode(&self.run_id, self.grid_id))
             .map_err(e)?;
         let bytes = self.link.recv_frame().map_err(e)?;
-        FluidFields::decode(&bytes, &self.run_id, self.grid_id, self.dims).map_err(|x| {
+        FluidFields::decode(bytes, &self.run_id, self.grid_id, self.dims).map_err(|x| {
             let why = format!("bad frame from the fluid node: {x}");
             let _ = self
                 .link

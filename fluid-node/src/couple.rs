@@ -107,7 +107,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
                     .map_err(|e| (3, e.to_string()))?;
             }
             let bytes = link.recv_frame().map_err(|e| (3, e.to_string()))?;
-            let p = ParticleFields::decode(&bytes, &run_id, grid_id, dims)
+            let p = ParticleFields::decode(bytes, &run_id, grid_id, dims)
                 .map_err(|e| (3, format!("bad frame from the DEM node: {e}")))?;
             if p.step != k {
                 return Err((3, format!("the DEM node sent step {} for step {k}", p.step)));

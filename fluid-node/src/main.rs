@@ -60,6 +60,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    plunge_proto::transport::keep_large_buffers();
     match Cli::parse().command {
         Command::Run { scene, out } => match run(&scene, &out) {
             Ok(()) => ExitCode::SUCCESS,

@@ -46,8 +46,31 @@ fn number_after(text: &str, label: &str) -> Option<f64> {
         .and_then(|v| v.parse().ok())
 }
 
-/// Measure `scene` (a coupled scene) with outputs under `out`.
+/// Measure `scene` (a coupled scene) `repeat` times each way, outputs under `out`; the
+/// fastest run of each kind counts (the machine is shared: the minimum is the least noisy
+/// estimate of the work itself).
 pub fn coupling_cost(
+    scene: &Path,
+    out: &Path,
+    bins: &NodeBinaries,
+    repeat: usize,
+) -> Result<CouplingCost, String> {
+    let mut best: Option<CouplingCost> = None;
+    for _ in 0..repeat.max(1) {
+        let c = coupling_cost_once(scene, out, bins)?;
+        best = Some(match best {
+            None => c,
+            Some(b) => CouplingCost {
+                in_process: b.in_process.min(c.in_process),
+                over_zenoh: b.over_zenoh.min(c.over_zenoh),
+                ..c
+            },
+        });
+    }
+    best.ok_or_else(|| "no run".to_string())
+}
+
+fn coupling_cost_once(
     scene: &Path,
     out: &Path,
     bins: &NodeBinaries,

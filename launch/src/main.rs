@@ -64,6 +64,9 @@ enum BenchCmd {
         /// Scratch directory for the two runs' outputs.
         #[arg(long, default_value = "runs/bench-coupling")]
         out: PathBuf,
+        /// Runs of each kind; the fastest of each counts.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
     },
 }
 
@@ -92,9 +95,9 @@ fn main() -> ExitCode {
             }
         },
         Cmd::Bench {
-            what: BenchCmd::Coupling { scene, out },
+            what: BenchCmd::Coupling { scene, out, repeat },
         } => match locate(None, None)
-            .and_then(|bins| plunge_launch::bench::coupling_cost(&scene, &out, &bins))
+            .and_then(|bins| plunge_launch::bench::coupling_cost(&scene, &out, &bins, repeat))
         {
             Ok(c) => {
                 println!("scene: {}", scene.display());

@@ -25,6 +25,7 @@ fn reps(bytes: usize) -> usize {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    plunge_proto::transport::keep_large_buffers();
     let port = std::net::TcpListener::bind("127.0.0.1:0")?
         .local_addr()?
         .port();

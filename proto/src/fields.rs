@@ -2,7 +2,7 @@
 //! from [`FieldFrame`]s. Solver code uses these types and never touches prost messages; the
 //! field names and array lengths are fixed here, once, for every participant
 //! (`docs/protocol.md`, "Fields").
-use crate::frame::{decode_frame, encode_frame, field_values, make_field, FrameError};
+use crate::frame::{decode_frame_owned, encode_frame, field_values, make_field, FrameError};
 use crate::msg::{FieldFrame, GridDescription, Ledger};
 
 /// Cell counts of the fluid grid, from which every array length follows.
@@ -173,12 +173,12 @@ impl ParticleFields {
 
     /// Decode and check a frame against the run, the grid id and the grid's sizes.
     pub fn decode(
-        bytes: &[u8],
+        bytes: impl Into<bytes::Bytes>,
         run_id: &str,
         grid_id: u64,
         dims: GridDims,
     ) -> Result<Self, FrameError> {
-        let f = decode_frame(bytes, run_id)?;
+        let f = decode_frame_owned(bytes.into(), run_id)?;
         check_grid(&f, grid_id)?;
         Ok(ParticleFields {
             step: f.step,
@@ -219,12 +219,12 @@ impl FluidFields {
 
     /// Decode and check a frame against the run, the grid id and the grid's sizes.
     pub fn decode(
-        bytes: &[u8],
+        bytes: impl Into<bytes::Bytes>,
         run_id: &str,
         grid_id: u64,
         dims: GridDims,
     ) -> Result<Self, FrameError> {
-        let f = decode_frame(bytes, run_id)?;
+        let f = decode_frame_owned(bytes.into(), run_id)?;
         check_grid(&f, grid_id)?;
         Ok(FluidFields {
             step: f.step,
@@ -270,7 +270,7 @@ mod tests {
         let d = dims();
         assert_eq!([d.faces(0), d.faces(1), d.faces(2)], [32, 36, 30]);
         let p = particle_fields();
-        let back = ParticleFields::decode(&p.encode("r", 9), "r", 9, d).expect("valid");
+        let back = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect("valid");
         assert_eq!(back, p);
         assert_eq!(back.ledger.imbalance(), (0.0, 0.0));
     }
@@ -278,9 +278,9 @@ mod tests {
     #[test]
     fn a_frame_for_another_grid_is_refused_saying_what_differs() {
         let p = particle_fields();
-        let e = ParticleFields::decode(&p.encode("r", 9), "r", 10, dims()).expect_err("id");
+        let e = ParticleFields::decode(p.encode("r", 9), "r", 10, dims()).expect_err("id");
         assert_eq!(e.to_string(), "frame is for grid 9, this node's grid is 10");
-        let e = ParticleFields::decode(&p.encode("r", 9), "r", 9, GridDims([3, 2, 5]))
+        let e = ParticleFields::decode(p.encode("r", 9), "r", 9, GridDims([3, 2, 5]))
             .expect_err("size");
         assert!(
             e.to_string()
@@ -299,7 +299,7 @@ mod tests {
             velocity: [0, 1, 2].map(|a| (0..d.faces(a)).map(|i| 0.1 * i as f64).collect()),
         };
         assert_eq!(
-            FluidFields::decode(&f.encode("r", 1), "r", 1, d).expect("ok"),
+            FluidFields::decode(f.encode("r", 1), "r", 1, d).expect("ok"),
             f
         );
     }

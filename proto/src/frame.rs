@@ -38,11 +38,12 @@ pub enum FrameError {
 
 /// A field of `values` packed as little-endian float64 (one copy on little-endian hosts).
 pub fn make_field(name: &str, values: &[f64]) -> Field {
-    let data = if cfg!(target_endian = "little") {
+    let data: Vec<u8> = if cfg!(target_endian = "little") {
         bytemuck::cast_slice::<f64, u8>(values).to_vec()
     } else {
         values.iter().flat_map(|v| v.to_le_bytes()).collect()
     };
+    let data = bytes::Bytes::from(data);
     Field {
         name: name.to_string(),
         count: values.len() as u64,
@@ -122,6 +123,11 @@ pub fn encode_frame(mut frame: FieldFrame) -> Vec<u8> {
 
 /// Decode a frame and check version, run id, counts and checksum.
 pub fn decode_frame(bytes: &[u8], run_id: &str) -> Result<FieldFrame, FrameError> {
+    decode_frame_owned(bytes::Bytes::copy_from_slice(bytes), run_id)
+}
+
+/// [`decode_frame`] of a buffer the caller gives away: the fields slice it, no copy.
+pub fn decode_frame_owned(bytes: bytes::Bytes, run_id: &str) -> Result<FieldFrame, FrameError> {
     let frame = FieldFrame::decode(bytes).map_err(|e| FrameError::Decode(e.to_string()))?;
     if frame.protocol_major != PROTOCOL_VERSION.0 {
         return Err(FrameError::Version {

@@ -19,6 +19,20 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::Session;
 
+/// Keep large freed buffers in the process (glibc only). By default glibc hands chunks
+/// above 128 KiB back to the OS when they are freed, and every new frame buffer then
+/// page-faults its memory in again; on the 2-core VM this more than doubled the cost of an
+/// exchange (docs/benchmarks.md). Node binaries call this once at start.
+pub fn keep_large_buffers() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes two allocator thresholds; it is called before any
+    // other thread exists and touches no memory of ours.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 256 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
 /// Where a node listens and which peers it connects to (Zenoh locators such as
 /// `tcp/127.0.0.1:7447` or `unixsock-stream//tmp/plunge.sock`).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -99,8 +113,9 @@ impl LinkConfig {
 }
 
 /// The Zenoh configuration every Plunge participant uses: peer mode, multicast scouting
-/// off, the given endpoints (nothing else is listened on), a short lease and fast connect
-/// retries (a peer that starts a little later is reached within ~0.1 s of listening).
+/// off, the given endpoints (nothing else is listened on), a short lease, fast connect
+/// retries (a peer that starts a little later is reached within ~0.1 s of listening) and
+/// larger link buffers.
 pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Config, LinkError> {
     let mut c = zenoh::Config::default();
     let list = |v: &[String]| -> Result<String, LinkError> {
@@ -133,6 +148,11 @@ pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Con
         "{period_init_ms: 50, period_max_ms: 500, period_increase_factor: 1.5}",
     )?;
     set(&mut c, "transport/link/tx/lease", &lease_ms.to_string())?;
+    // Link buffers as tuned in the Zenoh note (§2): 256 KiB frames 0.75 → 0.51 ms here.
+    set(&mut c, "transport/link/rx/buffer_size", "16777216")?;
+    set(&mut c, "transport/link/tx/queue/size/data", "16")?;
+    set(&mut c, "transport/link/tcp/so_rcvbuf", "4194304")?;
+    set(&mut c, "transport/link/tcp/so_sndbuf", "4194304")?;
     Ok(c)
 }
 

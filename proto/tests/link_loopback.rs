@@ -49,7 +49,7 @@ fn two_links_shake_hands_and_exchange_frames_in_lock_step() {
         assert_eq!(hs.steps, 50);
         let mut sum = 0u64;
         for k in 0..hs.steps {
-            let p = ParticleFields::decode(&link.recv_frame()?, "link-test-a", 1, dims)
+            let p = ParticleFields::decode(link.recv_frame()?, "link-test-a", 1, dims)
                 .expect("valid frame");
             assert_eq!(p.step, k);
             sum += p.void_fraction[0] as u64;
@@ -80,7 +80,7 @@ fn two_links_shake_hands_and_exchange_frames_in_lock_step() {
             ..Default::default()
         };
         link.send_frame(p.encode("link-test-a", 1)).expect("send");
-        let f = FluidFields::decode(&link.recv_frame().expect("recv"), "link-test-a", 1, dims)
+        let f = FluidFields::decode(link.recv_frame().expect("recv"), "link-test-a", 1, dims)
             .expect("valid reply");
         assert_eq!(f.step, k);
         assert!(f.velocity[2].iter().all(|&u| u == k as f64));
