@@ -1,9 +1,9 @@
 //! Two `Link`s of one run over real Zenoh on loopback (two sessions in one process):
-//! handshake, lock-step frames, refusal of a stale frame, and a vanished peer noticed
-//! within 3 s.
+//! handshake, dummy participants exchanging analytic fields with a balanced ledger, a
+//! vanished peer noticed within 3 s, and no peer at all ending in a timeout.
 use plunge_proto::msg::{Handshake, Role};
 use plunge_proto::transport::{Endpoints, Link, LinkConfig, LinkError};
-use plunge_proto::{FluidFields, GridDims, ParticleFields};
+use plunge_proto::{FluidFields, GridDims, LedgerValues, ParticleFields};
 use std::time::{Duration, Instant};
 
 fn free_port() -> u16 {
@@ -36,23 +36,72 @@ fn pair(run: &str) -> (LinkConfig, LinkConfig) {
     (fluid, dem)
 }
 
+/// Analytic particle fields of step k on a grid of cell volume `vc`: a solid volume
+/// V_k = 1e-9 (1 + k/10) m³ spread over the cells with weights 1 + sin(c), a total drag
+/// F_k = (sin k, cos k, −1 − k/100) mN spread uniformly over each axis' faces, and the
+/// ledger that says so.
+fn analytic(k: u64, dims: GridDims, vc: f64) -> ParticleFields {
+    let kf = k as f64;
+    let w: Vec<f64> = (0..dims.cells()).map(|c| 1.0 + (c as f64).sin()).collect();
+    let wsum: f64 = w.iter().sum();
+    let v_solid = 1e-9 * (1.0 + kf / 10.0);
+    let eps: Vec<f64> = w.iter().map(|w| 1.0 - v_solid * w / wsum / vc).collect();
+    let drag = [1e-3 * kf.sin(), 1e-3 * kf.cos(), -1e-3 * (1.0 + kf / 100.0)];
+    let source = [0, 1, 2].map(|a| vec![-drag[a] / vc / dims.faces(a) as f64; dims.faces(a)]);
+    let given = [0, 1, 2].map(|a| source[a].iter().sum::<f64>() * vc);
+    ParticleFields {
+        step: k,
+        time: kf * 1e-3,
+        dt: 1e-3,
+        void_fraction_rate: vec![0.0; dims.cells()],
+        void_fraction: eps,
+        momentum_source: source,
+        ledger: LedgerValues {
+            drag_on_particles: drag,
+            source_to_fluid: given,
+            particle_volume: v_solid,
+            solid_volume_from_eps: 0.0, // filled in below from the field itself
+        },
+    }
+}
+
 #[test]
-fn two_links_shake_hands_and_exchange_frames_in_lock_step() {
+fn dummy_participants_exchange_analytic_fields_and_the_ledger_balances() {
+    // No physics: a "DEM" and a "fluid" participant over the real transport and the serial
+    // scheme. The fluid side recomputes the ledger from the fields it received.
     let (fc, dc) = pair("link-test-a");
     let dims = GridDims([4, 3, 5]);
-    let fluid = std::thread::spawn(move || -> Result<u64, LinkError> {
+    let vc = 1e-6;
+    let fluid = std::thread::spawn(move || -> Result<(f64, f64), LinkError> {
         let mut link = Link::open(fc)?;
         let hs = link.handshake(Handshake {
             software: "fluid test".into(),
             ..Default::default()
         })?;
         assert_eq!(hs.steps, 50);
-        let mut sum = 0u64;
+        let (mut worst_momentum, mut worst_volume) = (0.0f64, 0.0f64);
         for k in 0..hs.steps {
             let p = ParticleFields::decode(link.recv_frame()?, "link-test-a", 1, dims)
                 .expect("valid frame");
             assert_eq!(p.step, k);
-            sum += p.void_fraction[0] as u64;
+            let expected = analytic(k, dims, vc);
+            assert_eq!(
+                p.momentum_source, expected.momentum_source,
+                "bits in transit"
+            );
+            let (dm, dv) = p.ledger.imbalance();
+            worst_momentum = worst_momentum.max(dm);
+            worst_volume = worst_volume.max(dv);
+            // Independently, from the fields: Σ (1 − ε) V and Σ source · V.
+            let solid: f64 = p.void_fraction.iter().map(|e| (1.0 - e) * vc).sum();
+            assert!((solid / p.ledger.particle_volume - 1.0).abs() < 1e-12);
+            for a in 0..3 {
+                let got: f64 = p.momentum_source[a].iter().sum::<f64>() * vc;
+                assert!(
+                    (got + p.ledger.drag_on_particles[a]).abs() < 1e-15,
+                    "axis {a}"
+                );
+            }
             let reply = FluidFields {
                 step: k,
                 velocity: [0, 1, 2].map(|a| vec![k as f64; dims.faces(a)]),
@@ -61,7 +110,7 @@ fn two_links_shake_hands_and_exchange_frames_in_lock_step() {
             link.send_frame(reply.encode("link-test-a", 1))?;
         }
         link.finish(hs.steps, Duration::from_secs(2))?;
-        Ok(sum)
+        Ok((worst_momentum, worst_volume))
     });
     let mut link = Link::open(dc).expect("dem link");
     let hs = link
@@ -72,13 +121,8 @@ fn two_links_shake_hands_and_exchange_frames_in_lock_step() {
         .expect("handshake");
     assert_eq!(hs.software, "fluid test");
     for k in 0..50u64 {
-        let p = ParticleFields {
-            step: k,
-            void_fraction: vec![k as f64; dims.cells()],
-            void_fraction_rate: vec![0.0; dims.cells()],
-            momentum_source: [0, 1, 2].map(|a| vec![0.0; dims.faces(a)]),
-            ..Default::default()
-        };
+        let mut p = analytic(k, dims, vc);
+        p.ledger.solid_volume_from_eps = p.void_fraction.iter().map(|e| (1.0 - e) * vc).sum();
         link.send_frame(p.encode("link-test-a", 1)).expect("send");
         let f = FluidFields::decode(link.recv_frame().expect("recv"), "link-test-a", 1, dims)
             .expect("valid reply");
@@ -87,8 +131,10 @@ fn two_links_shake_hands_and_exchange_frames_in_lock_step() {
     }
     assert_eq!(link.stats.frames_sent, 50);
     link.finish(50, Duration::from_secs(2)).expect("finish");
-    let sum = fluid.join().expect("fluid thread").expect("fluid link");
-    assert_eq!(sum, (0..50).sum::<u64>());
+    let (dm, dv) = fluid.join().expect("fluid thread").expect("fluid link");
+    // Round-off: 60 faces per axis summed, 60 cells summed.
+    assert!(dm < 1e-13, "momentum imbalance {dm}");
+    assert!(dv < 1e-12, "volume imbalance {dv}");
 }
 
 #[test]

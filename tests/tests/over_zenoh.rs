@@ -372,3 +372,18 @@ fn two_runs_on_one_zenoh_network_do_not_cross_talk() {
         );
     }
 }
+
+#[test]
+fn a_small_particle_settles_as_in_cfdem_settling_test() {
+    // VALIDATION.md P3: U(0.2 s) = 0.13734 m/s, displacement 0.02579 m, within 2 %.
+    let dir = scratch_dir("zenoh-p3");
+    let scene = plunge_launch::scenes_dir().join("small_particle_settling.toml");
+    assert_ok(&plunge_run(&scene, &dir.join("run")));
+    let rows = csv_rows(&dir.join("run/dem/trajectory.csv"));
+    let (first, last) = (&rows[0], &rows[rows.len() - 1]);
+    assert!((last[0] - 0.2).abs() < 1e-9, "ends at t = {}", last[0]);
+    let u = -last[7];
+    let s = first[4] - last[4];
+    assert!((u / 0.13734 - 1.0).abs() < 0.02, "U(0.2 s) = {u}");
+    assert!((s / 0.02579 - 1.0).abs() < 0.02, "displacement {s}");
+}
