@@ -2,8 +2,8 @@
 //! coupling interval, the number of steps and the scheme in its handshake; this node
 //! announces the grid and the fluid properties. A run that stops keeps its snapshots and
 //! `exchange.csv`, and tells the peer why.
-use fluid_node::coupled::{advance, apply, fields, fluid_properties, grid_description};
-use fluid_node::output::VtrSeries;
+use fluid_node::coupled::{fluid_properties, grid_description, FluidSide};
+use fluid_node::output::{layer_rows, VtrSeries, LAYERS_HEADER};
 use fluid_node::scene::CoupledFluidScene;
 use fluid_node::solver::FluidSolver;
 use plunge_proto::cli::LinkArgs;
@@ -27,7 +27,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let density = sc.fluid.density;
     let mut cfg = sc.config();
     cfg.dt = None;
-    let mut s = FluidSolver::new(cfg).map_err(|e| (2, format!("{file}: {e}")))?;
+    let s = FluidSolver::new(cfg).map_err(|e| (2, format!("{file}: {e}")))?;
     let link_cfg = args.config(Role::Fluid, Role::Dem).map_err(|e| (2, e))?;
     std::fs::create_dir_all(out).map_err(|e| (1, format!("{}: {e}", out.display())))?;
 
@@ -83,6 +83,11 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let io = |e: std::io::Error| (1, format!("{}: {e}", out.display()));
     let mut series = VtrSeries::new(out);
     series.write(&s).map_err(io)?;
+    let mut layers = std::fs::File::create(out.join("layers.csv")).map_err(io)?;
+    writeln!(layers, "{}", LAYERS_HEADER).map_err(io)?;
+    layers
+        .write_all(layer_rows(&s, density).as_bytes())
+        .map_err(io)?;
     let mut log = std::fs::File::create(out.join("exchange.csv")).map_err(io)?;
     writeln!(
         log,
@@ -96,6 +101,12 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let mut next_snapshot = snapshot;
     let start = Instant::now();
     let mut substeps_total = 0u64;
+    let mut side = FluidSide {
+        solver: s,
+        density,
+        interval,
+        ramp: sc.fluid.inflow_ramp.clone(),
+    };
 
     let result = (|| -> Result<(), Failure> {
         for k in 0..theirs.steps {
@@ -103,7 +114,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
                 return Err((130, "interrupted".into()));
             }
             if parallel {
-                link.send_frame(fields(&s, k, interval).encode(&run_id, grid_id))
+                link.send_frame(side.frame(k).encode(&run_id, grid_id))
                     .map_err(|e| (3, e.to_string()))?;
             }
             let bytes = link.recv_frame().map_err(|e| (3, e.to_string()))?;
@@ -113,11 +124,11 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
                 return Err((3, format!("the DEM node sent step {} for step {k}", p.step)));
             }
             let (dm, dv) = p.ledger.imbalance();
-            apply(&mut s, p, density).map_err(|e| (1, e.to_string()))?;
-            let m = advance(&mut s, interval).map_err(|e| (1, e.to_string()))?;
+            let m = side.take(p).map_err(|e| (1, e.to_string()))?;
+            let s = &side.solver;
             substeps_total += u64::from(m);
             if !parallel {
-                link.send_frame(fields(&s, k, interval).encode(&run_id, grid_id))
+                link.send_frame(side.frame(k).encode(&run_id, grid_id))
                     .map_err(|e| (3, e.to_string()))?;
             }
             let umax =
@@ -137,7 +148,10 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
             )
             .map_err(io)?;
             if s.time >= next_snapshot - 1e-12 {
-                series.write(&s).map_err(io)?;
+                series.write(s).map_err(io)?;
+                layers
+                    .write_all(layer_rows(s, density).as_bytes())
+                    .map_err(io)?;
                 next_snapshot += snapshot;
             }
         }
@@ -146,6 +160,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let _ = log.flush();
     let wall = start.elapsed().as_secs_f64();
     let st = link.stats;
+    let s = &side.solver;
     eprintln!(
         "fluid-node: {} coupling steps ({substeps_total} fluid steps) to t = {:.4} s in {wall:.2} s wall; \
          waiting for the DEM {:.2} s, in put {:.3} s; max continuity error {:.2e} 1/s",

@@ -96,3 +96,29 @@ pub fn fields(s: &FluidSolver, step: u64, dt: f64) -> FluidFields {
         velocity: s.u.clone(),
     }
 }
+
+/// The fluid side of every coupling step, as `fluid-node couple` and the in-process port
+/// both run it: load the particle fields, set a ramped inflow to its current velocity,
+/// advance one interval.
+pub struct FluidSide {
+    pub solver: FluidSolver,
+    pub density: f64,
+    pub interval: f64,
+    pub ramp: Option<crate::scene::InflowRamp>,
+}
+
+impl FluidSide {
+    /// Take particle frame `p` and advance one interval; returns the fluid sub-steps taken.
+    pub fn take(&mut self, p: ParticleFields) -> Result<u32, FluidError> {
+        apply(&mut self.solver, p, self.density)?;
+        if let Some(r) = &self.ramp {
+            r.apply(&mut self.solver);
+        }
+        advance(&mut self.solver, self.interval)
+    }
+
+    /// The velocity frame of step `k`.
+    pub fn frame(&self, k: u64) -> FluidFields {
+        fields(&self.solver, k, self.interval)
+    }
+}

@@ -137,6 +137,9 @@ fn run(scene: &PathBuf, out: &PathBuf) -> Result<(), (u8, String)> {
         if s.time >= sc.duration() - 1e-12 {
             break Ok(());
         }
+        if let Some(r) = &sc.fluid.inflow_ramp {
+            r.apply(&mut s);
+        }
         if let Err(e) = s.step() {
             break Err(e);
         }

@@ -93,3 +93,37 @@ pub fn centreline_csv(s: &FluidSolver) -> String {
     }
     out
 }
+
+/// Header of `layers.csv`.
+pub const LAYERS_HEADER: &str = "t,k,z,void_fraction,pressure,velocity_z";
+
+/// One row per horizontal cell layer k: its height, the mean ε, the mean pressure departure
+/// ρφ (Pa) and the mean vertical velocity at the cell centres (a vertical line probe of
+/// layer averages: the pressure drop across a bed, a fluidisation curve).
+pub fn layer_rows(s: &FluidSolver, density: f64) -> String {
+    let g = s.cfg.grid;
+    let [nx, ny, nz] = g.n;
+    let n = (nx * ny) as f64;
+    let mut out = String::new();
+    for k in 0..nz {
+        let (mut e, mut p, mut w) = (0.0, 0.0, 0.0);
+        for j in 0..ny {
+            for i in 0..nx {
+                let c = g.c(i, j, k);
+                e += s.eps[c];
+                p += s.phi[c];
+                w += s.centre_velocity(2, i, j, k);
+            }
+        }
+        let z = g.origin[2] + (k as f64 + 0.5) * g.h[2];
+        let _ = writeln!(
+            out,
+            "{:.9e},{k},{z:.6e},{:.9e},{:.9e},{:.9e}",
+            s.time,
+            e / n,
+            density * p / n,
+            w / n
+        );
+    }
+    out
+}

@@ -55,7 +55,48 @@ pub struct FluidSpec {
     /// A prescribed porous layer at the bottom (cells whose centre is below `top`).
     #[serde(default)]
     pub porous_layer: Option<PorousLayer>,
+    /// An inflow face whose velocity changes linearly in time (fluidisation ramps).
+    #[serde(default)]
+    pub inflow_ramp: Option<InflowRamp>,
     pub boundaries: FaceBcs,
+}
+
+/// `[fluid.inflow_ramp]`: the inflow velocity of `face` goes linearly from `from` at time
+/// `start` to `to` at time `end` (m/s), constant outside.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct InflowRamp {
+    pub face: String,
+    pub start: f64,
+    pub end: f64,
+    pub from: [f64; 3],
+    pub to: [f64; 3],
+}
+
+/// Axis and side (0 low, 1 high) of a face name `x-` … `z+`.
+pub fn face_index(name: &str) -> Option<(usize, usize)> {
+    let names = ["x-", "x+", "y-", "y+", "z-", "z+"];
+    names
+        .iter()
+        .position(|n| *n == name)
+        .map(|k| (k / 2, k % 2))
+}
+
+impl InflowRamp {
+    /// The inflow velocity at time `t`.
+    pub fn velocity(&self, t: f64) -> [f64; 3] {
+        let w = ((t - self.start) / (self.end - self.start)).clamp(0.0, 1.0);
+        [0, 1, 2].map(|a| self.from[a] + w * (self.to[a] - self.from[a]))
+    }
+
+    /// Set the ramped face of `s` to its velocity at the solver's time.
+    pub fn apply(&self, s: &mut crate::solver::FluidSolver) {
+        if let Some((a, side)) = face_index(&self.face) {
+            s.cfg.boundaries.0[a][side] = Bc::Inflow {
+                velocity: self.velocity(s.time),
+            };
+        }
+    }
 }
 
 /// `[fluid.porous_layer]`: void fraction `void_fraction` below height `top` (m).
@@ -196,6 +237,34 @@ impl FluidScene {
                 return bad(
                     "porous_layer.void_fraction",
                     format!("is {}; must be in (0, 1]", layer.void_fraction),
+                );
+            }
+        }
+        if let Some(r) = &f.inflow_ramp {
+            let Some((a, side)) = face_index(&r.face) else {
+                return bad(
+                    "inflow_ramp.face",
+                    format!(
+                        "is {:?}; allowed: \"x-\", \"x+\", \"y-\", \"y+\", \"z-\", \"z+\"",
+                        r.face
+                    ),
+                );
+            };
+            let b = &f.boundaries;
+            let bcs = [[b.x_lo, b.x_hi], [b.y_lo, b.y_hi], [b.z_lo, b.z_hi]];
+            if !matches!(bcs[a][side], Bc::Inflow { .. }) {
+                return bad(
+                    "inflow_ramp.face",
+                    format!(
+                        "face {:?} must have kind = \"inflow\" in [fluid.boundaries]",
+                        r.face
+                    ),
+                );
+            }
+            if !(r.end > r.start) {
+                return bad(
+                    "inflow_ramp.end",
+                    format!("is {}; must be after start {}", r.end, r.start),
                 );
             }
         }

@@ -8,25 +8,20 @@ use dem_node::drag::FluidProps;
 use dem_node::run::{run_coupled, RunError, RunOptions, RunSummary};
 use dem_node::scene::LoadedScene;
 use dem_node::Vec3;
-use fluid_node::coupled::{advance, apply, fields, grid_description};
+use fluid_node::coupled::{grid_description, FluidSide};
 use fluid_node::scene::CoupledFluidScene;
 use fluid_node::solver::FluidSolver;
 use plunge_proto::{FluidFields, ParticleFields};
 use std::path::Path;
 
-/// The fluid solver as a [`FluidPort`].
-pub struct InProcessFluid {
-    pub solver: FluidSolver,
-    pub density: f64,
-    pub interval: f64,
-}
+/// The fluid side as a [`FluidPort`] (serial scheme).
+pub struct InProcessFluid(pub FluidSide);
 
 impl FluidPort for InProcessFluid {
     fn exchange(&mut self, out: ParticleFields) -> Result<FluidFields, PortError> {
         let k = out.step;
-        apply(&mut self.solver, out, self.density).map_err(|e| PortError(e.to_string()))?;
-        advance(&mut self.solver, self.interval).map_err(|e| PortError(e.to_string()))?;
-        Ok(fields(&self.solver, k, self.interval))
+        self.0.take(out).map_err(|e| PortError(e.to_string()))?;
+        Ok(self.0.frame(k))
     }
     fn finish(&mut self, _: u64) -> Result<(), PortError> {
         Ok(())
@@ -63,11 +58,12 @@ pub fn run_in_process(scene: &Path, out: &Path) -> Result<RunSummary, String> {
         },
     };
     let dt = loaded.build().map_err(|e| e.to_string())?.1.step.dt;
-    let mut port = InProcessFluid {
+    let mut port = InProcessFluid(FluidSide {
         solver,
         density: fluid.fluid.density,
         interval: dt * f64::from(substeps),
-    };
+        ramp: fluid.fluid.inflow_ramp.clone(),
+    });
     run_coupled(&loaded, &RunOptions::new(out), &mut port, setup)
         .map_err(|e: RunError| e.to_string())
 }
