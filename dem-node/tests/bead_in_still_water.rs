@@ -35,6 +35,7 @@ fn bead(rho: f64, d: f64, law: Option<DragLaw>, cm: Option<f64>, dt: f64) -> dem
         fluid: WATER,
         drag: law,
         buoyancy: true,
+        pressure_gradient: true,
         added_mass: cm,
         state: FrozenFluid::Uniform {
             velocity: Vec3::zeros(),

@@ -59,13 +59,66 @@ pub fn fluid_properties(s: &FluidSolver, density: f64) -> FluidProperties {
 }
 
 /// Load a particle frame into the solver: ε, ∂ε/∂t and the source (N/m³ → per unit mass).
+/// With a drag coefficient K (semi-implicit exchange) the fluid's implicit per-face drag
+/// becomes K/(ρ ε_face), so that its momentum equation carries `(K v_p − K u)/(ρ ε)`.
 pub fn apply(s: &mut FluidSolver, p: ParticleFields, density: f64) -> Result<(), FluidError> {
     s.set_void_fraction(p.void_fraction)?;
     s.deps_dt = p.void_fraction_rate;
     for (a, src) in p.momentum_source.into_iter().enumerate() {
         s.source[a] = src.into_iter().map(|f| f / density).collect();
     }
+    for a in 0..3 {
+        fold_periodic(s, a, Which::Source);
+    }
+    if let Some(k) = p.drag_coefficient {
+        for (a, mut ka) in k.into_iter().enumerate() {
+            fold_periodic_values(s, a, &mut ka);
+            let ef = s.face_void_fraction(a);
+            s.drag[a] = ka.iter().zip(ef).map(|(k, e)| k / (density * e)).collect();
+        }
+    }
     Ok(())
+}
+
+enum Which {
+    Source,
+}
+
+fn fold_periodic(s: &mut FluidSolver, a: usize, which: Which) {
+    let mut v = match which {
+        Which::Source => std::mem::take(&mut s.source[a]),
+    };
+    fold_periodic_values(s, a, &mut v);
+    match which {
+        Which::Source => s.source[a] = v,
+    }
+}
+
+/// On a periodic axis the faces at index 0 and n are one face: a particle next to either
+/// copy may have loaded the other, so add the two and give both the sum (the solver reads
+/// face 0 and copies it to face n).
+fn fold_periodic_values(s: &FluidSolver, a: usize, v: &mut [f64]) {
+    if !s.cfg.boundaries.periodic(a) {
+        return;
+    }
+    let g = s.cfg.grid;
+    let d = g.face_dims(a);
+    for k in 0..d[2] {
+        for j in 0..d[1] {
+            for i in 0..d[0] {
+                let idx = [i, j, k];
+                if idx[a] != 0 {
+                    continue;
+                }
+                let mut top = idx;
+                top[a] = g.n[a];
+                let (f0, f1) = (g.f(a, i, j, k), g.f(a, top[0], top[1], top[2]));
+                let sum = v[f0] + v[f1];
+                v[f0] = sum;
+                v[f1] = sum;
+            }
+        }
+    }
 }
 
 /// Advance exactly `interval` seconds in `m` equal steps, m the smallest count that keeps
@@ -87,13 +140,14 @@ pub fn advance(s: &mut FluidSolver, interval: f64) -> Result<u32, FluidError> {
     result
 }
 
-/// The velocity frame of coupling step `step`.
-pub fn fields(s: &FluidSolver, step: u64, dt: f64) -> FluidFields {
+/// The frame of coupling step `step`: face velocities and the pressure gradient.
+pub fn fields(s: &FluidSolver, step: u64, dt: f64, density: f64) -> FluidFields {
     FluidFields {
         step,
         time: s.time,
         dt,
         velocity: s.u.clone(),
+        pressure_gradient: Some(s.pressure_gradient(density)),
     }
 }
 
@@ -119,6 +173,6 @@ impl FluidSide {
 
     /// The velocity frame of step `k`.
     pub fn frame(&self, k: u64) -> FluidFields {
-        fields(&self.solver, k, self.interval)
+        fields(&self.solver, k, self.interval, self.density)
     }
 }

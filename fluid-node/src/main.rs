@@ -2,7 +2,7 @@
 //! or benchmark the solver.
 use clap::{Parser, Subcommand};
 use fluid_node::bc::{Bc, Boundaries};
-use fluid_node::output::{centreline_csv, VtrSeries};
+use fluid_node::output::{centreline_csv, layer_rows, VtrSeries, LAYERS_HEADER};
 use fluid_node::poisson::PoissonParams;
 use fluid_node::scene::FluidScene;
 use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
@@ -122,6 +122,8 @@ fn run(scene: &PathBuf, out: &PathBuf) -> Result<(), (u8, String)> {
     let io = |e: std::io::Error| (1, format!("{}: {e}", out.display()));
     let mut series = VtrSeries::new(out);
     series.write(&s).map_err(io)?;
+    let density = sc.fluid.density;
+    let mut layers = format!("{LAYERS_HEADER}\n{}", layer_rows(&s, density));
     let interval = sc.output.interval.unwrap_or(sc.duration() / 20.0);
     let mut next = interval;
     let start = Instant::now();
@@ -146,9 +148,11 @@ fn run(scene: &PathBuf, out: &PathBuf) -> Result<(), (u8, String)> {
         pressure_iters += s.last_pressure.iterations;
         if s.time >= next - 1e-12 {
             series.write(&s).map_err(io)?;
+            layers.push_str(&layer_rows(&s, density));
             next += interval;
         }
     };
+    std::fs::write(out.join("layers.csv"), &layers).map_err(io)?;
     std::fs::write(out.join("centreline.csv"), centreline_csv(&s)).map_err(io)?;
     let wall = start.elapsed().as_secs_f64();
     eprintln!(

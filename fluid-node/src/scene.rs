@@ -261,7 +261,7 @@ impl FluidScene {
                     ),
                 );
             }
-            if !(r.end > r.start) {
+            if r.end.partial_cmp(&r.start) != Some(std::cmp::Ordering::Greater) {
                 return bad(
                     "inflow_ramp.end",
                     format!("is {}; must be after start {}", r.end, r.start),

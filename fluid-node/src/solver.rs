@@ -88,6 +88,8 @@ pub struct FluidSolver {
     pub steps: u64,
     eps_face: [Vec<f64>; 3],
     poisson: PoissonSolver,
+    /// The step the pressure operator's drag factors were built for (None: built without).
+    poisson_drag_dt: Option<f64>,
     adv_prev: Option<[Vec<f64>; 3]>,
     /// Pressure iterations of the last step.
     pub last_pressure: PoissonInfo,
@@ -155,6 +157,7 @@ impl FluidSolver {
                 beta,
                 cfg.poisson,
             ),
+            poisson_drag_dt: None,
             adv_prev: None,
             last_pressure: PoissonInfo {
                 iterations: 0,
@@ -190,8 +193,26 @@ impl FluidSolver {
             )));
         }
         self.eps = eps;
+        self.rebuild_pressure_operator(None);
+        Ok(())
+    }
+
+    /// Build the pressure operator `∇·(ε r ∇φ)` with r = 1/(1 + Δt D) on every face when a
+    /// drag step `dt` is given (r = 1 without), so the correction `u −= Δt r ∇φ` matches
+    /// the implicit drag of the predictor: the steady state then satisfies
+    /// `D u = … − ∇φ` exactly (the consistent projection of drag-dominated flows, as the
+    /// `rAU` of OpenFOAM/CFDEMcoupling's pressure equation).
+    fn rebuild_pressure_operator(&mut self, dt: Option<f64>) {
+        let g = self.cfg.grid;
         let periodic = [0, 1, 2].map(|a| self.cfg.boundaries.periodic(a));
-        let (eps_face, beta) = face_coefficients(&g, &self.cfg.boundaries, &self.eps);
+        let (eps_face, mut beta) = face_coefficients(&g, &self.cfg.boundaries, &self.eps);
+        if let Some(dt) = dt {
+            for (b, d) in beta.iter_mut().zip(&self.drag) {
+                for (b, d) in b.iter_mut().zip(d) {
+                    *b /= 1.0 + dt * d;
+                }
+            }
+        }
         self.eps_face = eps_face;
         self.poisson = PoissonSolver::new(
             &g,
@@ -200,7 +221,7 @@ impl FluidSolver {
             beta,
             self.cfg.poisson,
         );
-        Ok(())
+        self.poisson_drag_dt = dt;
     }
 
     /// Cells on the low and high side of face `idx` normal to `a` (wrapping when periodic).
@@ -244,6 +265,46 @@ impl FluidSolver {
         adv
     }
 
+    /// Gradient of the pressure departure p′ = ρφ on every face (Pa/m), one array per axis:
+    /// centred differences between the two cells of a face; zero on walls and inflow faces,
+    /// the half-cell difference to φ = 0 on outflow faces.
+    pub fn pressure_gradient(&self, density: f64) -> [Vec<f64>; 3] {
+        let g = self.cfg.grid;
+        [0, 1, 2].map(|a| {
+            let d = g.face_dims(a);
+            let inv_h = 1.0 / g.h[a];
+            let mut out = vec![0.0; g.faces(a)];
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let f = g.f(a, i, j, k);
+                        out[f] = density
+                            * match self.face_cells(a, [i, j, k]) {
+                                (Some(lo), Some(hi)) => (self.phi[hi] - self.phi[lo]) * inv_h,
+                                (Some(lo), None)
+                                    if matches!(self.cfg.boundaries.0[a][1], Bc::Outflow) =>
+                                {
+                                    -self.phi[lo] * 2.0 * inv_h
+                                }
+                                (None, Some(hi))
+                                    if matches!(self.cfg.boundaries.0[a][0], Bc::Outflow) =>
+                                {
+                                    self.phi[hi] * 2.0 * inv_h
+                                }
+                                _ => 0.0,
+                            };
+                    }
+                }
+            }
+            out
+        })
+    }
+
+    /// Void fraction on the faces normal to axis `a` (the mean of the two cells).
+    pub fn face_void_fraction(&self, a: usize) -> &[f64] {
+        &self.eps_face[a]
+    }
+
     /// The step the next `step()` takes: the fixed one (checked against the limits) or the
     /// smaller of the CFL and diffusion limits.
     pub fn next_dt(&self) -> Result<f64, FluidError> {
@@ -274,6 +335,13 @@ impl FluidSolver {
     /// Advance one step; returns the step taken.
     pub fn step(&mut self) -> Result<f64, FluidError> {
         let dt = self.next_dt()?;
+        let has_drag = self.drag.iter().any(|d| d.iter().any(|&x| x != 0.0));
+        match (has_drag, self.poisson_drag_dt) {
+            (true, Some(built)) if built == dt => {}
+            (true, _) => self.rebuild_pressure_operator(Some(dt)),
+            (false, Some(_)) => self.rebuild_pressure_operator(None),
+            (false, None) => {}
+        }
         let t0 = std::time::Instant::now();
         let g = self.cfg.grid;
         // Advection terms now, Adams–Bashforth 2 with the previous ones.
@@ -351,6 +419,12 @@ impl FluidSolver {
                 .with_min_len(256)
                 .map(|(f, u)| {
                     let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+                    // Δt r with r = 1/(1 + Δt D): the correction the operator was built for.
+                    let dtr = if has_drag {
+                        dt / (1.0 + dt * this.drag[a][f])
+                    } else {
+                        dt
+                    };
                     if idx[a] > 0 && idx[a] < n[a] {
                         // Interior face: the cells on both sides are one stride apart.
                         let hi = g.c(
@@ -358,20 +432,20 @@ impl FluidSolver {
                             idx[1].min(n[1] - 1),
                             idx[2].min(n[2] - 1),
                         );
-                        *u -= dt * (phi[hi] - phi[hi - cell_stride]) * inv_h;
+                        *u -= dtr * (phi[hi] - phi[hi - cell_stride]) * inv_h;
                     } else {
                         match this.face_cells(a, idx) {
-                            (Some(lo), Some(hi)) => *u -= dt * (phi[hi] - phi[lo]) * inv_h,
+                            (Some(lo), Some(hi)) => *u -= dtr * (phi[hi] - phi[lo]) * inv_h,
                             // Fixed-pressure face half a cell from the centre: φ = 0 there.
                             (Some(lo), None)
                                 if matches!(this.cfg.boundaries.0[a][1], Bc::Outflow) =>
                             {
-                                *u -= dt * (0.0 - phi[lo]) * 2.0 * inv_h
+                                *u -= dtr * (0.0 - phi[lo]) * 2.0 * inv_h
                             }
                             (None, Some(hi))
                                 if matches!(this.cfg.boundaries.0[a][0], Bc::Outflow) =>
                             {
-                                *u -= dt * (phi[hi] - 0.0) * 2.0 * inv_h
+                                *u -= dtr * (phi[hi] - 0.0) * 2.0 * inv_h
                             }
                             _ => {}
                         }

@@ -222,3 +222,118 @@ fn bad_input_is_refused_with_a_clear_error() {
         "{e}"
     );
 }
+
+#[test]
+fn darcy_plug_pressure_drop_is_drag_times_flow_even_with_stiff_drag() {
+    // A column with inflow U at the bottom and a porous plug of drag D (1/s) in its middle
+    // third; steady state: u = U everywhere (continuity, ε = 1) and ∂φ/∂z = −D U in the
+    // plug, so Δφ = D U L. D Δt ≫ 1 here: the pressure correction must carry the same
+    // 1/(1 + Δt D) factor as the implicit drag, or the drop comes out (1 + Δt D) times too
+    // small.
+    let mut b = Boundaries::all(Bc::Slip);
+    b.0[2] = [
+        Bc::Inflow {
+            velocity: [0.0, 0.0, 0.01],
+        },
+        Bc::Outflow,
+    ];
+    let n = 30;
+    let grid = Grid::new([2, 2, n], [0.02, 0.02, 0.3], [0.0; 3]);
+    let mut c = config(grid, b, 1e-4);
+    c.dt = Some(2e-3);
+    let mut s = FluidSolver::new(c).expect("valid");
+    let d = 5e4; // D Δt = 100
+    let g = s.cfg.grid;
+    for k in 0..=n {
+        for j in 0..2 {
+            for i in 0..2 {
+                if (10..=20).contains(&k) && k > 10 {
+                    s.drag[2][g.f(2, i, j, k)] = d;
+                }
+            }
+        }
+    }
+    for _ in 0..400 {
+        s.step().expect("stable");
+    }
+    // Plug faces k = 11..=20: 10 faces × h = 0.1 m of drag.
+    let phi = |k: usize| s.phi[g.c(0, 0, k)];
+    let drop = phi(5) - phi(25);
+    let expected = d * 0.01 * 0.1;
+    assert!(
+        (drop / expected - 1.0).abs() < 0.01,
+        "Δφ = {drop}, D U L = {expected}"
+    );
+    assert!(s.max_continuity_error() < 1e-8);
+}
+
+#[test]
+fn a_periodic_box_with_local_drag_keeps_its_pressure_solve_converging() {
+    // Non-uniform drag in a fully periodic box (the coupled case: drag only near a
+    // particle); the drag-weighted pressure operator must stay symmetric.
+    let grid = Grid::new([4, 4, 4], [8e-3; 3], [0.0; 3]);
+    let mut c = config(grid, Boundaries::all(Bc::Periodic), 1.5e-3);
+    c.dt = Some(4e-4);
+    let mut s = FluidSolver::new(c).expect("valid");
+    let g = s.cfg.grid;
+    for a in 0..3 {
+        s.drag[a][g.f(a, 1, 2, 1)] = 4e3;
+        s.drag[a][g.f(a, 2, 2, 1)] = 4e3;
+        s.source[a][g.f(a, 1, 2, 1)] = 50.0;
+    }
+    for _ in 0..50 {
+        s.step().expect("pressure solve converges");
+    }
+    assert!(s.max_continuity_error() < 1e-8);
+}
+
+#[test]
+fn stiff_drag_over_a_jumping_void_fraction_damps_the_flow() {
+    // A packed-bed-like ε field (0.4–1 cell to cell), drag D ∝ (1 − ε)/ε up to D Δt ≈ 1e4,
+    // a light viscous fluid, and a disturbance: every speed must decay, not grow.
+    let mut b = Boundaries::all(Bc::Slip);
+    b.0[2] = [Bc::Inflow { velocity: [0.0; 3] }, Bc::Outflow];
+    let grid = Grid::new([5, 5, 22], [0.01, 0.01, 0.044], [0.0, 0.0, -0.004]);
+    let mut c = config(grid, b, 1.5e-4);
+    c.dt = Some(5e-4);
+    let mut s = FluidSolver::new(c).expect("valid");
+    let g = s.cfg.grid;
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let eps: Vec<f64> = (0..g.cells())
+        .map(|c| {
+            if c / 25 >= 2 && c / 25 < 15 {
+                0.4 + 0.5 * rnd()
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    s.set_void_fraction(eps).expect("ε");
+    for a in 0..3 {
+        let ef = s.face_void_fraction(a).to_vec();
+        s.drag[a] = ef
+            .iter()
+            .map(|e| 2e7 * (1.0 - e) * (1.0 - e) / (e * e) / 10.0)
+            .collect();
+        let d = g.face_dims(a);
+        for (f, u) in s.u[a].iter_mut().enumerate() {
+            let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+            if idx[a] > 0 && idx[a] < g.n[a] {
+                *u = 0.01 * (rnd() - 0.5); // interior faces only: walls stay shut
+            }
+        }
+    }
+    let mut umax = Vec::new();
+    for _ in 0..200 {
+        s.step().expect("stable");
+        umax.push(s.u.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs())));
+    }
+    // Viscous decay over 0.1 s (h²/ν = 0.027 s) and drag: at least a factor 10.
+    assert!(umax[199] < 0.1 * umax[0], "{} -> {}", umax[0], umax[199]);
+}

@@ -95,8 +95,12 @@ pub struct ParticleFields {
     pub void_fraction: Vec<f64>,
     /// ∂ε/∂t per cell (1/s).
     pub void_fraction_rate: Vec<f64>,
-    /// Force per unit volume on the fluid (N/m³), per face, one array per axis.
+    /// Force per unit volume on the fluid (N/m³), per face, one array per axis. With
+    /// `drag_coefficient` it is the explicit part `K v_p` of the drag `K (v_p − u)`.
     pub momentum_source: [Vec<f64>; 3],
+    /// Semi-implicit exchange: the drag coefficient per unit volume K (kg/(m³·s)) on the
+    /// faces; the fluid then applies `momentum_source − K u` with u implicit.
+    pub drag_coefficient: Option<[Vec<f64>; 3]>,
     pub ledger: LedgerValues,
 }
 
@@ -107,8 +111,11 @@ pub struct FluidFields {
     /// Time of the velocity field.
     pub time: f64,
     pub dt: f64,
-    /// Superficial-free (interstitial) fluid velocity on the faces (m/s), one array per axis.
+    /// Interstitial fluid velocity on the faces (m/s), one array per axis.
     pub velocity: [Vec<f64>; 3],
+    /// Gradient of the pressure departure from hydrostatic on the faces (Pa/m), for the
+    /// pressure-gradient force −V ∇p′ on the particles (absent: not sent).
+    pub pressure_gradient: Option<[Vec<f64>; 3]>,
 }
 
 /// Names of the fields on the wire.
@@ -120,7 +127,17 @@ pub mod names {
         "momentum_source_y",
         "momentum_source_z",
     ];
+    pub const DRAG_COEFFICIENT: [&str; 3] = [
+        "drag_coefficient_x",
+        "drag_coefficient_y",
+        "drag_coefficient_z",
+    ];
     pub const VELOCITY: [&str; 3] = ["velocity_x", "velocity_y", "velocity_z"];
+    pub const PRESSURE_GRADIENT: [&str; 3] = [
+        "pressure_gradient_x",
+        "pressure_gradient_y",
+        "pressure_gradient_z",
+    ];
 }
 
 /// Extra check on top of [`decode_frame`]: the field has the length the grid implies.
@@ -144,6 +161,35 @@ fn check_grid(frame: &FieldFrame, grid_id: u64) -> Result<(), FrameError> {
         });
     }
     Ok(())
+}
+
+/// The three per-axis face fields `names` (each the length of that axis' faces).
+fn axes(f: &FieldFrame, names: [&str; 3], dims: GridDims) -> Result<[Vec<f64>; 3], FrameError> {
+    Ok([
+        sized(f, names[0], dims.faces(0))?,
+        sized(f, names[1], dims.faces(1))?,
+        sized(f, names[2], dims.faces(2))?,
+    ])
+}
+
+/// [`axes`] when the frame carries them (decided by the first name), else `None`.
+fn optional_axes(
+    f: &FieldFrame,
+    names: [&str; 3],
+    dims: GridDims,
+) -> Result<Option<[Vec<f64>; 3]>, FrameError> {
+    if f.fields.iter().any(|x| x.name == names[0]) {
+        axes(f, names, dims).map(Some)
+    } else {
+        Ok(None)
+    }
+}
+
+/// Append three per-axis fields.
+fn push_axes(fields: &mut Vec<crate::msg::Field>, names: [&str; 3], values: &[Vec<f64>; 3]) {
+    for (name, v) in names.iter().zip(values) {
+        fields.push(make_field(name, v));
+    }
 }
 
 impl ParticleFields {
@@ -186,11 +232,8 @@ impl ParticleFields {
             dt: f.dt,
             void_fraction: sized(&f, names::VOID_FRACTION, dims.cells())?,
             void_fraction_rate: sized(&f, names::VOID_FRACTION_RATE, dims.cells())?,
-            momentum_source: [
-                sized(&f, names::MOMENTUM_SOURCE[0], dims.faces(0))?,
-                sized(&f, names::MOMENTUM_SOURCE[1], dims.faces(1))?,
-                sized(&f, names::MOMENTUM_SOURCE[2], dims.faces(2))?,
-            ],
+            momentum_source: axes(&f, names::MOMENTUM_SOURCE, dims)?,
+            drag_coefficient: optional_axes(&f, names::DRAG_COEFFICIENT, dims)?,
             ledger: f
                 .ledger
                 .as_ref()
@@ -203,9 +246,11 @@ impl ParticleFields {
 impl FluidFields {
     /// Encode as a frame of run `run_id` on grid `grid_id`.
     pub fn encode(&self, run_id: &str, grid_id: u64) -> Vec<u8> {
-        let fields = (0..3)
-            .map(|a| make_field(names::VELOCITY[a], &self.velocity[a]))
-            .collect();
+        let mut fields = Vec::with_capacity(6);
+        push_axes(&mut fields, names::VELOCITY, &self.velocity);
+        if let Some(g) = &self.pressure_gradient {
+            push_axes(&mut fields, names::PRESSURE_GRADIENT, g);
+        }
         encode_frame(FieldFrame {
             run_id: run_id.to_string(),
             step: self.step,
@@ -230,11 +275,8 @@ impl FluidFields {
             step: f.step,
             time: f.time,
             dt: f.dt,
-            velocity: [
-                sized(&f, names::VELOCITY[0], dims.faces(0))?,
-                sized(&f, names::VELOCITY[1], dims.faces(1))?,
-                sized(&f, names::VELOCITY[2], dims.faces(2))?,
-            ],
+            velocity: axes(&f, names::VELOCITY, dims)?,
+            pressure_gradient: optional_axes(&f, names::PRESSURE_GRADIENT, dims)?,
         })
     }
 }
@@ -256,6 +298,7 @@ mod tests {
             void_fraction: (0..d.cells()).map(|i| 1.0 - 0.01 * i as f64).collect(),
             void_fraction_rate: vec![0.0; d.cells()],
             momentum_source: [0, 1, 2].map(|a| (0..d.faces(a)).map(|i| i as f64).collect()),
+            drag_coefficient: Some([0, 1, 2].map(|a| vec![3.5; d.faces(a)])),
             ledger: LedgerValues {
                 drag_on_particles: [0.0, 0.0, 2.0],
                 source_to_fluid: [0.0, 0.0, -2.0],
@@ -297,6 +340,7 @@ mod tests {
             time: 0.5,
             dt: 1e-3,
             velocity: [0, 1, 2].map(|a| (0..d.faces(a)).map(|i| 0.1 * i as f64).collect()),
+            pressure_gradient: Some([0, 1, 2].map(|a| vec![-2.5; d.faces(a)])),
         };
         assert_eq!(
             FluidFields::decode(f.encode("r", 1), "r", 1, d).expect("ok"),

@@ -56,6 +56,7 @@ fn analytic(k: u64, dims: GridDims, vc: f64) -> ParticleFields {
         void_fraction_rate: vec![0.0; dims.cells()],
         void_fraction: eps,
         momentum_source: source,
+        drag_coefficient: None,
         ledger: LedgerValues {
             drag_on_particles: drag,
             source_to_fluid: given,

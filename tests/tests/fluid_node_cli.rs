@@ -100,3 +100,61 @@ fn still_water_over_a_packed_bed_stays_still() {
         "5 cm of a 20-cell column is 5 layers"
     );
 }
+
+#[test]
+fn a_ramped_inflow_through_a_porous_column_gives_the_darcy_pressure_drop_in_layers_csv() {
+    // Uniform drag D = 50 1/s, inflow ramped 0 → 0.01 m/s over the first 0.5 s, then held:
+    // at the end the column carries u = U everywhere and ∂p/∂z = −ρ D U, so the layer
+    // means of layers.csv differ by ρ D U Δz between the bottom and the top layer.
+    let dir = scratch_dir("fluid-ramp");
+    let scene = dir.join("ramp.toml");
+    std::fs::write(
+        &scene,
+        r#"
+[fluid]
+cells = [2, 2, 20]
+size = [0.02, 0.02, 0.2]
+viscosity = 1e-4
+density = 1000.0
+duration = 1.0
+dt = 2e-3
+drag = 50.0
+[fluid.inflow_ramp]
+face = "z-"
+start = 0.0
+end = 0.5
+from = [0.0, 0.0, 0.0]
+to = [0.0, 0.0, 0.01]
+[fluid.boundaries]
+"x-" = { kind = "slip" }
+"x+" = { kind = "slip" }
+"y-" = { kind = "slip" }
+"y+" = { kind = "slip" }
+"z-" = { kind = "inflow", velocity = [0.0, 0.0, 0.0] }
+"z+" = { kind = "outflow" }
+[output]
+interval = 0.25
+"#,
+    )
+    .expect("scene");
+    let o = run_scene("fluid-node", &scene, &dir.join("out"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = plunge_tests::csv_rows(&dir.join("out/layers.csv"));
+    let t_end = rows.last().expect("rows")[0];
+    let last: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] == t_end).collect();
+    assert_eq!(last.len(), 20);
+    assert!((t_end - 1.0).abs() < 1e-9);
+    let drop = last[0][4] - last[19][4];
+    let expected = 1000.0 * 50.0 * 0.01 * 19.0 * 0.01;
+    assert!(
+        (drop / expected - 1.0).abs() < 0.01,
+        "Δp = {drop} Pa, ρDUΔz = {expected}"
+    );
+    // Mid-ramp (t = 0.25 s) the inflow is half of U: the layer speeds say so.
+    let mid: Vec<&Vec<f64>> = rows.iter().filter(|r| (r[0] - 0.25).abs() < 1e-9).collect();
+    assert!(
+        (mid[10][5] / 0.005 - 1.0).abs() < 0.01,
+        "u_z mid-ramp {}",
+        mid[10][5]
+    );
+}

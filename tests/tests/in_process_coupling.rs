@@ -181,11 +181,13 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
             fluid: WATER,
             drag: Some(DragLaw::SchillerNaumann),
             buoyancy: true,
+            pressure_gradient: false, // this frame carries no ∇p′
             added_mass: Some(0.5),
             state: FrozenFluid::Grid {
                 grid,
                 velocity,
                 void_fraction: field_values(&got, "void_fraction").expect("ε"),
+                pressure_gradient: None,
             },
         }));
         dem.run_steps(substeps).expect("dem sub-steps");

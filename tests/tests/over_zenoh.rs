@@ -1,7 +1,8 @@
 //! Coupled runs of the real binaries over real Zenoh on loopback (peer mode, no router):
 //! a bead at its terminal speed (VALIDATION.md P1) with and without added mass, a neutral
 //! bead at rest, the same numbers as the in-process port, a killed fluid node noticed
-//! within 3 s, another protocol version or grid refused, and two runs at once apart.
+//! within 3 s, another protocol version or grid refused, two runs at once apart, the
+//! small-particle case (P3) and the semi-implicit exchange.
 use plunge_tests::{bead_scene, csv_rows, free_port, scratch_dir, workspace_binary, write_scene};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
@@ -386,4 +387,23 @@ fn a_small_particle_settles_as_in_cfdem_settling_test() {
     let s = first[4] - last[4];
     assert!((u / 0.13734 - 1.0).abs() < 0.02, "U(0.2 s) = {u}");
     assert!((s / 0.02579 - 1.0).abs() < 0.02, "displacement {s}");
+}
+
+#[test]
+fn the_semi_implicit_exchange_gives_the_same_terminal_speed() {
+    let dir = scratch_dir("zenoh-semi-implicit");
+    let text = bead_scene(&[(
+        "added_mass = 0.5",
+        "added_mass = 0.5\nmomentum = \"semi_implicit\"",
+    )]);
+    let scene = write_scene(&dir, "bead.toml", &text);
+    assert_ok(&plunge_run(&scene, &dir.join("run")));
+    let v = bead_vz(&dir.join("run/dem"));
+    let tail: Vec<f64> = v
+        .iter()
+        .filter(|(t, _)| *t > 0.4)
+        .map(|(_, w)| -w)
+        .collect();
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert!((mean / 0.3564 - 1.0).abs() < 0.03, "terminal speed {mean}");
 }

@@ -1,8 +1,10 @@
 //! Fluid forces on the particles from a frozen fluid state (the last frame received), set
 //! as the integrator's coupling hooks before every DEM step, so drag is re-evaluated each
 //! sub-step and treated implicitly:
-//! - buoyancy `−ρ_f V g` (hydrostatic; with a moving fluid the coupling adds `−V ∇p′`,
-//!   never both, so buoyancy is counted once),
+//! - buoyancy `−ρ_f V g` (the hydrostatic part of the pressure force) and, when the fluid
+//!   sends it, the pressure-gradient force `−V ∇p′` of the departure p′ from hydrostatic
+//!   (the dynamic part; the two add up to `−V ∇p` and no part is counted twice; the set II
+//!   particle force of Zhou et al. 2010, JFM 661),
 //! - drag `β (u_f − v)` with β from the scene's drag law at the particle's slip and the void
 //!   fraction of its cell (MODEL.md §3),
 //! - added mass `C_m ρ_f V` in the particle's inertia (the paper's M; C_m = 0.5 for a
@@ -24,21 +26,31 @@ pub enum FrozenFluid {
         grid: FluidGrid,
         velocity: FaceVelocity,
         void_fraction: Vec<f64>,
+        /// ∇p′ on the faces (Pa/m), interpolated like the velocity.
+        pressure_gradient: Option<Box<FaceVelocity>>,
     },
 }
 
 impl FrozenFluid {
-    fn at(&self, x: Vec3) -> (Vec3, f64) {
+    /// Velocity, void fraction and ∇p′ at `x`.
+    fn at(&self, x: Vec3) -> (Vec3, f64, Vec3) {
         match self {
             FrozenFluid::Uniform {
                 velocity,
                 void_fraction,
-            } => (*velocity, *void_fraction),
+            } => (*velocity, *void_fraction, Vec3::zeros()),
             FrozenFluid::Grid {
                 grid,
                 velocity,
                 void_fraction,
-            } => (velocity.at(grid, x), void_fraction[grid.cell_of(x)]),
+                pressure_gradient,
+            } => (
+                velocity.at(grid, x),
+                void_fraction[grid.cell_of(x)],
+                pressure_gradient
+                    .as_deref()
+                    .map_or(Vec3::zeros(), |g| g.at(grid, x)),
+            ),
         }
     }
 }
@@ -49,6 +61,8 @@ pub struct FluidForces {
     pub fluid: FluidProps,
     pub drag: Option<DragLaw>,
     pub buoyancy: bool,
+    /// The pressure-gradient force −V ∇p′ (needs ∇p′ from the fluid).
+    pub pressure_gradient: bool,
     /// Added-mass coefficient C_m, or `None` when the effect is off.
     pub added_mass: Option<f64>,
     pub state: FrozenFluid,
@@ -75,12 +89,15 @@ impl FluidForces {
             .enumerate()
             .for_each(|(i, ((f, beta), (uf, ma)))| {
                 let vol = 4.0 / 3.0 * std::f64::consts::PI * radius[i].powi(3);
-                let (u, eps) = self.state.at(x[i]);
+                let (u, eps, grad_p) = self.state.at(x[i]);
                 *f = if self.buoyancy {
                     -rho_f * vol * gravity
                 } else {
                     Vec3::zeros()
                 };
+                if self.pressure_gradient {
+                    *f -= vol * grad_p;
+                }
                 *uf = u;
                 *beta = match self.drag {
                     Some(law) => {

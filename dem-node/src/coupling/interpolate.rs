@@ -22,38 +22,48 @@ impl FaceVelocity {
     }
 
     fn component(&self, g: &FluidGrid, a: usize, x: Vec3) -> f64 {
-        let mut d = g.n;
-        d[a] += 1;
-        // Lattice coordinate along each axis: faces along a, centres elsewhere.
-        let mut base = [0usize; 3];
-        let mut w = [0.0; 3];
-        for b in 0..3 {
-            let s = (x[b] - g.origin[b]) / g.h[b] - if b == a { 0.0 } else { 0.5 };
-            let top = d[b] - 1;
-            if top == 0 {
-                base[b] = 0;
-                w[b] = 0.0;
-                continue;
-            }
-            let s = s.clamp(0.0, top as f64);
-            let i0 = (s.floor() as usize).min(top - 1);
-            base[b] = i0;
-            w[b] = s - i0 as f64;
-        }
-        let at = |i: usize, j: usize, k: usize| self.u[a][i + d[0] * (j + d[1] * k)];
-        let mut v = 0.0;
-        for (dk, wk) in [(0, 1.0 - w[2]), (1, w[2])] {
-            for (dj, wj) in [(0, 1.0 - w[1]), (1, w[1])] {
-                for (di, wi) in [(0, 1.0 - w[0]), (1, w[0])] {
-                    let weight = wi * wj * wk;
-                    if weight != 0.0 {
-                        v += weight * at(base[0] + di, base[1] + dj, base[2] + dk);
-                    }
-                }
-            }
-        }
-        v
+        face_weights(g, a, x)
+            .iter()
+            .map(|&(f, w)| w * self.u[a][f])
+            .sum()
     }
+}
+
+/// The eight faces normal to `a` around `x` and their trilinear weights (summing to 1;
+/// clamped at the box, a one-cell axis has one layer). Interpolation reads the face values
+/// with these weights and the momentum source spreads a particle's force with the same
+/// ones, so the two operators are adjoint: what the fluid gives a particle and what it
+/// takes back are the same average.
+pub fn face_weights(g: &FluidGrid, a: usize, x: Vec3) -> [(usize, f64); 8] {
+    let mut d = g.n;
+    d[a] += 1;
+    // Lattice coordinate along each axis: faces along a, centres elsewhere.
+    let mut base = [0usize; 3];
+    let mut w = [0.0; 3];
+    for b in 0..3 {
+        let s = (x[b] - g.origin[b]) / g.h[b] - if b == a { 0.0 } else { 0.5 };
+        let top = d[b] - 1;
+        if top == 0 {
+            continue;
+        }
+        let s = s.clamp(0.0, top as f64);
+        let i0 = (s.floor() as usize).min(top - 1);
+        base[b] = i0;
+        w[b] = s - i0 as f64;
+    }
+    let step = |b: usize| usize::from(d[b] > 1);
+    let mut out = [(0usize, 0.0f64); 8];
+    let mut n = 0;
+    for (dk, wk) in [(0, 1.0 - w[2]), (step(2), w[2])] {
+        for (dj, wj) in [(0, 1.0 - w[1]), (step(1), w[1])] {
+            for (di, wi) in [(0, 1.0 - w[0]), (step(0), w[0])] {
+                let f = (base[0] + di) + d[0] * ((base[1] + dj) + d[1] * (base[2] + dk));
+                out[n] = (f, wi * wj * wk);
+                n += 1;
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -1,9 +1,12 @@
 //! The momentum the fluid receives from the particles, on the MAC faces (MODEL.md §3: the
 //! force on the particles with the opposite sign, per unit volume). Component a of a
-//! particle's fluid force is shared between the two a-faces around its centre along a with
-//! linear weights (the cell of the centre along the other axes), so the face sum equals
-//! minus the summed particle force to round-off: the exchange is conservative.
+//! particle's fluid force is spread over the eight a-faces around its centre with the
+//! trilinear weights the fluid velocity is interpolated with (`interpolate::face_weights`),
+//! so the face sum equals minus the summed particle force to round-off (the exchange is
+//! conservative) and distribution and interpolation are adjoint (the semi-implicit drag
+//! `K u` the fluid feels is the `β u(x_p)` the particle feels).
 use super::grid::FluidGrid;
+use super::interpolate::face_weights;
 use crate::Vec3;
 
 /// Force per unit volume (N/m³) on every face of each component, from the fluid forces
@@ -16,21 +19,11 @@ pub fn momentum_source(grid: &FluidGrid, x: &[Vec3], force: &[Vec3]) -> [Vec<f64
         vec![0.0; d[0] * d[1] * d[2]]
     });
     for (xi, fi) in x.iter().zip(force) {
-        // Cell of the centre, clamped to the grid.
-        let c = [0, 1, 2].map(|b| {
-            let t = ((xi[b] - grid.origin[b]) / grid.h[b]).floor();
-            (t.max(0.0) as usize).min(grid.n[b] - 1)
-        });
         for (a, comp) in out.iter_mut().enumerate() {
-            let mut d = grid.n;
-            d[a] += 1;
-            // Position between the cell's low face (c[a]) and high face (c[a] + 1).
-            let s = ((xi[a] - grid.origin[a]) / grid.h[a] - c[a] as f64).clamp(0.0, 1.0);
-            let lo = c[0] + d[0] * (c[1] + d[1] * c[2]);
-            let stride = [1, d[0], d[0] * d[1]][a];
             let share = -fi[a] * inv_vol;
-            comp[lo] += (1.0 - s) * share;
-            comp[lo + stride] += s * share;
+            for (f, w) in face_weights(grid, a, *xi) {
+                comp[f] += w * share;
+            }
         }
     }
     out

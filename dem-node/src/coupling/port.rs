@@ -12,7 +12,7 @@
 use super::fluid_forces::{FluidForces, FrozenFluid};
 use super::interpolate::FaceVelocity;
 use super::momentum_source::momentum_source;
-use super::spec::CouplingSpec;
+use super::spec::{CouplingSpec, MomentumExchange};
 use super::void_fraction::{solid_volume, void_fraction};
 use super::FluidGrid;
 use crate::drag::FluidProps;
@@ -60,6 +60,8 @@ pub struct ParticleSide {
     pub clipped_max: f64,
     /// Largest relative momentum imbalance of a frame's ledger.
     pub ledger_max: f64,
+    /// The face velocities of the last fluid frame (for the semi-implicit ledger).
+    last_velocity: Option<[Vec<f64>; 3]>,
 }
 
 impl ParticleSide {
@@ -74,6 +76,7 @@ impl ParticleSide {
             eps_old: None,
             clipped_max: 0.0,
             ledger_max: 0.0,
+            last_velocity: None,
         }
     }
 
@@ -96,10 +99,35 @@ impl ParticleSide {
         // Mean drag over the last interval: impulse / interval (zero before the first).
         let drag: Vec<Vec3> = p.drag_impulse.iter().map(|j| j / self.interval).collect();
         p.drag_impulse.iter_mut().for_each(|j| *j = Vec3::zeros());
-        let source = momentum_source(grid, &p.x, &drag);
         let total = drag.iter().fold(Vec3::zeros(), |a, f| a + f);
         let vc = grid.cell_volume();
-        let given = [0, 1, 2].map(|a| source[a].iter().sum::<f64>() * vc);
+        let (source, coefficient, given) = match self.spec.momentum {
+            MomentumExchange::Explicit => {
+                let source = momentum_source(grid, &p.x, &drag);
+                let given = [0, 1, 2].map(|a| source[a].iter().sum::<f64>() * vc);
+                (source, None, given)
+            }
+            MomentumExchange::SemiImplicit => {
+                // K v_p and K on the faces, with the same linear weights: momentum_source
+                // spreads −F/V, so pass F = −β v and F = −β (per axis).
+                let beta_v: Vec<Vec3> = (0..p.len()).map(|i| -p.drag_coeff[i] * p.v[i]).collect();
+                let beta: Vec<Vec3> = p.drag_coeff.iter().map(|b| Vec3::repeat(-b)).collect();
+                let kv = momentum_source(grid, &p.x, &beta_v);
+                let k = momentum_source(grid, &p.x, &beta);
+                // What the fluid gets at the velocity it last sent: Σ (K v_p − K u) V.
+                let given = [0, 1, 2].map(|a| {
+                    let u = self.last_velocity.as_ref().map(|u| &u[a]);
+                    kv[a]
+                        .iter()
+                        .zip(&k[a])
+                        .enumerate()
+                        .map(|(f, (kv, k))| kv - k * u.map_or(0.0, |u| u[f]))
+                        .sum::<f64>()
+                        * vc
+                });
+                (kv, Some(k), given)
+            }
+        };
         let ledger = LedgerValues {
             drag_on_particles: [total.x, total.y, total.z],
             source_to_fluid: given,
@@ -118,22 +146,30 @@ impl ParticleSide {
             void_fraction_rate: rate,
             void_fraction: eps,
             momentum_source: source,
+            drag_coefficient: coefficient,
             ledger,
         }
     }
 
     /// Freeze the fluid of `frame` for the next sub-steps.
-    pub fn receive(&self, world: &mut DemWorld, frame: FluidFields) {
+    pub fn receive(&mut self, world: &mut DemWorld, frame: FluidFields) {
         let cm = self.spec.added_mass;
+        if self.spec.momentum == MomentumExchange::SemiImplicit {
+            self.last_velocity = Some(frame.velocity.clone());
+        }
         world.update_fluid(FluidForces {
             fluid: self.setup.fluid,
             drag: self.spec.drag,
             buoyancy: self.spec.buoyancy,
+            pressure_gradient: self.spec.pressure_gradient,
             added_mass: (cm > 0.0).then_some(cm),
             state: FrozenFluid::Grid {
                 grid: self.setup.grid,
                 velocity: FaceVelocity { u: frame.velocity },
                 void_fraction: self.eps.clone(),
+                pressure_gradient: frame
+                    .pressure_gradient
+                    .map(|u| Box::new(FaceVelocity { u })),
             },
         });
     }

@@ -25,6 +25,22 @@ impl Scheme {
     }
 }
 
+/// How the fluid receives the drag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MomentumExchange {
+    /// The mean drag of the last interval as an explicit source: the fluid receives exactly
+    /// the impulse the particles got (ledger balance to round-off). Unstable when the fluid
+    /// is much lighter than the particles (its drag relaxation time ρ_f ε / K below the
+    /// fluid step).
+    #[default]
+    Explicit,
+    /// `K (v_p − u)` with K per face and u implicit in the fluid (CFDEMcoupling's implicit
+    /// Ksl): stable for light fluids and dense beds; momentum balances only to the lag of u
+    /// within one interval.
+    SemiImplicit,
+}
+
 /// `[coupling]`
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -39,12 +55,19 @@ pub struct CouplingSpec {
     /// Buoyancy (hydrostatic pressure on the particle volume).
     #[serde(default = "yes")]
     pub buoyancy: bool,
+    /// The pressure-gradient force −V ∇p′ of the moving fluid (the dynamic part; buoyancy
+    /// is the hydrostatic part).
+    #[serde(default = "yes")]
+    pub pressure_gradient: bool,
     /// Added-mass coefficient C_m (the paper's inertia term; 0 turns it off).
     #[serde(default = "default_cm")]
     pub added_mass: f64,
     /// How particle volume is put on the fluid grid.
     #[serde(default = "default_method")]
     pub void_fraction: VoidFractionMethod,
+    /// Explicit or semi-implicit momentum exchange to the fluid.
+    #[serde(default)]
+    pub momentum: MomentumExchange,
     /// Smallest void fraction handed to the fluid (a fuller cell is clipped, and the clipped
     /// volume is reported).
     #[serde(default = "default_eps_min")]

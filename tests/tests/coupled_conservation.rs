@@ -1,0 +1,170 @@
+//! Momentum conservation of the coupled step (both sides in one process, the code the
+//! nodes run): one sphere (d = h/3) moving through a fully periodic box of a light fluid, no
+//! gravity. The particle's momentum plus the fluid's ∫ρ ε u dV stays constant while drag
+//! brings the two to a common velocity. The explicit exchange hands over exactly the
+//! particle's impulse (what remains is the fluid's own ε-weighted pressure and the
+//! non-conservative form of its momentum equation); the semi-implicit one also lags: the
+//! fluid is dragged by the particle velocity at the start of the interval, the particle by
+//! the fluid velocity at its end, an error of first order in the interval.
+use dem_node::coupling::port::{FluidSetup, ParticleSide};
+use dem_node::coupling::spec::{CouplingSpec, MomentumExchange, Scheme};
+use dem_node::coupling::void_fraction::VoidFractionMethod;
+use dem_node::coupling::FluidGrid;
+use dem_node::drag::{DragLaw, FluidProps};
+use dem_node::material::Material;
+use dem_node::particles::{NewParticle, Particles};
+use dem_node::world::{DemWorld, WorldConfig};
+use dem_node::Vec3;
+use fluid_node::bc::{Bc, Boundaries};
+use fluid_node::coupled::FluidSide;
+use fluid_node::poisson::PoissonParams;
+use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
+use fluid_node::Grid;
+
+fn fluid_momentum(s: &FluidSolver, rho: f64) -> Vec3 {
+    let g = s.cfg.grid;
+    let v = g.h[0] * g.h[1] * g.h[2];
+    let m = [0, 1, 2].map(|a| {
+        s.u[a]
+            .iter()
+            .zip(s.face_void_fraction(a))
+            .enumerate()
+            // Periodic: the last face along a is the first one again.
+            .filter(|(f, _)| {
+                let d = g.face_dims(a);
+                let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+                idx[a] < g.n[a]
+            })
+            .map(|(_, (u, e))| rho * e * u * v)
+            .sum::<f64>()
+    });
+    Vec3::new(m[0], m[1], m[2])
+}
+
+/// (start, particle, fluid) momentum after 0.2 s.
+fn run(momentum: MomentumExchange, pg: bool, substeps: u32) -> (Vec3, Vec3, Vec3) {
+    let rho = 10.0;
+    let n = [4, 4, 4];
+    let h = 2e-3;
+    let fluid = FluidSolver::new(FluidConfig {
+        grid: Grid::new(n, [4.0 * h; 3], [0.0; 3]),
+        boundaries: Boundaries::all(Bc::Periodic),
+        viscosity: 1.5e-3,
+        body_force: [0.0; 3],
+        cfl: 0.5,
+        dt: None,
+        advection: Advection::Central,
+        poisson: PoissonParams {
+            tolerance: 1e-12,
+            ..PoissonParams::default()
+        },
+    })
+    .expect("fluid");
+    let mut p = Particles::default();
+    p.push(NewParticle {
+        x: Vec3::new(3.1e-3, 4.2e-3, 3.7e-3),
+        v: Vec3::new(0.02, -0.01, 0.03),
+        omega: Vec3::zeros(),
+        radius: 3e-4,
+        density: 2420.0,
+        material: 0,
+        set: 0,
+    });
+    let glass = Material {
+        name: "glass".into(),
+        youngs_modulus: 1e7,
+        poisson_ratio: 0.25,
+        density: 2420.0,
+        friction: 0.3,
+        restitution: 0.9,
+        tangential_restitution: None,
+        rolling_friction: 0.0,
+        rigid: false,
+    };
+    let dt = 1e-4;
+    let mut dem = DemWorld::new(
+        WorldConfig {
+            materials: vec![glass],
+            models: Default::default(),
+            domain_lo: Vec3::repeat(-1.0),
+            domain_hi: Vec3::repeat(1.0),
+            walls: vec![],
+            gravity: Vec3::zeros(),
+            dt,
+            skin: 5e-4,
+            max_initial_overlap: 0.05,
+        },
+        p,
+    )
+    .expect("dem");
+    let spec = CouplingSpec {
+        scheme: Scheme::Serial,
+        substeps,
+        drag: Some(DragLaw::SchillerNaumann),
+        buoyancy: false,
+        pressure_gradient: pg,
+        added_mass: 0.0,
+        void_fraction: VoidFractionMethod::Divided { divisions: 5 },
+        momentum,
+        min_void_fraction: 0.05,
+    };
+    let setup = FluidSetup {
+        grid: FluidGrid {
+            origin: Vec3::zeros(),
+            h: Vec3::repeat(h),
+            n,
+        },
+        grid_id: 0,
+        fluid: FluidProps {
+            density: rho,
+            viscosity: 1.5e-3 * rho,
+        },
+    };
+    let mut side = ParticleSide::new(spec, setup, dt);
+    let mut fs = FluidSide {
+        solver: fluid,
+        density: rho,
+        interval: dt * f64::from(substeps),
+        ramp: None,
+    };
+    let m0 = dem.particles.mass[0] * dem.particles.v[0];
+    for k in 0..(2000 / u64::from(substeps)) {
+        let out = side.fields(&mut dem, k);
+        fs.take(out).expect("fluid step");
+        side.receive(&mut dem, fs.frame(k));
+        dem.run_steps(u64::from(substeps)).expect("dem");
+    }
+    let mp = dem.particles.mass[0] * dem.particles.v[0];
+    (m0, mp, fluid_momentum(&fs.solver, rho))
+}
+
+/// |p_particle + p_fluid − p_start| / |p_start − p_particle| (the error per exchanged momentum).
+fn relative_error(m: (Vec3, Vec3, Vec3)) -> f64 {
+    let (m0, mp, mf) = m;
+    assert!(
+        mp.norm() < 0.2 * m0.norm(),
+        "too little exchanged: {mp:?} of {m0:?}"
+    );
+    (mp + mf - m0).norm() / (m0 - mp).norm()
+}
+
+#[test]
+fn the_explicit_exchange_conserves_the_total_momentum() {
+    for pg in [false, true] {
+        let e = relative_error(run(MomentumExchange::Explicit, pg, 5));
+        eprintln!("explicit, pressure-gradient force {pg}: relative error {e:.2e}");
+        assert!(e < 0.01, "explicit exchange: {e}");
+    }
+}
+
+#[test]
+fn the_semi_implicit_exchange_converges_to_conservation_at_first_order() {
+    let coarse = relative_error(run(MomentumExchange::SemiImplicit, true, 5));
+    let fine = relative_error(run(MomentumExchange::SemiImplicit, true, 1));
+    eprintln!(
+        "semi-implicit: relative error {coarse:.3e} (5 DEM steps per exchange), {fine:.3e} (1)"
+    );
+    assert!(coarse < 0.3, "{coarse}");
+    // First order: five times shorter intervals, about five times smaller error.
+    assert!(coarse / fine > 3.0, "{coarse} / {fine}");
+}
