@@ -96,7 +96,7 @@ impl CloudMetrics {
     /// One CSV row.
     pub fn csv_row(&self, t: f64) -> String {
         format!(
-            "{t:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.6},{:.6}",
+            "{t:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
             self.front_depth,
             self.centroid_depth,
             self.settling_speed,

@@ -1,0 +1,468 @@
+//! The simulation behind the FMU, free of the C API: parameters, the DEM world built from
+//! the scene, one communication step (fluid velocity in, void fraction and momentum source
+//! out, the particle side of `dem_node::coupling::port`), the scalar outputs, and the FMU
+//! state (a clone in memory; serialized as a replay log of the steps since t = 0, which the
+//! deterministic solver turns back into the same bits).
+use crate::variables::{self as v, Var};
+use dem_node::coupling::port::{FluidSetup, ParticleSide};
+use dem_node::coupling::FluidGrid;
+use dem_node::drag::FluidProps;
+use dem_node::energy::Energies;
+use dem_node::metrics::CloudMetrics;
+use dem_node::scene::{LoadedScene, SceneInfo};
+use dem_node::world::DemWorld;
+use dem_node::Vec3;
+use plunge_proto::FluidFields;
+use std::path::{Path, PathBuf};
+
+/// Parameters (settable before initialization ends).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    pub scene: String,
+    pub fluid_density: f64,
+    pub fluid_viscosity: f64,
+    /// [nx, ny, nz].
+    pub dims: [u64; 3],
+}
+
+/// The built simulation.
+#[derive(Debug, Clone)]
+pub struct Sim {
+    pub world: DemWorld,
+    pub info: SceneInfo,
+    pub grid: FluidGrid,
+    /// The particle side of the exchange (a scene with `[coupling]`), or none (dry).
+    pub side: Option<ParticleSide>,
+    pub void_fraction: Vec<f64>,
+    pub momentum_source: Vec<f64>,
+    /// Communication steps taken.
+    pub steps: u64,
+}
+
+/// One recorded communication step (for the replay log).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepRecord {
+    pub t: f64,
+    pub h: f64,
+    pub fluid_velocity: Vec<f64>,
+}
+
+/// Everything an instance holds besides its C-side bookkeeping.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub params: Params,
+    pub resources: PathBuf,
+    pub fluid_velocity: Vec<f64>,
+    pub sim: Option<Sim>,
+    pub log: Vec<StepRecord>,
+}
+
+/// What went wrong, for the log and the status.
+pub type ModelError = String;
+
+impl Model {
+    /// A model with the packaged defaults; `resources` is the FMU's resources folder.
+    pub fn new(resources: PathBuf, dims: [u64; 3]) -> Self {
+        let n = v::size(var_of(v::FLUID_VELOCITY), dims);
+        Model {
+            params: Params {
+                scene: String::new(),
+                fluid_density: 998.2,
+                fluid_viscosity: 1.0016e-3,
+                dims,
+            },
+            resources,
+            fluid_velocity: vec![0.0; n],
+            sim: None,
+            log: Vec::new(),
+        }
+    }
+
+    fn scene_path(&self) -> PathBuf {
+        if self.params.scene.is_empty() {
+            return self.resources.join("scene.toml");
+        }
+        let p = Path::new(&self.params.scene);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.resources.join(p)
+        }
+    }
+
+    /// Build (or rebuild) the simulation from the scene and the parameters.
+    pub fn build(&mut self) -> Result<(), ModelError> {
+        let path = self.scene_path();
+        let scene = LoadedScene::load(&path).map_err(|e| e.to_string())?;
+        let (world, info) = scene.build().map_err(|e| e.to_string())?;
+        let [nx, ny, nz] = self.params.dims;
+        let n = [nx as usize, ny as usize, nz as usize];
+        if n.contains(&0) {
+            return Err(format!("nx, ny, nz are {n:?}; each must be ≥ 1"));
+        }
+        let fluid = FluidProps {
+            density: self.params.fluid_density,
+            viscosity: self.params.fluid_viscosity,
+        };
+        if !(fluid.density > 0.0 && fluid.viscosity > 0.0) {
+            return Err(format!(
+                "fluid_density {} and fluid_viscosity {} must be > 0",
+                fluid.density, fluid.viscosity
+            ));
+        }
+        let (grid, side) = match (&scene.scene.coupling, scene.expected_fluid_grid()) {
+            (Some(spec), Some(grid)) => {
+                if grid.n != n {
+                    return Err(format!(
+                        "{}: the scene's fluid grid has {:?} cells, this FMU's nx, ny, nz are {n:?}",
+                        path.display(),
+                        grid.n
+                    ));
+                }
+                let setup = FluidSetup {
+                    grid,
+                    grid_id: 0,
+                    fluid,
+                };
+                (grid, Some(ParticleSide::new(spec.clone(), setup, world.dt)))
+            }
+            (Some(_), None) => {
+                return Err(format!(
+                    "{}: [fluid] must give `cells` and `size` for the FMU's grid",
+                    path.display()
+                ))
+            }
+            // A dry scene: the void fraction on the DEM box split into nx × ny × nz cells.
+            (None, _) => {
+                let lo = world.domain_lo;
+                let size = world.domain_hi - lo;
+                let grid = FluidGrid {
+                    origin: lo,
+                    h: Vec3::new(size.x / nx as f64, size.y / ny as f64, size.z / nz as f64),
+                    n,
+                };
+                (grid, None)
+            }
+        };
+        let cells = grid.cells();
+        let mut sim = Sim {
+            world,
+            info,
+            grid,
+            side,
+            void_fraction: vec![1.0; cells],
+            momentum_source: vec![0.0; 3 * cells],
+            steps: 0,
+        };
+        match &mut sim.side {
+            // The particle side's first frame: ε at t = 0 (and no drag yet).
+            Some(side) => sim.void_fraction = side.fields(&mut sim.world, 0).void_fraction,
+            None => sim.update_void_fraction(),
+        }
+        self.sim = Some(sim);
+        self.log.clear();
+        Ok(())
+    }
+
+    /// One communication step from `t` to `t + h`: whole DEM steps up to the DEM step
+    /// nearest `t + h`, with the fluid velocity input frozen over the step.
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), ModelError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("communication step size {h} must be > 0"));
+        }
+        let input = self.fluid_velocity.clone();
+        let sim = self.sim.as_mut().ok_or("the model is not initialized")?;
+        let dt = sim.world.dt;
+        if (t - sim.world.time).abs() > 0.5 * dt + 1e-12 * t.abs() {
+            return Err(format!(
+                "the communication point {t} s is not this FMU's time {} s (no rollback without SetFMUState)",
+                sim.world.time
+            ));
+        }
+        let target = ((t + h) / dt).round() as u64;
+        let n = target.saturating_sub(sim.world.step);
+        if let Some(side) = &mut sim.side {
+            side.receive(
+                &mut sim.world,
+                FluidFields {
+                    step: sim.steps,
+                    time: t,
+                    dt: h,
+                    velocity: faces_from_cells(&sim.grid, &input),
+                    pressure_gradient: None,
+                },
+            );
+        }
+        sim.world.run_steps(n).map_err(|e| e.to_string())?;
+        if let Some(side) = &mut sim.side {
+            // The drag impulse of these n steps over their duration: the mean force.
+            side.interval = (n.max(1) as f64) * dt;
+            let fields = side.fields(&mut sim.world, sim.steps + 1);
+            sim.void_fraction = fields.void_fraction;
+            sim.momentum_source = cells_from_faces(&sim.grid, &fields.momentum_source);
+        } else {
+            sim.update_void_fraction();
+        }
+        sim.steps += 1;
+        self.log.push(StepRecord {
+            t,
+            h,
+            fluid_velocity: input,
+        });
+        Ok(())
+    }
+
+    /// A scalar output.
+    pub fn scalar(&self, vr: u32) -> Result<f64, ModelError> {
+        let sim = self.sim.as_ref().ok_or("the model is not initialized")?;
+        let p = &sim.world.particles;
+        let m = CloudMetrics::of(p, sim.info.reference_z);
+        Ok(match vr {
+            v::TIME => sim.world.time,
+            v::FLUID_DENSITY => self.params.fluid_density,
+            v::FLUID_VISCOSITY => self.params.fluid_viscosity,
+            v::FRONT_DEPTH => m.front_depth,
+            v::CENTROID_DEPTH => m.centroid_depth,
+            v::SETTLING_SPEED => m.settling_speed,
+            v::SPREAD_X => m.spread_x,
+            v::SPREAD_Y => m.spread_y,
+            v::ROUNDNESS => m.roundness_diagonal,
+            v::ANISOTROPY => m.anisotropy,
+            v::KINETIC_ENERGY => Energies::of(&sim.world).kinetic(),
+            v::MEAN_VELOCITY_Z => p.v.iter().map(|v| v.z).sum::<f64>() / p.len().max(1) as f64,
+            _ => return Err(format!("value reference {vr} is not a Float64 scalar")),
+        })
+    }
+
+    /// The replay log as bytes: a header, the parameters and every step's inputs.
+    pub fn serialize(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(MAGIC);
+        put_str(&mut out, &self.params.scene);
+        put_f64(&mut out, self.params.fluid_density);
+        put_f64(&mut out, self.params.fluid_viscosity);
+        for d in self.params.dims {
+            out.extend_from_slice(&d.to_le_bytes());
+        }
+        put_u64(&mut out, self.log.len() as u64);
+        for r in &self.log {
+            put_f64(&mut out, r.t);
+            put_f64(&mut out, r.h);
+            put_u64(&mut out, r.fluid_velocity.len() as u64);
+            for x in &r.fluid_velocity {
+                put_f64(&mut out, *x);
+            }
+        }
+        put_u64(&mut out, self.fluid_velocity.len() as u64);
+        for x in &self.fluid_velocity {
+            put_f64(&mut out, *x);
+        }
+        out
+    }
+
+    /// Rebuild a model from [`Model::serialize`]'s bytes by replaying its steps.
+    pub fn deserialize(bytes: &[u8], resources: PathBuf) -> Result<Model, ModelError> {
+        let mut r = Reader { b: bytes, at: 0 };
+        if r.take(MAGIC.len())? != MAGIC {
+            return Err("not a Plunge DEM FMU state".into());
+        }
+        let scene = r.string()?;
+        let fluid_density = r.f64()?;
+        let fluid_viscosity = r.f64()?;
+        let dims = [r.u64()?, r.u64()?, r.u64()?];
+        let mut m = Model::new(resources, dims);
+        m.params = Params {
+            scene,
+            fluid_density,
+            fluid_viscosity,
+            dims,
+        };
+        m.build()?;
+        for _ in 0..r.u64()? {
+            let t = r.f64()?;
+            let h = r.f64()?;
+            m.fluid_velocity = r.f64s()?;
+            m.do_step(t, h)?;
+        }
+        m.fluid_velocity = r.f64s()?;
+        Ok(m)
+    }
+}
+
+impl Sim {
+    fn update_void_fraction(&mut self) {
+        let solid = dem_node::coupling::void_fraction::solid_volume(
+            &self.world.particles,
+            &self.grid,
+            dem_node::coupling::void_fraction::VoidFractionMethod::Divided { divisions: 5 },
+        );
+        let vc = self.grid.cell_volume();
+        self.void_fraction = solid.iter().map(|s| 1.0 - s / vc).collect();
+    }
+}
+
+fn var_of(vr: u32) -> &'static Var {
+    v::var(vr).unwrap_or(&v::VARIABLES[0])
+}
+
+const MAGIC: &[u8] = b"PLUNGE-DEM-FMU-STATE-1\n";
+
+fn put_f64(out: &mut Vec<u8>, x: f64) {
+    out.extend_from_slice(&x.to_le_bytes());
+}
+fn put_u64(out: &mut Vec<u8>, x: u64) {
+    out.extend_from_slice(&x.to_le_bytes());
+}
+fn put_str(out: &mut Vec<u8>, s: &str) {
+    put_u64(out, s.len() as u64);
+    out.extend_from_slice(s.as_bytes());
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], ModelError> {
+        let end = self.at.checked_add(n).filter(|&e| e <= self.b.len());
+        let end = end.ok_or("the serialized state is truncated")?;
+        let s = &self.b[self.at..end];
+        self.at = end;
+        Ok(s)
+    }
+    fn u64(&mut self) -> Result<u64, ModelError> {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(self.take(8)?);
+        Ok(u64::from_le_bytes(a))
+    }
+    fn f64(&mut self) -> Result<f64, ModelError> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+    fn string(&mut self) -> Result<String, ModelError> {
+        let n = self.u64()? as usize;
+        String::from_utf8(self.take(n)?.to_vec()).map_err(|e| e.to_string())
+    }
+    fn f64s(&mut self) -> Result<Vec<f64>, ModelError> {
+        let n = self.u64()? as usize;
+        if n > self.b.len() / 8 {
+            return Err("the serialized state is truncated".into());
+        }
+        (0..n).map(|_| self.f64()).collect()
+    }
+}
+
+/// Cell-centred velocities `[nz][ny][nx][3]` to MAC face values: the mean of the two cells
+/// of a face, the one cell's value on a boundary face.
+pub fn faces_from_cells(g: &FluidGrid, cells: &[f64]) -> [Vec<f64>; 3] {
+    let n = g.n;
+    let cell = |i: usize, j: usize, k: usize, a: usize| cells[3 * (i + n[0] * (j + n[1] * k)) + a];
+    [0, 1, 2].map(|a| {
+        let mut d = n;
+        d[a] += 1;
+        let mut out = vec![0.0; d[0] * d[1] * d[2]];
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let idx = [i, j, k];
+                    let mut lo = idx;
+                    let hi = idx;
+                    let has_lo = idx[a] > 0;
+                    let has_hi = idx[a] < n[a];
+                    if has_lo {
+                        lo[a] -= 1;
+                    }
+                    let value = match (has_lo, has_hi) {
+                        (true, true) => {
+                            0.5 * (cell(lo[0], lo[1], lo[2], a) + cell(hi[0], hi[1], hi[2], a))
+                        }
+                        (true, false) => cell(lo[0], lo[1], lo[2], a),
+                        (false, true) => cell(hi[0], hi[1], hi[2], a),
+                        (false, false) => 0.0,
+                    };
+                    out[i + d[0] * (j + d[1] * k)] = value;
+                }
+            }
+        }
+        out
+    })
+}
+
+/// Face values to cells `[nz][ny][nx][3]`: each face gives half to each of its two cells
+/// (all to its one cell on the boundary), so Σ cells = Σ faces: the total is conserved.
+pub fn cells_from_faces(g: &FluidGrid, faces: &[Vec<f64>; 3]) -> Vec<f64> {
+    let n = g.n;
+    let mut out = vec![0.0; 3 * g.cells()];
+    for (a, comp) in faces.iter().enumerate() {
+        let mut d = n;
+        d[a] += 1;
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let x = comp[i + d[0] * (j + d[1] * k)];
+                    if x == 0.0 {
+                        continue;
+                    }
+                    let idx = [i, j, k];
+                    let has_lo = idx[a] > 0;
+                    let has_hi = idx[a] < n[a];
+                    let w = if has_lo && has_hi { 0.5 } else { 1.0 };
+                    if has_hi {
+                        out[3 * (i + n[0] * (j + n[1] * k)) + a] += w * x;
+                    }
+                    if has_lo {
+                        let mut lo = idx;
+                        lo[a] -= 1;
+                        out[3 * (lo[0] + n[0] * (lo[1] + n[1] * lo[2])) + a] += w * x;
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn face_cell_conversions_keep_totals_and_uniform_fields() {
+        let g = FluidGrid {
+            origin: Vec3::zeros(),
+            h: Vec3::repeat(0.01),
+            n: [3, 2, 4],
+        };
+        let cells: Vec<f64> = (0..3 * g.cells())
+            .map(|c| [0.5, -1.0, 2.0][c % 3])
+            .collect();
+        let faces = faces_from_cells(&g, &cells);
+        assert!(faces[2].iter().all(|&u| u == 2.0));
+        let back = cells_from_faces(&g, &faces);
+        for (a, comp) in faces.iter().enumerate() {
+            let total: f64 = back.iter().skip(a).step_by(3).sum();
+            let f: f64 = comp.iter().sum();
+            assert!((total - f).abs() < 1e-12);
+        }
+    }
+}
+
+#[cfg(test)]
+mod step_tests {
+    use super::*;
+
+    #[test]
+    fn a_bead_scene_steps() {
+        let scene = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../launch/scenes/bead_settling.toml"
+        );
+        let mut m = Model::new(PathBuf::from("/nonexistent"), [8, 8, 40]);
+        m.params.scene = scene.to_string();
+        m.build().expect("build");
+        for k in 0..5 {
+            m.do_step(k as f64 * 0.01, 0.01).expect("step");
+        }
+        assert!(m.scalar(crate::variables::MEAN_VELOCITY_Z).expect("v") < 0.0);
+    }
+}

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Build the FMU and check it with FMPy (pinned): validation, layout, symbols, flags, a dry
+# dump equal to dem-node's own run, FMU state, bad calls, and the example master (a bead's
+# terminal velocity in a prescribed upward flow, VALIDATION.md P1).
+# Usage: scripts/check-fmu.sh   (creates .venv-fmi on first use)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/build-fmu.sh launch/scenes/bead_settling.toml target/fmu/PlungeDEM.fmu
+if [ ! -x .venv-fmi/bin/python ]; then
+  python3 -m venv .venv-fmi
+  .venv-fmi/bin/pip install --quiet "fmpy==0.3.32"
+fi
+bin="${CARGO_TARGET_DIR:-target}/release"
+scratch=$(mktemp -d)
+.venv-fmi/bin/fmpy validate target/fmu/PlungeDEM.fmu
+.venv-fmi/bin/python tests/fmu/check_fmu.py target/fmu/PlungeDEM.fmu "$bin/dem-node" "$scratch"
+.venv-fmi/bin/python tests/fmu/example_master.py target/fmu/PlungeDEM.fmu
+rm -rf "$scratch"
