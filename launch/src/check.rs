@@ -94,6 +94,17 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
             interval / tau_min
         ));
     }
+    let rho_p_max = (0..p.len())
+        .map(|i| p.mass[i] / p.volume(i))
+        .fold(0.0f64, f64::max);
+    if c.momentum == dem_node::coupling::spec::MomentumExchange::Explicit
+        && rho_p_max > 50.0 * fluid.fluid.density
+    {
+        r.warnings.push(format!(
+            "the particles are {:.0}× denser than the fluid: the explicit exchange turns unstable in dense regions of so light a fluid; use coupling.momentum = \"semi_implicit\" (docs/coupling-stability.md)",
+            rho_p_max / fluid.fluid.density
+        ));
+    }
     let lo = s.domain.lo;
     let hi = s.domain.hi;
     for a in 0..3 {

@@ -199,11 +199,9 @@ impl ParticleFields {
             make_field(names::VOID_FRACTION, &self.void_fraction),
             make_field(names::VOID_FRACTION_RATE, &self.void_fraction_rate),
         ];
-        for a in 0..3 {
-            fields.push(make_field(
-                names::MOMENTUM_SOURCE[a],
-                &self.momentum_source[a],
-            ));
+        push_axes(&mut fields, names::MOMENTUM_SOURCE, &self.momentum_source);
+        if let Some(k) = &self.drag_coefficient {
+            push_axes(&mut fields, names::DRAG_COEFFICIENT, k);
         }
         encode_frame(FieldFrame {
             run_id: run_id.to_string(),

@@ -390,7 +390,7 @@ fn a_small_particle_settles_as_in_cfdem_settling_test() {
 }
 
 #[test]
-fn the_semi_implicit_exchange_gives_the_same_terminal_speed() {
+fn the_semi_implicit_exchange_gives_the_same_terminal_speed_and_the_same_bits_in_process() {
     let dir = scratch_dir("zenoh-semi-implicit");
     let text = bead_scene(&[(
         "added_mass = 0.5",
@@ -406,4 +406,11 @@ fn the_semi_implicit_exchange_gives_the_same_terminal_speed() {
         .collect();
     let mean = tail.iter().sum::<f64>() / tail.len() as f64;
     assert!((mean / 0.3564 - 1.0).abs() < 0.03, "terminal speed {mean}");
+    // Every field of the semi-implicit frame (K included) crosses the wire: the run over
+    // Zenoh and the one in process are the same bits.
+    plunge_launch::in_process::run_in_process(&scene, &dir.join("in-process"))
+        .expect("in-process run");
+    let a = std::fs::read_to_string(dir.join("run/dem/trajectory.csv")).expect("zenoh");
+    let b = std::fs::read_to_string(dir.join("in-process/trajectory.csv")).expect("in-process");
+    assert!(a == b, "the trajectories differ");
 }

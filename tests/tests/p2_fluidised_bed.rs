@@ -1,0 +1,120 @@
+//! VALIDATION.md P2 over real Zenoh (the ErgunTestMPI replica, `launch/scenes/fluidised_bed.toml`):
+//! ~1 500 spheres of 1 mm poured into a 1 × 1 cm column, a light fluid blown in from below
+//! at a speed ramped from 0 to 0.03 m/s. Between 0.3 and 0.8 U_mf the pressure drop across
+//! the bed follows Ergun's equation with the bed's own void-fraction profile (the mean ratio
+//! within 10 %: VALIDATION.md's tolerance; the snapshots scatter about ±10 % around it,
+//! because the pressure of each snapshot carries the ∂ε/∂t of the beads still rattling, so
+//! each must stay within 25 %); above 1.2 U_mf it sits on the buoyant bed weight per area
+//! (within 5 %, time-averaged over the fluctuations of the fluidised bed).
+use plunge_tests::{csv_rows, scratch_dir, workspace_binary};
+use std::collections::BTreeMap;
+use std::process::Command;
+
+const D: f64 = 1e-3;
+const MU: f64 = 1.5e-3; // ρ ν = 10 × 1.5e-4
+const RHO: f64 = 10.0;
+const RHO_P: f64 = 2000.0;
+const H: f64 = 2e-3; // cell height
+const AREA: f64 = 1e-4;
+
+/// Ergun's pressure drop over the layers of void fraction `eps` at superficial speed `u`.
+fn ergun(eps: &[f64], u: f64) -> f64 {
+    eps.iter()
+        .filter(|&&e| e < 0.999)
+        .map(|&e| {
+            (150.0 * MU * u * (1.0 - e).powi(2) / (e.powi(3) * D * D)
+                + 1.75 * RHO * u * u * (1.0 - e) / (e.powi(3) * D))
+                * H
+        })
+        .sum()
+}
+
+/// The ramp of the scene: 0 → 0.03 m/s between 0.25 and 1.25 s.
+fn inflow(t: f64) -> f64 {
+    0.03 * ((t - 0.25) / 1.0).clamp(0.0, 1.0)
+}
+
+#[test]
+fn the_bed_follows_ergun_then_carries_its_buoyant_weight() {
+    let dir = scratch_dir("p2-bed");
+    let scene = plunge_launch::scenes_dir().join("fluidised_bed.toml");
+    let out = Command::new(workspace_binary("plunge"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("run"))
+        .arg("--quiet")
+        .env_remove("CARGO")
+        .output()
+        .expect("plunge runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // layers.csv: t, k, z, void_fraction, pressure, velocity_z.
+    let mut snapshots: BTreeMap<u64, Vec<Vec<f64>>> = BTreeMap::new();
+    for r in csv_rows(&dir.join("run/fluid/layers.csv")) {
+        snapshots
+            .entry((r[0] * 1e6).round() as u64)
+            .or_default()
+            .push(r);
+    }
+    let particles = 1490.0;
+    let weight = particles * std::f64::consts::PI / 6.0 * D.powi(3) * (RHO_P - RHO) * 9.81 / AREA;
+    // U_mf from Ergun over the settled bed (t = 0.25 s) equal to the weight.
+    let settled: Vec<f64> = snapshots
+        .range(249_000..)
+        .next()
+        .expect("a snapshot at the start of the ramp")
+        .1
+        .iter()
+        .map(|r| r[3])
+        .collect();
+    let (mut lo, mut hi) = (0.0, 0.1);
+    for _ in 0..100 {
+        let m = 0.5 * (lo + hi);
+        if ergun(&settled, m) > weight {
+            hi = m;
+        } else {
+            lo = m;
+        }
+    }
+    let umf = lo;
+    eprintln!(
+        "buoyant weight {weight:.2} Pa, U_mf {umf:.4} m/s (VALIDATION.md: 0.0145 at ε = 0.4513)"
+    );
+    let mut fixed = Vec::new();
+    let mut plateau = Vec::new();
+    for (key, layers) in &snapshots {
+        let t = *key as f64 * 1e-6;
+        let u = inflow(t);
+        let drop = layers[0][4] - layers[layers.len() - 1][4];
+        let eps: Vec<f64> = layers.iter().map(|r| r[3]).collect();
+        if u >= 0.3 * umf && u <= 0.8 * umf {
+            let e = ergun(&eps, u);
+            assert!(
+                (drop / e - 1.0).abs() < 0.25,
+                "t = {t:.2} s, U = {u:.4} m/s: Δp = {drop:.2} Pa, Ergun {e:.2} Pa"
+            );
+            fixed.push(drop / e);
+        }
+        if u >= 1.2 * umf {
+            plateau.push(drop);
+        }
+    }
+    assert!(fixed.len() >= 20, "{} fixed-bed snapshots", fixed.len());
+    let ratio = fixed.iter().sum::<f64>() / fixed.len() as f64;
+    eprintln!(
+        "fixed bed: mean Δp / Ergun = {ratio:.3} over {} snapshots",
+        fixed.len()
+    );
+    assert!((ratio - 1.0).abs() < 0.10, "mean Δp / Ergun = {ratio}");
+    assert!(plateau.len() >= 10, "{} fluidised snapshots", plateau.len());
+    let mean = plateau.iter().sum::<f64>() / plateau.len() as f64;
+    eprintln!("plateau Δp {mean:.2} Pa over {} snapshots", plateau.len());
+    assert!(
+        (mean / weight - 1.0).abs() < 0.05,
+        "plateau {mean:.2} Pa, weight {weight:.2} Pa"
+    );
+}
