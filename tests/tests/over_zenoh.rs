@@ -414,3 +414,20 @@ fn the_semi_implicit_exchange_gives_the_same_terminal_speed_and_the_same_bits_in
     let b = std::fs::read_to_string(dir.join("in-process/trajectory.csv")).expect("in-process");
     assert!(a == b, "the trajectories differ");
 }
+
+#[test]
+fn a_3_38_mm_bead_settles_at_its_terminal_speed_over_zenoh() {
+    // The Murota et al. bead (VALIDATION.md P1): 0.3783 m/s by Schiller–Naumann, within 3 %.
+    let dir = scratch_dir("zenoh-bead-338");
+    let text = bead_scene(&[("diameter = 0.003", "diameter = 0.00338")]);
+    let scene = write_scene(&dir, "bead.toml", &text);
+    assert_ok(&plunge_run(&scene, &dir.join("run")));
+    let v = bead_vz(&dir.join("run/dem"));
+    let tail: Vec<f64> = v
+        .iter()
+        .filter(|(t, _)| *t > 0.4)
+        .map(|(_, w)| -w)
+        .collect();
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert!((mean / 0.3783 - 1.0).abs() < 0.03, "terminal speed {mean}");
+}
