@@ -431,3 +431,54 @@ fn a_3_38_mm_bead_settles_at_its_terminal_speed_over_zenoh() {
     let mean = tail.iter().sum::<f64>() / tail.len() as f64;
     assert!((mean / 0.3783 - 1.0).abs() < 0.03, "terminal speed {mean}");
 }
+
+#[test]
+fn ctrl_c_stops_both_nodes_cleanly_and_keeps_their_outputs() {
+    let dir = scratch_dir("zenoh-ctrl-c");
+    let text = bead_scene(&[("duration = 0.6", "duration = 60.0")]);
+    let scene = write_scene(&dir, "long.toml", &text);
+    let mut launcher = Command::new(workspace_binary("plunge"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("run"))
+        .arg("--quiet")
+        .env_remove("CARGO")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("plunge starts");
+    let lines = || {
+        std::fs::read_to_string(dir.join("run/fluid/exchange.csv")).map_or(0, |s| s.lines().count())
+    };
+    let t = Instant::now();
+    while lines() < 50 {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // What a terminal's Ctrl-C sends to the launcher.
+    let status = Command::new("kill")
+        .args(["-INT", &launcher.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(status.success());
+    let sent = Instant::now();
+    let (ok, err) = wait_with_deadline(&mut launcher, Duration::from_secs(15));
+    assert!(
+        sent.elapsed() < Duration::from_secs(5),
+        "stopped after {:?}",
+        sent.elapsed()
+    );
+    assert!(!ok, "an interrupted run is not a success");
+    assert!(
+        !err.contains("was killed"),
+        "a node had to be killed: {err}"
+    );
+    let log = std::fs::read_to_string(dir.join("run/dem/run.log")).expect("run.log");
+    assert!(log.contains("stopped: interrupted"), "{log}");
+    assert!(csv_rows(&dir.join("run/dem/trajectory.csv")).len() > 100);
+    assert!(dir.join("run/fluid/fluid.pvd").is_file());
+}
