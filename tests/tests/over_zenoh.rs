@@ -39,24 +39,33 @@ fn bead_vz(dir: &Path) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Mean settling speed of the bead over the last 0.2 s of a 0.6 s run.
+fn terminal_speed(dem_dir: &Path) -> f64 {
+    let tail: Vec<f64> = bead_vz(dem_dir)
+        .iter()
+        .filter(|(t, _)| *t > 0.4)
+        .map(|(_, w)| -w)
+        .collect();
+    tail.iter().sum::<f64>() / tail.len() as f64
+}
+
+/// Lines written so far to the fluid node's (unbuffered) exchange log under `run_dir`.
+fn exchange_lines(run_dir: &Path) -> usize {
+    std::fs::read_to_string(run_dir.join("fluid/exchange.csv")).map_or(0, |s| s.lines().count())
+}
+
 #[test]
 fn a_bead_settles_at_its_terminal_speed_over_zenoh_and_the_ledger_balances() {
     let dir = scratch_dir("zenoh-bead");
     let scene = write_scene(&dir, "bead.toml", &bead_scene(&[]));
     let o = plunge_run(&scene, &dir.join("run"));
     assert_ok(&o);
-    let v = bead_vz(&dir.join("run/dem"));
     // Terminal speed: mean over the last 0.2 s, within 3 % of Schiller–Naumann (0.3564 m/s,
     // VALIDATION.md P1 for d = 3 mm).
-    let tail: Vec<f64> = v
-        .iter()
-        .filter(|(t, _)| *t > 0.4)
-        .map(|(_, w)| -w)
-        .collect();
-    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    let mean = terminal_speed(&dir.join("run/dem"));
     assert!((mean / 0.3564 - 1.0).abs() < 0.03, "terminal speed {mean}");
     // Initial acceleration with added mass C_m = 0.5: (1 − ρf/ρp) g / (1 + C_m ρf/ρp) = 4.778.
-    let (t1, w1) = v[1];
+    let (t1, w1) = bead_vz(&dir.join("run/dem"))[1];
     let a0 = -w1 / t1;
     assert!((a0 / 4.778 - 1.0).abs() < 0.01, "initial acceleration {a0}");
     // Ledger: the fluid got exactly the drag the particle felt, and ∫(1 − ε) = V_p.
@@ -178,9 +187,7 @@ fn killing_the_fluid_node_mid_run_is_reported_within_three_seconds() {
     );
     // Let it run a while: the fluid node's exchange log (unbuffered) grows each step.
     let t = Instant::now();
-    let lines =
-        || std::fs::read_to_string(dir.join("fluid/exchange.csv")).map_or(0, |s| s.lines().count());
-    while lines() < 50 {
+    while exchange_lines(&dir) < 50 {
         assert!(
             t.elapsed() < Duration::from_secs(30),
             "the run did not start"
@@ -398,13 +405,7 @@ fn the_semi_implicit_exchange_gives_the_same_terminal_speed_and_the_same_bits_in
     )]);
     let scene = write_scene(&dir, "bead.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
-    let v = bead_vz(&dir.join("run/dem"));
-    let tail: Vec<f64> = v
-        .iter()
-        .filter(|(t, _)| *t > 0.4)
-        .map(|(_, w)| -w)
-        .collect();
-    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    let mean = terminal_speed(&dir.join("run/dem"));
     assert!((mean / 0.3564 - 1.0).abs() < 0.03, "terminal speed {mean}");
     // Every field of the semi-implicit frame (K included) crosses the wire: the run over
     // Zenoh and the one in process are the same bits.
@@ -422,13 +423,7 @@ fn a_3_38_mm_bead_settles_at_its_terminal_speed_over_zenoh() {
     let text = bead_scene(&[("diameter = 0.003", "diameter = 0.00338")]);
     let scene = write_scene(&dir, "bead.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
-    let v = bead_vz(&dir.join("run/dem"));
-    let tail: Vec<f64> = v
-        .iter()
-        .filter(|(t, _)| *t > 0.4)
-        .map(|(_, w)| -w)
-        .collect();
-    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    let mean = terminal_speed(&dir.join("run/dem"));
     assert!((mean / 0.3783 - 1.0).abs() < 0.03, "terminal speed {mean}");
 }
 
@@ -448,11 +443,8 @@ fn ctrl_c_stops_both_nodes_cleanly_and_keeps_their_outputs() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("plunge starts");
-    let lines = || {
-        std::fs::read_to_string(dir.join("run/fluid/exchange.csv")).map_or(0, |s| s.lines().count())
-    };
     let t = Instant::now();
-    while lines() < 50 {
+    while exchange_lines(&dir.join("run")) < 50 {
         assert!(
             t.elapsed() < Duration::from_secs(30),
             "the run did not start"
