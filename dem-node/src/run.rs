@@ -121,9 +121,38 @@ pub fn run_coupled(
             scene.path.display()
         )));
     };
+    if let Err(why) = check_particles_fit_the_grid(scene, &setup.grid) {
+        port.abort(&why);
+        return Err(RunError::Coupling(why));
+    }
     with_threads(scene_threads(scene, opts), || {
         run_in_pool(scene, opts, Some(Coupled { port, spec, setup }))
     })
+}
+
+/// Unresolved coupling averages the fluid over cells that hold many particles: a particle
+/// wider than the smallest cell is refused (its void fraction cannot be represented and its
+/// pressure force turns unphysical). The message says which sizes to change.
+pub fn check_particles_fit_the_grid(
+    scene: &LoadedScene,
+    grid: &crate::coupling::FluidGrid,
+) -> Result<(), String> {
+    let d = scene
+        .scene
+        .particles
+        .iter()
+        .map(|s| s.diameter * (1.0 + s.diameter_spread))
+        .fold(0.0f64, f64::max);
+    let h = grid.h.min();
+    if d > h {
+        return Err(format!(
+            "{}: particles of up to {:.4e} m are wider than the fluid cells ({:.4e} m); unresolved CFD-DEM needs cells wider than the particles (3 diameters or more advised): use fewer `fluid.cells` or smaller particles",
+            scene.path.display(),
+            d,
+            h
+        ));
+    }
+    Ok(())
 }
 
 fn scene_threads(scene: &LoadedScene, opts: &RunOptions) -> usize {

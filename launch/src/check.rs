@@ -42,6 +42,9 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
     cfg.dt = None;
     let solver = FluidSolver::new(cfg).map_err(|e| format!("{}: [fluid]: {e}", path.display()))?;
     let g = solver.cfg.grid;
+    if let Some(grid) = loaded.expected_fluid_grid() {
+        dem_node::run::check_particles_fit_the_grid(&loaded, &grid)?;
+    }
     let interval = info.step.dt * f64::from(c.substeps);
     let diffusion = solver.diffusion_limit();
     r.lines.push(format!(
