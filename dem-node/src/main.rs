@@ -2,7 +2,7 @@
 //! check a scene, or benchmark the solver.
 use clap::{Parser, Subcommand, ValueEnum};
 use dem_node::bench::{self, BenchCase, BenchOptions};
-use dem_node::run::{coupling_steps, run_coupled, run_scene, RunOptions};
+use dem_node::run::{coupling_steps, run_coupled, run_scene, RunError, RunOptions, RunSummary};
 use dem_node::scene::LoadedScene;
 use dem_node::zenoh_port::{close_after, DemAnnouncement, ZenohFluidPort};
 use plunge_proto::msg::Role;
@@ -107,22 +107,7 @@ fn main() -> ExitCode {
                 stop: Some(stop_flag()),
                 ..RunOptions::new(&out)
             };
-            match run_scene(&loaded, &opts) {
-                Ok(s) => {
-                    eprintln!(
-                        "done: {} steps, {:.4} s simulated in {:.2} s wall; outputs in {}",
-                        s.steps,
-                        s.simulated,
-                        s.wall_seconds,
-                        out.display()
-                    );
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(1)
-                }
-            }
+            report(run_scene(&loaded, &opts), &out)
         }
         Command::Couple {
             scene,
@@ -280,6 +265,11 @@ fn couple(
     let result = run_coupled(&loaded, &opts, &mut port, setup);
     let grace = if result.is_ok() { 2.0 } else { 0.0 };
     close_after(port, Duration::from_secs_f64(grace));
+    report(result, out)
+}
+
+/// The last line of a run on stderr and the exit status (1 when it stopped on an error).
+fn report(result: Result<RunSummary, RunError>, out: &Path) -> ExitCode {
     match result {
         Ok(s) => {
             eprintln!(

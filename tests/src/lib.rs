@@ -84,3 +84,27 @@ pub fn bead_scene(edits: &[(&str, &str)]) -> String {
     }
     text
 }
+
+/// `plunge run SCENE --out OUT --quiet`, outside cargo (so the launcher uses the binaries the
+/// test build made instead of rebuilding them).
+pub fn plunge_run(scene: &std::path::Path, out: &std::path::Path) -> std::process::Output {
+    std::process::Command::new(workspace_binary("plunge"))
+        .arg("run")
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .env_remove("CARGO")
+        .output()
+        .expect("plunge runs")
+}
+
+/// Panic with the process's stderr unless it succeeded.
+pub fn assert_ok(o: &std::process::Output) {
+    assert!(
+        o.status.success(),
+        "failed: {}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

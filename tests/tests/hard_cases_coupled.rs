@@ -1,21 +1,7 @@
 //! Hard coupled cases over real Zenoh (two of issue 5's list): each must stay finite, keep
 //! its velocity bounded and its momentum ledger balanced, or be refused with a clear message.
-use plunge_tests::{bead_scene, csv_rows, scratch_dir, workspace_binary, write_scene};
+use plunge_tests::{assert_ok, bead_scene, csv_rows, plunge_run, scratch_dir, write_scene};
 use std::path::Path;
-use std::process::Command;
-
-fn run(scene: &Path, out: &Path) {
-    let o = Command::new(workspace_binary("plunge"))
-        .arg("run")
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .arg("--quiet")
-        .env_remove("CARGO")
-        .output()
-        .expect("plunge runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
 
 /// Every exchange: drag on the particles + momentum given to the fluid = 0 (ledger.csv).
 fn assert_ledger_balanced(dem: &Path) {
@@ -77,15 +63,7 @@ fn a_particle_larger_than_a_fluid_cell_is_refused_naming_both_sizes() {
         ("duration = 0.6", "duration = 0.3"),
     ]);
     let scene = write_scene(&dir, "big.toml", &text);
-    let o = Command::new(workspace_binary("plunge"))
-        .arg("run")
-        .arg(&scene)
-        .arg("--out")
-        .arg(dir.join("run"))
-        .arg("--quiet")
-        .env_remove("CARGO")
-        .output()
-        .expect("plunge runs");
+    let o = plunge_run(&scene, &dir.join("run"));
     assert_eq!(o.status.code(), Some(2), "refused as bad input");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -106,7 +84,7 @@ fn a_small_particle_with_a_coupling_interval_far_above_its_relaxation_time_is_st
         ("substeps = 20 ", "substeps = 200 "),
     ]);
     let scene = write_scene(&dir, "small.toml", &text);
-    run(&scene, &dir.join("run"));
+    assert_ok(&plunge_run(&scene, &dir.join("run")));
     let dem = dir.join("run/dem");
     let v = checked_velocities(&dem);
     let tail: Vec<f64> = v

@@ -3,33 +3,13 @@
 //! bead at rest, the same numbers as the in-process port, a killed fluid node noticed
 //! within 3 s, another protocol version or grid refused, two runs at once apart, the
 //! small-particle case (P3) and the semi-implicit exchange.
-use plunge_tests::{bead_scene, csv_rows, free_port, scratch_dir, workspace_binary, write_scene};
+use plunge_tests::{
+    assert_ok, bead_scene, csv_rows, free_port, plunge_run, scratch_dir, workspace_binary,
+    write_scene,
+};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// `plunge run SCENE --out OUT`.
-fn plunge_run(scene: &Path, out: &Path) -> Output {
-    Command::new(workspace_binary("plunge"))
-        .arg("run")
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .arg("--quiet")
-        // Not under cargo: the launcher must use the binaries the test build made.
-        .env_remove("CARGO")
-        .output()
-        .expect("plunge runs")
-}
-
-fn assert_ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "failed: {}\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
 
 /// (t, vz) of particle 0 from a trajectory CSV.
 fn bead_vz(dir: &Path) -> Vec<(f64, f64)> {

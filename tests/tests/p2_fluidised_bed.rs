@@ -6,9 +6,8 @@
 //! because the pressure of each snapshot carries the ∂ε/∂t of the beads still rattling, so
 //! each must stay within 25 %); above 1.2 U_mf it sits on the buoyant bed weight per area
 //! (within 5 %, time-averaged over the fluctuations of the fluidised bed).
-use plunge_tests::{csv_rows, scratch_dir, workspace_binary};
+use plunge_tests::{assert_ok, csv_rows, plunge_run, scratch_dir};
 use std::collections::BTreeMap;
-use std::process::Command;
 
 const D: f64 = 1e-3;
 const MU: f64 = 1.5e-3; // ρ ν = 10 × 1.5e-4
@@ -38,20 +37,7 @@ fn inflow(t: f64) -> f64 {
 fn the_bed_follows_ergun_then_carries_its_buoyant_weight() {
     let dir = scratch_dir("p2-bed");
     let scene = plunge_launch::scenes_dir().join("fluidised_bed.toml");
-    let out = Command::new(workspace_binary("plunge"))
-        .arg("run")
-        .arg(&scene)
-        .arg("--out")
-        .arg(dir.join("run"))
-        .arg("--quiet")
-        .env_remove("CARGO")
-        .output()
-        .expect("plunge runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_ok(&plunge_run(&scene, &dir.join("run")));
     // layers.csv: t, k, z, void_fraction, pressure, velocity_z.
     let mut snapshots: BTreeMap<u64, Vec<Vec<f64>>> = BTreeMap::new();
     for r in csv_rows(&dir.join("run/fluid/layers.csv")) {
