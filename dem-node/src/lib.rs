@@ -13,6 +13,7 @@ pub mod bench;
 pub mod contact;
 pub mod coupling;
 pub mod drag;
+pub mod effects;
 pub mod energy;
 pub mod error;
 pub mod forces;

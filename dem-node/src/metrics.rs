@@ -26,6 +26,16 @@ pub struct CloudMetrics {
     pub roundness_diagonal: f64,
     /// Second-moment anisotropy √(λ_max/λ_min) of the plan-view covariance (1 = isotropic).
     pub anisotropy: f64,
+    /// Largest fluid speed at a cell centre of the last fluid frame (m/s; 0 when dry).
+    pub peak_fluid_speed: f64,
+}
+
+/// Length scales of the normalised columns: the paper's figure 5 plots the spread over the
+/// bead diameter `D` against the depth over the container width `B₀`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CloudScales {
+    pub diameter: f64,
+    pub container_width: f64,
 }
 
 fn extent(values: &mut [f64]) -> f64 {
@@ -87,16 +97,18 @@ impl CloudMetrics {
             } else {
                 f64::INFINITY
             },
+            peak_fluid_speed: 0.0,
         }
     }
 
     /// CSV header matching [`CloudMetrics::csv_row`].
-    pub const CSV_HEADER: &'static str = "t,front_depth,centroid_depth,settling_speed,spread_x,spread_y,std_x,std_y,roundness_diagonal,anisotropy";
+    pub const CSV_HEADER: &'static str = "t,front_depth,centroid_depth,settling_speed,spread_x,spread_y,std_x,std_y,roundness_diagonal,anisotropy,peak_fluid_speed,spread_x_over_d,spread_y_over_d,front_depth_over_b0,centroid_depth_over_b0";
 
-    /// One CSV row.
-    pub fn csv_row(&self, t: f64) -> String {
+    /// One CSV row; the last four columns are normalised by `scales`.
+    pub fn csv_row(&self, t: f64, scales: &CloudScales) -> String {
+        let (d, b0) = (scales.diameter, scales.container_width);
         format!(
-            "{t:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+            "{t:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
             self.front_depth,
             self.centroid_depth,
             self.settling_speed,
@@ -105,7 +117,12 @@ impl CloudMetrics {
             self.std_x,
             self.std_y,
             self.roundness_diagonal,
-            self.anisotropy
+            self.anisotropy,
+            self.peak_fluid_speed,
+            self.spread_x / d,
+            self.spread_y / d,
+            self.front_depth / b0,
+            self.centroid_depth / b0
         )
     }
 }
@@ -155,6 +172,34 @@ mod tests {
         let disc = CloudMetrics::of(&cloud(pts.into_iter()), 0.0);
         assert!((disc.roundness_diagonal - 1.0).abs() < 0.02, "{disc:?}");
         assert!((disc.settling_speed - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_normalised_columns_divide_by_d_and_b0() {
+        let pts = (0..400).map(|k| ((k % 20) as f64 * 1e-3, (k / 20) as f64 * 2e-3));
+        let m = CloudMetrics::of(&cloud(pts), 0.05);
+        let scales = CloudScales {
+            diameter: 3e-3,
+            container_width: 0.03,
+        };
+        let row: Vec<f64> = m
+            .csv_row(0.5, &scales)
+            .split(',')
+            .map(|v| v.parse().expect("number"))
+            .collect();
+        let col = |name: &str| {
+            let k = CloudMetrics::CSV_HEADER
+                .split(',')
+                .position(|h| h == name)
+                .expect(name);
+            row[k]
+        };
+        let rel = |a: f64, b: f64| ((a - b) / b).abs();
+        assert!(rel(col("spread_x_over_d"), m.spread_x / 3e-3) < 1e-9);
+        assert!(rel(col("spread_y_over_d"), m.spread_y / 3e-3) < 1e-9);
+        assert!(rel(col("front_depth_over_b0"), 0.05 / 0.03) < 1e-9);
+        assert!(rel(col("centroid_depth_over_b0"), 0.05 / 0.03) < 1e-9);
+        assert_eq!(row.len(), CloudMetrics::CSV_HEADER.split(',').count());
     }
 
     #[test]

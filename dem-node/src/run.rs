@@ -11,7 +11,7 @@ use crate::metrics::CloudMetrics;
 use crate::output::csv::CsvSeries;
 use crate::output::vtu::VtuSeries;
 use crate::parallel::with_threads;
-use crate::scene::{LoadedScene, SceneError};
+use crate::scene::{LoadedScene, SceneError, SceneInfo};
 use crate::world::DemWorld;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
@@ -152,6 +152,22 @@ pub fn check_particles_fit_the_grid(
             h
         ));
     }
+    // Centre-in-cell counting moves a whole particle volume between cells when a centre
+    // crosses a face; in a cell under 3 particle volumes that jump (ε by 1/3 or more in one
+    // interval) drives the continuity source ∂ε/∂t so hard that the fluid outran its
+    // Courant limit and stopped (tests/tests/hard_cases_coupled.rs): refused.
+    let vp = std::f64::consts::PI / 6.0 * d.powi(3);
+    let centre_in_cell = scene.scene.coupling.as_ref().is_some_and(|c| {
+        c.void_fraction == crate::coupling::void_fraction::VoidFractionMethod::CentreInCell
+    });
+    if centre_in_cell && grid.cell_volume() < 3.0 * vp {
+        return Err(format!(
+            "{}: `coupling.void_fraction` = centre_in_cell with fluid cells of {:.4e} m³, under 3 particle volumes ({:.4e} m³): a particle crossing a face changes ε by a third or more in one exchange; use method = \"divided\" or fewer `fluid.cells`",
+            scene.path.display(),
+            grid.cell_volume(),
+            3.0 * vp
+        ));
+    }
     Ok(())
 }
 
@@ -238,8 +254,13 @@ fn run_in_pool(
         None => None,
     };
     let every = ((info.output_interval / world.dt).round() as u64).max(1);
-    let mut outputs = Outputs::create(out, scene.scene.output.vtu, scene.scene.output.trajectory)?;
-    outputs.write(&world, info.reference_z, true)?;
+    let mut outputs = Outputs::create(
+        out,
+        scene.scene.output.vtu,
+        scene.scene.output.trajectory,
+        side.is_some(),
+    )?;
+    outputs.write(&world, &info, true)?;
 
     let bar = if opts.progress {
         let b = ProgressBar::with_draw_target(Some(steps), ProgressDrawTarget::stderr());
@@ -308,7 +329,7 @@ fn run_in_pool(
         }
         let frame = world.step % every == 0 || world.step == steps;
         if outputs.trajectory.is_some() || frame {
-            outputs.write(&world, info.reference_z, frame)?;
+            outputs.write(&world, &info, frame)?;
         }
         if world.step % 256 == 0 {
             bar.set_position(world.step);
@@ -405,10 +426,12 @@ struct Outputs {
     energy: CsvSeries,
     metrics: CsvSeries,
     trajectory: Option<CsvSeries>,
+    /// Coupled runs: the fluid velocity on the horizontal plane at the cloud's lowest point.
+    plan_flow: Option<CsvSeries>,
 }
 
 impl Outputs {
-    fn create(dir: &Path, vtu: bool, trajectory: bool) -> Result<Self, DemError> {
+    fn create(dir: &Path, vtu: bool, trajectory: bool, coupled: bool) -> Result<Self, DemError> {
         Ok(Outputs {
             vtu: vtu.then(|| VtuSeries::new(dir)),
             energy: CsvSeries::create(
@@ -424,10 +447,19 @@ impl Outputs {
             } else {
                 None
             },
+            plan_flow: if coupled {
+                Some(CsvSeries::create(
+                    dir.join("plan_flow.csv"),
+                    "t,z_front,x,y,z,ux,uy,uz",
+                )?)
+            } else {
+                None
+            },
         })
     }
 
-    fn write(&mut self, w: &DemWorld, z_ref: f64, frame: bool) -> Result<(), DemError> {
+    fn write(&mut self, w: &DemWorld, info: &SceneInfo, frame: bool) -> Result<(), DemError> {
+        let z_ref = info.reference_z;
         let t = w.time;
         if let Some(traj) = &mut self.trajectory {
             let p = &w.particles;
@@ -453,8 +485,20 @@ impl Outputs {
             e.total(),
             w.contact_count()
         ))?;
-        self.metrics
-            .row(&CloudMetrics::of(&w.particles, z_ref).csv_row(t))?;
+        let mut m = CloudMetrics::of(&w.particles, z_ref);
+        if let Some(f) = &w.fluid {
+            m.peak_fluid_speed = crate::coupling::fluid_view::peak_speed(&f.state);
+            if let Some(plan) = &mut self.plan_flow {
+                let z_front = z_ref - m.front_depth;
+                for (x, u) in crate::coupling::fluid_view::plane_at(&f.state, z_front) {
+                    plan.row(&format!(
+                        "{t:.6e},{z_front:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
+                        x.x, x.y, x.z, u.x, u.y, u.z
+                    ))?;
+                }
+            }
+        }
+        self.metrics.row(&m.csv_row(t, &info.scales))?;
         if let Some(v) = &mut self.vtu {
             v.write(&w.particles, t)?;
         }
@@ -464,6 +508,9 @@ impl Outputs {
     fn flush(&mut self) -> Result<(), DemError> {
         self.energy.flush()?;
         self.metrics.flush()?;
+        if let Some(p) = &mut self.plan_flow {
+            p.flush()?;
+        }
         if let Some(t) = &mut self.trajectory {
             t.flush()?;
         }

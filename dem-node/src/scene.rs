@@ -41,6 +41,9 @@ pub struct Scene {
     /// Free-form title.
     #[serde(default)]
     pub title: Option<String>,
+    /// The effects in the loop (see [`crate::effects`]); absent = the tables decide.
+    #[serde(default)]
+    pub effects: Option<Vec<String>>,
     pub run: RunSpec,
     pub domain: DomainSpec,
     #[serde(default)]
@@ -217,6 +220,8 @@ pub struct SceneInfo {
     pub reference_z: f64,
     pub output_interval: f64,
     pub steps: u64,
+    /// Length scales of the cloud metrics' normalised columns (the paper's figure 5).
+    pub scales: crate::metrics::CloudScales,
 }
 
 impl LoadedScene {
@@ -237,7 +242,7 @@ impl LoadedScene {
     pub fn from_str(source: &str, path: impl AsRef<Path>) -> Result<Self, SceneError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let scene: Scene = toml::from_str(source).map_err(|e| {
+        let mut scene: Scene = toml::from_str(source).map_err(|e| {
             let line = e
                 .span()
                 .map(|s| source[..s.start.min(source.len())].matches('\n').count() + 1);
@@ -248,6 +253,17 @@ impl LoadedScene {
                 message: e.message().trim().to_string(),
             }
         })?;
+        if let Err((key, message)) = crate::effects::apply(&mut scene) {
+            return Err(SceneError {
+                line: source
+                    .lines()
+                    .position(|l| l.trim_start().starts_with("effects"))
+                    .map(|n| n + 1),
+                file,
+                key,
+                message,
+            });
+        }
         let loaded = LoadedScene {
             scene,
             path: path.to_path_buf(),
@@ -613,6 +629,7 @@ impl LoadedScene {
                 reference_z: s.output.reference_z.unwrap_or(top),
                 output_interval,
                 steps,
+                scales: self.cloud_scales(),
             },
         ))
     }
@@ -678,6 +695,27 @@ impl LoadedScene {
             dt,
             fixed,
         })
+    }
+
+    /// The bead diameter `D` (of the first set) and the container width `B₀` (x size of
+    /// the first box release; else the first set's initial x extent is not known here and
+    /// `B₀ = D`).
+    pub fn cloud_scales(&self) -> crate::metrics::CloudScales {
+        let first = self.scene.particles.first();
+        let diameter = first.map_or(1.0, |p| p.diameter);
+        let container_width = self
+            .scene
+            .particles
+            .iter()
+            .find_map(|p| match p.release {
+                Release::Box { size, .. } => Some(size[0]),
+                _ => None,
+            })
+            .unwrap_or(diameter);
+        crate::metrics::CloudScales {
+            diameter,
+            container_width,
+        }
     }
 
     /// Rough particle count (exact for lists and lattices, from the bulk volume for boxes),

@@ -19,6 +19,25 @@ use std::time::{Duration, Instant};
 type Failure = (u8, String);
 
 /// Run the coupled fluid side of `scene` into `out`.
+/// Grids below this many cells run on one thread by default: measured on the 15 x 15 x 25
+/// paper grid, two rayon threads took 37.3 s against 22.7 s on one (the same bits; the
+/// pool's hand-overs and yields on two cores shared with the DEM node cost more than the
+/// split saves), docs/benchmarks.md.
+pub const ONE_THREAD_BELOW_CELLS: usize = 32_768;
+
+/// The automatic thread count of `fluid-node couple`: 1 on small grids, 0 (all cores) else
+/// (also when the scene cannot be read: the run itself will say why).
+pub fn default_threads(scene: &Path) -> usize {
+    let cells = std::fs::read_to_string(scene)
+        .ok()
+        .and_then(|t| CoupledFluidScene::parse(&t, "").ok())
+        .map(|s| s.fluid.cells.iter().product::<usize>());
+    match cells {
+        Some(n) if n < ONE_THREAD_BELOW_CELLS => 1,
+        _ => 0,
+    }
+}
+
 pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let file = scene.display().to_string();
     let text =

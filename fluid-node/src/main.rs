@@ -39,7 +39,8 @@ enum Command {
         scene: PathBuf,
         #[arg(long)]
         out: PathBuf,
-        /// Worker threads (0 = all cores).
+        /// Worker threads (0 = automatic: one below 32 768 cells, where a thread pool's
+        /// hand-overs cost more than they save on a shared machine; else all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
         #[command(flatten)]
@@ -81,6 +82,11 @@ fn main() -> ExitCode {
                     eprintln!("error: {msg}");
                     ExitCode::from(code)
                 }
+            };
+            let threads = if threads == 0 {
+                couple::default_threads(&scene)
+            } else {
+                threads
             };
             if threads == 0 {
                 return go();

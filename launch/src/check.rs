@@ -27,11 +27,21 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
     }
     r.lines
         .push(format!("contact model: {}", loaded.describe_model()));
+    r.lines.push(format!(
+        "effects: {}{}",
+        dem_node::effects::resolved(s).join(", "),
+        if s.effects.is_some() {
+            " (from the scene's effects list)"
+        } else {
+            " (from the tables; an `effects = [...]` list would name them)"
+        }
+    ));
     r.lines.push(format!("DEM time step: {}", info.step));
     r.lines.push(format!("DEM steps: {}", info.steps));
     let (Some(c), Some(_)) = (&s.coupling, &s.fluid) else {
         r.lines
             .push("fluid: none (dry scene: only the DEM node runs)".into());
+        impact_speed_warning(&mut r, &loaded, &world, info.step.impact_speed, None);
         return Ok(r);
     };
     r.coupled = true;
@@ -61,7 +71,7 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         fluid.fluid.cfl
     ));
     r.lines.push(format!(
-        "effects: drag {}, buoyancy {}, added mass {}, void fraction {:?} (min {})",
+        "fluid forces: drag {}, buoyancy {}, added mass {}, void fraction {:?} (min {})",
         c.drag.map_or("none".into(), |d| format!("{d:?}")),
         if c.buoyancy { "on" } else { "off" },
         if c.added_mass > 0.0 {
@@ -73,6 +83,13 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         c.min_void_fraction
     ));
     // Warnings.
+    impact_speed_warning(
+        &mut r,
+        &loaded,
+        &world,
+        info.step.impact_speed,
+        Some((fluid.fluid.density, fluid.fluid.viscosity)),
+    );
     let cell = g.h[0] * g.h[1] * g.h[2];
     let p = &world.particles;
     let (mut vmax, mut tau_min) = (0.0f64, f64::INFINITY);
@@ -121,4 +138,65 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         }
     }
     Ok(r)
+}
+
+/// Terminal speed of a sphere of diameter `d` and density `rho_p` settling in a fluid
+/// (`rho_f`, kinematic viscosity `nu`) with the Schiller–Naumann (1933) drag coefficient
+/// `C_d = 24/Re (1 + 0.15 Re^0.687)` (Newton's 0.44 above Re = 1000), by fixed-point
+/// iteration of `u = √(4 g d (ρ_p − ρ_f) / (3 ρ_f C_d))`.
+pub fn terminal_speed(d: f64, rho_p: f64, rho_f: f64, nu: f64, g: f64) -> f64 {
+    let reduced = (rho_p - rho_f).max(0.0) / rho_f;
+    let mut u = reduced * g * d * d / (18.0 * nu); // Stokes
+    for _ in 0..200 {
+        let re = (u * d / nu).max(1e-12);
+        let cd = if re < 1000.0 {
+            24.0 / re * (1.0 + 0.15 * re.powf(0.687))
+        } else {
+            0.44
+        };
+        let next = (4.0 * g * d * reduced / (3.0 * cd)).sqrt();
+        if (next - u).abs() <= 1e-12 * next {
+            return next;
+        }
+        u = 0.5 * (u + next);
+    }
+    u
+}
+
+/// Warn when the particles can hit harder than the speed the DEM step was chosen for:
+/// free fall from the highest particle to the floor (dry), or in a fluid the smaller of that
+/// and twice the single-particle terminal speed (a cloud sinks faster than one bead; the
+/// paper's clouds reach 1.2–1.8 times it).
+fn impact_speed_warning(
+    r: &mut CheckReport,
+    loaded: &LoadedScene,
+    world: &dem_node::world::DemWorld,
+    design: f64,
+    fluid: Option<(f64, f64)>,
+) {
+    let s = &loaded.scene;
+    let p = &world.particles;
+    let g =
+        (s.domain.gravity[0].powi(2) + s.domain.gravity[1].powi(2) + s.domain.gravity[2].powi(2))
+            .sqrt();
+    let floor = s.domain.lo[2];
+    let mut expected = 0.0f64;
+    for i in 0..p.len() {
+        let fall = (2.0 * g * (p.x[i].z - p.radius[i] - floor).max(0.0)).sqrt();
+        let v = (p.v[i].norm_squared() + fall * fall).sqrt();
+        let v = match fluid {
+            Some((rho_f, nu)) => {
+                let rho_p = p.mass[i] / p.volume(i);
+                v.min(2.0 * terminal_speed(2.0 * p.radius[i], rho_p, rho_f, nu, g) + p.v[i].norm())
+            }
+            None => v,
+        };
+        expected = expected.max(v);
+    }
+    if expected > design * 1.001 {
+        r.warnings.push(format!(
+            "the particles can hit at {expected:.3} m/s ({}), above the {design:.3} m/s the DEM step was chosen for (timestep.impact_speed): contacts may overlap more than the step resolves; raise timestep.impact_speed or lower timestep.fraction",
+            if fluid.is_some() { "twice the terminal speed in the fluid, or free fall if less" } else { "free fall to the floor" }
+        ));
+    }
 }

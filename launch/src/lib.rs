@@ -5,6 +5,8 @@ pub mod bench;
 pub mod check;
 pub mod in_process;
 pub mod nodes;
+pub mod run;
+pub mod study;
 pub mod supervise;
 
 use std::path::PathBuf;

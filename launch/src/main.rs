@@ -4,12 +4,10 @@
 use clap::{Parser, Subcommand};
 use plunge_launch::check::check;
 use plunge_launch::nodes::locate;
-use plunge_launch::supervise::{supervise, NodeSpec};
-use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use plunge_launch::run::{ctrl_c_flag, run_scene, RunScene};
+use plunge_launch::study::paper::{self, PaperStudy};
+use std::path::PathBuf;
+use std::process::ExitCode;
 
 #[derive(Parser)]
 #[command(
@@ -48,10 +46,49 @@ enum Cmd {
     },
     /// Validate a scene for both nodes and print the effects, steps and warnings.
     Check { scene: PathBuf },
+    /// Studies: runs of a scene set and a report (Markdown + PNG).
+    Study {
+        #[command(subcommand)]
+        what: StudyCmd,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
         what: BenchCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum StudyCmd {
+    /// The paper's scene set (launch/scenes/paper/): figures 5, 6, 7, 2 mm vs 3 mm, the
+    /// Murota check, and the five trends of MODEL.md §4 as holds / does not hold
+    /// (report.md, trends.csv, PNGs). Exit status 1 when a trend does not hold.
+    Paper {
+        #[arg(long, default_value = "runs/study-paper")]
+        out: PathBuf,
+        /// Folder of the scene set.
+        #[arg(long, default_value_os_t = plunge_launch::scenes_dir().join("paper"))]
+        scenes: PathBuf,
+        /// Simulated time of each wet run (s); default the scenes' 0.8 s. CI uses 0.5.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Only rebuild the report from the runs already in --out.
+        #[arg(long)]
+        report_only: bool,
+    },
+    /// What accuracy costs in time: the scene's accuracy knobs varied one at a time (DEM
+    /// step fraction, Young's modulus, coupling interval, cell size, void-fraction method,
+    /// quasi-2D), each a real run; cost.md, cost.csv and cost.png (error vs wall time).
+    Cost {
+        scene: PathBuf,
+        #[arg(long, default_value = "runs/study-cost")]
+        out: PathBuf,
+        /// Simulated time of each run (s); default the scene's.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Two settings per knob and no real-glass (E = 6.3e10 Pa) run.
+        #[arg(long)]
+        quick: bool,
     },
 }
 
@@ -70,13 +107,6 @@ enum BenchCmd {
     },
 }
 
-fn free_port() -> Result<u16, String> {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .map_err(|e| format!("no free loopback port: {e}"))
-}
-
 fn main() -> ExitCode {
     match Cli::parse().command {
         Cmd::Check { scene } => match check(&scene) {
@@ -87,6 +117,87 @@ fn main() -> ExitCode {
                 for w in &r.warnings {
                     println!("warning: {w}");
                 }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Cmd::Study {
+            what:
+                StudyCmd::Paper {
+                    out,
+                    scenes,
+                    duration,
+                    report_only,
+                },
+        } => {
+            let study = PaperStudy {
+                scenes_dir: scenes,
+                out,
+                duration,
+            };
+            let result = if report_only {
+                paper::report(&study, &[], 0.0)
+            } else {
+                locate(None, None)
+                    .and_then(|bins| paper::run_paper_study(&study, &bins, &ctrl_c_flag()))
+            };
+            match result {
+                Ok(trends) => {
+                    for t in &trends {
+                        let verdict = if t.holds { "holds" } else { "does not hold" };
+                        println!("trend {}: {verdict}: {} ({})", t.id, t.statement, t.numbers);
+                    }
+                    println!("report: {}", study.out.join("report.md").display());
+                    if trends.iter().all(|t| t.holds) {
+                        ExitCode::SUCCESS
+                    } else {
+                        ExitCode::from(1)
+                    }
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+        Cmd::Study {
+            what:
+                StudyCmd::Cost {
+                    scene,
+                    out,
+                    duration,
+                    quick,
+                },
+        } => match locate(None, None).and_then(|bins| {
+            plunge_launch::study::cost::run_cost_study(
+                &scene,
+                &out,
+                duration,
+                quick,
+                &bins,
+                &ctrl_c_flag(),
+            )
+        }) {
+            Ok(rows) => {
+                println!(
+                    "{:<14} {:<28} {:>9} {:>12} {:>12}",
+                    "knob", "setting", "wall (s)", "error", "restitution"
+                );
+                for m in &rows {
+                    println!(
+                        "{:<14} {:<28} {:>9.1} {:>11.2}% {:>12}",
+                        m.knob,
+                        format!("{}{}", m.label, if m.reference { " *" } else { "" }),
+                        m.wall,
+                        100.0 * m.error,
+                        m.restitution_error
+                            .map_or("-".into(), |e| format!("{:.2}%", 100.0 * e))
+                    );
+                }
+                println!("report: {}", out.join("cost.md").display());
                 ExitCode::SUCCESS
             }
             Err(e) => {
@@ -117,112 +228,20 @@ fn main() -> ExitCode {
             dem_bin,
             fluid_bin,
             quiet,
-        } => match run(&scene, &out, run_id, port, dem_bin, fluid_bin, quiet) {
-            Ok(code) => code,
+        } => match locate(dem_bin, fluid_bin).and_then(|bins| {
+            let opts = RunScene {
+                run_id,
+                port,
+                quiet,
+            };
+            run_scene(&scene, &out, &bins, &opts, &ctrl_c_flag())
+        }) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => ExitCode::from(1),
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::from(2)
             }
         },
-    }
-}
-
-fn run(
-    scene: &Path,
-    out: &Path,
-    run_id: Option<String>,
-    port: Option<u16>,
-    dem_bin: Option<PathBuf>,
-    fluid_bin: Option<PathBuf>,
-    quiet: bool,
-) -> Result<ExitCode, String> {
-    let report = check(scene)?;
-    for w in &report.warnings {
-        eprintln!("warning: {w}");
-    }
-    let bins = locate(dem_bin, fluid_bin)?;
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    std::fs::copy(scene, out.join("scene.toml")).map_err(|e| {
-        format!(
-            "cannot copy {} into {}: {e}",
-            scene.display(),
-            out.display()
-        )
-    })?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
-        eprintln!("warning: cannot catch Ctrl-C: {e}");
-    }
-    let bar = !quiet && std::io::stderr().is_terminal();
-    let mut nodes = Vec::new();
-    if report.coupled {
-        let id = run_id.unwrap_or_else(|| {
-            let ms = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_millis())
-                .unwrap_or(0);
-            format!("run-{}-{ms}", std::process::id())
-        });
-        let endpoint = format!("tcp/127.0.0.1:{}", port.map_or_else(free_port, Ok)?);
-        eprintln!("plunge: run {id}, fluid node on {endpoint}");
-        let mut fluid = Command::new(&bins.fluid);
-        fluid
-            .arg("couple")
-            .arg(scene)
-            .arg("--out")
-            .arg(out.join("fluid"))
-            .args(["--run-id", &id, "--listen", &endpoint]);
-        let mut dem = Command::new(&bins.dem);
-        dem.arg("couple")
-            .arg(scene)
-            .arg("--out")
-            .arg(out.join("dem"))
-            .args(["--run-id", &id, "--connect", &endpoint, "--progress-lines"]);
-        nodes.push(NodeSpec {
-            label: "fluid",
-            command: fluid,
-            progress: false,
-        });
-        nodes.push(NodeSpec {
-            label: "dem",
-            command: dem,
-            progress: true,
-        });
-    } else {
-        let mut dem = Command::new(&bins.dem);
-        dem.arg("run")
-            .arg(scene)
-            .arg("--out")
-            .arg(out.join("dem"))
-            .arg("--quiet");
-        nodes.push(NodeSpec {
-            label: "dem",
-            command: dem,
-            progress: false,
-        });
-    }
-    let outcomes = supervise(nodes, &out.join("launch.log"), stop, bar)?;
-    let mut ok = true;
-    for o in &outcomes {
-        if !o.ok() {
-            ok = false;
-            let how = match (o.killed, o.status) {
-                (true, _) => "was killed after its peer stopped".to_string(),
-                (false, Some(s)) => format!("ended with {s}"),
-                (false, None) => "ended in an unknown way".to_string(),
-            };
-            eprintln!("plunge: the {} node {how}", o.label);
-        }
-    }
-    if ok {
-        eprintln!("plunge: done; outputs in {}", out.display());
-        Ok(ExitCode::SUCCESS)
-    } else {
-        eprintln!(
-            "plunge: run failed; outputs so far and launch.log are in {}",
-            out.display()
-        );
-        Ok(ExitCode::from(1))
     }
 }

@@ -3,6 +3,7 @@
 //! on it, and the fluid velocity interpolated to the particles.
 
 pub mod fluid_forces;
+pub mod fluid_view;
 pub mod grid;
 pub mod interpolate;
 pub mod momentum_source;

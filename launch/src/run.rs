@@ -1,0 +1,139 @@
+//! `plunge run`: start the nodes a scene needs as child processes (a dry scene: the DEM
+//! node alone; a coupled one: both, over Zenoh on loopback with a unique run id and a free
+//! port), watch them, and say how each ended.
+use crate::check::check;
+use crate::nodes::NodeBinaries;
+use crate::supervise::{supervise, NodeSpec};
+use std::io::IsTerminal;
+use std::path::Path;
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// How to run one scene.
+#[derive(Debug, Clone, Default)]
+pub struct RunScene {
+    /// Run id (default: made from the process id and the time; two runs never mix).
+    pub run_id: Option<String>,
+    /// Loopback TCP port the fluid node listens on (default: a free one).
+    pub port: Option<u16>,
+    /// No progress bar and no "done" line.
+    pub quiet: bool,
+}
+
+/// A flag set by Ctrl-C (installed once per process; later calls share it).
+pub fn ctrl_c_flag() -> Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+            eprintln!("warning: cannot catch Ctrl-C: {e}");
+        }
+        stop
+    })
+    .clone()
+}
+
+/// A free loopback TCP port.
+pub fn free_port() -> Result<u16, String> {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .map_err(|e| format!("no free loopback port: {e}"))
+}
+
+/// Run `scene` with the nodes it needs, outputs in `out`; `Ok(false)` when a node failed
+/// (its outputs so far and launch.log are kept). `stop` (Ctrl-C) is passed on to the nodes.
+pub fn run_scene(
+    scene: &Path,
+    out: &Path,
+    bins: &NodeBinaries,
+    opts: &RunScene,
+    stop: &Arc<AtomicBool>,
+) -> Result<bool, String> {
+    let report = check(scene)?;
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::copy(scene, out.join("scene.toml")).map_err(|e| {
+        format!(
+            "cannot copy {} into {}: {e}",
+            scene.display(),
+            out.display()
+        )
+    })?;
+    let bar = !opts.quiet && std::io::stderr().is_terminal();
+    let mut nodes = Vec::new();
+    if report.coupled {
+        let id = opts.run_id.clone().unwrap_or_else(|| {
+            let ms = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_millis())
+                .unwrap_or(0);
+            format!("run-{}-{ms}", std::process::id())
+        });
+        let endpoint = format!("tcp/127.0.0.1:{}", opts.port.map_or_else(free_port, Ok)?);
+        eprintln!("plunge: run {id}, fluid node on {endpoint}");
+        let mut fluid = Command::new(&bins.fluid);
+        fluid
+            .arg("couple")
+            .arg(scene)
+            .arg("--out")
+            .arg(out.join("fluid"))
+            .args(["--run-id", &id, "--listen", &endpoint]);
+        let mut dem = Command::new(&bins.dem);
+        dem.arg("couple")
+            .arg(scene)
+            .arg("--out")
+            .arg(out.join("dem"))
+            .args(["--run-id", &id, "--connect", &endpoint, "--progress-lines"]);
+        nodes.push(NodeSpec {
+            label: "fluid",
+            command: fluid,
+            progress: false,
+        });
+        nodes.push(NodeSpec {
+            label: "dem",
+            command: dem,
+            progress: true,
+        });
+    } else {
+        let mut dem = Command::new(&bins.dem);
+        dem.arg("run")
+            .arg(scene)
+            .arg("--out")
+            .arg(out.join("dem"))
+            .arg("--quiet");
+        nodes.push(NodeSpec {
+            label: "dem",
+            command: dem,
+            progress: false,
+        });
+    }
+    let outcomes = supervise(nodes, &out.join("launch.log"), stop.clone(), bar)?;
+    let mut ok = true;
+    for o in &outcomes {
+        if !o.ok() {
+            ok = false;
+            let how = match (o.killed, o.status) {
+                (true, _) => "was killed after its peer stopped".to_string(),
+                (false, Some(s)) => format!("ended with {s}"),
+                (false, None) => "ended in an unknown way".to_string(),
+            };
+            eprintln!("plunge: the {} node {how}", o.label);
+        }
+    }
+    if ok {
+        if !opts.quiet {
+            eprintln!("plunge: done; outputs in {}", out.display());
+        }
+    } else {
+        eprintln!(
+            "plunge: run failed; outputs so far and launch.log are in {}",
+            out.display()
+        );
+    }
+    Ok(ok)
+}
