@@ -294,7 +294,7 @@ impl Sim {
         let solid = dem_node::coupling::void_fraction::solid_volume(
             &self.world.particles,
             &self.grid,
-            dem_node::coupling::void_fraction::VoidFractionMethod::Divided { divisions: 5 },
+            dem_node::coupling::void_fraction::VoidFractionMethod::Analytic,
         );
         let vc = self.grid.cell_volume();
         self.void_fraction = solid.iter().map(|s| 1.0 - s / vc).collect();

@@ -639,7 +639,17 @@ impl PoissonSolver {
     fn vcycle(&mut self, lev: usize, b: &[f64], x: &mut [f64]) {
         let sweeps = self.params.sweeps;
         if lev + 1 == self.levels.len() {
-            for _ in 0..40 {
+            // A small coarsest level is solved well by many sweeps; a large one (a grid whose
+            // axes cannot be halved, e.g. 15 x 15 x 25) only smoothed: 40 double sweeps of
+            // the whole grid per CG iteration cost 4x the cell-steps of a halvable grid
+            // (docs/benchmarks.md), and CG makes up for the weaker preconditioner.
+            let n = self.levels[lev].n;
+            let coarse = if n[0] * n[1] * n[2] > COARSE_SOLVE_CELLS {
+                sweeps
+            } else {
+                40
+            };
+            for _ in 0..coarse {
                 self.levels[lev].smooth(x, b, [0, 1]);
                 self.levels[lev].smooth(x, b, [1, 0]);
             }
@@ -687,6 +697,9 @@ impl PoissonSolver {
         }
     }
 }
+
+/// Largest coarsest level that gets the 40-sweep "solve" (larger ones are only smoothed).
+const COARSE_SOLVE_CELLS: usize = 4096;
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()

@@ -61,6 +61,32 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         "fluid: {:?} cells of {:.3e} x {:.3e} x {:.3e} m, nu = {:.4e} m²/s, rho = {} kg/m³; diffusion step limit {:.4e} s",
         g.n, g.h[0], g.h[1], g.h[2], fluid.fluid.viscosity, fluid.fluid.density, diffusion
     ));
+    // The fluid step at the speed the particles can drive the water to: twice the largest
+    // terminal speed (the flow a cloud induces stays below it in the paper study).
+    let p = &world.particles;
+    let g_abs = (s.domain.gravity.iter().map(|x| x * x).sum::<f64>()).sqrt();
+    let u_expected = (0..p.len())
+        .map(|i| {
+            let rho_p = p.mass[i] / p.volume(i);
+            2.0 * terminal_speed(
+                2.0 * p.radius[i],
+                rho_p,
+                fluid.fluid.density,
+                fluid.fluid.viscosity,
+                g_abs,
+            )
+        })
+        .fold(0.0f64, f64::max);
+    let h_min = g.h.iter().copied().fold(f64::INFINITY, f64::min);
+    if u_expected > 0.0 {
+        let cfl_step = fluid.fluid.cfl * h_min / u_expected;
+        let step = cfl_step.min(diffusion);
+        r.lines.push(format!(
+            "fluid step: {step:.4e} s at the expected flow speed {u_expected:.3} m/s (CFL {} on {h_min:.3e} m cells; diffusion limit {diffusion:.4e} s): {} fluid steps per exchange",
+            fluid.fluid.cfl,
+            (interval / step).ceil().max(1.0)
+        ));
+    }
     r.lines.push(format!(
         "coupling: {} scheme, {} DEM steps per exchange = {:.4e} s, {} exchanges; fluid sub-steps per exchange ≥ {} (more if the CFL number {} asks)",
         c.scheme.name(),

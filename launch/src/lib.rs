@@ -2,6 +2,7 @@
 //! finding the node binaries, checking a scene, and starting and watching the nodes.
 
 pub mod bench;
+pub mod bench_effects;
 pub mod check;
 pub mod in_process;
 pub mod nodes;

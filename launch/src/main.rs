@@ -89,11 +89,25 @@ enum StudyCmd {
         /// Two settings per knob and no real-glass (E = 6.3e10 Pa) run.
         #[arg(long)]
         quick: bool,
+        /// Only rebuild the table, report and plot from the runs already in --out.
+        #[arg(long)]
+        report_only: bool,
     },
 }
 
 #[derive(Subcommand)]
 enum BenchCmd {
+    /// What each effect costs, and that an effect switched off costs nothing: the scene as
+    /// given, each effect left out of an `effects` list, and each turned off in its own table
+    /// (one process, one thread; fastest of --repeat runs).
+    Effects {
+        #[arg(default_value_os_t = plunge_launch::scenes_dir().join("bench_effects.toml"))]
+        scene: PathBuf,
+        #[arg(long, default_value = "runs/bench-effects")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+    },
     /// The share of a coupled step spent in the exchange: the scene in one process and over
     /// Zenoh (serial scheme, one thread per node); last line `exchange share ...: N %`.
     Coupling {
@@ -170,17 +184,21 @@ fn main() -> ExitCode {
                     out,
                     duration,
                     quick,
+                    report_only,
                 },
-        } => match locate(None, None).and_then(|bins| {
-            plunge_launch::study::cost::run_cost_study(
-                &scene,
-                &out,
-                duration,
-                quick,
-                &bins,
-                &ctrl_c_flag(),
-            )
-        }) {
+        } => match if report_only {
+            plunge_launch::study::cost::run_cost_study(&scene, &out, duration, quick, None)
+        } else {
+            locate(None, None).and_then(|bins| {
+                plunge_launch::study::cost::run_cost_study(
+                    &scene,
+                    &out,
+                    duration,
+                    quick,
+                    Some((&bins, &ctrl_c_flag())),
+                )
+            })
+        } {
             Ok(rows) => {
                 println!(
                     "{:<14} {:<28} {:>9} {:>12} {:>12}",
@@ -203,6 +221,19 @@ fn main() -> ExitCode {
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::from(2)
+            }
+        },
+        Cmd::Bench {
+            what: BenchCmd::Effects { scene, out, repeat },
+        } => match plunge_launch::bench_effects::effect_costs(&scene, &out, repeat) {
+            Ok(rows) => {
+                println!("scene: {}", scene.display());
+                print!("{}", plunge_launch::bench_effects::report(&rows));
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(1)
             }
         },
         Cmd::Bench {

@@ -259,18 +259,17 @@ fn a_dense_packed_bed_in_water_stays_finite_bounded_and_balanced() {
     let text = tank_scene(
         block,
         [10, 10, 20],
-        r#"{ method = "divided", divisions = 5 }"#,
+        r#"{ method = "analytic" }"#,
         "youngs_modulus = 1e7",
         "",
     );
     let scene = write_scene(&dir, "bed.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
     let dem = dir.join("run/dem");
-    // Not asserted: the energy bound of assert_finite_and_bounded. Here it fails — the
-    // water's kinetic energy surges to ~3e-4 J (peak speed 0.5–0.8 m/s, ten times the
-    // slumping beads') within 10 ms, more than the beds' released potential energy, with the
-    // explicit and the semi-implicit exchange alike; an open finding (docs/hard-cases.md).
-    assert_finite_and_speed_bounded(&dir.join("run"), 0.0);
+    // With the divided void fraction this bound failed (water surging to 0.5–0.8 m/s from
+    // the ε jumps of whole lattice layers crossing a face); the analytic method is smooth
+    // (decision 32, docs/hard-cases.md).
+    assert_finite_and_bounded(&dir.join("run"), 0.0);
     assert_ledger_balanced(&dem);
     // The bed is dense: the solid volume the fluid received, over the cells the block spans
     // (20 x 20 x ~2 cm), leaves a void fraction near 0.4 there.
@@ -300,15 +299,14 @@ fn cells_that_fill_up_are_clipped_reported_and_stay_finite() {
     let text = tank_scene(
         block,
         [15, 15, 30],
-        r#"{ method = "divided", divisions = 5 }"#,
+        r#"{ method = "analytic" }"#,
         "youngs_modulus = 1e7",
         "min_void_fraction = 0.3",
     );
     let scene = write_scene(&dir, "full.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
     let dem = dir.join("run/dem");
-    // The energy bound fails here too (by 3 %, the dense-bed finding above).
-    assert_finite_and_speed_bounded(&dir.join("run"), 0.0);
+    assert_finite_and_bounded(&dir.join("run"), 0.0);
     assert_ledger_balanced(&dem);
     let ledger = csv_rows(&dem.join("ledger.csv"));
     let clipped = ledger.iter().map(|r| r[8] - r[9]).fold(0.0, f64::max);

@@ -84,7 +84,7 @@ fn default_cm() -> f64 {
     0.5
 }
 fn default_method() -> VoidFractionMethod {
-    VoidFractionMethod::Divided { divisions: 5 }
+    VoidFractionMethod::Analytic
 }
 fn default_eps_min() -> f64 {
     0.05

@@ -8,6 +8,14 @@
 //!   m × m × m lattice over its bounding box whose centres lie inside it, each carrying
 //!   V_p / (number kept), and every sub-volume goes to the cell of its centre (the "divided"
 //!   approach of CFDEMcoupling, with a configurable m).
+//! - [`VoidFractionMethod::Analytic`]: separable exact marginals. Along each axis the share
+//!   of the sphere's volume between two cell planes is exact (spherical caps:
+//!   `F(s) = (r + s)² (2r − s) / (4r³)` below the plane at `s` from the centre), and a cell
+//!   receives the product of its three axis shares. The shares sum to one, so volume is
+//!   conserved; the corner cells of a sphere cut by two planes are approximated by the
+//!   product. Unlike the two counting methods it is smooth (C¹) in the particle position,
+//!   so ∂ε/∂t has no jumps when particles cross cell faces together (the dense-bed surge of
+//!   docs/hard-cases.md came from such jumps).
 
 use super::grid::FluidGrid;
 use crate::particles::Particles;
@@ -24,6 +32,50 @@ pub enum VoidFractionMethod {
         #[serde(default = "default_divisions")]
         divisions: usize,
     },
+    Analytic,
+}
+
+/// Share of a sphere's volume below the plane at signed distance `s` from its centre.
+#[inline]
+fn below(s: f64, r: f64) -> f64 {
+    if s <= -r {
+        0.0
+    } else if s >= r {
+        1.0
+    } else {
+        (r + s) * (r + s) * (2.0 * r - s) / (4.0 * r * r * r)
+    }
+}
+
+/// Cells along axis `a` that a sphere at `x` of radius `r` reaches, with its volume share
+/// in each (at most 3 cells when the diameter is under a cell; points outside the grid
+/// belong to the boundary cells).
+fn axis_shares(grid: &FluidGrid, a: usize, x: f64, r: f64) -> ([(usize, f64); 3], usize) {
+    let n = grid.n[a];
+    let h = grid.h[a];
+    let o = grid.origin[a];
+    let cell = |z: f64| (((z - o) / h).floor().max(0.0) as usize).min(n - 1);
+    let (c0, c1) = (cell(x - r), cell(x + r));
+    let mut out = [(0usize, 0.0f64); 3];
+    let mut len = 0;
+    for c in c0..=c1.min(c0 + 2) {
+        let lo = if c == 0 {
+            f64::NEG_INFINITY
+        } else {
+            o + c as f64 * h
+        };
+        let hi = if c + 1 == n {
+            f64::INFINITY
+        } else {
+            o + (c + 1) as f64 * h
+        };
+        let share = below(hi - x, r) - below(lo - x, r);
+        if share > 0.0 {
+            out[len] = (c, share);
+            len += 1;
+        }
+    }
+    (out, len)
 }
 
 fn default_divisions() -> usize {
@@ -67,6 +119,22 @@ pub fn solid_volume(p: &Particles, grid: &FluidGrid, method: VoidFractionMethod)
                 let v = p.volume(i) * share;
                 for o in &offsets {
                     vs[grid.cell_of(p.x[i] + p.radius[i] * o)] += v;
+                }
+            }
+        }
+        VoidFractionMethod::Analytic => {
+            let [nx, ny, _] = grid.n;
+            for i in 0..p.len() {
+                let (x, r, v) = (p.x[i], p.radius[i], p.volume(i));
+                let (sx, lx) = axis_shares(grid, 0, x.x, r);
+                let (sy, ly) = axis_shares(grid, 1, x.y, r);
+                let (sz, lz) = axis_shares(grid, 2, x.z, r);
+                for &(k, wz) in &sz[..lz] {
+                    for &(j, wy) in &sy[..ly] {
+                        for &(ii, wx) in &sx[..lx] {
+                            vs[ii + nx * (j + ny * k)] += v * wx * wy * wz;
+                        }
+                    }
                 }
             }
         }
@@ -131,12 +199,49 @@ mod tests {
     }
 
     #[test]
+    fn the_analytic_shares_are_the_exact_cap_volumes_and_move_smoothly() {
+        // A sphere of radius 1 mm centred 0.4 mm below the plane z = 10 mm (cells of 1 cm):
+        // the cap above holds π h² (3r − h)/3 with h = 0.6 mm.
+        let mut p = Particles::default();
+        let r = 1e-3;
+        p.push(NewParticle {
+            x: Vec3::new(0.055, 0.055, 0.0096),
+            v: Vec3::zeros(),
+            omega: Vec3::zeros(),
+            radius: r,
+            density: 2420.0,
+            material: 0,
+            set: 0,
+        });
+        let g = grid();
+        let vs = solid_volume(&p, &g, VoidFractionMethod::Analytic);
+        let h = 0.6e-3;
+        let cap = std::f64::consts::PI * h * h * (3.0 * r - h) / 3.0;
+        let above = vs[5 + 10 * (5 + 10)];
+        assert!(
+            (above - cap).abs() < 1e-12 * p.volume(0),
+            "{above} vs {cap}"
+        );
+        // Moving the sphere by 1 µm across the plane changes the cell's share by about
+        // its cross-section times 1 µm: no jump.
+        p.x[0].z += 1e-6;
+        let moved = solid_volume(&p, &g, VoidFractionMethod::Analytic)[5 + 10 * (5 + 10)];
+        let section = std::f64::consts::PI * (r * r - 0.4e-3 * 0.4e-3) * 1e-6;
+        assert!(
+            ((moved - above) / section - 1.0).abs() < 0.01,
+            "{} vs {section}",
+            moved - above
+        );
+    }
+
+    #[test]
     fn both_methods_conserve_the_particle_volume_to_round_off() {
         let p = cloud(2000);
         let total: f64 = (0..p.len()).map(|i| p.volume(i)).sum();
         for method in [
             VoidFractionMethod::CentreInCell,
             VoidFractionMethod::Divided { divisions: 5 },
+            VoidFractionMethod::Analytic,
         ] {
             let vs = solid_volume(&p, &grid(), method);
             let sum: f64 = vs.iter().sum();

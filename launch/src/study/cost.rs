@@ -253,15 +253,34 @@ pub fn variants(base: &Toml, quick: bool) -> Result<Vec<Variant>, String> {
             v,
         );
     }
-    // Void-fraction method.
-    for (label, method, reference) in [
-        ("centre in cell", "{ method = \"centre_in_cell\" }", false),
-        (
-            "divided, 10 per axis",
-            "{ method = \"divided\", divisions = 10 }",
-            true,
-        ),
-    ] {
+    // Void-fraction method; the finest is the divided method with 20 points per axis (its
+    // limit is the exact sphere–cell overlap).
+    let methods: &[(&str, &str, bool)] = if quick {
+        &[
+            ("centre in cell", "{ method = \"centre_in_cell\" }", false),
+            (
+                "divided, 20 per axis",
+                "{ method = \"divided\", divisions = 20 }",
+                true,
+            ),
+        ]
+    } else {
+        &[
+            ("centre in cell", "{ method = \"centre_in_cell\" }", false),
+            (
+                "divided, 5 per axis",
+                "{ method = \"divided\", divisions = 5 }",
+                false,
+            ),
+            ("analytic", "{ method = \"analytic\" }", false),
+            (
+                "divided, 20 per axis",
+                "{ method = \"divided\", divisions = 20 }",
+                true,
+            ),
+        ]
+    };
+    for &(label, method, reference) in methods {
         let mut v = base.clone();
         let m: Toml = toml::from_str(&format!("x = {method}")).map_err(|e| e.to_string())?;
         table(&mut v, "coupling")?.insert("void_fraction".into(), m["x"].clone());
@@ -327,8 +346,7 @@ pub fn run_cost_study(
     out: &Path,
     duration: Option<f64>,
     quick: bool,
-    bins: &NodeBinaries,
-    stop: &Arc<AtomicBool>,
+    bins: Option<(&NodeBinaries, &Arc<AtomicBool>)>,
 ) -> Result<Vec<Measured>, String> {
     let text = std::fs::read_to_string(scene).map_err(|e| format!("{}: {e}", scene.display()))?;
     let mut base: Toml = toml::from_str(&text).map_err(|e| format!("{}: {e}", scene.display()))?;
@@ -345,26 +363,40 @@ pub fn run_cost_study(
         let body = toml::to_string(&v.scene).map_err(|e| e.to_string())?;
         std::fs::write(&path, format!("# {}: {}\n{body}", v.knob, v.label))
             .map_err(|e| format!("{}: {e}", path.display()))?;
-        eprintln!("plunge study cost: [{}] {}: {}", name, v.knob, v.label);
-        let start = Instant::now();
-        let ok = run_scene(
-            &path,
-            &dir,
-            bins,
-            &RunScene {
-                quiet: true,
-                ..RunScene::default()
-            },
-            stop,
-        )?;
-        if !ok {
-            return Err(format!(
-                "variant {name} ({}) failed: see {}/launch.log",
-                v.label,
-                dir.display()
-            ));
-        }
-        let wall = start.elapsed().as_secs_f64();
+        let wall_file = dir.join("wall_seconds.txt");
+        let wall = match bins {
+            Some((bins, stop)) => {
+                eprintln!("plunge study cost: [{}] {}: {}", name, v.knob, v.label);
+                let start = Instant::now();
+                let ok = run_scene(
+                    &path,
+                    &dir,
+                    bins,
+                    &RunScene {
+                        quiet: true,
+                        ..RunScene::default()
+                    },
+                    stop,
+                )?;
+                if !ok {
+                    return Err(format!(
+                        "variant {name} ({}) failed: see {}/launch.log",
+                        v.label,
+                        dir.display()
+                    ));
+                }
+                let wall = start.elapsed().as_secs_f64();
+                std::fs::write(&wall_file, format!("{wall}\n"))
+                    .map_err(|e| format!("{}: {e}", wall_file.display()))?;
+                wall
+            }
+            // Report only: the wall time the run recorded.
+            None => std::fs::read_to_string(&wall_file)
+                .map_err(|e| format!("{}: {e} (run the study first)", wall_file.display()))?
+                .trim()
+                .parse()
+                .map_err(|e| format!("{}: {e}", wall_file.display()))?,
+        };
         let m = Table::read(&dir.join("dem").join("metrics.csv"))?;
         runs.push((v, wall, m));
     }
@@ -408,6 +440,41 @@ pub fn run_cost_study(
             error,
             restitution_error,
         });
+    }
+    // The scene's own setting of each knob against that knob's finest run.
+    let knobs: Vec<&'static str> = runs
+        .iter()
+        .filter(|r| r.0.reference)
+        .map(|r| r.0.knob)
+        .collect();
+    let (c, s, w) = end_values(&runs[0].2)?;
+    for knob in knobs {
+        let Some(reference) = runs.iter().find(|r| r.0.knob == knob && r.0.reference) else {
+            continue;
+        };
+        let (c0, s0, w0) = end_values(&reference.2)?;
+        let error = [(c, c0), (s, s0), (w, w0)]
+            .iter()
+            .map(|(a, b)| (a - b).abs() / b.abs().max(1e-12))
+            .fold(0.0, f64::max);
+        let at = measured
+            .iter()
+            .rposition(|m| m.knob == knob)
+            .map_or(measured.len(), |k| k + 1);
+        measured.insert(
+            at,
+            Measured {
+                knob,
+                label: "the scene's setting".into(),
+                reference: false,
+                wall: runs[0].1,
+                centroid_depth: c,
+                spread: s,
+                mean_speed: w,
+                error,
+                restitution_error: None,
+            },
+        );
     }
     write_outputs(scene, out, &measured)?;
     Ok(measured)
@@ -460,7 +527,14 @@ fn write_outputs(scene: &Path, out: &Path, measured: &[Measured]) -> Result<(), 
     md.push_str("\n![error against wall time](cost.png)\n");
     let mut groups: Vec<PointGroup> = Vec::new();
     for m in measured.iter().filter(|m| !m.reference && m.knob != "base") {
-        let point = (m.wall, m.error.max(1e-4), m.label.clone());
+        let label = if m.label == "the scene's setting" {
+            "scene".to_string()
+        } else {
+            m.label
+                .replace(" DEM steps per exchange", " steps")
+                .replace("divided, ", "div ")
+        };
+        let point = (m.wall, m.error.max(1e-4), label);
         match groups.iter_mut().find(|g| g.0 == m.knob) {
             Some(g) => g.1.push(point),
             None => groups.push((m.knob.to_string(), vec![point])),
@@ -470,7 +544,7 @@ fn write_outputs(scene: &Path, out: &Path, measured: &[Measured]) -> Result<(), 
         &out.join("cost.png"),
         "What accuracy costs: error against the finest setting of each knob",
         "wall time of the run (s)",
-        "relative error (max of centroid depth, spread, speed)",
+        "relative error (max of centroid depth, spread, speed; floor 1e-4)",
         &groups,
     )?;
     for (name, body) in [("cost.csv", csv), ("cost.md", md)] {

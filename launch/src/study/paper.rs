@@ -612,18 +612,22 @@ pub fn report(
         );
     }
     let _ = writeln!(md, "\n## Runs\n\n| scene | mean speed (m/s) | spread rate | peak fluid speed (m/s) | wall (s) |\n|---|---|---|---|---|");
-    for (name, wall) in walls {
+    for name in SCENES {
+        let wall = walls
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or("—".to_string(), |(_, w)| format!("{w:.1}"));
         let s = metrics(name).and_then(|m| summarise(&m));
         match s {
             Ok(s) if !name.starts_with("dry") => {
                 let _ = writeln!(
                     md,
-                    "| {name} | {:.3} | {:.3} | {:.3} | {wall:.1} |",
+                    "| {name} | {:.3} | {:.3} | {:.3} | {wall} |",
                     s.mean_speed, s.spread_rate, s.peak_fluid_speed
                 );
             }
             _ => {
-                let _ = writeln!(md, "| {name} | (dry, see D) | | | {wall:.1} |");
+                let _ = writeln!(md, "| {name} | (dry, see D) | | | {wall} |");
             }
         }
     }
