@@ -59,15 +59,15 @@ fn timed(scene: &Table, dir: &Path, repeat: usize) -> Result<(f64, f64, [u64; 3]
     Ok((min, max - min, state))
 }
 
-fn sub<'a>(t: &'a mut Table, key: &str) -> &'a mut Table {
+fn sub<'a>(t: &'a mut Table, key: &str) -> Result<&'a mut Table, String> {
     t.entry(key)
         .or_insert_with(|| Value::Table(Table::new()))
         .as_table_mut()
-        .expect("a table")
+        .ok_or_else(|| format!("`{key}` is not a table"))
 }
 
 /// The scene with `effect` turned off in its own table (no effects list).
-fn table_off(base: &Table, effect: &str) -> Table {
+fn table_off(base: &Table, effect: &str) -> Result<Table, String> {
     let mut s = base.clone();
     s.remove("effects");
     let none = || {
@@ -77,24 +77,24 @@ fn table_off(base: &Table, effect: &str) -> Table {
     };
     match effect {
         "damping" | "tangential" | "twisting" | "rolling" => {
-            sub(&mut s, "contact").insert(effect.into(), none());
+            sub(&mut s, "contact")?.insert(effect.into(), none());
         }
         "fluid" => {
             s.remove("coupling");
             s.remove("fluid");
         }
         "drag" => {
-            sub(&mut s, "coupling").insert("drag".into(), Value::String("none".into()));
+            sub(&mut s, "coupling")?.insert("drag".into(), Value::String("none".into()));
         }
         "buoyancy" | "pressure_gradient" => {
-            sub(&mut s, "coupling").insert(effect.into(), Value::Boolean(false));
+            sub(&mut s, "coupling")?.insert(effect.into(), Value::Boolean(false));
         }
         "added_mass" => {
-            sub(&mut s, "coupling").insert("added_mass".into(), Value::Float(0.0));
+            sub(&mut s, "coupling")?.insert("added_mass".into(), Value::Float(0.0));
         }
         _ => {}
     }
-    s
+    Ok(s)
 }
 
 /// Measure every effect the scene has on.
@@ -120,7 +120,7 @@ pub fn effect_costs(scene: &Path, out: &Path, repeat: usize) -> Result<Vec<Effec
             .collect();
         listed.insert("effects".into(), Value::Array(keep));
         let (t_list, n_list, s_list) = timed(&listed, out, repeat)?;
-        let (t_table, n_table, s_table) = timed(&table_off(&base, e), out, repeat)?;
+        let (t_table, n_table, s_table) = timed(&table_off(&base, e)?, out, repeat)?;
         rows.push(EffectCost {
             effect: e.to_string(),
             on: t_on,

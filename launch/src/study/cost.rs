@@ -86,7 +86,8 @@ fn keep_interval(v: &mut Toml, base_interval: f64) -> Result<(), String> {
 
 /// The quasi-2D version of a 3D box release: the domain, fluid and container cut to two
 /// bead rows across y (2.1 d), one fluid cell across y with slip walls, the container's fill
-/// height kept (MODEL.md §2, paper section 4).
+/// height kept, a random packing capped at a solid fraction of 0.25 (MODEL.md §2, paper
+/// section 4).
 fn quasi_2d(base: &Toml) -> Result<Toml, String> {
     let mut v = base.clone();
     let p = first(&mut v, "particles")?;
@@ -115,6 +116,13 @@ fn quasi_2d(base: &Toml) -> Result<Toml, String> {
     release.insert("size".into(), float_array(&[size[0], ly]));
     release.insert("center".into(), float_array(&[center[0], ly / 2.0]));
     release.insert("bulk_volume".into(), Value::Float(size[0] * ly * height));
+    // Random sequential addition jams near a solid fraction of 0.27 in a slot two beads
+    // thick: a looser request is kept, a denser one capped at 0.25.
+    let random = release.get("packing").and_then(Value::as_str) == Some("random");
+    let fraction = release.get("packing_fraction").and_then(num);
+    if random && fraction.is_some_and(|f| f > 0.25) {
+        release.insert("packing_fraction".into(), Value::Float(0.25));
+    }
     let domain = table(&mut v, "domain")?;
     let mut hi = domain.get("hi").and_then(floats).ok_or("domain.hi")?;
     let lo = domain.get("lo").and_then(floats).ok_or("domain.lo")?;
@@ -259,7 +267,7 @@ pub fn variants(base: &Toml, quick: bool) -> Result<Vec<Variant>, String> {
         &[
             ("centre in cell", "{ method = \"centre_in_cell\" }", false),
             (
-                "divided, 20 per axis",
+                "divided (20 per axis)",
                 "{ method = \"divided\", divisions = 20 }",
                 true,
             ),
@@ -268,13 +276,13 @@ pub fn variants(base: &Toml, quick: bool) -> Result<Vec<Variant>, String> {
         &[
             ("centre in cell", "{ method = \"centre_in_cell\" }", false),
             (
-                "divided, 5 per axis",
+                "divided (5 per axis)",
                 "{ method = \"divided\", divisions = 5 }",
                 false,
             ),
             ("analytic", "{ method = \"analytic\" }", false),
             (
-                "divided, 20 per axis",
+                "divided (20 per axis)",
                 "{ method = \"divided\", divisions = 20 }",
                 true,
             ),
@@ -532,7 +540,7 @@ fn write_outputs(scene: &Path, out: &Path, measured: &[Measured]) -> Result<(), 
         } else {
             m.label
                 .replace(" DEM steps per exchange", " steps")
-                .replace("divided, ", "div ")
+                .replace("divided (", "div (")
         };
         let point = (m.wall, m.error.max(1e-4), label);
         match groups.iter_mut().find(|g| g.0 == m.knob) {
