@@ -86,6 +86,7 @@ fn a_small_particle_with_a_coupling_interval_far_above_its_relaxation_time_is_st
     let scene = write_scene(&dir, "small.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
     let dem = dir.join("run/dem");
+    assert_finite_and_bounded(&dir.join("run"), 0.0, 1e-4, 0.4);
     let v = checked_velocities(&dem);
     let tail: Vec<f64> = v
         .iter()
@@ -156,8 +157,8 @@ density = 998.2
 /// particles' potential energy net of the water they displace, their added-mass fluid's
 /// kinetic energy, and the resolved water's kinetic energy from exchange.csv). 0.1 % of the
 /// released energy is allowed for the one-interval lag of the exchange.
-fn assert_finite_and_bounded(run: &Path, v0: f64) {
-    assert_finite_and_speed_bounded(run, v0);
+fn assert_finite_and_bounded(run: &Path, v0: f64, d: f64, height: f64) {
+    assert_finite_and_speed_bounded(run, v0, d, height);
     let (dem, fluid) = (run.join("dem"), run.join("fluid"));
     let (rho_p, rho_f, c_m) = (2420.0, 998.2, 0.5);
     let rows = csv_rows(&dem.join("energy.csv"));
@@ -198,11 +199,11 @@ fn assert_finite_and_bounded(run: &Path, v0: f64) {
 
 /// Every energy, metrics and exchange value is finite (the plan-view anisotropy of one
 /// particle is infinite by definition and left out), and nothing moves faster than a
-/// particle thrown at `v0` that fell the whole 9.6 cm tank: the water's largest speed
-/// (exchange.csv) and the particles' rms speed stay under √(v0² + 2 g H) (1.37 m/s at rest).
-fn assert_finite_and_speed_bounded(run: &Path, v0: f64) {
+/// particle of diameter `d` thrown at `v0` that fell the whole tank height H: the water's
+/// largest speed (exchange.csv) and the particles' rms speed stay under √(v0² + 2 g H).
+fn assert_finite_and_speed_bounded(run: &Path, v0: f64, d: f64, height: f64) {
     let (dem, fluid) = (run.join("dem"), run.join("fluid"));
-    let bound = (v0 * v0 + 2.0 * 9.81 * 0.096).sqrt() * (1.0 + 1e-9);
+    let bound = (v0 * v0 + 2.0 * 9.81 * height).sqrt() * (1.0 + 1e-9);
     for r in csv_rows(&fluid.join("exchange.csv")) {
         assert!(
             r.iter().all(|v| v.is_finite()),
@@ -215,8 +216,8 @@ fn assert_finite_and_speed_bounded(run: &Path, v0: f64) {
             r[1]
         );
     }
-    // Particle count from the particle volume of the ledger (3 mm beads).
-    let vp = std::f64::consts::PI / 6.0 * 0.003f64.powi(3);
+    // Particle count from the particle volume of the ledger (beads of diameter d).
+    let vp = std::f64::consts::PI / 6.0 * d.powi(3);
     let n = csv_rows(&dem.join("ledger.csv"))
         .first()
         .map_or(1.0, |r| (r[8] / vp).round());
@@ -269,7 +270,7 @@ fn a_dense_packed_bed_in_water_stays_finite_bounded_and_balanced() {
     // With the divided void fraction this bound failed (water surging to 0.5–0.8 m/s from
     // the ε jumps of whole lattice layers crossing a face); the analytic method is smooth
     // (decision 32, docs/hard-cases.md).
-    assert_finite_and_bounded(&dir.join("run"), 0.0);
+    assert_finite_and_bounded(&dir.join("run"), 0.0, 0.003, 0.096);
     assert_ledger_balanced(&dem);
     // The bed is dense: the solid volume the fluid received, over the cells the block spans
     // (20 x 20 x ~2 cm), leaves a void fraction near 0.4 there.
@@ -306,7 +307,7 @@ fn cells_that_fill_up_are_clipped_reported_and_stay_finite() {
     let scene = write_scene(&dir, "full.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
     let dem = dir.join("run/dem");
-    assert_finite_and_bounded(&dir.join("run"), 0.0);
+    assert_finite_and_bounded(&dir.join("run"), 0.0, 0.003, 0.096);
     assert_ledger_balanced(&dem);
     let ledger = csv_rows(&dem.join("ledger.csv"));
     let clipped = ledger.iter().map(|r| r[8] - r[9]).fold(0.0, f64::max);
@@ -358,7 +359,7 @@ fn stiff_real_glass_hitting_the_floor_fast_in_water_rebounds_stably() {
     let scene = write_scene(&dir, "stiff.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
     let dem = dir.join("run/dem");
-    assert_finite_and_bounded(&dir.join("run"), 2.0);
+    assert_finite_and_bounded(&dir.join("run"), 2.0, 0.003, 0.096);
     assert_ledger_balanced(&dem);
     let v: Vec<(f64, f64)> = csv_rows(&dem.join("trajectory.csv"))
         .iter()
