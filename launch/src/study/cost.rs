@@ -8,13 +8,11 @@
 use super::plot::{log_scatter, PointGroup};
 use super::series::Table;
 use crate::nodes::NodeBinaries;
-use crate::run::{run_scene, RunScene};
 use dem_node::scene::LoadedScene;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
-use std::time::Instant;
 use toml::{Table as Toml, Value};
 
 /// One variant of the scene.
@@ -375,25 +373,13 @@ pub fn run_cost_study(
         let wall = match bins {
             Some((bins, stop)) => {
                 eprintln!("plunge study cost: [{}] {}: {}", name, v.knob, v.label);
-                let start = Instant::now();
-                let ok = run_scene(
+                let wall = super::timed_run(
                     &path,
                     &dir,
+                    &format!("variant {name} ({})", v.label),
                     bins,
-                    &RunScene {
-                        quiet: true,
-                        ..RunScene::default()
-                    },
                     stop,
                 )?;
-                if !ok {
-                    return Err(format!(
-                        "variant {name} ({}) failed: see {}/launch.log",
-                        v.label,
-                        dir.display()
-                    ));
-                }
-                let wall = start.elapsed().as_secs_f64();
                 std::fs::write(&wall_file, format!("{wall}\n"))
                     .map_err(|e| format!("{}: {e}", wall_file.display()))?;
                 wall

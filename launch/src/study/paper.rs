@@ -5,7 +5,6 @@
 use super::plot::{line_chart, line_charts, plan_views, Line, Panel};
 use super::series::{interpolate, slope, vtu_points, Table};
 use crate::nodes::NodeBinaries;
-use crate::run::{run_scene, RunScene};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -373,24 +372,14 @@ pub fn run_paper_study(
     for (k, name) in SCENES.iter().enumerate() {
         let scene = prepare_scene(study, name)?;
         eprintln!("plunge study paper: [{}/{}] {name}", k + 1, SCENES.len());
-        let start = Instant::now();
-        let ok = run_scene(
+        let wall = super::timed_run(
             &scene,
             &study.out.join(name),
+            &format!("the run of {name}"),
             bins,
-            &RunScene {
-                quiet: true,
-                ..RunScene::default()
-            },
             stop,
         )?;
-        if !ok {
-            return Err(format!(
-                "the run of {name} failed (see {}/launch.log)",
-                study.out.join(name).display()
-            ));
-        }
-        walls.push((name.to_string(), start.elapsed().as_secs_f64()));
+        walls.push((name.to_string(), wall));
     }
     let total = total.elapsed().as_secs_f64();
     report(study, &walls, total)
