@@ -29,6 +29,9 @@ pub const EFFECTS: &[(&str, &str)] = &[
     ("added_mass", "added mass C_m rho_f V (the paper's M term)"),
 ];
 
+/// The effects that act through the fluid (each needs `"fluid"` in the list).
+pub const FLUID_FORCES: [&str; 4] = ["drag", "buoyancy", "pressure_gradient", "added_mass"];
+
 /// Names that are known but not offered, with the reason.
 const NOT_OFFERED: &[(&str, &str)] = &[(
     "lift",
@@ -95,9 +98,8 @@ pub fn apply(scene: &mut Scene) -> Result<(), (String, String)> {
         (true, RollingModel::None) => RollingModel::Epsd,
         (true, r) => r,
     };
-    let fluid_forces = ["drag", "buoyancy", "pressure_gradient", "added_mass"];
     if !on("fluid") {
-        if let Some(f) = fluid_forces.iter().find(|f| on(f)) {
+        if let Some(f) = FLUID_FORCES.iter().find(|f| on(f)) {
             return Err((
                 "effects".into(),
                 format!("\"{f}\" needs \"fluid\" in the list (a dry scene has no fluid forces)"),

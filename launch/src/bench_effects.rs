@@ -112,10 +112,9 @@ pub fn effect_costs(scene: &Path, out: &Path, repeat: usize) -> Result<Vec<Effec
     for e in on.iter().filter(|e| **e != "hertz") {
         let mut listed = base.clone();
         // Leaving out "fluid" also leaves out every fluid force (they need it).
-        let fluid_forces = ["drag", "buoyancy", "pressure_gradient", "added_mass"];
         let keep: Vec<Value> = on
             .iter()
-            .filter(|x| *x != e && !(*e == "fluid" && fluid_forces.contains(x)))
+            .filter(|x| *x != e && !(*e == "fluid" && dem_node::effects::FLUID_FORCES.contains(x)))
             .map(|x| Value::String(x.to_string()))
             .collect();
         listed.insert("effects".into(), Value::Array(keep));

@@ -61,8 +61,9 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         "fluid: {:?} cells of {:.3e} x {:.3e} x {:.3e} m, nu = {:.4e} m²/s, rho = {} kg/m³; diffusion step limit {:.4e} s",
         g.n, g.h[0], g.h[1], g.h[2], fluid.fluid.viscosity, fluid.fluid.density, diffusion
     ));
-    // The fluid step at the speed the particles can drive the water to: twice the largest
-    // terminal speed (the flow a cloud induces stays below it in the paper study).
+    // The fluid step at a flow speed of twice the largest terminal speed (a chosen margin;
+    // grid-scale jets ahead of tall clouds reach 3x in the paper study, docs/paper-study.md,
+    // and the fluid node then takes more CFL sub-steps by itself).
     let p = &world.particles;
     let g_abs = (s.domain.gravity.iter().map(|x| x * x).sum::<f64>()).sqrt();
     let u_expected = (0..p.len())
@@ -191,8 +192,8 @@ pub fn terminal_speed(d: f64, rho_p: f64, rho_f: f64, nu: f64, g: f64) -> f64 {
 
 /// Warn when the particles can hit harder than the speed the DEM step was chosen for:
 /// free fall from the highest particle to the floor (dry), or in a fluid the smaller of that
-/// and twice the single-particle terminal speed (a cloud sinks faster than one bead; the
-/// paper's clouds reach 1.2–1.8 times it).
+/// and twice the single-particle terminal speed (a chosen margin: dense clouds can sink
+/// faster than one bead; the paper-study clouds here sink at 0.8–0.9 of it).
 fn impact_speed_warning(
     r: &mut CheckReport,
     loaded: &LoadedScene,

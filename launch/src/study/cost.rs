@@ -346,6 +346,19 @@ fn restitution_error(scene: &Toml, speed: f64) -> Result<f64, String> {
     Ok((e - e_n).abs() / e_n)
 }
 
+/// The error of a variant: the largest relative difference of its (final centroid depth,
+/// final spread, mean speed) from the reference's.
+fn largest_relative_difference(run: (f64, f64, f64), reference: (f64, f64, f64)) -> f64 {
+    [
+        (run.0, reference.0),
+        (run.1, reference.1),
+        (run.2, reference.2),
+    ]
+    .iter()
+    .map(|(a, b)| (a - b).abs() / b.abs().max(1e-12))
+    .fold(0.0, f64::max)
+}
+
 /// Run every variant of `scene` and write the table, the report and the plot.
 pub fn run_cost_study(
     scene: &Path,
@@ -413,11 +426,7 @@ pub fn run_cost_study(
                 .unwrap_or(&runs[0])
         };
         let (c, s, w) = end_values(m)?;
-        let (c0, s0, w0) = end_values(&reference.2)?;
-        let error = [(c, c0), (s, s0), (w, w0)]
-            .iter()
-            .map(|(a, b)| (a - b).abs() / b.abs().max(1e-12))
-            .fold(0.0, f64::max);
+        let error = largest_relative_difference((c, s, w), end_values(&reference.2)?);
         let restitution_error = if matches!(v.knob, "dt" | "E" | "base") {
             Some(restitution_error(&v.scene, base_speed)?)
         } else {
@@ -446,11 +455,7 @@ pub fn run_cost_study(
         let Some(reference) = runs.iter().find(|r| r.0.knob == knob && r.0.reference) else {
             continue;
         };
-        let (c0, s0, w0) = end_values(&reference.2)?;
-        let error = [(c, c0), (s, s0), (w, w0)]
-            .iter()
-            .map(|(a, b)| (a - b).abs() / b.abs().max(1e-12))
-            .fold(0.0, f64::max);
+        let error = largest_relative_difference((c, s, w), end_values(&reference.2)?);
         let at = measured
             .iter()
             .rposition(|m| m.knob == knob)

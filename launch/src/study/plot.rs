@@ -47,6 +47,19 @@ fn err(path: &Path, e: impl std::fmt::Display) -> String {
     format!("{}: cannot draw: {e}", path.display())
 }
 
+/// A white PNG of `size` pixels at `path`, drawn by `draw`, written out.
+fn png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), String> {
+    register_font();
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    draw(&root).map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}
+
 fn bounds(pts: impl Iterator<Item = (f64, f64)>) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for (x, y) in pts.filter(|(x, y)| x.is_finite() && y.is_finite()) {
@@ -71,11 +84,9 @@ pub fn line_chart(
     y_label: &str,
     lines: &[Line],
 ) -> Result<(), String> {
-    register_font();
-    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    draw_lines(&root, title, x_label, y_label, lines).map_err(|e| err(path, e))?;
-    root.present().map_err(|e| err(path, e))
+    png(path, (900, 600), |root| {
+        draw_lines(root, title, x_label, y_label, lines)
+    })
 }
 
 fn draw_lines(
@@ -117,14 +128,12 @@ fn draw_lines(
 
 /// Several line charts side by side.
 pub fn line_charts(path: &Path, charts: &[(&str, &str, &str, Vec<Line>)]) -> Result<(), String> {
-    register_font();
-    let root = BitMapBackend::new(path, (600 * charts.len() as u32, 520)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let areas = root.split_evenly((1, charts.len()));
-    for (a, (title, xl, yl, lines)) in areas.iter().zip(charts) {
-        draw_lines(a, title, xl, yl, lines).map_err(|e| err(path, e))?;
-    }
-    root.present().map_err(|e| err(path, e))
+    png(path, (600 * charts.len() as u32, 520), |root| {
+        for (a, (title, xl, yl, lines)) in root.split_evenly((1, charts.len())).iter().zip(charts) {
+            draw_lines(a, title, xl, yl, lines)?;
+        }
+        Ok(())
+    })
 }
 
 /// Plan views side by side on a common square extent (x0, x1, y0, y1).
@@ -133,14 +142,12 @@ pub fn plan_views(
     panels: &[Panel],
     extent: (f64, f64, f64, f64),
 ) -> Result<(), String> {
-    register_font();
-    let root = BitMapBackend::new(path, (380 * panels.len() as u32, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let areas = root.split_evenly((1, panels.len()));
-    for (a, p) in areas.iter().zip(panels) {
-        draw_plan(a, p, extent).map_err(|e| err(path, e))?;
-    }
-    root.present().map_err(|e| err(path, e))
+    png(path, (380 * panels.len() as u32, 420), |root| {
+        for (a, p) in root.split_evenly((1, panels.len())).iter().zip(panels) {
+            draw_plan(a, p, extent)?;
+        }
+        Ok(())
+    })
 }
 
 fn draw_plan(
@@ -184,11 +191,9 @@ pub fn log_scatter(
     y_label: &str,
     groups: &[PointGroup],
 ) -> Result<(), String> {
-    register_font();
-    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    draw_log_scatter(&root, title, x_label, y_label, groups).map_err(|e| err(path, e))?;
-    root.present().map_err(|e| err(path, e))
+    png(path, (1000, 650), |root| {
+        draw_log_scatter(root, title, x_label, y_label, groups)
+    })
 }
 
 fn draw_log_scatter(
