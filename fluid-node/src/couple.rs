@@ -120,6 +120,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let mut next_snapshot = snapshot;
     let start = Instant::now();
     let mut substeps_total = 0u64;
+    let mut most_substeps = 0u32;
     let mut side = FluidSide {
         solver: s,
         density,
@@ -146,6 +147,17 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
             let m = side.take(p).map_err(|e| (1, e.to_string()))?;
             let s = &side.solver;
             substeps_total += u64::from(m);
+            if m > most_substeps {
+                if k > 0 {
+                    let (speed, at) = s.fastest_face();
+                    eprintln!(
+                        "fluid-node: step {k} (t = {:.4} s) took {m} fluid sub-steps (was at most {most_substeps}): \
+                         the water reached {speed:.3} m/s at ({:.3}, {:.3}, {:.3}) m",
+                        s.time, at[0], at[1], at[2]
+                    );
+                }
+                most_substeps = m;
+            }
             if !parallel {
                 link.send_frame(side.frame(k).encode(&run_id, grid_id))
                     .map_err(|e| (3, e.to_string()))?;

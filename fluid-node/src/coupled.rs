@@ -121,23 +121,45 @@ fn fold_periodic_values(s: &FluidSolver, a: usize, v: &mut [f64]) {
     }
 }
 
-/// Advance exactly `interval` seconds in `m` equal steps, m the smallest count that keeps
-/// every step within the CFL and diffusion limits; returns m.
+/// Most fluid steps one coupling interval may take: a flow that needs more has diverged
+/// (at the default CFL 0.5 this is a water speed of 1000 cells per interval).
+pub const MAX_SUBSTEPS: u32 = 2000;
+
+/// Advance exactly `interval` seconds in equal sub-steps within the CFL and diffusion
+/// limits; returns how many were taken. The count is planned from the flow at the start
+/// and planned again for the rest of the interval whenever the flow has sped up past the
+/// limit, so a flow that gets fast takes more, shorter steps instead of stopping. Only a
+/// flow that needs more than [`MAX_SUBSTEPS`] (or goes non-finite) is an error, naming the
+/// speed, where and when.
 pub fn advance(s: &mut FluidSolver, interval: f64) -> Result<u32, FluidError> {
-    let fixed = s.cfg.dt.take();
-    let limit = s.next_dt();
-    s.cfg.dt = fixed;
-    let m = (interval / limit?).ceil().max(1.0);
-    s.cfg.dt = Some(interval / m);
-    let mut result = Ok(m as u32);
-    for _ in 0..m as u32 {
-        if let Err(e) = s.step() {
-            result = Err(e);
-            break;
+    let plan = |rest: f64, limit: f64| (rest / limit).ceil().max(1.0);
+    let mut m = plan(interval, s.stable_dt());
+    let (mut plan_start, mut k, mut taken) = (0.0, 0.0, 0u32);
+    loop {
+        let h = (interval - plan_start) / m;
+        if k >= m {
+            return Ok(taken);
         }
+        if h > s.stable_dt() {
+            plan_start += k * h;
+            m = plan(interval - plan_start, s.stable_dt());
+            k = 0.0;
+            continue;
+        }
+        if taken >= MAX_SUBSTEPS {
+            let (speed, position) = s.fastest_face();
+            return Err(FluidError::Runaway {
+                speed,
+                position,
+                time: s.time,
+                max_substeps: MAX_SUBSTEPS,
+                interval,
+            });
+        }
+        s.step_by(h)?;
+        k += 1.0;
+        taken += 1;
     }
-    s.cfg.dt = fixed;
-    result
 }
 
 /// The frame of coupling step `step`: face velocities and the pressure gradient.

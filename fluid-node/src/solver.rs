@@ -23,13 +23,21 @@ use crate::poisson::{PoissonError, PoissonInfo, PoissonParams, PoissonSolver};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+mod skew;
+
 /// Advection discretisation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Advection {
-    /// Second-order central differences.
+    /// Second-order central differences in the skew-symmetric form of the mass flux
+    /// `ε u` (`solver/skew.rs`): advection conserves the kinetic energy `½ Σ ε u²` exactly,
+    /// whatever ε(x, t) does.
     #[default]
     Central,
+    /// The round-1 form: central differences of `(u·∇)u` with four-face averages. Where ε
+    /// varies it has no energy identity and can grow the flow on its own (issue 11); kept
+    /// to compare against.
+    CentralAdvective,
     /// First-order upwind: bounded at any cell Reynolds number, diffusive.
     Upwind,
 }
@@ -64,8 +72,30 @@ pub enum FluidError {
     },
     #[error(transparent)]
     Pressure(#[from] PoissonError),
-    #[error("non-finite velocity at step {step}")]
-    NonFinite { step: u64 },
+    #[error(
+        "the flow diverged: velocity {component} became non-finite at step {step}, t = {time:.6} s, \
+         on the face at ({:.4}, {:.4}, {:.4}) m (it was {speed_before:.3e} m/s one step before)",
+        position[0], position[1], position[2]
+    )]
+    NonFinite {
+        step: u64,
+        time: f64,
+        component: &'static str,
+        position: [f64; 3],
+        speed_before: f64,
+    },
+    #[error(
+        "the flow diverged: the water reached {speed:.3e} m/s at ({:.4}, {:.4}, {:.4}) m, t = {time:.6} s, \
+         which needs more than {max_substeps} fluid steps per coupling interval of {interval:e} s",
+        position[0], position[1], position[2]
+    )]
+    Runaway {
+        speed: f64,
+        position: [f64; 3],
+        time: f64,
+        max_substeps: u32,
+        interval: f64,
+    },
 }
 
 /// Fluid state and solver.
@@ -91,6 +121,8 @@ pub struct FluidSolver {
     /// The step the pressure operator's drag factors were built for (None: built without).
     poisson_drag_dt: Option<f64>,
     adv_prev: Option<[Vec<f64>; 3]>,
+    /// The step that `adv_prev` was taken with (for the variable-step AB2 weights).
+    dt_prev: f64,
     /// Pressure iterations of the last step.
     pub last_pressure: PoissonInfo,
     /// Wall time per stage, summed over the run.
@@ -159,6 +191,7 @@ impl FluidSolver {
             ),
             poisson_drag_dt: None,
             adv_prev: None,
+            dt_prev: 0.0,
             last_pressure: PoissonInfo {
                 iterations: 0,
                 relative_residual: 0.0,
@@ -305,6 +338,59 @@ impl FluidSolver {
         &self.eps_face[a]
     }
 
+    /// The largest step the CFL and diffusion limits allow now (the adaptive step).
+    pub fn stable_dt(&self) -> f64 {
+        self.diffusion_limit()
+            .min(self.advective_limit(self.cfg.cfl))
+    }
+
+    /// The largest face speed and the position of its face.
+    pub fn fastest_face(&self) -> (f64, [f64; 3]) {
+        let g = self.cfg.grid;
+        let mut best = (0.0, [0.0; 3]);
+        for (a, comp) in self.u.iter().enumerate() {
+            let d = g.face_dims(a);
+            for (f, v) in comp.iter().enumerate() {
+                if v.abs() > best.0 {
+                    let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+                    let x = [0, 1, 2].map(|b| {
+                        g.origin[b] + g.h[b] * (idx[b] as f64 + if b == a { 0.0 } else { 0.5 })
+                    });
+                    best = (v.abs(), x);
+                }
+            }
+        }
+        best
+    }
+
+    /// Where a step went non-finite: the first such face, its position and the time.
+    fn non_finite(&self, u: &[Vec<f64>; 3], dt: f64) -> FluidError {
+        let g = self.cfg.grid;
+        for (a, comp) in u.iter().enumerate() {
+            if let Some(f) = comp.iter().position(|v| !v.is_finite()) {
+                let d = g.face_dims(a);
+                let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+                let x = [0, 1, 2].map(|b| {
+                    g.origin[b] + g.h[b] * (idx[b] as f64 + if b == a { 0.0 } else { 0.5 })
+                });
+                return FluidError::NonFinite {
+                    step: self.steps + 1,
+                    time: self.time + dt,
+                    component: ["x", "y", "z"][a],
+                    position: x,
+                    speed_before: self.u[a][f].abs(),
+                };
+            }
+        }
+        FluidError::NonFinite {
+            step: self.steps + 1,
+            time: self.time + dt,
+            component: "?",
+            position: [f64::NAN; 3],
+            speed_before: f64::NAN,
+        }
+    }
+
     /// The step the next `step()` takes: the fixed one (checked against the limits) or the
     /// smaller of the CFL and diffusion limits.
     pub fn next_dt(&self) -> Result<f64, FluidError> {
@@ -335,6 +421,11 @@ impl FluidSolver {
     /// Advance one step; returns the step taken.
     pub fn step(&mut self) -> Result<f64, FluidError> {
         let dt = self.next_dt()?;
+        self.step_by(dt)
+    }
+
+    /// Advance one step of `dt` (the caller keeps it within [`Self::stable_dt`]).
+    pub fn step_by(&mut self, dt: f64) -> Result<f64, FluidError> {
         let has_drag = self.drag.iter().any(|d| d.iter().any(|&x| x != 0.0));
         match (has_drag, self.poisson_drag_dt) {
             (true, Some(built)) if built == dt => {}
@@ -345,10 +436,24 @@ impl FluidSolver {
         let t0 = std::time::Instant::now();
         let g = self.cfg.grid;
         // Advection terms now, Adams–Bashforth 2 with the previous ones.
-        let (adv0, lap0) = self.momentum_terms(0);
-        let (adv1, lap1) = self.momentum_terms(1);
-        let (adv2, lap2) = self.momentum_terms(2);
+        let (mut adv0, lap0) = self.momentum_terms(0);
+        let (mut adv1, lap1) = self.momentum_terms(1);
+        let (mut adv2, lap2) = self.momentum_terms(2);
+        if self.cfg.advection == Advection::Central {
+            let m = self.mass_fluxes();
+            adv0 = self.skew_advection(0, &m);
+            adv1 = self.skew_advection(1, &m);
+            adv2 = self.skew_advection(2, &m);
+        }
         let adv: [Vec<f64>; 3] = [adv0, adv1, adv2];
+        // Adams–Bashforth 2 for a step dt after one of dt_prev: the weights 1 + r/2 and
+        // −r/2, r = dt/dt_prev (1.5 and −0.5 for equal steps).
+        let r = if self.dt_prev > 0.0 {
+            dt / self.dt_prev
+        } else {
+            1.0
+        };
+        let (w_now, w_prev) = (1.0 + 0.5 * r, -0.5 * r);
         let lap: [Vec<f64>; 3] = [lap0, lap1, lap2];
         let mut ustar = self.u.clone();
         for (a, comp) in ustar.iter_mut().enumerate() {
@@ -379,7 +484,7 @@ impl FluidSolver {
                         let f = i + d[0] * (j + d[1] * k);
                         let a_now = adv_a[f];
                         let a_ab = match prev {
-                            Some(p) => 1.5 * a_now - 0.5 * p[f],
+                            Some(p) => w_now * a_now + w_prev * p[f],
                             None => a_now,
                         };
                         let rhs = -a_ab + nu * lap_a[f] + body + src[f] / ef[f];
@@ -392,6 +497,7 @@ impl FluidSolver {
             }
         }
         self.adv_prev = Some(adv);
+        self.dt_prev = dt;
         self.set_open_boundary_faces(&mut ustar);
 
         let t1 = std::time::Instant::now();
@@ -456,9 +562,7 @@ impl FluidSolver {
         }
         self.phi = phi;
         if !finite {
-            return Err(FluidError::NonFinite {
-                step: self.steps + 1,
-            });
+            return Err(self.non_finite(&ustar, dt));
         }
         self.u = ustar;
         self.time += dt;
@@ -648,7 +752,7 @@ impl FluidSolver {
         let d = g.face_dims(a);
         let stride = [1, d[0], d[0] * d[1]];
         let ua = &self.u[a];
-        let central = self.cfg.advection == Advection::Central;
+        let central = self.cfg.advection != Advection::Upwind;
         let periodic_a = self.cfg.boundaries.periodic(a);
         // Strides of the other components' face arrays, for the four-face averages.
         let strides_of = |b: usize| {
@@ -745,7 +849,7 @@ impl FluidSolver {
             };
             let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
             let grad = match self.cfg.advection {
-                Advection::Central => (p - m) / (2.0 * g.h[b]),
+                Advection::Central | Advection::CentralAdvective => (p - m) / (2.0 * g.h[b]),
                 Advection::Upwind => {
                     if vel > 0.0 {
                         (here - m) / g.h[b]

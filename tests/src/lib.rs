@@ -74,15 +74,21 @@ pub fn write_scene(dir: &std::path::Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
-/// The shipped coupled bead scene, with `edits` (from, to) applied to its text.
-pub fn bead_scene(edits: &[(&str, &str)]) -> String {
-    let path = plunge_launch::scenes_dir().join("bead_settling.toml");
-    let mut text = std::fs::read_to_string(&path).expect("bead scene");
+/// The shipped scene `name` (a path under `launch/scenes/`), with `edits` (from, to)
+/// applied to its text; an edit whose text is missing fails the test.
+pub fn shipped_scene(name: &str, edits: &[(&str, &str)]) -> String {
+    let path = plunge_launch::scenes_dir().join(name);
+    let mut text = std::fs::read_to_string(&path).expect("shipped scene");
     for (from, to) in edits {
-        assert!(text.contains(from), "bead scene has no {from:?}");
+        assert!(text.contains(from), "{name} has no {from:?}");
         text = text.replace(from, to);
     }
     text
+}
+
+/// The shipped coupled bead scene, with `edits` (from, to) applied to its text.
+pub fn bead_scene(edits: &[(&str, &str)]) -> String {
+    shipped_scene("bead_settling.toml", edits)
 }
 
 /// `plunge run SCENE --out OUT --quiet`, outside cargo (so the launcher uses the binaries the

@@ -1,6 +1,8 @@
 //! Hard coupled cases over real Zenoh (two of issue 5's list): each must stay finite, keep
 //! its velocity bounded and its momentum ledger balanced, or be refused with a clear message.
-use plunge_tests::{assert_ok, bead_scene, csv_rows, plunge_run, scratch_dir, write_scene};
+use plunge_tests::{
+    assert_ok, bead_scene, csv_rows, plunge_run, scratch_dir, shipped_scene, write_scene,
+};
 use std::path::Path;
 
 /// Every exchange: drag on the particles + momentum given to the fluid = 0 (ledger.csv).
@@ -100,54 +102,6 @@ fn a_small_particle_with_a_coupling_interval_far_above_its_relaxation_time_is_st
         "terminal {mean} m/s, expected {expected}"
     );
     assert_ledger_balanced(&dem);
-}
-
-/// A small tank of water with a particle block; `block` is the `release`, `cells` and
-/// `method` the fluid grid and void-fraction method, `extra` more `[coupling]` keys.
-fn tank_scene(block: &str, cells: [usize; 3], method: &str, material: &str, extra: &str) -> String {
-    format!(
-        r#"title = "hard case"
-[run]
-duration = 0.25
-[domain]
-lo = [0.0, 0.0, 0.0]
-hi = [0.048, 0.048, 0.096]
-walls = ["x-", "x+", "y-", "y+", "z-"]
-[timestep]
-fraction = 0.1
-[[materials]]
-name = "glass"
-{material}
-poisson_ratio = 0.25
-density = 2420.0
-friction = 0.3
-restitution = 0.9
-[[particles]]
-material = "glass"
-diameter = 0.003
-{block}
-[output]
-interval = 0.01
-vtu = false
-[coupling]
-substeps = 40
-void_fraction = {method}
-{extra}
-[fluid]
-cells = [{}, {}, {}]
-size = [0.048, 0.048, 0.096]
-viscosity = 1.0034e-6
-density = 998.2
-[fluid.boundaries]
-"x-" = {{ kind = "no_slip" }}
-"x+" = {{ kind = "no_slip" }}
-"y-" = {{ kind = "no_slip" }}
-"y+" = {{ kind = "no_slip" }}
-"z-" = {{ kind = "no_slip" }}
-"z+" = {{ kind = "slip" }}
-"#,
-        cells[0], cells[1], cells[2]
-    )
 }
 
 /// Every energy.csv and metrics.csv value is finite (the plan-view anisotropy of one
@@ -250,28 +204,61 @@ fn assert_finite_and_speed_bounded(run: &Path, v0: f64, d: f64, height: f64) {
     }
 }
 
+/// The water's kinetic energy (exchange.csv) over the second half of a run whose bed has
+/// come to rest: it may not grow. Returns (at the half-way point, largest after it, at the
+/// end). Issue 11: under the round-1 advection it grew ×20 from 0.24 s to 0.98 s, where the
+/// run died; a run this long past that point catches such growth.
+fn water_energy_over_last_half(fluid: &Path) -> (f64, f64, f64) {
+    let rows = csv_rows(&fluid.join("exchange.csv"));
+    let t_end = rows.last().expect("exchange rows")[1];
+    let half: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[1] >= 0.5 * t_end)
+        .map(|r| r[7])
+        .collect();
+    let peak = half.iter().cloned().fold(0.0, f64::max);
+    (half[0], peak, *half.last().expect("rows"))
+}
+
+/// Particle kinetic energy at the end of the run over the released energy (energy.csv).
+fn particle_energy_left(dem: &Path) -> f64 {
+    let rows = csv_rows(&dem.join("energy.csv"));
+    let released = rows
+        .iter()
+        .map(|r| (rows[0][3] - r[3]).abs())
+        .fold(0.0, f64::max);
+    let last = rows.last().expect("energy rows");
+    (last[1] + last[2]) / released
+}
+
 #[test]
-fn a_dense_packed_bed_in_water_stays_finite_bounded_and_balanced() {
-    // An FCC block of 3 mm beads (solid fraction 0.74 · (1/1.02)³ ≈ 0.70 in its core) on the
-    // floor of a tank 1.2 cm wider: cells of 4.8 mm hold ε ≈ 0.3–0.45; the bed settles and
-    // its top layers collapse outwards through the water. Explicit exchange (water is 2.4x lighter than glass: stable, docs/coupling-stability.md).
+fn a_dense_packed_bed_resting_in_water_stays_at_rest_past_the_old_blow_up() {
+    // launch/scenes/hard/dense_bed.toml for 1.5 s: the block collapses and settles by
+    // 0.4 s, then rests. Under the round-1 advection the water then spun up and the run died
+    // at 0.98 s (issue 11); here the water's energy must fall over the last half.
     let dir = scratch_dir("hard-dense-bed");
-    let block = r#"release = { kind = "box", center = [0.024, 0.024], size = [0.036, 0.036], bottom = 0.0, bulk_volume = 2.6e-5, packing = "fcc", gap = 0.02 }"#;
-    let text = tank_scene(
-        block,
-        [10, 10, 20],
-        r#"{ method = "analytic" }"#,
-        "youngs_modulus = 1e7",
-        "",
+    let text = shipped_scene(
+        "hard/dense_bed.toml",
+        &[("duration = 5.0", "duration = 1.5")],
     );
     let scene = write_scene(&dir, "bed.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
-    let dem = dir.join("run/dem");
+    let (dem, fluid) = (dir.join("run/dem"), dir.join("run/fluid"));
     // With the divided void fraction this bound failed (water surging to 0.5–0.8 m/s from
     // the ε jumps of whole lattice layers crossing a face); the analytic method is smooth
     // (decision 32, docs/hard-cases.md).
     assert_finite_and_bounded(&dir.join("run"), 0.0, 0.003, 0.096);
     assert_ledger_balanced(&dem);
+    let (at_half, peak, end) = water_energy_over_last_half(&fluid);
+    assert!(
+        peak <= at_half && end < at_half,
+        "the water over the resting bed gained energy: {at_half:e} at 0.75 s, peak {peak:e}, end {end:e}"
+    );
+    let left = particle_energy_left(&dem);
+    assert!(
+        left < 1e-6,
+        "the bed is not at rest: KE/released = {left:e}"
+    );
     // The bed is dense: the solid volume the fluid received, over the cells the block spans
     // (20 x 20 x ~2 cm), leaves a void fraction near 0.4 there.
     let ledger = csv_rows(&dem.join("ledger.csv"));
@@ -289,26 +276,28 @@ fn a_dense_packed_bed_in_water_stays_finite_bounded_and_balanced() {
 }
 
 #[test]
-fn cells_that_fill_up_are_clipped_reported_and_stay_finite() {
-    // Cells of 3.2 mm, barely wider than the 3 mm beads (1.2 particle volumes), under a dense
-    // FCC block: a cell can hold more solid than 1 − ε_min of its volume. With ε_min raised
-    // to 0.3 (so that the dense core, ε ≈ 0.3, reaches it) the DEM node clips ε, reports the
-    // clipped volume in the ledger and run.log, and the run stays finite, bounded and
-    // momentum-balanced.
+fn cells_that_fill_up_are_clipped_reported_and_stay_finite_past_the_old_blow_up() {
+    // launch/scenes/hard/full_cells.toml for 1.2 s: cells of 3.2 mm, barely wider than the
+    // 3 mm beads (1.2 particle volumes), under a dense FCC block: a cell can hold more solid
+    // than 1 − ε_min of its volume. With ε_min raised to 0.3 (so that the dense core,
+    // ε ≈ 0.3, reaches it) the DEM node clips ε, reports the clipped volume in the ledger
+    // and run.log, and the run stays finite, bounded and momentum-balanced. It died at
+    // 0.82 s under the round-1 advection (issue 11).
     let dir = scratch_dir("hard-full-cells");
-    let block = r#"release = { kind = "box", center = [0.024, 0.024], size = [0.036, 0.036], bottom = 0.0, bulk_volume = 1.3e-5, packing = "fcc", gap = 0.01 }"#;
-    let text = tank_scene(
-        block,
-        [15, 15, 30],
-        r#"{ method = "analytic" }"#,
-        "youngs_modulus = 1e7",
-        "min_void_fraction = 0.3",
+    let text = shipped_scene(
+        "hard/full_cells.toml",
+        &[("duration = 5.0", "duration = 1.2")],
     );
     let scene = write_scene(&dir, "full.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
-    let dem = dir.join("run/dem");
+    let (dem, fluid) = (dir.join("run/dem"), dir.join("run/fluid"));
     assert_finite_and_bounded(&dir.join("run"), 0.0, 0.003, 0.096);
     assert_ledger_balanced(&dem);
+    let (at_half, peak, end) = water_energy_over_last_half(&fluid);
+    assert!(
+        peak <= at_half && end < at_half,
+        "the water over the resting bed gained energy: {at_half:e} at 0.6 s, peak {peak:e}, end {end:e}"
+    );
     let ledger = csv_rows(&dem.join("ledger.csv"));
     let clipped = ledger.iter().map(|r| r[8] - r[9]).fold(0.0, f64::max);
     assert!(
@@ -320,12 +309,15 @@ fn cells_that_fill_up_are_clipped_reported_and_stay_finite() {
 
     // Centre-in-cell counting in such cells jumps ε by a third per crossing; it drove the
     // fluid past its Courant limit when allowed, so it is refused before a node starts.
-    let text = tank_scene(
-        block,
-        [15, 15, 30],
-        r#"{ method = "centre_in_cell" }"#,
-        "youngs_modulus = 1e7",
-        "",
+    let text = shipped_scene(
+        "hard/full_cells.toml",
+        &[
+            (
+                r#"void_fraction = { method = "analytic" }"#,
+                r#"void_fraction = { method = "centre_in_cell" }"#,
+            ),
+            ("\nmin_void_fraction = 0.3", ""),
+        ],
     );
     let scene = write_scene(&dir, "centre.toml", &text);
     let o = plunge_run(&scene, &dir.join("centre"));
@@ -344,18 +336,7 @@ fn stiff_real_glass_hitting_the_floor_fast_in_water_rebounds_stably() {
     // through water: the step comes from the Hertz contact time at the expected impact speed
     // (initial speed + free fall), so the stiff contact is resolved and the bead rebounds.
     let dir = scratch_dir("hard-stiff-glass");
-    let block = r#"release = { kind = "list", positions = [[0.024, 0.024, 0.0115]], velocities = [[0.0, 0.0, -2.0]] }"#;
-    let text = tank_scene(
-        block,
-        [8, 8, 16],
-        r#"{ method = "divided", divisions = 5 }"#,
-        "youngs_modulus = 6.3e10",
-        "",
-    )
-    .replace("duration = 0.25", "duration = 0.03")
-    .replace("interval = 0.01", "interval = 0.001")
-    .replace("vtu = false", "vtu = false\ntrajectory = true")
-    .replace("substeps = 40", "substeps = 400");
+    let text = shipped_scene("hard/stiff_glass.toml", &[]);
     let scene = write_scene(&dir, "stiff.toml", &text);
     assert_ok(&plunge_run(&scene, &dir.join("run")));
     let dem = dir.join("run/dem");
