@@ -451,8 +451,32 @@ mod tests {
 mod step_tests {
     use super::*;
 
+    /// Speed of a 3 mm glass bead released at rest in still water after `t`: the equation
+    /// `(ρ_p + C_m ρ_f) V dv/dt = (ρ_p − ρ_f) V g − F_SN(v)` (Schiller–Naumann drag,
+    /// C_m = 0.5, the bead scene's model) by RK4 with 10⁴ steps.
+    fn bead_speed_by_ode(t: f64, rho_f: f64, mu: f64) -> f64 {
+        let (d, rho_p, c_m, g) = (0.003, 2420.0, 0.5, 9.81);
+        let v_p = std::f64::consts::PI / 6.0 * d * d * d;
+        let m_eff = (rho_p + c_m * rho_f) * v_p;
+        let f = |v: f64| {
+            let re = rho_f * v * d / mu;
+            let drag = 3.0 * std::f64::consts::PI * mu * d * v * (1.0 + 0.15 * re.powf(0.687));
+            ((rho_p - rho_f) * v_p * g - drag) / m_eff
+        };
+        let (n, mut v) = (10_000, 0.0);
+        let h = t / n as f64;
+        for _ in 0..n {
+            let k1 = f(v);
+            let k2 = f(v + 0.5 * h * k1);
+            let k3 = f(v + 0.5 * h * k2);
+            let k4 = f(v + h * k3);
+            v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        v
+    }
+
     #[test]
-    fn a_bead_scene_steps() {
+    fn a_bead_scene_steps_at_the_speed_of_its_equation_of_motion() {
         let scene = concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../launch/scenes/bead_settling.toml"
@@ -463,6 +487,13 @@ mod step_tests {
         for k in 0..5 {
             m.do_step(k as f64 * 0.01, 0.01).expect("step");
         }
-        assert!(m.scalar(crate::variables::MEAN_VELOCITY_Z).expect("v") < 0.0);
+        // Still water in (the inputs' defaults): after 0.05 s the bead falls at the speed of
+        // its equation of motion, within 2 % (the drag lags by one 1e-4 s DEM step).
+        let v = -m.scalar(crate::variables::MEAN_VELOCITY_Z).expect("v");
+        let expected = bead_speed_by_ode(0.05, m.params.fluid_density, m.params.fluid_viscosity);
+        assert!(
+            (v / expected - 1.0).abs() < 0.02,
+            "speed {v} m/s after 0.05 s, equation of motion {expected}"
+        );
     }
 }

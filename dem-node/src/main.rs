@@ -2,7 +2,7 @@
 //! check a scene, or benchmark the solver.
 use clap::{Parser, Subcommand, ValueEnum};
 use dem_node::bench::{self, BenchCase, BenchOptions};
-use dem_node::run::{coupling_steps, run_coupled, run_scene, RunError, RunOptions, RunSummary};
+use dem_node::run::{run_coupled, run_scene, RunError, RunOptions, RunSummary};
 use dem_node::scene::LoadedScene;
 use dem_node::zenoh_port::{close_after, DemAnnouncement, ZenohFluidPort};
 use plunge_proto::msg::Role;
@@ -238,9 +238,10 @@ fn couple(
             return ExitCode::from(2);
         }
     };
+    let plan = dem_node::coupling::CouplingPlan::new(info.step.dt, spec.substeps, info.steps);
     let me = DemAnnouncement {
-        interval: info.step.dt * f64::from(spec.substeps),
-        steps: coupling_steps(info.steps, spec.substeps),
+        interval: plan.interval(),
+        steps: plan.steps,
         spec,
         expected_grid: loaded.expected_fluid_grid(),
     };

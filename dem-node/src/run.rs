@@ -186,10 +186,7 @@ struct Coupled<'a> {
     setup: FluidSetup,
 }
 
-/// Coupling steps of a coupled run: the scene's DEM steps rounded up to whole intervals.
-pub fn coupling_steps(dem_steps: u64, substeps: u32) -> u64 {
-    dem_steps.div_ceil(u64::from(substeps.max(1)))
-}
+pub use crate::coupling::plan::coupling_steps;
 
 /// Particle count below which "all cores" means one thread.
 pub const SMALL_SCENE: usize = 4000;

@@ -55,7 +55,8 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
     if let Some(grid) = loaded.expected_fluid_grid() {
         dem_node::run::check_particles_fit_the_grid(&loaded, &grid)?;
     }
-    let interval = info.step.dt * f64::from(c.substeps);
+    let plan = dem_node::coupling::CouplingPlan::new(info.step.dt, c.substeps, info.steps);
+    let interval = plan.interval();
     let diffusion = solver.diffusion_limit();
     r.lines.push(format!(
         "fluid: {:?} cells of {:.3e} x {:.3e} x {:.3e} m, nu = {:.4e} m²/s, rho = {} kg/m³; diffusion step limit {:.4e} s",
@@ -93,7 +94,7 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         c.scheme.name(),
         c.substeps,
         interval,
-        dem_node::run::coupling_steps(info.steps, c.substeps),
+        plan.steps,
         (interval / diffusion).ceil().max(1.0),
         fluid.fluid.cfl
     ));

@@ -61,7 +61,7 @@ pub fn run_in_process(scene: &Path, out: &Path) -> Result<RunSummary, String> {
     let mut port = InProcessFluid(FluidSide {
         solver,
         density: fluid.fluid.density,
-        interval: dt * f64::from(substeps),
+        interval: dem_node::coupling::plan::coupling_interval(dt, substeps),
         ramp: fluid.fluid.inflow_ramp.clone(),
     });
     run_coupled(&loaded, &RunOptions::new(out), &mut port, setup)

@@ -19,11 +19,43 @@ pub fn scenes_dir() -> PathBuf {
 
 #[cfg(test)]
 mod tests {
+    /// Every shipped DEM or coupled scene (all `launch/scenes/**/*.toml` with a
+    /// `[[particles]]` table) loads and builds: it validates and yields a DEM step and a
+    /// particle count > 0. Fluid-only scenes are read by their own parser.
     #[test]
-    fn shipped_scenes_exist() {
-        let dir = super::scenes_dir();
-        for f in ["dry_dump.toml", "bead_settling.toml"] {
-            assert!(dir.join(f).is_file(), "missing {f} in {}", dir.display());
+    fn every_shipped_scene_loads_and_builds() {
+        let mut files = Vec::new();
+        let mut dirs = vec![super::scenes_dir()];
+        while let Some(d) = dirs.pop() {
+            for e in std::fs::read_dir(&d).expect("scenes folder") {
+                let p = e.expect("entry").path();
+                if p.is_dir() {
+                    dirs.push(p);
+                } else if p.extension().is_some_and(|x| x == "toml") {
+                    files.push(p);
+                }
+            }
         }
+        let mut built = 0;
+        for f in &files {
+            let text = std::fs::read_to_string(f).expect("readable");
+            if !text.contains("[[particles]]") {
+                let parsed = fluid_node::scene::FluidScene::parse(&text, &f.display().to_string());
+                assert!(parsed.is_ok(), "{}: {:?}", f.display(), parsed.err());
+                continue;
+            }
+            let loaded = dem_node::scene::LoadedScene::load(f)
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            let (world, info) = loaded
+                .build()
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            assert!(
+                info.step.dt > 0.0 && !world.particles.is_empty(),
+                "{}",
+                f.display()
+            );
+            built += 1;
+        }
+        assert!(built >= 15, "only {built} DEM scenes found in {:?}", files);
     }
 }

@@ -200,12 +200,21 @@ mod tests {
 
     #[test]
     fn a_flipped_data_byte_is_caught_by_the_checksum() {
-        let mut bytes = encode_frame(sample());
-        let at = bytes.len() / 2;
-        bytes[at] ^= 0x10;
-        match decode_frame(&bytes, "test-run") {
-            Err(FrameError::Checksum { .. }) | Err(FrameError::Decode(_)) => {}
-            other => panic!("corruption not caught: {other:?}"),
+        // A byte inside the packed values of the void fraction (found by the bytes of one of
+        // its values): the frame still decodes, and only the checksum can tell.
+        let good = encode_frame(sample());
+        let value = (0.4f64 + 0.6 * (500.0 / 999.0)).to_le_bytes();
+        let at = good
+            .windows(8)
+            .position(|w| w == value)
+            .expect("the value's bytes are in the frame");
+        for k in 0..8 {
+            let mut bytes = good.clone();
+            bytes[at + k] ^= 0x10;
+            match decode_frame(&bytes, "test-run") {
+                Err(FrameError::Checksum { .. }) => {}
+                other => panic!("corruption at byte {k} not caught by the checksum: {other:?}"),
+            }
         }
     }
 

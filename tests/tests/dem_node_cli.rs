@@ -188,7 +188,10 @@ fn a_bad_scene_exits_2_naming_file_key_and_line() {
 fn help_lists_the_subcommands() {
     let res = dem_node().arg("--help").output().expect("runs");
     let out = String::from_utf8_lossy(&res.stdout);
-    for sub in ["run", "check", "bench"] {
-        assert!(out.contains(sub), "{out}");
+    for sub in ["run", "couple", "check", "bench"] {
+        assert!(
+            out.lines().any(|l| l.trim_start().starts_with(sub)),
+            "no line for `{sub}` in:\n{out}"
+        );
     }
 }

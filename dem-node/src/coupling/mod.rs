@@ -7,8 +7,10 @@ pub mod fluid_view;
 pub mod grid;
 pub mod interpolate;
 pub mod momentum_source;
+pub mod plan;
 pub mod port;
 pub mod spec;
 pub mod void_fraction;
 
 pub use grid::FluidGrid;
+pub use plan::CouplingPlan;

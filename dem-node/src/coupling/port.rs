@@ -67,7 +67,7 @@ pub struct ParticleSide {
 impl ParticleSide {
     /// `dem_dt` is the DEM step; the interval is `spec.substeps` of them.
     pub fn new(spec: CouplingSpec, setup: FluidSetup, dem_dt: f64) -> Self {
-        let interval = dem_dt * f64::from(spec.substeps);
+        let interval = super::plan::coupling_interval(dem_dt, spec.substeps);
         ParticleSide {
             spec,
             setup,

@@ -156,7 +156,9 @@ pub fn variants(base: &Toml, quick: bool) -> Result<Vec<Variant>, String> {
         .and_then(|c| c.get("substeps"))
         .and_then(Value::as_integer)
         .ok_or("the cost study needs a coupled scene ([coupling].substeps)")?;
-    let interval = dem_step(&base)? * substeps as f64;
+    let substeps_u32 = u32::try_from(substeps)
+        .map_err(|_| format!("[coupling].substeps is {substeps}; must be 1 … 4294967295"))?;
+    let interval = dem_node::coupling::plan::coupling_interval(dem_step(&base)?, substeps_u32);
     let mut out = vec![Variant {
         knob: "base",
         label: "scene as given".into(),
