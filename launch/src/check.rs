@@ -99,9 +99,10 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         fluid.fluid.cfl
     ));
     r.lines.push(format!(
-        "fluid forces: drag {}, buoyancy {}, added mass {}, void fraction {:?} (min {})",
+        "fluid forces: drag {}, buoyancy {}, pressure gradient {}, added mass {}, void fraction {:?} (min {})",
         c.drag.map_or("none".into(), |d| format!("{d:?}")),
         if c.buoyancy { "on" } else { "off" },
+        if c.pressure_gradient { "on" } else { "off" },
         if c.added_mass > 0.0 {
             format!("C_m = {}", c.added_mass)
         } else {
@@ -226,5 +227,41 @@ fn impact_speed_warning(
             "the particles can hit at {expected:.3} m/s ({}), above the {design:.3} m/s the DEM step was chosen for (timestep.impact_speed): contacts may overlap more than the step resolves; raise timestep.impact_speed or lower timestep.fraction",
             if fluid.is_some() { "twice the terminal speed in the fluid, or free fall if less" } else { "free fall to the floor" }
         ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The fluid-forces line names every fluid force of `dem_node::effects::FLUID_FORCES`
+    /// with its state (issue 12: the pressure gradient had drifted out of it).
+    #[test]
+    fn the_fluid_forces_line_names_every_fluid_force_and_its_state() {
+        let scene = crate::scenes_dir().join("wet_dump.toml");
+        let line = |path: &std::path::Path| -> String {
+            let r = super::check(path).expect("the scene checks");
+            r.lines
+                .iter()
+                .find(|l| l.starts_with("fluid forces:"))
+                .cloned()
+                .expect("a fluid-forces line")
+        };
+        let on = line(&scene);
+        for name in dem_node::effects::FLUID_FORCES {
+            assert!(on.contains(&name.replace('_', " ")), "{name} missing: {on}");
+        }
+        assert!(on.contains("pressure gradient on"), "{on}");
+        let text = std::fs::read_to_string(&scene).expect("scene");
+        assert!(
+            text.contains("[coupling]\n"),
+            "wet dump has a [coupling] table"
+        );
+        let off = text.replacen("[coupling]\n", "[coupling]\npressure_gradient = false\n", 1);
+        let dir = std::env::temp_dir().join(format!("plunge-check-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("wet_no_pg.toml");
+        std::fs::write(&path, off).expect("write");
+        let l = line(&path);
+        assert!(l.contains("pressure gradient off"), "{l}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
