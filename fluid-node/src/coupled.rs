@@ -132,18 +132,17 @@ pub const MAX_SUBSTEPS: u32 = 2000;
 /// flow that needs more than [`MAX_SUBSTEPS`] (or goes non-finite) is an error, naming the
 /// speed, where and when.
 pub fn advance(s: &mut FluidSolver, interval: f64) -> Result<u32, FluidError> {
-    let plan = |rest: f64, limit: f64| (rest / limit).ceil().max(1.0);
+    // Equal steps over what is left of the interval: the fewest within the limit (a count
+    // far beyond MAX_SUBSTEPS saturates and is caught below).
+    let plan = |rest: f64, limit: f64| (rest / limit).ceil().max(1.0) as u32;
     let mut m = plan(interval, s.stable_dt());
-    let (mut plan_start, mut k, mut taken) = (0.0, 0.0, 0u32);
-    loop {
-        let h = (interval - plan_start) / m;
-        if k >= m {
-            return Ok(taken);
-        }
+    let (mut plan_start, mut k, mut taken) = (0.0, 0u32, 0u32);
+    while k < m {
+        let h = (interval - plan_start) / f64::from(m);
         if h > s.stable_dt() {
-            plan_start += k * h;
+            plan_start += f64::from(k) * h;
             m = plan(interval - plan_start, s.stable_dt());
-            k = 0.0;
+            k = 0;
             continue;
         }
         if taken >= MAX_SUBSTEPS {
@@ -157,9 +156,10 @@ pub fn advance(s: &mut FluidSolver, interval: f64) -> Result<u32, FluidError> {
             });
         }
         s.step_by(h)?;
-        k += 1.0;
+        k += 1;
         taken += 1;
     }
+    Ok(taken)
 }
 
 /// The frame of coupling step `step`: face velocities and the pressure gradient.

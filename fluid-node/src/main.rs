@@ -57,7 +57,23 @@ enum Command {
         /// Worker threads (0 = all cores).
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Advection scheme: central (skew-symmetric, the default), central_advective
+        /// (round 1, for comparison) or upwind.
+        #[arg(long, default_value = "central", value_parser = parse_advection)]
+        advection: Advection,
     },
+}
+
+/// `--advection` by its scene name (`fluid.advection`).
+fn parse_advection(s: &str) -> Result<Advection, String> {
+    match s {
+        "central" => Ok(Advection::Central),
+        "central_advective" => Ok(Advection::CentralAdvective),
+        "upwind" => Ok(Advection::Upwind),
+        other => Err(format!(
+            "unknown advection {other:?}; allowed: central, central_advective, upwind"
+        )),
+    }
 }
 
 fn main() -> ExitCode {
@@ -99,12 +115,17 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Bench { n, steps, threads } => {
+        Command::Bench {
+            n,
+            steps,
+            threads,
+            advection,
+        } => {
             if threads == 0 {
-                return bench(n, steps);
+                return bench(n, steps, advection);
             }
             match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-                Ok(pool) => pool.install(|| bench(n, steps)),
+                Ok(pool) => pool.install(|| bench(n, steps, advection)),
                 Err(e) => {
                     eprintln!("error: cannot start {threads} threads: {e}");
                     ExitCode::from(1)
@@ -178,7 +199,7 @@ fn run(scene: &PathBuf, out: &PathBuf) -> Result<(), (u8, String)> {
     })
 }
 
-fn bench(n: usize, steps: u64) -> ExitCode {
+fn bench(n: usize, steps: u64, advection: Advection) -> ExitCode {
     let mut b = Boundaries::all(Bc::NoSlip { velocity: [0.0; 3] });
     b.0[2][1] = Bc::NoSlip {
         velocity: [1.0, 0.0, 0.0],
@@ -190,7 +211,7 @@ fn bench(n: usize, steps: u64) -> ExitCode {
         body_force: [0.0; 3],
         cfl: 0.5,
         dt: None,
-        advection: Advection::Central,
+        advection,
         poisson: PoissonParams {
             tolerance: 1e-6,
             ..PoissonParams::default()
@@ -204,7 +225,7 @@ fn bench(n: usize, steps: u64) -> ExitCode {
         }
     };
     eprintln!(
-        "fluid-node bench: 3D lid-driven cavity Re = 100, {n}^3 cells, {steps} steps, {} thread(s)",
+        "fluid-node bench: 3D lid-driven cavity Re = 100, {n}^3 cells, {steps} steps, {} thread(s), {advection:?} advection",
         rayon::current_num_threads()
     );
     // Two warm-up steps (the first pressure solves from rest are the hardest).

@@ -344,19 +344,22 @@ impl FluidSolver {
             .min(self.advective_limit(self.cfg.cfl))
     }
 
+    /// Position of face `f` normal to axis `a` (m): on the face plane, at the cell centre
+    /// across it.
+    fn face_position(&self, a: usize, f: usize) -> [f64; 3] {
+        let g = self.cfg.grid;
+        let d = g.face_dims(a);
+        let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+        [0, 1, 2].map(|b| g.origin[b] + g.h[b] * (idx[b] as f64 + if b == a { 0.0 } else { 0.5 }))
+    }
+
     /// The largest face speed and the position of its face.
     pub fn fastest_face(&self) -> (f64, [f64; 3]) {
-        let g = self.cfg.grid;
         let mut best = (0.0, [0.0; 3]);
         for (a, comp) in self.u.iter().enumerate() {
-            let d = g.face_dims(a);
             for (f, v) in comp.iter().enumerate() {
                 if v.abs() > best.0 {
-                    let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
-                    let x = [0, 1, 2].map(|b| {
-                        g.origin[b] + g.h[b] * (idx[b] as f64 + if b == a { 0.0 } else { 0.5 })
-                    });
-                    best = (v.abs(), x);
+                    best = (v.abs(), self.face_position(a, f));
                 }
             }
         }
@@ -365,19 +368,13 @@ impl FluidSolver {
 
     /// Where a step went non-finite: the first such face, its position and the time.
     fn non_finite(&self, u: &[Vec<f64>; 3], dt: f64) -> FluidError {
-        let g = self.cfg.grid;
         for (a, comp) in u.iter().enumerate() {
             if let Some(f) = comp.iter().position(|v| !v.is_finite()) {
-                let d = g.face_dims(a);
-                let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
-                let x = [0, 1, 2].map(|b| {
-                    g.origin[b] + g.h[b] * (idx[b] as f64 + if b == a { 0.0 } else { 0.5 })
-                });
                 return FluidError::NonFinite {
                     step: self.steps + 1,
                     time: self.time + dt,
                     component: ["x", "y", "z"][a],
-                    position: x,
+                    position: self.face_position(a, f),
                     speed_before: self.u[a][f].abs(),
                 };
             }
@@ -436,10 +433,11 @@ impl FluidSolver {
         let t0 = std::time::Instant::now();
         let g = self.cfg.grid;
         // Advection terms now, Adams–Bashforth 2 with the previous ones.
-        let (mut adv0, lap0) = self.momentum_terms(0);
-        let (mut adv1, lap1) = self.momentum_terms(1);
-        let (mut adv2, lap2) = self.momentum_terms(2);
-        if self.cfg.advection == Advection::Central {
+        let skew = self.cfg.advection == Advection::Central;
+        let (mut adv0, lap0) = self.momentum_terms(0, !skew);
+        let (mut adv1, lap1) = self.momentum_terms(1, !skew);
+        let (mut adv2, lap2) = self.momentum_terms(2, !skew);
+        if skew {
             let m = self.mass_fluxes();
             adv0 = self.skew_advection(0, &m);
             adv1 = self.skew_advection(1, &m);
@@ -742,7 +740,9 @@ impl FluidSolver {
     /// faces the momentum equation does not update). Faces away from the boundary take a
     /// fast path with fixed strides; the others the general one with ghost values. Both
     /// evaluate the same formulas.
-    fn momentum_terms(&self, a: usize) -> (Vec<f64>, Vec<f64>) {
+    /// With `with_advection` false only the Laplacian is computed (the skew-symmetric
+    /// advection has its own pass) and the advection array stays zero.
+    fn momentum_terms(&self, a: usize, with_advection: bool) -> (Vec<f64>, Vec<f64>) {
         let g = self.cfg.grid;
         let mut adv = vec![0.0; g.faces(a)];
         let mut lap = vec![0.0; g.faces(a)];
@@ -784,7 +784,9 @@ impl FluidSolver {
                             }
                         });
                         if !fast {
-                            adv_p[o] = self.advection_at(a, idx);
+                            if with_advection {
+                                adv_p[o] = self.advection_at(a, idx);
+                            }
                             lap_p[o] = self.laplacian(a, idx);
                             continue;
                         }
@@ -802,6 +804,9 @@ impl FluidSolver {
                             }
                             let (m, p) = (ua[f - stride[b]], ua[f + stride[b]]);
                             sl += (m - 2.0 * here + p) * inv_h2[b];
+                            if !with_advection {
+                                continue;
+                            }
                             let vel = if b == a {
                                 here
                             } else {

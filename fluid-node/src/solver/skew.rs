@@ -46,6 +46,16 @@ impl FluidSolver {
         let n = g.n;
         let active: [bool; 3] = [0, 1, 2].map(|b| n[b] > 1 || self.cfg.boundaries.periodic(b));
         let plane = d[0] * d[1];
+        // Strides of the face arrays of each component and of the cells.
+        let strides_of = |b: usize| {
+            let mut db = n;
+            db[b] += 1;
+            [1, db[0], db[0] * db[1]]
+        };
+        let sf = [strides_of(0), strides_of(1), strides_of(2)];
+        let sa = sf[a];
+        let sc = [1, n[0], n[0] * n[1]];
+        let ua = &self.u[a];
         out.par_chunks_mut(plane).enumerate().for_each(|(k, o)| {
             for j in 0..d[1] {
                 for i in 0..d[0] {
@@ -54,7 +64,44 @@ impl FluidSolver {
                         continue;
                     }
                     let f = g.f(a, i, j, k);
-                    let here = self.u[a][f];
+                    let here = ua[f];
+                    // Away from the boundary: the same formula with fixed strides (the same
+                    // operands in the same order as the general path below, so the same bits).
+                    let fast = idx[a] >= 1
+                        && (0..3).all(|b| {
+                            b == a || !active[b] || (n[b] > 1 && idx[b] >= 1 && idx[b] + 2 <= n[b])
+                        });
+                    if fast {
+                        let mut s = 0.0;
+                        for b in 0..3 {
+                            if !active[b] {
+                                continue;
+                            }
+                            let (fp, fm) = if b == a {
+                                (
+                                    0.5 * (m[a][f] + m[a][f + sa[a]]),
+                                    0.5 * (m[a][f - sa[a]] + m[a][f]),
+                                )
+                            } else {
+                                let sb = sf[b];
+                                let mut c = idx;
+                                c[a] -= 1;
+                                let f0 = c[0] * sb[0] + c[1] * sb[1] + c[2] * sb[2];
+                                (
+                                    0.5 * (m[b][f0 + sb[b]] + m[b][f0 + sb[a] + sb[b]]),
+                                    0.5 * (m[b][f0] + m[b][f0 + sb[a]]),
+                                )
+                            };
+                            let (um, up) = (ua[f - sa[b]], ua[f + sa[b]]);
+                            s += (fp * up - fm * um) / (2.0 * g.h[b]);
+                        }
+                        let mut c = idx;
+                        c[a] -= 1;
+                        let lo = c[0] * sc[0] + c[1] * sc[1] + c[2] * sc[2];
+                        let de = 0.5 * (self.deps_dt[lo] + self.deps_dt[lo + sc[a]]);
+                        o[i + d[0] * j] = (s + 0.5 * here * de) / self.eps_face[a][f];
+                        continue;
+                    }
                     // The a-indices of the cells on both sides of this face.
                     let lo_a = if idx[a] > 0 { idx[a] - 1 } else { n[a] - 1 };
                     let hi_a = idx[a];
@@ -99,5 +146,109 @@ impl FluidSolver {
             }
         });
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::bc::{Bc, Boundaries};
+    use crate::poisson::PoissonParams;
+    use crate::solver::{Advection, FluidConfig, FluidSolver};
+    use crate::Grid;
+
+    /// A random flow and a random ε (0.35–1) with a random ∂ε/∂t on a 7 x 6 x 9 grid: odd
+    /// and even counts, so fast and boundary paths and their seams are all exercised.
+    fn random_state(b: Boundaries) -> FluidSolver {
+        let grid = Grid::new([7, 6, 9], [0.07, 0.06, 0.09], [0.0; 3]);
+        let cfg = FluidConfig {
+            grid,
+            boundaries: b,
+            viscosity: 1e-6,
+            body_force: [0.0; 3],
+            cfl: 0.5,
+            dt: None,
+            advection: Advection::Central,
+            poisson: PoissonParams::default(),
+        };
+        let mut s = FluidSolver::new(cfg).expect("valid");
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let eps: Vec<f64> = (0..grid.cells()).map(|_| 0.35 + 0.65 * rnd()).collect();
+        s.set_void_fraction(eps).expect("valid ε");
+        s.deps_dt = (0..grid.cells()).map(|_| rnd() - 0.5).collect();
+        for a in 0..3 {
+            let d = grid.face_dims(a);
+            let periodic = s.cfg.boundaries.periodic(a);
+            for f in 0..grid.faces(a) {
+                let ia = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])][a];
+                // Walls carry no normal flow; a periodic axis repeats face 0 at face n.
+                if (ia == 0 || ia == grid.n[a]) && !periodic {
+                    continue;
+                }
+                s.u[a][f] = rnd() - 0.5;
+            }
+            if periodic {
+                let mut comp = std::mem::take(&mut s.u[a]);
+                s.sync_periodic(&mut comp, a);
+                s.u[a] = comp;
+            }
+        }
+        s
+    }
+
+    /// `Σ_f ε_f u_f A_f` over the faces the momentum equation updates, against
+    /// `½ Σ_f u_f² ∂ε_f/∂t` on the same faces: equal to round-off whatever u and ε are, the
+    /// discrete statement that advection neither makes nor destroys kinetic energy.
+    fn energy_identity(s: &FluidSolver) -> (f64, f64, f64) {
+        let g = s.cfg.grid;
+        let m = s.mass_fluxes();
+        let (mut work, mut dedt, mut scale) = (0.0, 0.0, 0.0);
+        for a in 0..3 {
+            let adv = s.skew_advection(a, &m);
+            let d = g.face_dims(a);
+            let periodic = s.cfg.boundaries.periodic(a);
+            for (f, adv_f) in adv.iter().enumerate() {
+                let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
+                if (!periodic && idx[a] == 0) || idx[a] == g.n[a] {
+                    continue;
+                }
+                let (lo, hi) = crate::solver::face_cells(&g, &s.cfg.boundaries, a, idx);
+                let de =
+                    0.5 * (s.deps_dt[lo.expect("interior")] + s.deps_dt[hi.expect("interior")]);
+                let (e, u) = (s.eps_face[a][f], s.u[a][f]);
+                work += e * u * adv_f;
+                dedt += 0.5 * u * u * de;
+                scale += (e * u * adv_f).abs();
+            }
+        }
+        (work, dedt, scale)
+    }
+
+    #[test]
+    fn advection_work_equals_the_energy_change_of_the_weight_in_a_closed_tank() {
+        let wall = Bc::NoSlip { velocity: [0.0; 3] };
+        let s = random_state(Boundaries([[wall, wall], [wall, wall], [wall, Bc::Slip]]));
+        let (work, dedt, scale) = energy_identity(&s);
+        assert!(
+            (work - dedt).abs() <= 1e-13 * scale,
+            "Σ εuA = {work:e}, ½Σu²∂ε/∂t = {dedt:e} (scale {scale:e})"
+        );
+    }
+
+    #[test]
+    fn advection_work_equals_the_energy_change_of_the_weight_on_periodic_axes() {
+        let mut b = Boundaries::all(Bc::Periodic);
+        b.0[2] = [Bc::Slip, Bc::Slip];
+        let s = random_state(b);
+        let (work, dedt, scale) = energy_identity(&s);
+        assert!(
+            (work - dedt).abs() <= 1e-13 * scale,
+            "Σ εuA = {work:e}, ½Σu²∂ε/∂t = {dedt:e} (scale {scale:e})"
+        );
     }
 }
