@@ -6,5 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scene="${1:-launch/scenes/bead_settling.toml}"
 out="${2:-target/fmu/PlungeDEM.fmu}"
-cargo build --release -p dem-fmu -p dem-node
+# dem-fmu alone: built together with dem-node, Cargo would unify dem-node's default
+# `zenoh` feature into the FMU (decision 10: the FMU carries no transport).
+cargo build --release -p dem-fmu
 "${CARGO_TARGET_DIR:-target}/release/package-fmu" --scene "$scene" --out "$out"

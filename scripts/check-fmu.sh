@@ -6,6 +6,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build-fmu.sh launch/scenes/bead_settling.toml target/fmu/PlungeDEM.fmu
+# Decision 10: the FMU carries no transport (it was 92 MB with zenoh unified in, 22 MB without).
+so="${CARGO_TARGET_DIR:-target}/release/libdem_fmu.so"
+if strings "$so" | grep -q 'zenoh'; then
+  echo "FAIL $so links zenoh (build dem-fmu alone: scripts/build-fmu.sh)"; exit 1
+fi
+echo "ok   the FMU binary ($(du -m "$so" | cut -f1) MB) holds no zenoh code"
 if [ ! -x .venv-fmi/bin/python ]; then
   python3 -m venv .venv-fmi
   .venv-fmi/bin/pip install --quiet "fmpy==0.3.32"

@@ -4,7 +4,9 @@
 //! state (a clone in memory; serialized as a replay log of the steps since t = 0, which the
 //! deterministic solver turns back into the same bits).
 use crate::variables::{self as v, Var};
-use dem_node::coupling::port::{FluidSetup, ParticleSide};
+use dem_node::coupling::participant::{DemParticipant, Unobserved};
+use dem_node::coupling::port::{FluidPort, FluidSetup, PortError};
+use dem_node::coupling::CouplingPlan;
 use dem_node::coupling::FluidGrid;
 use dem_node::drag::FluidProps;
 use dem_node::energy::Energies;
@@ -31,8 +33,8 @@ pub struct Sim {
     pub world: DemWorld,
     pub info: SceneInfo,
     pub grid: FluidGrid,
-    /// The particle side of the exchange (a scene with `[coupling]`), or none (dry).
-    pub side: Option<ParticleSide>,
+    /// The DEM participant (a scene with `[coupling]`), or none (dry).
+    pub participant: Option<DemParticipant>,
     pub void_fraction: Vec<f64>,
     pub momentum_source: Vec<f64>,
     /// Communication steps taken.
@@ -110,7 +112,7 @@ impl Model {
                 fluid.density, fluid.viscosity
             ));
         }
-        let (grid, side) = match (&scene.scene.coupling, scene.expected_fluid_grid()) {
+        let (grid, participant) = match (&scene.scene.coupling, scene.expected_fluid_grid()) {
             (Some(spec), Some(grid)) => {
                 if grid.n != n {
                     return Err(format!(
@@ -124,7 +126,13 @@ impl Model {
                     grid_id: 0,
                     fluid,
                 };
-                (grid, Some(ParticleSide::new(spec.clone(), setup, world.dt)))
+                // The master chooses each communication step; the plan's interval is only
+                // the first frame's (which has no rate or drag yet).
+                let plan = CouplingPlan::new(world.dt, spec.substeps, info.steps);
+                (
+                    grid,
+                    Some(DemParticipant::initialize(spec.clone(), setup, plan)),
+                )
             }
             (Some(_), None) => {
                 return Err(format!(
@@ -149,14 +157,14 @@ impl Model {
             world,
             info,
             grid,
-            side,
+            participant,
             void_fraction: vec![1.0; cells],
             momentum_source: vec![0.0; 3 * cells],
             steps: 0,
         };
-        match &mut sim.side {
-            // The particle side's first frame: ε at t = 0 (and no drag yet).
-            Some(side) => sim.void_fraction = side.fields(&mut sim.world, 0).void_fraction,
+        match &mut sim.participant {
+            // The participant's first frame: ε at t = 0 (and no drag yet).
+            Some(p) => sim.void_fraction = p.outgoing(&mut sim.world).void_fraction.clone(),
             None => sim.update_void_fraction(),
         }
         self.sim = Some(sim);
@@ -181,27 +189,27 @@ impl Model {
         }
         let target = ((t + h) / dt).round() as u64;
         let n = target.saturating_sub(sim.world.step);
-        if let Some(side) = &mut sim.side {
-            side.receive(
-                &mut sim.world,
-                FluidFields {
+        match &mut sim.participant {
+            Some(p) => {
+                // The master's input is the fluid's frame of this step; the outputs are the
+                // fields at t + h (the drag impulse of these n steps over their duration).
+                let mut port = MasterInput(Some(FluidFields {
                     step: sim.steps,
                     time: t,
                     dt: h,
                     velocity: faces_from_cells(&sim.grid, &input),
                     pressure_gradient: None,
-                },
-            );
-        }
-        sim.world.run_steps(n).map_err(|e| e.to_string())?;
-        if let Some(side) = &mut sim.side {
-            // The drag impulse of these n steps over their duration: the mean force.
-            side.interval = (n.max(1) as f64) * dt;
-            let fields = side.fields(&mut sim.world, sim.steps + 1);
-            sim.void_fraction = fields.void_fraction;
-            sim.momentum_source = cells_from_faces(&sim.grid, &fields.momentum_source);
-        } else {
-            sim.update_void_fraction();
+                }));
+                p.advance(&mut sim.world, &mut port, n, &mut Unobserved)
+                    .map_err(|e| e.to_string())?;
+                let fields = p.outgoing(&mut sim.world);
+                sim.void_fraction = fields.void_fraction.clone();
+                sim.momentum_source = cells_from_faces(&sim.grid, &fields.momentum_source);
+            }
+            None => {
+                sim.world.run_steps(n).map_err(|e| e.to_string())?;
+                sim.update_void_fraction();
+            }
         }
         sim.steps += 1;
         self.log.push(StepRecord {
@@ -287,6 +295,22 @@ impl Model {
         m.fluid_velocity = r.f64s()?;
         Ok(m)
     }
+}
+
+/// The master's fluid input as the participant's port: the exchange hands back the frame
+/// the master set (the outgoing fields are read as the FMU's outputs instead).
+struct MasterInput(Option<FluidFields>);
+
+impl FluidPort for MasterInput {
+    fn exchange(&mut self, _out: plunge_proto::ParticleFields) -> Result<FluidFields, PortError> {
+        self.0
+            .take()
+            .ok_or_else(|| PortError("the master's input was already used".into()))
+    }
+    fn finish(&mut self, _steps: u64) -> Result<(), PortError> {
+        Ok(())
+    }
+    fn abort(&mut self, _reason: &str) {}
 }
 
 impl Sim {

@@ -3,7 +3,9 @@
 //! counters into the output directory. A run that stops on an error keeps everything
 //! written so far and says why in `run.log`.
 
-use crate::coupling::port::{FluidPort, FluidSetup, ParticleSide};
+use crate::coupling::participant::{DemParticipant, Failure, ParticipantError, StepObserver};
+use crate::coupling::plan::CouplingPlan;
+use crate::coupling::port::{FluidPort, FluidSetup};
 use crate::coupling::spec::CouplingSpec;
 use crate::energy::Energies;
 use crate::error::DemError;
@@ -14,6 +16,7 @@ use crate::parallel::with_threads;
 use crate::scene::{LoadedScene, SceneError, SceneInfo};
 use crate::world::DemWorld;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use plunge_proto::ParticleFields;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -78,6 +81,15 @@ pub enum RunError {
     Coupling(String),
     #[error("interrupted (outputs up to this point are in the run directory)")]
     Interrupted,
+}
+
+impl From<ParticipantError> for RunError {
+    fn from(e: ParticipantError) -> Self {
+        match e {
+            ParticipantError::Port(p) => RunError::Coupling(p.0),
+            ParticipantError::Solver(s) => RunError::Solver(s),
+        }
+    }
 }
 
 struct Log {
@@ -221,19 +233,21 @@ fn run_in_pool(
         rayon::current_num_threads()
     ));
 
-    let mut side = coupled
-        .as_ref()
-        .map(|c| ParticleSide::new(c.spec.clone(), c.setup.clone(), world.dt));
+    let mut participant = coupled.as_ref().map(|c| {
+        let plan = CouplingPlan::new(world.dt, c.spec.substeps, info.steps);
+        DemParticipant::initialize(c.spec.clone(), c.setup.clone(), plan)
+    });
     let mut steps = info.steps;
-    if let Some(s) = &side {
-        let k = coupling_steps(info.steps, s.spec.substeps);
-        steps = k * u64::from(s.spec.substeps);
+    if let Some(p) = &participant {
+        let (s, plan) = (p.side(), p.plan());
+        steps = plan.steps * u64::from(plan.substeps);
         log.line(&format!(
-            "coupling: {} scheme, {} DEM steps per fluid step, interval {:.4e} s, {k} exchanges; \
+            "coupling: {} scheme, {} DEM steps per fluid step, interval {:.4e} s, {} exchanges; \
              drag {}, buoyancy {}, added mass {}; grid {:?} cells of {:.3e} x {:.3e} x {:.3e} m",
             s.spec.scheme.name(),
-            s.spec.substeps,
-            s.interval,
+            plan.substeps,
+            plan.interval(),
+            plan.steps,
             s.spec.drag.map_or("none".to_string(), |d| format!("{d:?}")),
             if s.spec.buoyancy { "on" } else { "off" },
             s.spec.added_mass,
@@ -243,7 +257,7 @@ fn run_in_pool(
             s.setup.grid.h.z
         ));
     }
-    let mut ledger = match &side {
+    let ledger = match &participant {
         Some(_) => Some(CsvSeries::create(
             out.join("ledger.csv"),
             "step,t,drag_x,drag_y,drag_z,source_x,source_y,source_z,particle_volume,solid_volume_from_eps",
@@ -255,7 +269,7 @@ fn run_in_pool(
         out,
         scene.scene.output.vtu,
         scene.scene.output.trajectory,
-        side.is_some(),
+        participant.is_some(),
     )?;
     outputs.write(&world, &info, true)?;
 
@@ -273,90 +287,56 @@ fn run_in_pool(
     };
 
     let start = Instant::now();
-    let mut last_line = start;
-    let mut result: Result<(), RunError> = Ok(());
-    while world.step < steps {
-        if opts
-            .stop
-            .as_ref()
-            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
-        {
-            result = Err(RunError::Interrupted);
-            break;
-        }
-        if let (Some(c), Some(s)) = (&mut coupled, &mut side) {
-            let sub = u64::from(s.spec.substeps);
-            if world.step % sub == 0 {
-                let k = world.step / sub;
-                let fields = s.fields(&mut world, k);
-                if let Some(l) = &mut ledger {
-                    let g = &fields.ledger;
-                    l.row(&format!(
-                        "{k},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
-                        world.time,
-                        g.drag_on_particles[0],
-                        g.drag_on_particles[1],
-                        g.drag_on_particles[2],
-                        g.source_to_fluid[0],
-                        g.source_to_fluid[1],
-                        g.source_to_fluid[2],
-                        g.particle_volume,
-                        g.solid_volume_from_eps
-                    ))?;
+    let mut observer = RunObserver {
+        outputs,
+        ledger,
+        info: &info,
+        bar: &bar,
+        opts,
+        every,
+        steps,
+        last_line: start,
+    };
+    // The stop flag is read before every DEM step (the observer reads it after each one).
+    let result: Result<(), RunError> = if observer.interrupted() {
+        Err(RunError::Interrupted)
+    } else {
+        match (&mut coupled, &mut participant) {
+            (Some(c), Some(p)) => {
+                let mut r = Ok(());
+                while r.is_ok() && !p.done() {
+                    r = p.advance(
+                        &mut world,
+                        c.port,
+                        u64::from(p.plan().substeps),
+                        &mut observer,
+                    );
                 }
-                match c.port.exchange(fields) {
-                    Ok(f) if f.step == k => s.receive(&mut world, f),
-                    Ok(f) => {
-                        result = Err(RunError::Coupling(format!(
-                            "the fluid answered step {} to step {k}",
-                            f.step
-                        )));
-                        break;
-                    }
-                    Err(e) => {
-                        result = Err(RunError::Coupling(e.to_string()));
-                        break;
-                    }
+                let failure = match &r {
+                    Ok(()) => None,
+                    Err(RunError::Coupling(_)) => Some(Failure::Transport),
+                    Err(e) => Some(Failure::Here(e.to_string())),
+                };
+                for line in p.finalize(c.port, failure) {
+                    log.line(&line);
                 }
+                r
             }
-        }
-        if let Err(e) = world.step() {
-            result = Err(e.into());
-            break;
-        }
-        let frame = world.step % every == 0 || world.step == steps;
-        if outputs.trajectory.is_some() || frame {
-            outputs.write(&world, &info, frame)?;
-        }
-        if world.step % 256 == 0 {
-            bar.set_position(world.step);
-            bar.set_message(format!("t = {:.4} s", world.time));
-            if opts.progress_lines && last_line.elapsed().as_secs_f64() > 0.5 {
-                last_line = Instant::now();
-                println!("progress {} {steps} {:.6e}", world.step, world.time);
-            }
-        }
-    }
-    if let (Some(c), Some(s)) = (&mut coupled, &side) {
-        match &result {
-            Ok(()) => {
-                if let Err(e) = c.port.finish(world.step / u64::from(s.spec.substeps)) {
-                    log.line(&format!("coupling: closing: {e}"));
+            _ => (|| {
+                while world.step < steps {
+                    world.step()?;
+                    observer.stepped(&world)?;
                 }
-            }
-            Err(RunError::Coupling(_)) => {}
-            Err(e) => c.port.abort(&format!("the DEM node stopped: {e}")),
+                Ok(())
+            })(),
         }
-        log.line(&format!(
-            "coupling ledger: largest momentum imbalance {:.3e} (relative), largest clipped solid volume {:.3e} m³",
-            s.ledger_max, s.clipped_max
-        ));
-        let report = c.port.report();
-        if !report.is_empty() {
-            log.line(&report);
-        }
-    }
-    if let Some(l) = &mut ledger {
+    };
+    let RunObserver {
+        mut outputs,
+        ledger,
+        ..
+    } = observer;
+    if let Some(mut l) = ledger {
         l.flush()?;
     }
     bar.finish_and_clear();
@@ -386,6 +366,74 @@ fn run_in_pool(
             log.line(&format!("stopped: {e}"));
             Err(e)
         }
+    }
+}
+
+/// What a run does around the solver's steps: the files, the progress, the stop flag.
+struct RunObserver<'a> {
+    outputs: Outputs,
+    ledger: Option<CsvSeries>,
+    info: &'a SceneInfo,
+    bar: &'a ProgressBar,
+    opts: &'a RunOptions,
+    /// DEM steps between output frames.
+    every: u64,
+    /// DEM steps of the run.
+    steps: u64,
+    last_line: Instant,
+}
+
+impl RunObserver<'_> {
+    fn interrupted(&self) -> bool {
+        self.opts
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+impl StepObserver for RunObserver<'_> {
+    type Error = RunError;
+
+    fn sending(&mut self, world: &DemWorld, fields: &ParticleFields) -> Result<(), RunError> {
+        if let Some(l) = &mut self.ledger {
+            let g = &fields.ledger;
+            l.row(&format!(
+                "{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+                fields.step,
+                world.time,
+                g.drag_on_particles[0],
+                g.drag_on_particles[1],
+                g.drag_on_particles[2],
+                g.source_to_fluid[0],
+                g.source_to_fluid[1],
+                g.source_to_fluid[2],
+                g.particle_volume,
+                g.solid_volume_from_eps
+            ))?;
+        }
+        Ok(())
+    }
+
+    fn stepped(&mut self, world: &DemWorld) -> Result<(), RunError> {
+        let (steps, every) = (self.steps, self.every);
+        let frame = world.step.is_multiple_of(every) || world.step == steps;
+        if self.outputs.trajectory.is_some() || frame {
+            self.outputs.write(world, self.info, frame)?;
+        }
+        if world.step.is_multiple_of(256) {
+            self.bar.set_position(world.step);
+            self.bar.set_message(format!("t = {:.4} s", world.time));
+            if self.opts.progress_lines && self.last_line.elapsed().as_secs_f64() > 0.5 {
+                self.last_line = Instant::now();
+                println!("progress {} {steps} {:.6e}", world.step, world.time);
+            }
+        }
+        // Read before the next step, as the loop did: a finished run is not interrupted.
+        if world.step < steps && self.interrupted() {
+            return Err(RunError::Interrupted);
+        }
+        Ok(())
     }
 }
 

@@ -6,9 +6,11 @@
 //! non-conservative form of its momentum equation); the semi-implicit one also lags: the
 //! fluid is dragged by the particle velocity at the start of the interval, the particle by
 //! the fluid velocity at its end, an error of first order in the interval.
-use dem_node::coupling::port::{FluidSetup, ParticleSide};
+use dem_node::coupling::participant::{DemParticipant, Unobserved};
+use dem_node::coupling::port::FluidSetup;
 use dem_node::coupling::spec::{CouplingSpec, MomentumExchange, Scheme};
 use dem_node::coupling::void_fraction::VoidFractionMethod;
+use dem_node::coupling::CouplingPlan;
 use dem_node::coupling::FluidGrid;
 use dem_node::drag::{DragLaw, FluidProps};
 use dem_node::material::Material;
@@ -20,6 +22,7 @@ use fluid_node::coupled::FluidSide;
 use fluid_node::poisson::PoissonParams;
 use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
 use fluid_node::Grid;
+use plunge_launch::in_process::InProcessFluid;
 
 fn fluid_momentum(s: &FluidSolver, rho: f64) -> Vec3 {
     let g = s.cfg.grid;
@@ -120,22 +123,24 @@ fn run(momentum: MomentumExchange, pg: bool, substeps: u32) -> (Vec3, Vec3, Vec3
             viscosity: 1.5e-3 * rho,
         },
     };
-    let mut side = ParticleSide::new(spec, setup, dt);
-    let mut fs = FluidSide {
+    // The DEM participant the node runs, against the fluid side behind the in-process port.
+    let plan = CouplingPlan::new(dt, substeps, 2000);
+    let mut dem_side = DemParticipant::initialize(spec, setup, plan);
+    let mut port = InProcessFluid(FluidSide {
         solver: fluid,
         density: rho,
-        interval: dt * f64::from(substeps),
+        interval: plan.interval(),
         ramp: None,
-    };
+    });
     let m0 = dem.particles.mass[0] * dem.particles.v[0];
-    for k in 0..(2000 / u64::from(substeps)) {
-        let out = side.fields(&mut dem, k);
-        fs.take(out).expect("fluid step");
-        side.receive(&mut dem, fs.frame(k));
-        dem.run_steps(u64::from(substeps)).expect("dem");
+    while !dem_side.done() {
+        dem_side
+            .advance(&mut dem, &mut port, u64::from(substeps), &mut Unobserved)
+            .expect("coupling step");
     }
+    assert_eq!(dem.step, 2000, "the plan's steps and no more");
     let mp = dem.particles.mass[0] * dem.particles.v[0];
-    (m0, mp, fluid_momentum(&fs.solver, rho))
+    (m0, mp, fluid_momentum(&port.0.solver, rho))
 }
 
 /// |p_particle + p_fluid − p_start| / |p_start − p_particle| (the error per exchanged momentum).

@@ -7,6 +7,7 @@ pub mod fluid_view;
 pub mod grid;
 pub mod interpolate;
 pub mod momentum_source;
+pub mod participant;
 pub mod plan;
 pub mod port;
 pub mod spec;
