@@ -20,7 +20,10 @@ pub const EFFECTS: &[(&str, &str)] = &[
         "fluid",
         "the fluid node: volume-averaged flow with void fraction",
     ),
-    ("drag", "drag law of [coupling].drag (default di_felice)"),
+    (
+        "drag",
+        "drag law of [coupling].drag (default standard_ergun)",
+    ),
     ("buoyancy", "hydrostatic buoyancy -rho_f V g"),
     (
         "pressure_gradient",
@@ -117,7 +120,7 @@ pub fn apply(scene: &mut Scene) -> Result<(), (String, String)> {
     };
     coupling.drag = match (on("drag"), coupling.drag) {
         (false, _) => None,
-        (true, None) => Some(crate::drag::DragLaw::DiFelice),
+        (true, None) => Some(crate::drag::DragLaw::StandardErgun),
         (true, d) => d,
     };
     coupling.buoyancy = on("buoyancy");

@@ -24,6 +24,7 @@ pub mod neighbor;
 pub mod output;
 pub mod parallel;
 pub mod particles;
+pub mod pour;
 pub mod release;
 pub mod run;
 pub mod scene;

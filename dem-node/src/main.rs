@@ -119,8 +119,8 @@ fn main() -> ExitCode {
         Command::Check { scene } => match LoadedScene::load(&scene).and_then(|s| {
             let (world, info) = s.build()?;
             println!("scene: {}", scene.display());
-            for (name, n) in info.set_names.iter().zip(&info.set_counts) {
-                println!("particle set {name}: {n} particles");
+            for line in info.set_lines() {
+                println!("{line}");
             }
             println!("contact model: {}", s.describe_model());
             println!("time step: {}", info.step);

@@ -46,6 +46,15 @@ pub struct NewParticle {
 }
 
 impl Particles {
+    /// A store holding `new`, in order.
+    pub fn from_new(new: impl IntoIterator<Item = NewParticle>) -> Self {
+        let mut p = Particles::default();
+        for n in new {
+            p.push(n);
+        }
+        p
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.x.len()

@@ -65,6 +65,46 @@ pub enum Packing {
     Fcc,
     /// Random sequential addition to `packing_fraction`.
     Random,
+    /// Poured (`pour.rs`): the beads rain into the closed container from a loose column
+    /// above it, settle under gravity (DEM only, before t = 0) and are struck off at the
+    /// bulk-volume line; the packing is what the pour reaches (about 0.6 for glass beads).
+    Poured,
+}
+
+/// Random close packing (Scott & Kilgour 1969, J. Phys. D 2:863): no pour packs denser,
+/// so pouring this fraction of the bulk volume always fills to the line.
+pub const RANDOM_CLOSE_PACKING: f64 = 0.64;
+
+/// Solid fraction of the loose column the poured beads start from.
+pub const POUR_COLUMN_FRACTION: f64 = 0.25;
+
+impl Release {
+    /// The container of a `packing = "poured"` box: plan and floor, with the fill line at
+    /// the bulk-volume height.
+    pub fn poured_container(&self) -> Option<crate::pour::Container> {
+        match self {
+            Release::Box {
+                center,
+                size,
+                bottom,
+                bulk_volume,
+                packing: Packing::Poured,
+                ..
+            } => Some(crate::pour::Container {
+                lo: Vec3::new(
+                    center[0] - size[0] / 2.0,
+                    center[1] - size[1] / 2.0,
+                    *bottom,
+                ),
+                hi: Vec3::new(
+                    center[0] + size[0] / 2.0,
+                    center[1] + size[1] / 2.0,
+                    bottom + bulk_volume / (size[0] * size[1]),
+                ),
+            }),
+            _ => None,
+        }
+    }
 }
 
 /// Placed particles of one set.
@@ -127,6 +167,21 @@ pub fn place(
                 Packing::Random => {
                     let phi = packing_fraction.unwrap_or(0.35);
                     random_in_box(lo, hi, phi, r_max, &mut radius, rng, &mut out)?;
+                }
+                Packing::Poured => {
+                    // A loose column over the container holding RANDOM_CLOSE_PACKING × V₀ of
+                    // solid; `pour::settle` rains it in and strikes it off at `hi.z`.
+                    let column = RANDOM_CLOSE_PACKING / POUR_COLUMN_FRACTION * height;
+                    let top = Vec3::new(hi.x, hi.y, lo.z + column);
+                    random_in_box(
+                        lo,
+                        top,
+                        POUR_COLUMN_FRACTION,
+                        r_max,
+                        &mut radius,
+                        rng,
+                        &mut out,
+                    )?;
                 }
             }
         }

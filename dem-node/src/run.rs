@@ -155,6 +155,16 @@ pub fn check_particles_fit_the_grid(
         .iter()
         .map(|s| s.diameter * (1.0 + s.diameter_spread))
         .fold(0.0f64, f64::max);
+    // With the exchange kernel the averaging volume is the kernel, not the cell: cells may
+    // be as small as the particles (the kernel's own limits are checked with the scene).
+    if scene
+        .scene
+        .coupling
+        .as_ref()
+        .is_some_and(|c| c.kernel.is_some())
+    {
+        return Ok(());
+    }
     let h = grid.h.min();
     if d > h {
         return Err(format!(
@@ -220,8 +230,8 @@ fn run_in_pool(
 
     let (mut world, info) = scene.build()?;
     log.line(&format!("scene: {}", scene.path.display()));
-    for (name, n) in info.set_names.iter().zip(&info.set_counts) {
-        log.line(&format!("particle set {name}: {n} particles"));
+    for line in info.set_lines() {
+        log.line(&line);
     }
     log.line(&format!("contact model: {}", scene.describe_model()));
     log.line(&format!("time step: {}", info.step));

@@ -4,6 +4,7 @@
 use crate::contact::{ContactModels, DampingModel, TangentialModel, TwistingModel};
 use crate::material::Material;
 use crate::particles::{NewParticle, Particles};
+use crate::pour;
 use crate::release::{self, Packing, Release};
 use crate::timestep::{hertz_contact_time, StepChoice};
 use crate::walls::Face;
@@ -222,6 +223,46 @@ pub struct SceneInfo {
     pub steps: u64,
     /// Length scales of the cloud metrics' normalised columns (the paper's figure 5).
     pub scales: crate::metrics::CloudScales,
+    /// The poured fills (`packing = "poured"`), one per such set.
+    pub fills: Vec<Fill>,
+}
+
+impl SceneInfo {
+    /// One line per particle set (and per poured fill), for logs and `check`.
+    pub fn set_lines(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (k, (name, n)) in self.set_names.iter().zip(&self.set_counts).enumerate() {
+            out.push(format!("particle set {name}: {n} particles"));
+            for f in self.fills.iter().filter(|f| f.set == k) {
+                out.push(f.describe(name));
+            }
+        }
+        out
+    }
+}
+
+/// How a poured set filled its container (`pour.rs`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fill {
+    /// Index of the particle set.
+    pub set: usize,
+    /// Solid fraction reached below the bulk-volume line.
+    pub packing: f64,
+    pub poured: usize,
+    pub struck_off: usize,
+    /// Pour time (s) and the largest bead speed at its end (m/s).
+    pub time: f64,
+    pub final_speed: f64,
+}
+
+impl Fill {
+    /// One line for logs and `plunge check`.
+    pub fn describe(&self, name: &str) -> String {
+        format!(
+            "poured fill of {name}: packing {:.3} after {:.3} s of pouring ({} poured, {} struck off at the bulk-volume line, largest speed at the end {:.1e} m/s)",
+            self.packing, self.time, self.poured, self.struck_off, self.final_speed
+        )
+    }
 }
 
 impl LoadedScene {
@@ -264,12 +305,13 @@ impl LoadedScene {
                 message,
             });
         }
-        let loaded = LoadedScene {
+        let mut loaded = LoadedScene {
             scene,
             path: path.to_path_buf(),
             source: source.to_string(),
         };
         loaded.validate()?;
+        loaded.resolve_kernel();
         Ok(loaded)
     }
 
@@ -327,6 +369,66 @@ impl LoadedScene {
     }
 
     /// Check every value against its allowed range.
+    /// `kernel.sigma_diameters` becomes `kernel.sigma` in metres, in diameters of the
+    /// largest nominal particle diameter (validated first).
+    fn resolve_kernel(&mut self) {
+        let d = self.largest_nominal_diameter();
+        if let Some(k) = self.scene.coupling.as_mut().and_then(|c| c.kernel.as_mut()) {
+            k.sigma = k.sigma_for(d);
+            k.sigma_diameters = None;
+        }
+    }
+
+    /// The largest `diameter` of the particle sets (m).
+    pub fn largest_nominal_diameter(&self) -> f64 {
+        self.scene
+            .particles
+            .iter()
+            .map(|s| s.diameter)
+            .fold(0.0f64, f64::max)
+    }
+
+    /// Validate the `[coupling].kernel` table: exactly one width, positive, and wide enough
+    /// for the largest particle (`kernel::MIN_SIGMA_DIAMETERS`).
+    fn validate_kernel(&self, k: &crate::coupling::kernel::KernelSpec) -> Result<(), SceneError> {
+        use crate::coupling::kernel::MIN_SIGMA_DIAMETERS;
+        let key = match (k.sigma, k.sigma_diameters) {
+            (Some(_), None) => "coupling.kernel.sigma",
+            (None, Some(_)) => "coupling.kernel.sigma_diameters",
+            _ => {
+                return Err(self.err(
+                    "coupling.kernel",
+                    "give exactly one of `sigma` (m) or `sigma_diameters` (diameters of the largest particle set)",
+                ))
+            }
+        };
+        let d = self
+            .scene
+            .particles
+            .iter()
+            .map(|s| s.diameter * (1.0 + s.diameter_spread))
+            .fold(0.0f64, f64::max);
+        let sigma = k
+            .sigma_for(self.largest_nominal_diameter())
+            .unwrap_or(f64::NAN);
+        if !(sigma.is_finite() && sigma > 0.0) {
+            return Err(self.err(
+                key,
+                format!("gives σ = {sigma} m; must be a finite number > 0"),
+            ));
+        }
+        if sigma < MIN_SIGMA_DIAMETERS * d {
+            return Err(self.err(
+                key,
+                format!(
+                    "gives σ = {sigma:.4e} m, under {MIN_SIGMA_DIAMETERS} × the largest particle diameter ({d:.4e} m): a lone particle would fill more than half the kernel's core; use σ ≥ {:.4e} m",
+                    MIN_SIGMA_DIAMETERS * d
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     pub fn validate(&self) -> Result<(), SceneError> {
         let s = &self.scene;
         let positive = |key: &str, v: f64| -> Result<(), SceneError> {
@@ -367,6 +469,9 @@ impl LoadedScene {
             }
             if !(c.min_void_fraction > 0.0 && c.min_void_fraction < 1.0) {
                 return Err(self.err("coupling.min_void_fraction", "must be in (0, 1)"));
+            }
+            if let Some(k) = &c.kernel {
+                self.validate_kernel(k)?;
             }
             if let crate::coupling::void_fraction::VoidFractionMethod::Divided { divisions } =
                 c.void_fraction
@@ -526,9 +631,9 @@ impl LoadedScene {
     /// Build the world (particles placed, step chosen, walls set).
     pub fn build(&self) -> Result<(DemWorld, SceneInfo), SceneError> {
         let s = &self.scene;
-        let mut particles = Particles::default();
-        let mut set_counts = Vec::new();
+        let mut sets: Vec<Vec<NewParticle>> = Vec::new();
         let mut set_names = Vec::new();
+        let mut poured_sets = Vec::new();
         let mut rng = ChaCha8Rng::seed_from_u64(s.run.seed);
         for (k, set) in s.particles.iter().enumerate() {
             let mat = self.material_index(&format!("particles[{k}].material"), &set.material)?;
@@ -547,8 +652,9 @@ impl LoadedScene {
                 .map_err(|m| self.err(&format!("particles[{k}].release"), m))?;
             let v0 = Vec3::from(set.velocity);
             let w0 = Vec3::from(set.angular_velocity);
+            let mut members = Vec::with_capacity(placed.x.len());
             for (n, x) in placed.x.iter().enumerate() {
-                particles.push(NewParticle {
+                members.push(NewParticle {
                     x: *x,
                     v: placed.v.get(n).copied().unwrap_or(v0),
                     omega: placed.omega.get(n).copied().unwrap_or(w0),
@@ -558,9 +664,64 @@ impl LoadedScene {
                     set: k as u16,
                 });
             }
-            set_counts.push(placed.x.len());
+            if let Some(c) = set.release.poured_container() {
+                poured_sets.push((k, c));
+            }
+            sets.push(members);
             set_names.push(set.name.clone().unwrap_or_else(|| format!("set{k}")));
         }
+        let wall_mat = match &s.domain.wall_material {
+            Some(name) => self.material_index("domain.wall_material", name)?,
+            None => 0,
+        };
+        let mut fills = Vec::new();
+        if !poured_sets.is_empty() {
+            // The pour runs with the step of the column (a higher fall than after it).
+            let column = Particles::from_new(sets.iter().flatten().copied());
+            let step = self.choose_step(&column)?;
+            let template = WorldConfig {
+                materials: s.materials.clone(),
+                models: s.contact,
+                domain_lo: Vec3::from(s.domain.lo),
+                domain_hi: Vec3::from(s.domain.hi),
+                walls: Vec::new(),
+                gravity: Vec3::from(s.domain.gravity),
+                dt: step.dt,
+                skin: s.neighbor.skin.unwrap_or(2.0 * column.max_radius() / 3.0),
+                max_initial_overlap: s.run.max_initial_overlap,
+            };
+            for (k, container) in poured_sets {
+                let set = &mut sets[k];
+                let Some(first) = set.first().copied() else {
+                    continue;
+                };
+                let x: Vec<Vec3> = set.iter().map(|p| p.x).collect();
+                let r: Vec<f64> = set.iter().map(|p| p.radius).collect();
+                let poured = pour::settle(
+                    &template,
+                    container,
+                    wall_mat,
+                    first.material,
+                    first.density,
+                    &x,
+                    &r,
+                )
+                .map_err(|m| self.err(&format!("particles[{k}].release"), m))?;
+                *set = poured
+                    .x
+                    .iter()
+                    .zip(&poured.radius)
+                    .map(|(x, r)| NewParticle {
+                        x: *x,
+                        radius: *r,
+                        ..first
+                    })
+                    .collect();
+                fills.push((k, poured));
+            }
+        }
+        let set_counts: Vec<usize> = sets.iter().map(Vec::len).collect();
+        let particles = Particles::from_new(sets.into_iter().flatten());
         if s.output.trajectory && particles.len() > 100 {
             return Err(self.err(
                 "output.trajectory",
@@ -572,10 +733,6 @@ impl LoadedScene {
         }
 
         let step = self.choose_step(&particles)?;
-        let wall_mat = match &s.domain.wall_material {
-            Some(name) => self.material_index("domain.wall_material", name)?,
-            None => 0,
-        };
         let mut walls: Vec<(Face, u16)> = Vec::new();
         for f in &s.domain.walls {
             if walls.iter().any(|(g, _)| g == f) {
@@ -630,6 +787,17 @@ impl LoadedScene {
                 output_interval,
                 steps,
                 scales: self.cloud_scales(),
+                fills: fills
+                    .into_iter()
+                    .map(|(k, p)| Fill {
+                        set: k,
+                        packing: p.packing,
+                        poured: p.poured,
+                        struck_off: p.struck_off,
+                        time: p.time,
+                        final_speed: p.final_speed,
+                    })
+                    .collect(),
             },
         ))
     }

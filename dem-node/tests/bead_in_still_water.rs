@@ -66,6 +66,44 @@ fn a_glass_bead_settles_at_the_terminal_speed_of_its_drag_law() {
     }
 }
 
+/// Terminal speed from the tabulated standard curve (Clift, Grace & Weber 1978, Table 5.2),
+/// by bisection on ½ ρ C_D (π d²/4) w² = (ρ_p − ρ_f) V g.
+fn table_terminal_speed(d: f64, rho_p: f64) -> f64 {
+    use dem_node::drag::standard_curve::clift_grace_weber_1978;
+    let pi = std::f64::consts::PI;
+    let excess = (rho_p - WATER.density) * pi / 6.0 * d.powi(3) * 9.81;
+    let (mut lo, mut hi) = (1e-9, 10.0);
+    for _ in 0..200 {
+        let w = 0.5 * (lo + hi);
+        let re = WATER.density * w * d / WATER.viscosity;
+        if 0.5 * WATER.density * clift_grace_weber_1978(re) * pi / 4.0 * d * d * w * w > excess {
+            hi = w;
+        } else {
+            lo = w;
+        }
+    }
+    lo
+}
+
+/// The default law through the integrator: lone glass beads of 0.5–5 mm settle within 3 %
+/// of the standard curve (issue 13), and at VALIDATION.md P1's standard-curve speeds.
+#[test]
+fn the_default_law_settles_glass_beads_at_the_standard_curve_speed() {
+    assert!((table_terminal_speed(3.38e-3, 2420.0) / 0.3729 - 1.0).abs() < 1e-3);
+    assert!((table_terminal_speed(3.00e-3, 2420.0) / 0.3455 - 1.0).abs() < 1e-3);
+    for d in [0.5e-3, 1e-3, 2e-3, 3e-3, 3.38e-3, 4e-3, 5e-3] {
+        let mut w = bead(2420.0, d, Some(DragLaw::StandardErgun), Some(0.5), 1e-4);
+        w.run_steps(10_000).expect("stable"); // 1 s: > 10 relaxation times for 5 mm
+        let v = -w.particles.v[0].z;
+        let vt = table_terminal_speed(d, 2420.0);
+        assert!(
+            (v / vt - 1.0).abs() < 0.03,
+            "d = {:.2} mm: {v:.4} m/s, standard curve {vt:.4}",
+            d * 1e3
+        );
+    }
+}
+
 #[test]
 fn initial_acceleration_is_the_reduced_gravity_with_and_without_added_mass() {
     // (ρ_p − ρ_f) g / ρ_p = 5.764 m/s²; with C_m = 0.5: (ρ_p − ρ_f) g / (ρ_p + ½ρ_f) = 4.778.

@@ -22,9 +22,7 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
     let mut r = CheckReport::default();
     let s = &loaded.scene;
     r.lines.push(format!("scene: {}", path.display()));
-    for (name, n) in info.set_names.iter().zip(&info.set_counts) {
-        r.lines.push(format!("particle set {name}: {n} particles"));
-    }
+    r.lines.extend(info.set_lines());
     r.lines
         .push(format!("contact model: {}", loaded.describe_model()));
     r.lines.push(format!(
@@ -111,6 +109,14 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         c.void_fraction,
         c.min_void_fraction
     ));
+    if let Some(sigma) = c.kernel.and_then(|k| k.sigma) {
+        let reach = 2.0 * 3f64.sqrt() * sigma;
+        r.lines.push(format!(
+            "exchange kernel: σ = {sigma:.4e} m ({:.2} largest diameters, support ±{reach:.3e} m; σ = {:.2} of the smallest cell side): ε, momentum source and the fluid the particles see pass through it; `void_fraction` is not used",
+            sigma / loaded.largest_nominal_diameter(),
+            sigma / g.h.iter().copied().fold(f64::INFINITY, f64::min).max(1e-300)
+        ));
+    }
     // Warnings.
     impact_speed_warning(
         &mut r,
@@ -131,11 +137,22 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         let tau = (rho_p + c.added_mass * fluid.fluid.density) * d * d / (18.0 * mu);
         tau_min = tau_min.min(tau);
     }
-    if vmax > 0.0 && cell < 3.0 * vmax {
-        r.warnings.push(format!(
-            "fluid cell {cell:.3e} m³ is smaller than 3 particle volumes ({:.3e} m³): the void fraction is noisy and may clip; use larger cells or the divided method",
+    let h_max = g.h.iter().copied().fold(0.0f64, f64::max);
+    match c.kernel.and_then(|k| k.sigma) {
+        // The kernel is the averaging volume: the cell size only samples it.
+        // The 3 cm box's cloud agrees within 1 % on cells of 3σ, 2.5σ and 2σ
+        // (tests/tests/kernel_grid_independence.rs; the 9.09 mm vertical cells included);
+        // coarser cells are not shown to.
+        Some(sigma) if h_max > 3.03 * sigma => r.warnings.push(format!(
+            "fluid cells of up to {h_max:.3e} m are wider than 3 × the kernel's σ = {sigma:.3e} m: grid independence is shown up to 3σ (docs/cloud-physics.md); use cells ≤ {:.3e} m",
+            3.0 * sigma
+        )),
+        Some(_) => {}
+        None if vmax > 0.0 && cell < 3.0 * vmax => r.warnings.push(format!(
+            "fluid cell {cell:.3e} m³ is smaller than 3 particle volumes ({:.3e} m³): the void fraction is noisy and may clip; use larger cells, the divided method or `coupling.kernel`",
             3.0 * vmax
-        ));
+        )),
+        None => {}
     }
     if tau_min.is_finite() && interval > tau_min {
         r.warnings.push(format!(

@@ -67,6 +67,68 @@ pub fn csv_rows(path: &std::path::Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The columns of a CSV file with a header line, by name: `table["t"]`, … (a missing file
+/// or a non-number fails the test).
+pub fn csv_table(path: &std::path::Path) -> std::collections::BTreeMap<String, Vec<f64>> {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let mut lines = text.lines();
+    let names: Vec<String> = lines
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    for l in lines.filter(|l| !l.trim().is_empty()) {
+        for (c, v) in cols.iter_mut().zip(l.split(',')) {
+            c.push(
+                v.trim()
+                    .parse::<f64>()
+                    .unwrap_or_else(|_| panic!("{}: {v:?} is not a number", path.display())),
+            );
+        }
+    }
+    names.into_iter().zip(cols).collect()
+}
+
+/// The data files of a ParaView collection (`.pvd`) with their times, in order.
+pub fn pvd_series(pvd: &std::path::Path) -> Vec<(f64, PathBuf)> {
+    let text = std::fs::read_to_string(pvd)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", pvd.display()));
+    let dir = pvd.parent().expect("the pvd's folder");
+    let attr = |line: &str, key: &str| -> Option<String> {
+        let at = line.find(&format!("{key}=\""))? + key.len() + 2;
+        let end = line[at..].find('"')?;
+        Some(line[at..at + end].to_string())
+    };
+    text.lines()
+        .filter(|l| l.contains("<DataSet"))
+        .map(|l| {
+            let t = attr(l, "timestep")
+                .and_then(|t| t.parse::<f64>().ok())
+                .expect("a timestep");
+            (t, dir.join(attr(l, "file").expect("a file")))
+        })
+        .collect()
+}
+
+/// The values of the ascii `<DataArray Name="name">` of a VTK XML file.
+pub fn vtk_array(path: &std::path::Path, name: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let at = text
+        .find(&format!("Name=\"{name}\""))
+        .unwrap_or_else(|| panic!("{} has no array {name}", path.display()));
+    let body = &text[at..];
+    let open = body.find('>').expect("the tag's end") + 1;
+    let close = body.find("</DataArray>").expect("the array's end");
+    body[open..close]
+        .split_whitespace()
+        .map(|v| v.parse::<f64>().expect("a number"))
+        .collect()
+}
+
 /// Write `text` as `name` into `dir` and return the path.
 pub fn write_scene(dir: &std::path::Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);

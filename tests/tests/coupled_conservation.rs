@@ -110,6 +110,7 @@ fn run(momentum: MomentumExchange, pg: bool, substeps: u32) -> (Vec3, Vec3, Vec3
         void_fraction: VoidFractionMethod::Divided { divisions: 5 },
         momentum,
         min_void_fraction: 0.05,
+        kernel: None,
     };
     let setup = FluidSetup {
         grid: FluidGrid {

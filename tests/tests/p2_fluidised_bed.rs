@@ -6,7 +6,14 @@
 //! because the pressure of each snapshot carries the ∂ε/∂t of the beads still rattling, so
 //! each must stay within 25 %); above 1.2 U_mf it sits on the buoyant bed weight per area
 //! (within 5 %, time-averaged over the fluctuations of the fluidised bed).
-use plunge_tests::{assert_ok, csv_rows, plunge_run, scratch_dir};
+//!
+//! Why the fixed bed sits at 0.90 of Ergun on the layers' mean ε (issue 13): the bed is not
+//! uniform across a layer (the beads pack looser against the walls), and Ergun's resistance
+//! `(1−ε)²/ε³` is so convex that the flow takes the looser cells. Applied cell by cell, with
+//! the cells of a layer in parallel (the fluid redistributes freely across one 2 mm layer),
+//! Ergun gives the measured drop within 3 %: the drag law and the coupling are right, the
+//! layer-mean reference was not. Both are asserted.
+use plunge_tests::{assert_ok, csv_rows, plunge_run, pvd_series, scratch_dir, vtk_array};
 use std::collections::BTreeMap;
 
 const D: f64 = 1e-3;
@@ -24,6 +31,33 @@ fn ergun(eps: &[f64], u: f64) -> f64 {
             (150.0 * MU * u * (1.0 - e).powi(2) / (e.powi(3) * D * D)
                 + 1.75 * RHO * u * u * (1.0 - e) / (e.powi(3) * D))
                 * H
+        })
+        .sum()
+}
+
+/// Ergun's resistance per metre of bed and per m/s of superficial speed at void fraction `e`
+/// (the inertial term at the superficial speed `u`).
+fn resistance(e: f64, u: f64) -> f64 {
+    150.0 * MU * (1.0 - e).powi(2) / (e.powi(3) * D * D)
+        + 1.75 * RHO * u * (1.0 - e) / (e.powi(3) * D)
+}
+
+/// Ergun cell by cell: in each layer of `nx·ny` cells the cells carry the flow in parallel
+/// (layer drop `u h / mean(1/R)`), the layers in series. A layer with a clear cell (the
+/// bed's ragged top) is taken at its mean ε, as `ergun` does.
+fn ergun_cellwise(eps: &[f64], cells_per_layer: usize, u: f64) -> f64 {
+    eps.chunks(cells_per_layer)
+        .map(|layer| {
+            let mean = layer.iter().sum::<f64>() / layer.len() as f64;
+            if mean >= 0.999 {
+                0.0
+            } else if layer.iter().any(|&e| e >= 0.999) {
+                resistance(mean, u) * u * H
+            } else {
+                let conductance =
+                    layer.iter().map(|&e| 1.0 / resistance(e, u)).sum::<f64>() / layer.len() as f64;
+                u * H / conductance
+            }
         })
         .sum()
 }
@@ -70,7 +104,12 @@ fn the_bed_follows_ergun_then_carries_its_buoyant_weight() {
     eprintln!(
         "buoyant weight {weight:.2} Pa, U_mf {umf:.4} m/s (VALIDATION.md: 0.0145 at ε = 0.4513)"
     );
+    let vtr: BTreeMap<u64, std::path::PathBuf> = pvd_series(&dir.join("run/fluid/fluid.pvd"))
+        .into_iter()
+        .map(|(t, f)| ((t * 1e6).round() as u64, f))
+        .collect();
     let mut fixed = Vec::new();
+    let mut cellwise = Vec::new();
     let mut plateau = Vec::new();
     for (key, layers) in &snapshots {
         let t = *key as f64 * 1e-6;
@@ -84,6 +123,11 @@ fn the_bed_follows_ergun_then_carries_its_buoyant_weight() {
                 "t = {t:.2} s, U = {u:.4} m/s: Δp = {drop:.2} Pa, Ergun {e:.2} Pa"
             );
             fixed.push(drop / e);
+            if let Some(f) = vtr.get(key) {
+                let cells = vtk_array(f, "void_fraction");
+                assert_eq!(cells.len(), 5 * 5 * 22, "{}", f.display());
+                cellwise.push(drop / ergun_cellwise(&cells, 25, u));
+            }
         }
         if u >= 1.2 * umf {
             plateau.push(drop);
@@ -96,6 +140,20 @@ fn the_bed_follows_ergun_then_carries_its_buoyant_weight() {
         fixed.len()
     );
     assert!((ratio - 1.0).abs() < 0.10, "mean Δp / Ergun = {ratio}");
+    assert!(
+        cellwise.len() >= 20,
+        "{} snapshots with cells",
+        cellwise.len()
+    );
+    let cell_ratio = cellwise.iter().sum::<f64>() / cellwise.len() as f64;
+    eprintln!(
+        "fixed bed: mean Δp / Ergun cell by cell = {cell_ratio:.3} over {} snapshots",
+        cellwise.len()
+    );
+    assert!(
+        (cell_ratio - 1.0).abs() < 0.03,
+        "mean Δp / Ergun cell by cell = {cell_ratio} (layer means: {ratio})"
+    );
     assert!(plateau.len() >= 10, "{} fluidised snapshots", plateau.len());
     let mean = plateau.iter().sum::<f64>() / plateau.len() as f64;
     eprintln!("plateau Δp {mean:.2} Pa over {} snapshots", plateau.len());

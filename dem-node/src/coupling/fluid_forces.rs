@@ -26,6 +26,9 @@ pub enum FrozenFluid {
         grid: FluidGrid,
         velocity: FaceVelocity,
         void_fraction: Vec<f64>,
+        /// Interpolate ε trilinearly between cell centres (the kernel's smooth ε) instead
+        /// of reading the particle's cell.
+        smooth_void_fraction: bool,
         /// ∇p′ on the faces (Pa/m), interpolated like the velocity.
         pressure_gradient: Option<Box<FaceVelocity>>,
     },
@@ -43,10 +46,15 @@ impl FrozenFluid {
                 grid,
                 velocity,
                 void_fraction,
+                smooth_void_fraction,
                 pressure_gradient,
             } => (
                 velocity.at(grid, x),
-                void_fraction[grid.cell_of(x)],
+                if *smooth_void_fraction {
+                    super::kernel::cell_value_at(grid, void_fraction, x)
+                } else {
+                    void_fraction[grid.cell_of(x)]
+                },
                 pressure_gradient
                     .as_deref()
                     .map_or(Vec3::zeros(), |g| g.at(grid, x)),

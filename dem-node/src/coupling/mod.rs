@@ -6,6 +6,7 @@ pub mod fluid_forces;
 pub mod fluid_view;
 pub mod grid;
 pub mod interpolate;
+pub mod kernel;
 pub mod momentum_source;
 pub mod participant;
 pub mod plan;

@@ -267,6 +267,7 @@ mod tests {
             void_fraction: VoidFractionMethod::Analytic,
             momentum: MomentumExchange::Explicit,
             min_void_fraction: 0.05,
+            kernel: None,
         };
         let setup = FluidSetup {
             grid: FluidGrid {

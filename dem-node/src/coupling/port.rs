@@ -11,6 +11,7 @@
 //!    re-evaluating drag from the frozen fluid at every one (implicit in v).
 use super::fluid_forces::{FluidForces, FrozenFluid};
 use super::interpolate::FaceVelocity;
+use super::kernel::{Filter, Kernel};
 use super::momentum_source::momentum_source;
 use super::spec::{CouplingSpec, MomentumExchange};
 use super::void_fraction::{solid_volume, void_fraction};
@@ -62,13 +63,23 @@ pub struct ParticleSide {
     pub ledger_max: f64,
     /// The face velocities of the last fluid frame (for the semi-implicit ledger).
     last_velocity: Option<[Vec<f64>; 3]>,
+    /// The exchange kernel and its filter, when `[coupling].kernel` is given.
+    kernel: Option<Box<(Kernel, Filter)>>,
 }
 
 impl ParticleSide {
     /// `dem_dt` is the DEM step; the interval is `spec.substeps` of them.
+    ///
+    /// A `kernel` must carry σ in metres (`LoadedScene::load` resolves `sigma_diameters`).
     pub fn new(spec: CouplingSpec, setup: FluidSetup, dem_dt: f64) -> Self {
         let interval = super::plan::coupling_interval(dem_dt, spec.substeps);
+        let kernel = spec.kernel.and_then(|k| k.sigma).map(|sigma| {
+            let k = Kernel::new(sigma, setup.grid);
+            let f = Filter::new(&k);
+            Box::new((k, f))
+        });
         ParticleSide {
+            kernel,
             spec,
             setup,
             interval,
@@ -85,7 +96,14 @@ impl ParticleSide {
     pub fn fields(&mut self, world: &mut DemWorld, step: u64) -> ParticleFields {
         let grid = &self.setup.grid;
         let p = &mut world.particles;
-        let solid = solid_volume(p, grid, self.spec.void_fraction);
+        let solid = match &self.kernel {
+            Some(k) => k.0.solid_volume(p),
+            None => solid_volume(p, grid, self.spec.void_fraction),
+        };
+        let spread = |x: &[Vec3], f: &[Vec3]| match &self.kernel {
+            Some(k) => k.0.momentum_source(x, f),
+            None => momentum_source(grid, x, f),
+        };
         let (eps, clipped) = void_fraction(&solid, grid, self.spec.min_void_fraction);
         self.clipped_max = self.clipped_max.max(clipped);
         let rate = match &self.eps_old {
@@ -103,7 +121,7 @@ impl ParticleSide {
         let vc = grid.cell_volume();
         let (source, coefficient, given) = match self.spec.momentum {
             MomentumExchange::Explicit => {
-                let source = momentum_source(grid, &p.x, &drag);
+                let source = spread(&p.x, &drag);
                 let given = [0, 1, 2].map(|a| source[a].iter().sum::<f64>() * vc);
                 (source, None, given)
             }
@@ -112,8 +130,8 @@ impl ParticleSide {
                 // spreads −F/V, so pass F = −β v and F = −β (per axis).
                 let beta_v: Vec<Vec3> = (0..p.len()).map(|i| -p.drag_coeff[i] * p.v[i]).collect();
                 let beta: Vec<Vec3> = p.drag_coeff.iter().map(|b| Vec3::repeat(-b)).collect();
-                let kv = momentum_source(grid, &p.x, &beta_v);
-                let k = momentum_source(grid, &p.x, &beta);
+                let kv = spread(&p.x, &beta_v);
+                let k = spread(&p.x, &beta);
                 // What the fluid gets at the velocity it last sent: Σ (K v_p − K u) V.
                 let given = [0, 1, 2].map(|a| {
                     let u = self.last_velocity.as_ref().map(|u| &u[a]);
@@ -157,6 +175,14 @@ impl ParticleSide {
         if self.spec.momentum == MomentumExchange::SemiImplicit {
             self.last_velocity = Some(frame.velocity.clone());
         }
+        // With the kernel the particles see the fluid averaged over the kernel's width.
+        let (velocity, pressure_gradient) = match &self.kernel {
+            Some(k) => (
+                k.1.faces(&frame.velocity),
+                frame.pressure_gradient.map(|g| k.1.faces(&g)),
+            ),
+            None => (frame.velocity, frame.pressure_gradient),
+        };
         world.update_fluid(FluidForces {
             fluid: self.setup.fluid,
             drag: self.spec.drag,
@@ -165,11 +191,10 @@ impl ParticleSide {
             added_mass: (cm > 0.0).then_some(cm),
             state: FrozenFluid::Grid {
                 grid: self.setup.grid,
-                velocity: FaceVelocity { u: frame.velocity },
+                velocity: FaceVelocity { u: velocity },
                 void_fraction: self.eps.clone(),
-                pressure_gradient: frame
-                    .pressure_gradient
-                    .map(|u| Box::new(FaceVelocity { u })),
+                smooth_void_fraction: self.kernel.is_some(),
+                pressure_gradient: pressure_gradient.map(|u| Box::new(FaceVelocity { u })),
             },
         });
     }

@@ -1,5 +1,6 @@
 //! `[coupling]` of a scene: how the particles meet the fluid. Only the effects named here
 //! are computed (a scene without `[coupling]` is dry, and no fluid node is started).
+use super::kernel::KernelSpec;
 use super::void_fraction::VoidFractionMethod;
 use crate::drag::DragLaw;
 use serde::{Deserialize, Serialize};
@@ -62,9 +63,14 @@ pub struct CouplingSpec {
     /// Added-mass coefficient C_m (the paper's inertia term; 0 turns it off).
     #[serde(default = "default_cm")]
     pub added_mass: f64,
-    /// How particle volume is put on the fluid grid.
+    /// How particle volume is put on the fluid grid (when no `kernel` is given).
     #[serde(default = "default_method")]
     pub void_fraction: VoidFractionMethod,
+    /// The exchange kernel of fixed width (`coupling/kernel.rs`): when given, the void
+    /// fraction, the momentum source and the fluid velocity the particles see all pass
+    /// through it, independent of the fluid cells, and `void_fraction` is not used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel: Option<KernelSpec>,
     /// Explicit or semi-implicit momentum exchange to the fluid.
     #[serde(default)]
     pub momentum: MomentumExchange,
@@ -75,7 +81,7 @@ pub struct CouplingSpec {
 }
 
 fn default_drag() -> Option<DragLaw> {
-    Some(DragLaw::DiFelice)
+    Some(DragLaw::StandardErgun)
 }
 fn yes() -> bool {
     true
@@ -90,7 +96,7 @@ fn default_eps_min() -> f64 {
     0.05
 }
 
-/// `drag = "di_felice" | "gidaspow" | "schiller_naumann" | "beetstra" | "none"`.
+/// `drag = "standard_ergun" | "di_felice" | "gidaspow" | "schiller_naumann" | "beetstra" | "none"`.
 mod drag_or_none {
     use crate::drag::DragLaw;
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -111,7 +117,7 @@ mod drag_or_none {
             .map(Some)
             .map_err(|_| {
                 serde::de::Error::custom(format!(
-                    "unknown drag law {name:?}; allowed: \"di_felice\", \"gidaspow\", \
+                    "unknown drag law {name:?}; allowed: \"standard_ergun\", \"di_felice\", \"gidaspow\", \
                      \"schiller_naumann\", \"beetstra\", \"none\""
                 ))
             })

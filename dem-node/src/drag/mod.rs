@@ -8,6 +8,8 @@ pub mod beetstra_2007;
 pub mod di_felice_1994;
 pub mod gidaspow_1994;
 pub mod schiller_naumann_1933;
+pub mod standard_curve;
+pub mod standard_ergun;
 
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +34,9 @@ pub enum DragLaw {
     Gidaspow,
     /// Lattice-Boltzmann fit for monodisperse arrays (Beetstra, van der Hoef & Kuipers 2007).
     Beetstra,
+    /// The standard drag curve (Cheng 2009) × Wen–Yu's ε^{−2.65} when dilute, Ergun when
+    /// dense, Huilin–Gidaspow's switch between (`standard_ergun`).
+    StandardErgun,
 }
 
 impl DragLaw {
@@ -43,6 +48,7 @@ impl DragLaw {
             DragLaw::DiFelice => di_felice_1994::coefficient(fluid, d, eps, slip),
             DragLaw::Gidaspow => gidaspow_1994::coefficient(fluid, d, eps, slip),
             DragLaw::Beetstra => beetstra_2007::coefficient(fluid, d, eps, slip),
+            DragLaw::StandardErgun => standard_ergun::coefficient(fluid, d, eps, slip),
         }
     }
 }

@@ -1,0 +1,123 @@
+//! The `poured` container fill (issue 13, item 3). A real container is filled by pouring:
+//! the beads settle into a random packing near 0.6 (glass beads: 0.58–0.64 between random
+//! loose and random close packing; Scott & Kilgour 1969), and the paper's V₀ is that bulk
+//! volume. Random sequential addition jams near 0.38 and cannot get there. Here the beads of
+//! a loose column (`release::Packing::Poured`) fall into the closed container under the
+//! scene's gravity, with the scene's materials and contact models and no fluid, until they
+//! are at rest; the fill is then struck off at the bulk-volume line (every bead whose
+//! centre lies above it is removed, as a straight edge does) and the container opens at
+//! t = 0. The packing reached is `Σ V_kept / V₀`.
+use crate::particles::{NewParticle, Particles};
+use crate::walls::Face;
+use crate::world::{DemWorld, WorldConfig};
+use crate::Vec3;
+
+/// The container of a poured set: plan `lo..hi` (x, y), floor `lo.z`, fill line `hi.z`.
+#[derive(Debug, Clone, Copy)]
+pub struct Container {
+    pub lo: Vec3,
+    pub hi: Vec3,
+}
+
+/// What a pour gave.
+#[derive(Debug, Clone)]
+pub struct Poured {
+    pub x: Vec<Vec3>,
+    pub radius: Vec<f64>,
+    /// Solid volume kept over the bulk volume.
+    pub packing: f64,
+    /// Beads poured and beads struck off.
+    pub poured: usize,
+    pub struck_off: usize,
+    /// Simulated pour time (s) and the largest bead speed at its end (m/s).
+    pub time: f64,
+    pub final_speed: f64,
+}
+
+/// Speed under which every bead counts as at rest (m/s).
+pub const AT_REST: f64 = 5e-3;
+
+/// Pour the beads at `x` (radii `radius`, material `material` of `density`) into
+/// `container`. `template` gives materials, contact models, gravity, step and skin; the
+/// pour's own box is the container, walled on all sides, up to the column top.
+pub fn settle(
+    template: &WorldConfig,
+    container: Container,
+    wall_material: u16,
+    material: u16,
+    density: f64,
+    x: &[Vec3],
+    radius: &[f64],
+) -> Result<Poured, String> {
+    let g = template.gravity.norm();
+    if g <= 0.0 {
+        return Err("a poured fill needs gravity (`domain.gravity`)".into());
+    }
+    let top = x
+        .iter()
+        .zip(radius)
+        .map(|(p, r)| p.z + r)
+        .fold(container.hi.z, f64::max);
+    let mut particles = Particles::default();
+    for (p, r) in x.iter().zip(radius) {
+        particles.push(NewParticle {
+            x: *p,
+            v: Vec3::zeros(),
+            omega: Vec3::zeros(),
+            radius: *r,
+            density,
+            material,
+            set: 0,
+        });
+    }
+    let faces = [
+        Face::XMin,
+        Face::XMax,
+        Face::YMin,
+        Face::YMax,
+        Face::ZMin,
+        Face::ZMax,
+    ];
+    let config = WorldConfig {
+        domain_lo: container.lo,
+        domain_hi: Vec3::new(container.hi.x, container.hi.y, top + 1e-9),
+        walls: faces.iter().map(|f| (*f, wall_material)).collect(),
+        ..template.clone()
+    };
+    let mut world = DemWorld::new(config, particles).map_err(|e| format!("the pour: {e}"))?;
+    // The last bead falls the column in √(2H/g); then wait for rest, at most one second more.
+    let fall = (2.0 * (top - container.lo.z) / g).sqrt();
+    let limit = fall + 1.0;
+    let chunk = ((0.01 / world.dt).round() as u64).max(1);
+    let max_speed = |w: &DemWorld| w.particles.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    loop {
+        world
+            .run_steps(chunk)
+            .map_err(|e| format!("the pour: {e}"))?;
+        if (world.time > fall && max_speed(&world) < AT_REST) || world.time > limit {
+            break;
+        }
+    }
+    let p = &world.particles;
+    let line = container.hi.z;
+    let mut kept_x = Vec::new();
+    let mut kept_r = Vec::new();
+    let mut solid = 0.0;
+    for i in 0..p.len() {
+        if p.x[i].z <= line {
+            kept_x.push(p.x[i]);
+            kept_r.push(p.radius[i]);
+            solid += p.volume(i);
+        }
+    }
+    let bulk = (container.hi - container.lo).product();
+    Ok(Poured {
+        poured: p.len(),
+        struck_off: p.len() - kept_x.len(),
+        x: kept_x,
+        radius: kept_r,
+        packing: solid / bulk,
+        time: world.time,
+        final_speed: max_speed(&world),
+    })
+}

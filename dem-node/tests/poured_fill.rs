@@ -1,0 +1,114 @@
+//! The `poured` container fill (issue 13, item 3): beads rain into the closed container,
+//! settle under gravity and are struck off at the bulk-volume line. Checked: the packing a
+//! pour reaches lies between random loose packing, 0.555 (Onoda & Liniger 1990, Phys. Rev.
+//! Lett. 64:2727) and random close packing, 0.64 (Scott & Kilgour 1969, J. Phys. D 2:863) —
+//! 0.576 for these frictional (μ = 0.3) soft beads 20 diameters from the walls — and a
+//! container 10 diameters wide packs looser at its walls; every bead inside the
+//! container and under the line, at rest, without overlaps beyond the soft contact's, the
+//! bead count following from the packing, and the same fill from the same seed.
+use dem_node::scene::LoadedScene;
+
+fn scene(width: f64, friction: f64, seed: u64) -> String {
+    let fill = 0.01;
+    format!(
+        r#"
+[run]
+duration = 0.01
+seed = {seed}
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [0.1, 0.1, 0.1]
+walls = ["x-", "x+", "y-", "y+", "z-"]
+[[materials]]
+name = "glass"
+youngs_modulus = 1e7
+poisson_ratio = 0.25
+density = 2420.0
+friction = {friction}
+restitution = 0.9
+[[particles]]
+material = "glass"
+diameter = 0.002
+release = {{ kind = "box", center = [0.05, 0.05], size = [{width}, {width}], bottom = 0.05, bulk_volume = {bulk}, packing = "poured" }}
+"#,
+        bulk = width * width * fill
+    )
+}
+
+struct Fill {
+    packing: f64,
+    count: usize,
+    x: Vec<dem_node::Vec3>,
+}
+
+fn pour(width: f64, friction: f64, seed: u64) -> Fill {
+    let (w, info) = LoadedScene::from_str(&scene(width, friction, seed), "pour.toml")
+        .expect("valid scene")
+        .build()
+        .expect("builds");
+    let f = &info.fills[0];
+    let p = &w.particles;
+    let (lo, hi) = (0.05 - width / 2.0, 0.05 + width / 2.0);
+    for i in 0..p.len() {
+        let (x, r) = (p.x[i], p.radius[i]);
+        assert!(
+            x.x >= lo + r * 0.99
+                && x.x <= hi - r * 0.99
+                && x.y >= lo + r * 0.99
+                && x.y <= hi - r * 0.99,
+            "bead {i} at {x:?} outside the container"
+        );
+        assert!(
+            x.z >= 0.05 + 0.99 * r && x.z <= 0.06,
+            "bead {i} at z = {}",
+            x.z
+        );
+        assert_eq!(p.v[i].norm(), 0.0, "the fill starts at rest");
+    }
+    // No overlap beyond the soft contact's (E = 1e7 Pa: ~1 % of the diameter at rest).
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let gap = (p.x[i] - p.x[j]).norm() - p.radius[i] - p.radius[j];
+            assert!(
+                gap > -0.03 * 2e-3,
+                "beads {i}, {j} overlap by {:.2e} m",
+                -gap
+            );
+        }
+    }
+    let vp = std::f64::consts::PI / 6.0 * 8e-9;
+    let bulk = width * width * 0.01;
+    assert!((p.len() as f64 * vp / bulk - f.packing).abs() < 1e-12);
+    assert!(f.final_speed < dem_node::pour::AT_REST, "{}", f.final_speed);
+    assert_eq!(f.poured, f.struck_off + p.len());
+    Fill {
+        packing: f.packing,
+        count: p.len(),
+        x: p.x.clone(),
+    }
+}
+
+#[test]
+fn a_pour_reaches_random_packing_and_repeats_by_seed() {
+    // 20 diameters wide: the bulk packing of a pour.
+    let wide = pour(0.04, 0.3, 1);
+    eprintln!(
+        "20 d wide: packing {:.3}, {} beads",
+        wide.packing, wide.count
+    );
+    assert!(
+        (0.555..=0.64).contains(&wide.packing),
+        "packing {:.3}",
+        wide.packing
+    );
+    // 10 diameters wide: looser at the walls (the paper's 3 cm box of 3 mm beads).
+    let narrow = pour(0.02, 0.3, 1);
+    eprintln!(
+        "10 d wide: packing {:.3}, {} beads",
+        narrow.packing, narrow.count
+    );
+    assert!(narrow.packing < wide.packing && narrow.packing > 0.52);
+    let again = pour(0.02, 0.3, 1);
+    assert_eq!(narrow.x, again.x, "same seed, same fill");
+    assert_ne!(narrow.x, pour(0.02, 0.3, 2).x);
+}
