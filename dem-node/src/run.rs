@@ -103,7 +103,8 @@ impl Log {
             let _ = writeln!(f, "{s}");
         }
         if self.echo {
-            eprintln!("{s}");
+            // A dead launcher's pipe must not panic the node (issue 14).
+            let _ = writeln!(std::io::stderr(), "{s}");
         }
     }
 }
@@ -436,7 +437,15 @@ impl StepObserver for RunObserver<'_> {
             self.bar.set_message(format!("t = {:.4} s", world.time));
             if self.opts.progress_lines && self.last_line.elapsed().as_secs_f64() > 0.5 {
                 self.last_line = Instant::now();
-                println!("progress {} {steps} {:.6e}", world.step, world.time);
+                // A launcher that died closed this pipe: the line is lost, the run goes on
+                // (println! would panic on the broken pipe and lose run.log's last lines;
+                // issue 14).
+                let _ = writeln!(
+                    std::io::stdout(),
+                    "progress {} {steps} {:.6e}",
+                    world.step,
+                    world.time
+                );
             }
         }
         // Read before the next step, as the loop did: a finished run is not interrupted.

@@ -2,6 +2,15 @@
 //! coupling interval, the number of steps and the scheme in its handshake; this node
 //! announces the grid and the fluid properties. A run that stops keeps its snapshots and
 //! `exchange.csv`, and tells the peer why.
+
+/// `eprintln!` that does not panic when the launcher's end of the pipe is gone (issue 14:
+/// a dead launcher made the nodes exit 101 and lose their last log lines).
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
 use fluid_node::coupled::{fluid_properties, grid_description, FluidSide};
 use fluid_node::output::{layer_rows, VtrSeries, LAYERS_HEADER};
 use fluid_node::scene::CoupledFluidScene;
@@ -53,12 +62,13 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
-        eprintln!("warning: cannot catch Ctrl-C: {e}");
+        say!("warning: cannot catch Ctrl-C: {e}");
     }
 
-    eprintln!(
+    say!(
         "fluid-node: run {:?}, grid {:?} cells, waiting for the DEM node",
-        link_cfg.run_id, s.cfg.grid.n
+        link_cfg.run_id,
+        s.cfg.grid.n
     );
     let mut link = Link::open(link_cfg).map_err(|e| (3, e.to_string()))?;
     let grid = grid_description(&s);
@@ -150,7 +160,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
             if m > most_substeps {
                 if k > 0 {
                     let (speed, at) = s.fastest_face();
-                    eprintln!(
+                    say!(
                         "fluid-node: step {k} (t = {:.4} s) took {m} fluid sub-steps (was at most {most_substeps}): \
                          the water reached {speed:.3} m/s at ({:.3}, {:.3}, {:.3}) m",
                         s.time, at[0], at[1], at[2]
@@ -192,7 +202,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let wall = start.elapsed().as_secs_f64();
     let st = link.stats;
     let s = &side.solver;
-    eprintln!(
+    say!(
         "fluid-node: {} coupling steps ({substeps_total} fluid steps) to t = {:.4} s in {wall:.2} s wall; \
          waiting for the DEM {:.2} s, in put {:.3} s; max continuity error {:.2e} 1/s",
         st.frames_received,

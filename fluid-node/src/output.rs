@@ -13,7 +13,21 @@ pub struct VtrSeries {
 }
 
 impl VtrSeries {
+    /// A series in `dir`; the numbered snapshots of an earlier run there are removed first,
+    /// so the folder never holds snapshots its PVD does not list (issue 14).
     pub fn new(dir: impl AsRef<Path>) -> Self {
+        if let Ok(entries) = std::fs::read_dir(dir.as_ref()) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                let stale = name
+                    .strip_prefix("fluid_")
+                    .and_then(|r| r.strip_suffix(".vtr"))
+                    .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+                if stale {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
         VtrSeries {
             dir: dir.as_ref().to_path_buf(),
             entries: Vec::new(),

@@ -268,6 +268,10 @@ fn main() -> ExitCode {
             run_scene(&scene, &out, &bins, &opts, &ctrl_c_flag())
         }) {
             Ok(true) => ExitCode::SUCCESS,
+            // An interrupt is not a failure (issue 14): 128 + SIGINT, as shells report it.
+            Ok(false) if ctrl_c_flag().load(std::sync::atomic::Ordering::Relaxed) => {
+                ExitCode::from(130)
+            }
             Ok(false) => ExitCode::from(1),
             Err(e) => {
                 eprintln!("error: {e}");

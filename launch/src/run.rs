@@ -129,6 +129,11 @@ pub fn run_scene(
         if !opts.quiet {
             eprintln!("plunge: done; outputs in {}", out.display());
         }
+    } else if stop.load(Ordering::Relaxed) {
+        eprintln!(
+            "plunge: interrupted; outputs so far and launch.log are kept in {}",
+            out.display()
+        );
     } else {
         eprintln!(
             "plunge: run failed; outputs so far and launch.log are in {}",

@@ -42,6 +42,13 @@ fn send_signal(child: &Child, sig: i32) {
     }
 }
 
+/// A node's line that says why it stopped or warns (shown on stderr even without a bar).
+fn is_a_reason(line: &str) -> bool {
+    ["error", "warning", "stopped:", "refused"]
+        .iter()
+        .any(|w| line.contains(w))
+}
+
 /// Run the nodes to the end; `log` collects every forwarded line.
 pub fn supervise(
     nodes: Vec<NodeSpec>,
@@ -81,7 +88,13 @@ pub fn supervise(
             readers.push(std::thread::spawn(move || {
                 for line in BufReader::new(err).lines().map_while(Result::ok) {
                     let line = format!("[{label}] {line}");
-                    bar.println(&line);
+                    if show_bar {
+                        bar.println(&line);
+                    } else if is_a_reason(&line) {
+                        // No terminal (scripts, CI): the reason a node stopped still reaches
+                        // the user, not only launch.log (issue 14).
+                        let _ = writeln!(std::io::stderr(), "{line}");
+                    }
                     if let Ok(mut f) = log.lock() {
                         let _ = writeln!(f, "{line}");
                     }

@@ -449,6 +449,15 @@ fn ctrl_c_stops_both_nodes_cleanly_and_keeps_their_outputs() {
         !err.contains("was killed"),
         "a node had to be killed: {err}"
     );
+    // Told apart from a failure (issue 14): the launcher says so and exits 130.
+    assert!(
+        err.contains("plunge: interrupted") && !err.contains("run failed"),
+        "{err}"
+    );
+    assert_eq!(
+        launcher.try_wait().ok().flatten().and_then(|s| s.code()),
+        Some(130)
+    );
     let log = std::fs::read_to_string(dir.join("run/dem/run.log")).expect("run.log");
     assert!(log.contains("stopped: interrupted"), "{log}");
     assert!(csv_rows(&dir.join("run/dem/trajectory.csv")).len() > 100);

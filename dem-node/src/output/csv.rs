@@ -1,13 +1,21 @@
-//! Append-only CSV time series, flushed after each row so that a stopped run keeps them.
+//! Append-only CSV time series that a killed run keeps: rows go through a buffer that is
+//! written to the file at least every [`FLUSH_EVERY`] (and on `flush` and drop), so a
+//! SIGKILL loses at most that much of the run (issue 14: the buffer was never flushed and a
+//! killed DEM node left headers only).
 use crate::error::DemError;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Longest time a written row stays in memory only.
+pub const FLUSH_EVERY: Duration = Duration::from_millis(250);
 
 /// One CSV file with a header.
 #[derive(Debug)]
 pub struct CsvSeries {
     path: PathBuf,
     out: BufWriter<std::fs::File>,
+    flushed: Instant,
 }
 
 impl CsvSeries {
@@ -18,18 +26,25 @@ impl CsvSeries {
         let mut s = CsvSeries {
             path,
             out: BufWriter::new(f),
+            flushed: Instant::now(),
         };
         s.row(header)?;
+        s.flush()?;
         Ok(s)
     }
 
     /// Append one row (no trailing newline needed).
     pub fn row(&mut self, row: &str) -> Result<(), DemError> {
-        writeln!(self.out, "{row}").map_err(|e| DemError::io(&self.path, e))
+        writeln!(self.out, "{row}").map_err(|e| DemError::io(&self.path, e))?;
+        if self.flushed.elapsed() >= FLUSH_EVERY {
+            self.flush()?;
+        }
+        Ok(())
     }
 
-    /// Flush to disk.
+    /// Write the buffered rows to the file.
     pub fn flush(&mut self) -> Result<(), DemError> {
+        self.flushed = Instant::now();
         self.out.flush().map_err(|e| DemError::io(&self.path, e))
     }
 }

@@ -6,6 +6,27 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+/// Remove `PREFIXnnnnn.EXT` files (the numbered frames of a series) from `dir`; best effort,
+/// returns how many were removed.
+pub fn remove_stale_frames(dir: &Path, prefix: &str, ext: &str) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        let is_frame = name
+            .strip_prefix(prefix)
+            .and_then(|r| r.strip_suffix(ext))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+        if is_frame && std::fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 /// Writes `particles_NNNNN.vtu` files and keeps `particles.pvd` current after each one,
 /// so a run that stops early still leaves a readable series.
 #[derive(Debug)]
@@ -15,8 +36,10 @@ pub struct VtuSeries {
 }
 
 impl VtuSeries {
-    /// A series in `dir` (created by the caller).
+    /// A series in `dir` (created by the caller). Frames of an earlier run in `dir` are
+    /// removed first, so the folder never holds frames its PVD does not list (issue 14).
     pub fn new(dir: impl AsRef<Path>) -> Self {
+        remove_stale_frames(dir.as_ref(), "particles_", ".vtu");
         VtuSeries {
             dir: dir.as_ref().to_path_buf(),
             entries: Vec::new(),
