@@ -70,18 +70,10 @@ pub fn settle(
             set: 0,
         });
     }
-    let faces = [
-        Face::XMin,
-        Face::XMax,
-        Face::YMin,
-        Face::YMax,
-        Face::ZMin,
-        Face::ZMax,
-    ];
     let config = WorldConfig {
         domain_lo: container.lo,
         domain_hi: Vec3::new(container.hi.x, container.hi.y, top + 1e-9),
-        walls: faces.iter().map(|f| (*f, wall_material)).collect(),
+        walls: Face::ALL.iter().map(|f| (*f, wall_material)).collect(),
         ..template.clone()
     };
     let mut world = DemWorld::new(config, particles).map_err(|e| format!("the pour: {e}"))?;

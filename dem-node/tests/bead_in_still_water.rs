@@ -66,23 +66,10 @@ fn a_glass_bead_settles_at_the_terminal_speed_of_its_drag_law() {
     }
 }
 
-/// Terminal speed from the tabulated standard curve (Clift, Grace & Weber 1978, Table 5.2),
-/// by bisection on ½ ρ C_D (π d²/4) w² = (ρ_p − ρ_f) V g.
+/// Terminal speed from the tabulated standard curve (Clift, Grace & Weber 1978, Table 5.2).
 fn table_terminal_speed(d: f64, rho_p: f64) -> f64 {
-    use dem_node::drag::standard_curve::clift_grace_weber_1978;
-    let pi = std::f64::consts::PI;
-    let excess = (rho_p - WATER.density) * pi / 6.0 * d.powi(3) * 9.81;
-    let (mut lo, mut hi) = (1e-9, 10.0);
-    for _ in 0..200 {
-        let w = 0.5 * (lo + hi);
-        let re = WATER.density * w * d / WATER.viscosity;
-        if 0.5 * WATER.density * clift_grace_weber_1978(re) * pi / 4.0 * d * d * w * w > excess {
-            hi = w;
-        } else {
-            lo = w;
-        }
-    }
-    lo
+    use dem_node::drag::standard_curve::{clift_grace_weber_1978, terminal_speed};
+    terminal_speed(clift_grace_weber_1978, &WATER, d, rho_p, 9.81)
 }
 
 /// The default law through the integrator: lone glass beads of 0.5–5 mm settle within 3 %

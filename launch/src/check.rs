@@ -140,12 +140,11 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
     let h_max = g.h.iter().copied().fold(0.0f64, f64::max);
     match c.kernel.and_then(|k| k.sigma) {
         // The kernel is the averaging volume: the cell size only samples it.
-        // The 3 cm box's cloud agrees within 1 % on cells of 3σ, 2.5σ and 2σ
-        // (tests/tests/kernel_grid_independence.rs; the 9.09 mm vertical cells included);
-        // coarser cells are not shown to.
-        Some(sigma) if h_max > 3.03 * sigma => r.warnings.push(format!(
-            "fluid cells of up to {h_max:.3e} m are wider than 3 × the kernel's σ = {sigma:.3e} m: grid independence is shown up to 3σ (docs/cloud-physics.md); use cells ≤ {:.3e} m",
-            3.0 * sigma
+        // The poured 3 cm box cloud agrees within 3 % on cells of 2.5σ, 2σ and 1.67σ
+        // (tests/tests/kernel_grid_independence.rs); at 3σ its spread was 6 % off.
+        Some(sigma) if h_max > 2.55 * sigma => r.warnings.push(format!(
+            "fluid cells of up to {h_max:.3e} m are wider than 2.5 × the kernel's σ = {sigma:.3e} m: grid independence is shown up to 2.5σ (docs/cloud-physics.md); use cells ≤ {:.3e} m",
+            2.5 * sigma
         )),
         Some(_) => {}
         None if vmax > 0.0 && cell < 3.0 * vmax => r.warnings.push(format!(

@@ -2,7 +2,7 @@
 //! `launch/scenes/paper/` run over Zenoh for 0.5 s (the full study runs 0.8 s), the report,
 //! the figures, and the trends that the full study finds holding must hold here too; the
 //! ones it finds not holding are reported with their numbers (docs/paper-study.md).
-use plunge_tests::{scratch_dir, workspace_binary};
+use plunge_tests::{csv_table, scratch_dir, workspace_binary};
 
 #[test]
 fn the_reduced_paper_study_writes_its_report_and_keeps_the_trends_that_hold() {
@@ -54,4 +54,25 @@ fn the_reduced_paper_study_writes_its_report_and_keeps_the_trends_that_hold() {
         report.contains("reduced study"),
         "the report says it is reduced"
     );
+    // Fall-out (Bush, Thurber & Blanchette 2003, Z_f/a = (9 ± 2) N_p^½ at high Re_p): the
+    // tallest release (17.5 cm³ on the 1.8 cm opening, N_p = 679, Z_f ≥ 0.27 m) is still
+    // faster than its beads (standard curve: 0.3455 m/s) while its centroid falls from 10 to
+    // 20 cm (docs/cloud-physics.md §7).
+    let m = csv_table(&out.join("open18_v17.5/dem/metrics.csv"));
+    let rows: Vec<usize> = (0..m["t"].len())
+        .filter(|&k| (0.10..=0.20).contains(&m["centroid_depth"][k]))
+        .collect();
+    assert!(
+        rows.len() >= 5,
+        "{} frames with the centroid at 10–20 cm",
+        rows.len()
+    );
+    for k in rows {
+        let v = m["settling_speed"][k];
+        assert!(
+            v > 0.3455,
+            "17.5 cm³ cloud at centroid depth {:.3} m: {v:.4} m/s, not faster than its beads",
+            m["centroid_depth"][k]
+        );
+    }
 }

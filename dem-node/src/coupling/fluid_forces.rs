@@ -29,6 +29,9 @@ pub enum FrozenFluid {
         /// Interpolate ε trilinearly between cell centres (the kernel's smooth ε) instead
         /// of reading the particle's cell.
         smooth_void_fraction: bool,
+        /// Per particle, the solid fraction of its own volume in the ε it reads (added back
+        /// for its drag law, `kernel::Kernel::own_solid_fraction`); empty: none.
+        own_solid: Vec<f64>,
         /// ∇p′ on the faces (Pa/m), interpolated like the velocity.
         pressure_gradient: Option<Box<FaceVelocity>>,
     },
@@ -48,6 +51,7 @@ impl FrozenFluid {
                 void_fraction,
                 smooth_void_fraction,
                 pressure_gradient,
+                ..
             } => (
                 velocity.at(grid, x),
                 if *smooth_void_fraction {
@@ -98,6 +102,12 @@ impl FluidForces {
             .for_each(|(i, ((f, beta), (uf, ma)))| {
                 let vol = 4.0 / 3.0 * std::f64::consts::PI * radius[i].powi(3);
                 let (u, eps, grad_p) = self.state.at(x[i]);
+                let eps = match &self.state {
+                    FrozenFluid::Grid { own_solid, .. } if !own_solid.is_empty() => {
+                        (eps + own_solid[i]).min(1.0)
+                    }
+                    _ => eps,
+                };
                 *f = if self.buoyancy {
                     -rho_f * vol * gravity
                 } else {

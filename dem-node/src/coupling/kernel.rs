@@ -331,10 +331,9 @@ impl Filter {
     }
 }
 
-/// Trilinear interpolation of a cell-centred field at `x` (clamped at the outer cell
-/// centres): the void fraction a particle sees when the kernel is on (the kernel-smoothed ε
-/// is smooth at the scale σ; a cell lookup would step at every face).
-pub fn cell_value_at(g: &FluidGrid, c: &[f64], x: Vec3) -> f64 {
+/// The eight cell centres around `x` (cell indices per axis) with their trilinear weights,
+/// clamped at the outer cell centres (a one-cell axis has one layer).
+fn corners(g: &FluidGrid, x: Vec3) -> [([usize; 3], f64); 8] {
     let mut i0 = [0usize; 3];
     let mut w = [0.0; 3];
     let mut step = [0usize; 3];
@@ -349,16 +348,54 @@ pub fn cell_value_at(g: &FluidGrid, c: &[f64], x: Vec3) -> f64 {
         w[b] = s - i as f64;
         step[b] = 1;
     }
-    let [nx, ny, _] = g.n;
-    let mut v = 0.0;
+    let mut out = [([0usize; 3], 0.0); 8];
+    let mut n = 0;
     for (dk, wk) in [(0, 1.0 - w[2]), (step[2], w[2])] {
         for (dj, wj) in [(0, 1.0 - w[1]), (step[1], w[1])] {
             for (di, wi) in [(0, 1.0 - w[0]), (step[0], w[0])] {
-                v += wi * wj * wk * c[(i0[0] + di) + nx * ((i0[1] + dj) + ny * (i0[2] + dk))];
+                out[n] = ([i0[0] + di, i0[1] + dj, i0[2] + dk], wi * wj * wk);
+                n += 1;
             }
         }
     }
-    v
+    out
+}
+
+/// Trilinear interpolation of a cell-centred field at `x` (clamped at the outer cell
+/// centres): the void fraction a particle sees when the kernel is on (the kernel-smoothed ε
+/// is smooth at the scale σ; a cell lookup would step at every face).
+pub fn cell_value_at(g: &FluidGrid, c: &[f64], x: Vec3) -> f64 {
+    let [nx, ny, _] = g.n;
+    corners(g, x)
+        .iter()
+        .map(|&([i, j, k], w)| w * c[i + nx * (j + ny * k)])
+        .sum()
+}
+
+impl Kernel {
+    /// The solid fraction each particle's own volume adds to the ε it sees at its centre
+    /// (read as [`cell_value_at`] reads ε). A drag law's ε is the ambient suspension's: the
+    /// kernel sum at a particle's centre counts the particle itself, a bias of
+    /// `V_p W(0) ≈ V_p / ((2π)^{3/2} σ³)` — 0.033 for a 3 mm bead at σ = 3 mm, 0.27 at
+    /// 1.5 mm — which would make a lone bead hinder itself (docs/cloud-physics.md §8).
+    pub fn own_solid_fraction(&self, p: &Particles) -> Vec<f64> {
+        let g = &self.grid;
+        let vc = g.cell_volume();
+        let mut s: [Vec<(usize, f64)>; 3] = Default::default();
+        let share = |list: &[(usize, f64)], j: usize| {
+            list.iter().find(|(c, _)| *c == j).map_or(0.0, |(_, w)| *w)
+        };
+        (0..p.len())
+            .map(|i| {
+                self.shares3(p.x[i], None, &mut s);
+                let own: f64 = corners(g, p.x[i])
+                    .iter()
+                    .map(|&([a, b, c], w)| w * share(&s[0], a) * share(&s[1], b) * share(&s[2], c))
+                    .sum();
+                own * p.volume(i) / vc
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]
@@ -535,6 +572,47 @@ mod tests {
         let sum: f64 = sc.iter().sum();
         assert!((sum - 1.0).abs() < 1e-12, "{sum}");
         assert!(sc[centre] < 0.2 && sc[centre] > 0.01, "peak {}", sc[centre]);
+    }
+
+    /// A lone bead's own share of the ε it sees is exactly what its deposit puts there:
+    /// ε seen + own = 1 in clear water, on fine and coarse cells, in the middle and by a wall;
+    /// and it approaches the kernel's peak V_p W(0) on cells much finer than σ.
+    #[test]
+    fn a_lone_bead_sees_clear_water_once_its_own_volume_is_taken_out() {
+        for (h, x) in [
+            (0.001f64, Vec3::new(0.0203, 0.0197, 0.0211)),
+            (0.004, Vec3::new(0.0203, 0.0197, 0.0211)),
+            (0.002, Vec3::new(0.0012, 0.0197, 0.0211)),
+        ] {
+            let n = (0.04 / h).round() as usize;
+            let g = FluidGrid {
+                origin: Vec3::zeros(),
+                h: Vec3::repeat(h),
+                n: [n; 3],
+            };
+            let k = Kernel::new(0.003, g);
+            let mut p = Particles::default();
+            p.push(NewParticle {
+                x,
+                v: Vec3::zeros(),
+                omega: Vec3::zeros(),
+                radius: 1.5e-3,
+                density: 2500.0,
+                material: 0,
+                set: 0,
+            });
+            let vs = k.solid_volume(&p);
+            let eps: Vec<f64> = vs.iter().map(|v| 1.0 - v / g.cell_volume()).collect();
+            let seen = cell_value_at(&g, &eps, x);
+            let own = k.own_solid_fraction(&p)[0];
+            assert!((seen + own - 1.0).abs() < 1e-12, "h = {h}: {seen} + {own}");
+            assert!(own > 0.0);
+            if h == 0.001 {
+                // W(0) of the product B-spline: (2/3 / s)³, s = √3 σ.
+                let peak = p.volume(0) * (2.0 / 3.0 / (3f64.sqrt() * 0.003)).powi(3);
+                assert!((own / peak - 1.0).abs() < 0.05, "{own} vs the peak {peak}");
+            }
+        }
     }
 
     #[test]

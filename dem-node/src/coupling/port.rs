@@ -175,7 +175,12 @@ impl ParticleSide {
         if self.spec.momentum == MomentumExchange::SemiImplicit {
             self.last_velocity = Some(frame.velocity.clone());
         }
-        // With the kernel the particles see the fluid averaged over the kernel's width.
+        // With the kernel the particles see the fluid averaged over the kernel's width, and
+        // their drag the ε of the others (their own volume taken out).
+        let own_solid = match &self.kernel {
+            Some(k) => k.0.own_solid_fraction(&world.particles),
+            None => Vec::new(),
+        };
         let (velocity, pressure_gradient) = match &self.kernel {
             Some(k) => (
                 k.1.faces(&frame.velocity),
@@ -194,6 +199,7 @@ impl ParticleSide {
                 velocity: FaceVelocity { u: velocity },
                 void_fraction: self.eps.clone(),
                 smooth_void_fraction: self.kernel.is_some(),
+                own_solid,
                 pressure_gradient: pressure_gradient.map(|u| Box::new(FaceVelocity { u })),
             },
         });

@@ -12,6 +12,30 @@
 //!   terminal speed within 2 % of the table (the test below); Brown & Lawler's (2003) and
 //!   Turton & Levenspiel's (1986) fits were 3.3 % off at 0.5 mm and were not taken.
 
+/// Terminal speed (m/s) of a sphere of diameter `d` and density `rho_p` in `fluid` under
+/// gravity `g`, for a drag curve `cd(Re)`: bisection on ½ ρ C_D (π d²/4) w² = (ρ_p − ρ) V g.
+pub fn terminal_speed(
+    cd: impl Fn(f64) -> f64,
+    fluid: &super::FluidProps,
+    d: f64,
+    rho_p: f64,
+    g: f64,
+) -> f64 {
+    let pi = std::f64::consts::PI;
+    let excess = (rho_p - fluid.density) * pi / 6.0 * d.powi(3) * g;
+    let (mut lo, mut hi) = (1e-9, 10.0);
+    for _ in 0..200 {
+        let w = 0.5 * (lo + hi);
+        let re = fluid.density * w * d / fluid.viscosity;
+        if 0.5 * fluid.density * cd(re) * pi / 4.0 * d * d * w * w > excess {
+            hi = w;
+        } else {
+            lo = w;
+        }
+    }
+    lo
+}
+
 /// Clift, Grace & Weber (1978), Table 5.2, for 0 < Re ≤ 3.38·10⁵ (w = log₁₀ Re).
 pub fn clift_grace_weber_1978(re: f64) -> f64 {
     let w = re.log10();
@@ -41,22 +65,12 @@ pub fn cheng_2009(re: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// Terminal speed of a sphere for a C_D(Re) curve: bisection on the force balance
-    /// ½ ρ C_D (π d²/4) w² = (ρ_p − ρ) (π d³/6) g.
     fn terminal(cd: fn(f64) -> f64, d: f64, rho_p: f64) -> f64 {
-        let (rho, mu, g) = (998.2, 1.0016e-3, 9.81);
-        let excess = (rho_p - rho) * std::f64::consts::PI / 6.0 * d.powi(3) * g;
-        let (mut lo, mut hi) = (1e-9, 10.0);
-        for _ in 0..200 {
-            let w = 0.5 * (lo + hi);
-            let f = 0.5 * rho * cd(rho * w * d / mu) * std::f64::consts::PI * d * d / 4.0 * w * w;
-            if f > excess {
-                hi = w;
-            } else {
-                lo = w;
-            }
-        }
-        lo
+        let water = crate::drag::FluidProps {
+            density: 998.2,
+            viscosity: 1.0016e-3,
+        };
+        terminal_speed(cd, &water, d, rho_p, 9.81)
     }
 
     #[test]

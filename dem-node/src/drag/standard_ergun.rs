@@ -76,23 +76,7 @@ mod tests {
 
     /// The same from the tabulated standard curve (Clift, Grace & Weber 1978, Table 5.2).
     fn terminal_by_table(d: f64, rho_p: f64) -> f64 {
-        let excess = (rho_p - WATER.density) * std::f64::consts::PI / 6.0 * d.powi(3) * 9.81;
-        let (mut lo, mut hi) = (1e-9, 10.0);
-        for _ in 0..200 {
-            let w = 0.5 * (lo + hi);
-            let re = WATER.density * w * d / WATER.viscosity;
-            let f = 0.5 * WATER.density * clift_grace_weber_1978(re) * std::f64::consts::PI / 4.0
-                * d
-                * d
-                * w
-                * w;
-            if f > excess {
-                hi = w;
-            } else {
-                lo = w;
-            }
-        }
-        lo
+        crate::drag::standard_curve::terminal_speed(clift_grace_weber_1978, &WATER, d, rho_p, 9.81)
     }
 
     #[test]

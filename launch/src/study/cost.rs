@@ -291,7 +291,10 @@ pub fn variants(base: &Toml, quick: bool) -> Result<Vec<Variant>, String> {
     for &(label, method, reference) in methods {
         let mut v = base.clone();
         let m: Toml = toml::from_str(&format!("x = {method}")).map_err(|e| e.to_string())?;
-        table(&mut v, "coupling")?.insert("void_fraction".into(), m["x"].clone());
+        let coupling = table(&mut v, "coupling")?;
+        // The cell-based methods: an exchange kernel in the scene would override them.
+        coupling.remove("kernel");
+        coupling.insert("void_fraction".into(), m["x"].clone());
         push(&mut out, "void fraction", label.into(), reference, v);
     }
     // Quasi-2D against the 3D scene itself (the reference of this knob is the base run).

@@ -307,23 +307,26 @@ fn murota_check(dir: &Path, t_check: f64) -> Result<(Trend, Vec<(f64, f64)>), St
     ))
 }
 
-/// The dry dump against free fall: the front of a cloud in air falls as g t²/2 until it
-/// lands (a check that no fluid force acts).
+/// The dry dump against free fall: the centre of mass of a cloud in air falls as g t²/2
+/// until the first bead lands (a check that no fluid force acts). The centre of mass, not
+/// the front: the contact forces inside the cloud cancel in pairs, but a poured fill is
+/// pre-compressed under its own weight, and when the container opens that stored elastic
+/// energy pushes the lowest beads ahead of free fall (by 5 % at 0.16 s with E = 1e7 Pa).
 fn dry_check(m: &Table) -> Result<Trend, String> {
     let t = m.col("t")?;
-    let front = m.col("front_depth")?;
+    let centroid = m.col("centroid_depth")?;
     let k = t
         .iter()
         .position(|&x| x >= 0.15)
         .ok_or("the dry run is shorter than 0.15 s")?;
-    let fall = front[k] - front[0];
+    let fall = centroid[k] - centroid[0];
     let theory = 0.5 * 9.81 * t[k] * t[k];
     Ok(Trend {
         id: "D",
-        statement: "dry dump: the front falls freely (g t²/2) until it lands",
+        statement: "dry dump: the centre of mass falls freely (g t²/2) until a bead lands",
         holds: rel(fall, theory) < 0.02,
         numbers: format!(
-            "front descent at t = {:.3} s: {:.2} cm vs g t²/2 = {:.2} cm ({:.2} %)",
+            "centre-of-mass descent at t = {:.3} s: {:.2} cm vs g t²/2 = {:.2} cm ({:.2} %)",
             t[k],
             100.0 * fall,
             100.0 * theory,
