@@ -81,6 +81,18 @@ pub struct RunSpec {
     /// Largest overlap allowed at t = 0, as a fraction of the smaller radius.
     #[serde(default = "default_overlap")]
     pub max_initial_overlap: f64,
+    /// Largest memory the particles may take (GiB, by [`BYTES_PER_PARTICLE`]); a larger
+    /// release is refused before anything is placed (issue 14).
+    #[serde(default = "default_max_memory")]
+    pub max_memory_gib: f64,
+}
+
+/// Memory per particle (bytes), an upper estimate: the store (~40 f64), the neighbour list
+/// and contact history (~12 pairs of ~64 B), the cell list.
+pub const BYTES_PER_PARTICLE: f64 = 1024.0;
+
+fn default_max_memory() -> f64 {
+    8.0
 }
 
 fn default_seed() -> u64 {
@@ -483,6 +495,24 @@ impl LoadedScene {
                     ));
                 }
             }
+        }
+        // Before anything is placed: the particles' memory by estimate.
+        if !(s.run.max_memory_gib.is_finite() && s.run.max_memory_gib > 0.0) {
+            return Err(self.err(
+                "run.max_memory_gib",
+                format!("is {}; must be a number > 0 (GiB)", s.run.max_memory_gib),
+            ));
+        }
+        let n = self.particle_estimate_f64();
+        let gib = n * BYTES_PER_PARTICLE / 2f64.powi(30);
+        if !n.is_finite() || gib > s.run.max_memory_gib {
+            return Err(self.err(
+                "particles",
+                format!(
+                    "about {n:.3e} particles, about {gib:.3e} GiB at {BYTES_PER_PARTICLE} bytes each, over `run.max_memory_gib` = {} GiB; release fewer or larger particles, or raise that limit",
+                    s.run.max_memory_gib
+                ),
+            ));
         }
         if !(0.0..1.0).contains(&s.run.max_initial_overlap) {
             return Err(self.err("run.max_initial_overlap", "must be in [0, 1)"));
@@ -889,17 +919,23 @@ impl LoadedScene {
     /// Rough particle count (exact for lists and lattices, from the bulk volume for boxes),
     /// to size the thread pool before the world is built.
     pub fn particle_estimate(&self) -> usize {
+        self.particle_estimate_f64().min(usize::MAX as f64) as usize
+    }
+
+    /// The estimate in f64 (a lattice of 1e6³ sites does not overflow).
+    pub fn particle_estimate_f64(&self) -> f64 {
         self.scene
             .particles
             .iter()
             .map(|set| match &set.release {
-                Release::List { positions, .. } => positions.len(),
+                Release::List { positions, .. } => positions.len() as f64,
                 Release::Lattice { counts, count, .. } => {
-                    count.unwrap_or(counts[0] * counts[1] * counts[2])
+                    let all = counts.iter().map(|&n| n as f64).product::<f64>();
+                    count.map_or(all, |c| (c as f64).min(all))
                 }
                 Release::Box { bulk_volume, .. } => {
                     let v = std::f64::consts::PI / 6.0 * set.diameter.powi(3);
-                    (0.74 * bulk_volume / v) as usize
+                    0.74 * bulk_volume / v
                 }
             })
             .sum()

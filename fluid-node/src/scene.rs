@@ -17,12 +17,24 @@ pub struct FluidScene {
     pub output: FluidOutput,
 }
 
+/// Memory per fluid cell (bytes): 364 B/cell measured (max RSS of a 64³ cavity run, the
+/// binary included), rounded up.
+pub const BYTES_PER_CELL: f64 = 400.0;
+
+fn default_max_memory() -> f64 {
+    8.0
+}
+
 /// `[fluid]`
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FluidSpec {
     /// Cells per axis.
     pub cells: [usize; 3],
+    /// Largest memory the fluid grid may take (GiB, by [`BYTES_PER_CELL`]); a larger grid is
+    /// refused before anything is allocated (issue 14).
+    #[serde(default = "default_max_memory")]
+    pub max_memory_gib: f64,
     /// Box size (m).
     pub size: [f64; 3],
     #[serde(default)]
@@ -194,6 +206,26 @@ impl FluidScene {
             return bad(
                 "cells",
                 format!("is {:?}; every count must be ≥ 1", f.cells),
+            );
+        }
+        // Before anything is allocated: the grid's memory by estimate (f64: no overflow).
+        let gib =
+            f.cells.iter().map(|&n| n as f64).product::<f64>() * BYTES_PER_CELL / 2f64.powi(30);
+        if !(f.max_memory_gib.is_finite() && f.max_memory_gib > 0.0) {
+            return bad(
+                "max_memory_gib",
+                format!("is {}; must be a number > 0 (GiB)", f.max_memory_gib),
+            );
+        }
+        if gib > f.max_memory_gib {
+            return bad(
+                "cells",
+                format!(
+                    "{:?} is {:.3e} cells, about {gib:.3e} GiB at {BYTES_PER_CELL} bytes each, over `fluid.max_memory_gib` = {} GiB; use fewer cells or raise that limit",
+                    f.cells,
+                    f.cells.iter().map(|&n| n as f64).product::<f64>(),
+                    f.max_memory_gib
+                ),
             );
         }
         if !f.size.iter().all(|s| s.is_finite() && *s > 0.0) {

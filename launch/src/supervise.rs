@@ -44,7 +44,7 @@ fn send_signal(child: &Child, sig: i32) {
 
 /// A node's line that says why it stopped or warns (shown on stderr even without a bar).
 fn is_a_reason(line: &str) -> bool {
-    ["error", "warning", "stopped:", "refused"]
+    ["error:", "warning:", "stopped:", "refused"]
         .iter()
         .any(|w| line.contains(w))
 }

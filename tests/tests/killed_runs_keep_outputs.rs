@@ -188,3 +188,41 @@ fn a_nodes_error_reaches_the_launchers_stderr_without_a_terminal() {
         "the reason is not on stderr:\n{stderr}"
     );
 }
+
+/// Issue 14: absurd sizes are refused by `plunge check` (and so by `plunge run`) from an
+/// estimate, before anything is allocated, naming the key, the estimate and the limit (a
+/// lattice of 1000³ particles or `fluid.cells` of 1000³ used to exceed 4 GB in seconds; 1e6³
+/// aborted with a backtrace).
+#[test]
+fn absurd_sizes_are_refused_before_anything_is_allocated() {
+    let dir = scratch_dir("absurd-sizes");
+    for (tag, edit, key) in [
+        (
+            "lattice",
+            (
+                "release = { kind = \"list\", positions = [[0.04, 0.04, 0.35]] }",
+                "release = { kind = \"lattice\", origin = [0.01, 0.01, 0.01], counts = [1000000, 1000000, 1000000], spacing = 0.004 }",
+            ),
+            "run.max_memory_gib",
+        ),
+        (
+            "fluid",
+            ("cells = [8, 8, 40]", "cells = [1000, 1000, 1000]"),
+            "fluid.max_memory_gib",
+        ),
+    ] {
+        let scene = write_scene(&dir, &format!("{tag}.toml"), &bead_scene(&[edit]));
+        let t = std::time::Instant::now();
+        let o = std::process::Command::new(workspace_binary("plunge"))
+            .arg("check")
+            .arg(&scene)
+            .env_remove("CARGO")
+            .output()
+            .expect("plunge runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{tag}: accepted");
+        assert!(t.elapsed() < Duration::from_secs(10), "{tag}: took {:?}", t.elapsed());
+        assert!(!err.contains("panicked"), "{tag}: {err}");
+        assert!(err.contains(key) && err.contains("GiB"), "{tag}: {err}");
+    }
+}
