@@ -150,12 +150,7 @@ pub fn check_particles_fit_the_grid(
     scene: &LoadedScene,
     grid: &crate::coupling::FluidGrid,
 ) -> Result<(), String> {
-    let d = scene
-        .scene
-        .particles
-        .iter()
-        .map(|s| s.diameter * (1.0 + s.diameter_spread))
-        .fold(0.0f64, f64::max);
+    let d = scene.largest_diameter();
     // With the exchange kernel the averaging volume is the kernel, not the cell: cells may
     // be as small as the particles (the kernel's own limits are checked with the scene).
     if scene

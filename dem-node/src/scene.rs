@@ -391,6 +391,15 @@ impl LoadedScene {
         }
     }
 
+    /// The largest diameter any particle can have, spread included (m).
+    pub fn largest_diameter(&self) -> f64 {
+        self.scene
+            .particles
+            .iter()
+            .map(|s| s.diameter * (1.0 + s.diameter_spread))
+            .fold(0.0f64, f64::max)
+    }
+
     /// The largest `diameter` of the particle sets (m).
     pub fn largest_nominal_diameter(&self) -> f64 {
         self.scene
@@ -414,12 +423,7 @@ impl LoadedScene {
                 ))
             }
         };
-        let d = self
-            .scene
-            .particles
-            .iter()
-            .map(|s| s.diameter * (1.0 + s.diameter_spread))
-            .fold(0.0f64, f64::max);
+        let d = self.largest_diameter();
         let sigma = k
             .sigma_for(self.largest_nominal_diameter())
             .unwrap_or(f64::NAN);
