@@ -34,6 +34,13 @@ pub enum FrameError {
     GridId { expected: u64, got: u64 },
     #[error("frame is for step {got}, this node expects step {expected}")]
     Step { expected: u64, got: u64 },
+    #[error("field {name:?} of step {step} holds {value} at index {index}: only finite values are taken")]
+    NonFinite {
+        name: String,
+        step: u64,
+        index: usize,
+        value: f64,
+    },
 }
 
 /// A field of `values` packed as little-endian float64 (one copy on little-endian hosts).
@@ -51,7 +58,9 @@ pub fn make_field(name: &str, values: &[f64]) -> Field {
     }
 }
 
-/// The values of field `name` of a (checked) frame.
+/// The values of field `name` of a (checked) frame. A NaN or infinite value is refused
+/// here, naming the field, the step and the index (issue 14: a checksum-valid frame with NaN
+/// in it used to be taken, and a node died later without naming the frame).
 pub fn field_values(frame: &FieldFrame, name: &str) -> Result<Vec<f64>, FrameError> {
     let f = frame
         .fields
@@ -59,24 +68,35 @@ pub fn field_values(frame: &FieldFrame, name: &str) -> Result<Vec<f64>, FrameErr
         .find(|f| f.name == name)
         .ok_or_else(|| FrameError::MissingField(name.to_string()))?;
     check_count(f)?;
-    if cfg!(target_endian = "little") {
+    let v: Vec<f64> = if cfg!(target_endian = "little") {
         // The bytes need not be 8-aligned: copy them into a fresh (aligned) Vec<f64>.
         let mut v = vec![0.0f64; f.data.len() / 8];
         bytemuck::cast_slice_mut::<f64, u8>(&mut v).copy_from_slice(&f.data);
-        return Ok(v);
+        v
+    } else {
+        f.data
+            .chunks_exact(8)
+            .map(|c| {
+                let mut b = [0u8; 8];
+                b.copy_from_slice(c);
+                f64::from_le_bytes(b)
+            })
+            .collect()
+    };
+    if let Some(index) = v.iter().position(|x| !x.is_finite()) {
+        return Err(FrameError::NonFinite {
+            name: name.to_string(),
+            step: frame.step,
+            index,
+            value: v[index],
+        });
     }
-    Ok(f.data
-        .chunks_exact(8)
-        .map(|c| {
-            let mut b = [0u8; 8];
-            b.copy_from_slice(c);
-            f64::from_le_bytes(b)
-        })
-        .collect())
+    Ok(v)
 }
 
 fn check_count(f: &Field) -> Result<(), FrameError> {
-    if f.data.len() as u64 != f.count * 8 {
+    // Checked: a count near 2^61 must not wrap into a match (issue 14).
+    if f.count.checked_mul(8) != Some(f.data.len() as u64) {
         return Err(FrameError::Count {
             name: f.name.clone(),
             count: f.count,
@@ -230,6 +250,42 @@ mod tests {
             e.to_string(),
             "frame belongs to run \"test-run\", this node is in run \"other-run\""
         );
+    }
+
+    /// Issue 14: a count of n + 2^61 wrapped to n·8 bytes and passed.
+    #[test]
+    fn a_count_that_overflows_is_refused() {
+        let mut f = sample();
+        f.fields[0].count += 1u64 << 61;
+        let e = decode_frame(&encode_frame(f), "test-run").expect_err("overflowing count");
+        assert!(matches!(e, FrameError::Count { .. }), "{e}");
+    }
+
+    /// Issue 14: NaN and infinities in a checksum-valid frame are refused when the field is
+    /// read, naming the field, the step and the index.
+    #[test]
+    fn non_finite_values_are_refused_naming_field_step_and_index() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut f = sample();
+            let mut src = field_values(&f, "momentum_source").expect("finite");
+            src[1234] = bad;
+            f.fields[1] = make_field("momentum_source", &src);
+            let back = decode_frame(&encode_frame(f), "test-run").expect("checksum-valid");
+            let e = field_values(&back, "momentum_source").expect_err("non-finite");
+            assert!(
+                matches!(
+                    e,
+                    FrameError::NonFinite {
+                        index: 1234,
+                        step: 42,
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+            assert!(e.to_string().contains("momentum_source"), "{e}");
+            assert!(field_values(&back, "void_fraction").is_ok());
+        }
     }
 
     #[test]
