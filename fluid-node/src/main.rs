@@ -169,7 +169,15 @@ fn run(scene: &PathBuf, out: &PathBuf) -> Result<(), (u8, String)> {
         if let Some(r) = &sc.fluid.inflow_ramp {
             r.apply(&mut s);
         }
-        if let Err(e) = s.step() {
+        // The last step is cut to end on the duration (issue 14: a 0.01 s run ended at
+        // 26 s after one whole step of a fixed dt).
+        let left = sc.duration() - s.time;
+        let step = match s.next_dt() {
+            Ok(dt) if dt > left => s.step_by(left),
+            Ok(dt) => s.step_by(dt),
+            Err(e) => Err(e),
+        };
+        if let Err(e) = step {
             break Err(e);
         }
         pressure_iters += s.last_pressure.iterations;

@@ -158,3 +158,26 @@ interval = 0.25
         mid[10][5]
     );
 }
+
+/// Issue 14: a fluid-only run ends on its duration: the last step is cut (a 0.01 s run with a
+/// fixed step of its own ended at t = 26.04 s after one whole step).
+#[test]
+fn a_fluid_run_ends_on_its_duration_whatever_its_step() {
+    for (duration, steps) in [("0.003", 1), ("0.025", 3)] {
+        let dir = scratch_dir("fluid-duration");
+        let text = plunge_tests::shipped_scene(
+            "fluid_still_water_bed.toml",
+            &[("duration = 1.0", &format!("duration = {duration}"))],
+        );
+        assert!(text.contains("dt = 0.01"), "the scene's fixed step");
+        let scene = plunge_tests::write_scene(&dir, "bed.toml", &text);
+        let res = run_scene("fluid-node", &scene, &dir.join("out"));
+        let err = String::from_utf8_lossy(&res.stderr);
+        assert!(res.status.success(), "{err}");
+        let want = format!(
+            "{steps} steps to t = {:.4} s",
+            duration.parse::<f64>().expect("number")
+        );
+        assert!(err.contains(&want), "expected {want:?} in:\n{err}");
+    }
+}
