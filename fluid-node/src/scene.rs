@@ -231,6 +231,35 @@ impl FluidScene {
         if !f.size.iter().all(|s| s.is_finite() && *s > 0.0) {
             return bad("size", format!("is {:?}; every length must be > 0", f.size));
         }
+        // Issue 14: NaN and infinities here used to pass and fail later inside the node.
+        if !f.origin.iter().all(|x| x.is_finite()) {
+            return bad(
+                "origin",
+                format!(
+                    "is {:?}; every coordinate must be a finite number (m)",
+                    f.origin
+                ),
+            );
+        }
+        if !f.body_force.iter().all(|x| x.is_finite()) {
+            return bad(
+                "body_force",
+                format!(
+                    "is {:?}; every component must be a finite number (m/s²)",
+                    f.body_force
+                ),
+            );
+        }
+        if let Some(dt) = f.dt {
+            if !(dt.is_finite() && dt > 0.0) {
+                return bad(
+                    "dt",
+                    format!(
+                        "is {dt}; must be a finite number > 0 (s), or left out for the CFL step"
+                    ),
+                );
+            }
+        }
         if !(f.viscosity.is_finite() && f.viscosity > 0.0) {
             return bad(
                 "viscosity",

@@ -181,3 +181,29 @@ fn a_fluid_run_ends_on_its_duration_whatever_its_step() {
         assert!(err.contains(&want), "expected {want:?} in:\n{err}");
     }
 }
+
+/// Issue 14: NaN or infinite values and a zero step in `[fluid]` are refused at load,
+/// naming the key (they used to pass and fail inside the node without naming the input).
+#[test]
+fn non_finite_fluid_values_and_a_zero_step_are_refused_naming_the_key() {
+    for (to, key) in [
+        ("dt = 0.01\norigin = [nan, 0.0, 0.0]", "fluid.origin"),
+        (
+            "dt = 0.01\nbody_force = [0.0, 0.0, inf]",
+            "fluid.body_force",
+        ),
+        ("dt = 0.0", "fluid.dt"),
+        ("dt = nan", "fluid.dt"),
+    ] {
+        let dir = scratch_dir("fluid-bad-values");
+        let text = plunge_tests::shipped_scene("fluid_still_water_bed.toml", &[("dt = 0.01", to)]);
+        let scene = plunge_tests::write_scene(&dir, "bed.toml", &text);
+        let res = run_scene("fluid-node", &scene, &dir.join("out"));
+        let err = String::from_utf8_lossy(&res.stderr);
+        assert!(!res.status.success(), "{key}: accepted");
+        assert!(
+            err.contains(key) && !err.contains("panicked"),
+            "{key}: {err}"
+        );
+    }
+}
