@@ -204,8 +204,6 @@ struct Coupled<'a> {
     setup: FluidSetup,
 }
 
-pub use crate::coupling::plan::coupling_steps;
-
 /// Particle count below which "all cores" means one thread.
 pub const SMALL_SCENE: usize = 4000;
 

@@ -391,6 +391,31 @@ impl LoadedScene {
         }
     }
 
+    /// The world's configuration from the scene, with these walls, step and skin (the
+    /// main world, and the poured fill's, which replaces domain and walls).
+    fn world_config(&self, walls: Vec<(Face, u16)>, dt: f64, skin: f64) -> WorldConfig {
+        let s = &self.scene;
+        WorldConfig {
+            materials: s.materials.clone(),
+            models: s.contact,
+            domain_lo: Vec3::from(s.domain.lo),
+            domain_hi: Vec3::from(s.domain.hi),
+            walls,
+            gravity: Vec3::from(s.domain.gravity),
+            dt,
+            skin,
+            max_initial_overlap: s.run.max_initial_overlap,
+        }
+    }
+
+    /// Neighbour skin: `neighbor.skin`, else two thirds of the largest radius of `p`.
+    fn skin(&self, p: &Particles) -> f64 {
+        self.scene
+            .neighbor
+            .skin
+            .unwrap_or(2.0 * p.max_radius() / 3.0)
+    }
+
     /// The largest diameter any particle can have, spread included (m).
     pub fn largest_diameter(&self) -> f64 {
         self.scene
@@ -713,17 +738,7 @@ impl LoadedScene {
             // The pour runs with the step of the column (a higher fall than after it).
             let column = Particles::from_new(sets.iter().flatten().copied());
             let step = self.choose_step(&column)?;
-            let template = WorldConfig {
-                materials: s.materials.clone(),
-                models: s.contact,
-                domain_lo: Vec3::from(s.domain.lo),
-                domain_hi: Vec3::from(s.domain.hi),
-                walls: Vec::new(),
-                gravity: Vec3::from(s.domain.gravity),
-                dt: step.dt,
-                skin: s.neighbor.skin.unwrap_or(2.0 * column.max_radius() / 3.0),
-                max_initial_overlap: s.run.max_initial_overlap,
-            };
+            let template = self.world_config(Vec::new(), step.dt, self.skin(&column));
             for (k, container) in poured_sets {
                 let set = &mut sets[k];
                 let Some(first) = set.first().copied() else {
@@ -777,26 +792,13 @@ impl LoadedScene {
             }
             walls.push((*f, wall_mat));
         }
-        let skin = s
-            .neighbor
-            .skin
-            .unwrap_or(2.0 * particles.max_radius() / 3.0);
+        let skin = self.skin(&particles);
         let top = particles
             .x
             .iter()
             .map(|x| x.z)
             .fold(f64::NEG_INFINITY, f64::max);
-        let config = WorldConfig {
-            materials: s.materials.clone(),
-            models: s.contact,
-            domain_lo: Vec3::from(s.domain.lo),
-            domain_hi: Vec3::from(s.domain.hi),
-            walls,
-            gravity: Vec3::from(s.domain.gravity),
-            dt: step.dt,
-            skin,
-            max_initial_overlap: s.run.max_initial_overlap,
-        };
+        let config = self.world_config(walls, step.dt, skin);
         let world =
             DemWorld::new(config, particles).map_err(|e| self.err("particles", e.to_string()))?;
         let output_interval = s.output.interval.unwrap_or(s.run.duration / 100.0);

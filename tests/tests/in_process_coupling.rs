@@ -187,8 +187,7 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
                 grid,
                 velocity,
                 void_fraction: field_values(&got, "void_fraction").expect("ε"),
-                smooth_void_fraction: false,
-                own_solid: Vec::new(),
+                own_solid: None,
                 pressure_gradient: None,
             },
         }));

@@ -26,12 +26,11 @@ pub enum FrozenFluid {
         grid: FluidGrid,
         velocity: FaceVelocity,
         void_fraction: Vec<f64>,
-        /// Interpolate ε trilinearly between cell centres (the kernel's smooth ε) instead
-        /// of reading the particle's cell.
-        smooth_void_fraction: bool,
-        /// Per particle, the solid fraction of its own volume in the ε it reads (added back
-        /// for its drag law, `kernel::Kernel::own_solid_fraction`); empty: none.
-        own_solid: Vec<f64>,
+        /// With the exchange kernel: ε is interpolated trilinearly between cell centres (the
+        /// kernel's smooth ε) instead of read from the particle's cell, and this holds, per
+        /// particle, the solid fraction of its own volume in that ε, taken out again for its
+        /// drag law (`kernel::Kernel::own_solid_fraction`). `None`: the cell-based exchange.
+        own_solid: Option<Vec<f64>>,
         /// ∇p′ on the faces (Pa/m), interpolated like the velocity.
         pressure_gradient: Option<Box<FaceVelocity>>,
     },
@@ -49,12 +48,11 @@ impl FrozenFluid {
                 grid,
                 velocity,
                 void_fraction,
-                smooth_void_fraction,
+                own_solid,
                 pressure_gradient,
-                ..
             } => (
                 velocity.at(grid, x),
-                if *smooth_void_fraction {
+                if own_solid.is_some() {
                     super::kernel::cell_value_at(grid, void_fraction, x)
                 } else {
                     void_fraction[grid.cell_of(x)]
@@ -103,9 +101,10 @@ impl FluidForces {
                 let vol = 4.0 / 3.0 * std::f64::consts::PI * radius[i].powi(3);
                 let (u, eps, grad_p) = self.state.at(x[i]);
                 let eps = match &self.state {
-                    FrozenFluid::Grid { own_solid, .. } if !own_solid.is_empty() => {
-                        (eps + own_solid[i]).min(1.0)
-                    }
+                    FrozenFluid::Grid {
+                        own_solid: Some(own),
+                        ..
+                    } => (eps + own[i]).min(1.0),
                     _ => eps,
                 };
                 *f = if self.buoyancy {

@@ -92,8 +92,7 @@ mod tests {
             grid,
             velocity: FaceVelocity { u },
             void_fraction: vec![1.0; grid.cells()],
-            smooth_void_fraction: false,
-            own_solid: Vec::new(),
+            own_solid: None,
             pressure_gradient: None,
         };
         // Corner cell centres are (0.15, 0.15) from the axis: |u| = Ω · 0.15 √2.

@@ -178,15 +178,10 @@ impl Kernel {
         }
     }
 
-    /// The three axes' shares for a point, with axis `faces` on the face layout (or none).
-    fn shares3(&self, x: Vec3, faces: Option<usize>, s: &mut [Vec<(usize, f64)>; 3]) {
+    /// The three axes' cell shares for a point.
+    fn cell_shares(&self, x: Vec3, s: &mut [Vec<(usize, f64)>; 3]) {
         for (b, out) in s.iter_mut().enumerate() {
-            let layout = if faces == Some(b) {
-                Layout::Faces
-            } else {
-                Layout::Cells
-            };
-            self.axis_shares(b, layout, x[b], out);
+            self.axis_shares(b, Layout::Cells, x[b], out);
         }
     }
 
@@ -196,7 +191,7 @@ impl Kernel {
         let mut vs = vec![0.0; self.grid.cells()];
         let mut s: [Vec<(usize, f64)>; 3] = Default::default();
         for i in 0..p.len() {
-            self.shares3(p.x[i], None, &mut s);
+            self.cell_shares(p.x[i], &mut s);
             let v = p.volume(i);
             for &(k, wz) in &s[2] {
                 for &(j, wy) in &s[1] {
@@ -223,8 +218,15 @@ impl Kernel {
             d[a] += 1;
             vec![0.0; d[0] * d[1] * d[2]]
         });
-        let mut s: [Vec<(usize, f64)>; 3] = Default::default();
+        // Each axis' shares once per particle, on both layouts: component a takes the face
+        // layout along a and the cell layout along the other two.
+        let mut cells: [Vec<(usize, f64)>; 3] = Default::default();
+        let mut faces: [Vec<(usize, f64)>; 3] = Default::default();
         for (xi, fi) in x.iter().zip(force) {
+            for b in 0..3 {
+                self.axis_shares(b, Layout::Cells, xi[b], &mut cells[b]);
+                self.axis_shares(b, Layout::Faces, xi[b], &mut faces[b]);
+            }
             for (a, comp) in out.iter_mut().enumerate() {
                 let share = -fi[a] * inv_vol;
                 if share == 0.0 {
@@ -232,12 +234,12 @@ impl Kernel {
                 }
                 let mut d = g.n;
                 d[a] += 1;
-                self.shares3(*xi, Some(a), &mut s);
-                for &(k, wz) in &s[2] {
-                    for &(j, wy) in &s[1] {
+                let along = |b: usize| if b == a { &faces[b] } else { &cells[b] };
+                for &(k, wz) in along(2) {
+                    for &(j, wy) in along(1) {
                         let syz = share * wy * wz;
                         let row = d[0] * (j + d[1] * k);
-                        for &(ii, wx) in &s[0] {
+                        for &(ii, wx) in along(0) {
                             comp[row + ii] += syz * wx;
                         }
                     }
@@ -387,7 +389,7 @@ impl Kernel {
         };
         (0..p.len())
             .map(|i| {
-                self.shares3(p.x[i], None, &mut s);
+                self.cell_shares(p.x[i], &mut s);
                 let own: f64 = corners(g, p.x[i])
                     .iter()
                     .map(|&([a, b, c], w)| w * share(&s[0], a) * share(&s[1], b) * share(&s[2], c))

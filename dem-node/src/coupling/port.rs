@@ -177,10 +177,10 @@ impl ParticleSide {
         }
         // With the kernel the particles see the fluid averaged over the kernel's width, and
         // their drag the ε of the others (their own volume taken out).
-        let own_solid = match &self.kernel {
-            Some(k) => k.0.own_solid_fraction(&world.particles),
-            None => Vec::new(),
-        };
+        let own_solid = self
+            .kernel
+            .as_ref()
+            .map(|k| k.0.own_solid_fraction(&world.particles));
         let (velocity, pressure_gradient) = match &self.kernel {
             Some(k) => (
                 k.1.faces(&frame.velocity),
@@ -198,7 +198,6 @@ impl ParticleSide {
                 grid: self.setup.grid,
                 velocity: FaceVelocity { u: velocity },
                 void_fraction: self.eps.clone(),
-                smooth_void_fraction: self.kernel.is_some(),
                 own_solid,
                 pressure_gradient: pressure_gradient.map(|u| Box::new(FaceVelocity { u })),
             },
