@@ -3,37 +3,196 @@
 //! may stay in the file), a named one whose table leaves it off gets its default model, and
 //! without `"fluid"` the scene is dry (no fluid node is started). Unknown names are refused
 //! with the allowed list. Without the list, the tables alone say what runs.
+//!
+//! One table, [`EFFECTS`], has a row per effect: its name, what it switches on, whether it
+//! acts through the fluid, how to read it from the tables and how to set it. [`apply`],
+//! [`resolved`], `plunge check` and `plunge bench effects` all read that table.
 use crate::contact::{DampingModel, RollingModel, TangentialModel, TwistingModel};
+use crate::coupling::spec::CouplingSpec;
 use crate::scene::Scene;
 
-/// Every effect name a scene may list, with what it switches on.
-pub const EFFECTS: &[(&str, &str)] = &[
-    ("hertz", "Hertz normal spring (eqs. 6-7, 11); cannot be off"),
-    ("damping", "Tsuji delta^1/4 normal dashpot (eqs. 12, 25)"),
-    (
-        "tangential",
-        "Mindlin tangential spring, dashpot and Coulomb slider (eqs. 14-19, 26)",
-    ),
-    ("twisting", "twisting spring and dashpot (eqs. 20-24)"),
-    ("rolling", "EPSD rolling resistance (Ai et al. 2011)"),
-    (
-        "fluid",
-        "the fluid node: volume-averaged flow with void fraction",
-    ),
-    (
-        "drag",
-        "drag law of [coupling].drag (default standard_ergun)",
-    ),
-    ("buoyancy", "hydrostatic buoyancy -rho_f V g"),
-    (
-        "pressure_gradient",
-        "dynamic pressure-gradient force -V grad p'",
-    ),
-    ("added_mass", "added mass C_m rho_f V (the paper's M term)"),
+/// One effect a scene may list.
+pub struct Effect {
+    /// The name in `effects = [...]`.
+    pub name: &'static str,
+    /// What it switches on, with the paper's equations.
+    pub what: &'static str,
+    /// Whether it acts through the fluid (and so needs `"fluid"` in the list).
+    pub through_fluid: bool,
+    /// Whether the scene's tables have it on.
+    pub is_on: fn(&Scene) -> bool,
+    /// Switch it on (keeping the table's model, else the default one) or off.
+    set: fn(&mut Scene, bool),
+    /// The setting behind "on", for `plunge check` (the model or coefficient), if any.
+    detail: Option<fn(&Scene) -> String>,
+}
+
+impl Effect {
+    /// `"off"`, `"on"`, or the setting that is on (e.g. the drag law), for reports.
+    pub fn state(&self, scene: &Scene) -> String {
+        match ((self.is_on)(scene), self.detail) {
+            (false, _) => "off".into(),
+            (true, Some(detail)) => detail(scene),
+            (true, None) => "on".into(),
+        }
+    }
+}
+
+/// Set a contact slot from the list: off → `none`, on with the table off → `default`.
+fn slot<T: PartialEq + Copy>(current: T, none: T, default: T, on: bool) -> T {
+    match (on, current == none) {
+        (false, _) => none,
+        (true, true) => default,
+        (true, false) => current,
+    }
+}
+
+fn coupling(s: &Scene) -> Option<&CouplingSpec> {
+    s.coupling.as_ref()
+}
+
+/// Apply `f` to the coupling table (present whenever a fluid force is set: `apply` checks).
+fn with_coupling(s: &mut Scene, f: impl FnOnce(&mut CouplingSpec)) {
+    if let Some(c) = s.coupling.as_mut() {
+        f(c);
+    }
+}
+
+/// Every effect a scene may list, in report order.
+pub const EFFECTS: &[Effect] = &[
+    Effect {
+        name: "hertz",
+        what: "Hertz normal spring (eqs. 6-7, 11); cannot be off",
+        through_fluid: false,
+        is_on: |_| true,
+        set: |_, _| {},
+        detail: None,
+    },
+    Effect {
+        name: "damping",
+        what: "Tsuji delta^1/4 normal dashpot (eqs. 12, 25)",
+        through_fluid: false,
+        is_on: |s| s.contact.damping != DampingModel::None,
+        set: |s, on| {
+            let c = &mut s.contact;
+            c.damping = slot(c.damping, DampingModel::None, DampingModel::default(), on);
+        },
+        detail: None,
+    },
+    Effect {
+        name: "tangential",
+        what: "Mindlin tangential spring, dashpot and Coulomb slider (eqs. 14-19, 26)",
+        through_fluid: false,
+        is_on: |s| s.contact.tangential != TangentialModel::None,
+        set: |s, on| {
+            let c = &mut s.contact;
+            c.tangential = slot(
+                c.tangential,
+                TangentialModel::None,
+                TangentialModel::default(),
+                on,
+            );
+        },
+        detail: None,
+    },
+    Effect {
+        name: "twisting",
+        what: "twisting spring and dashpot (eqs. 20-24)",
+        through_fluid: false,
+        is_on: |s| s.contact.twisting != TwistingModel::None,
+        set: |s, on| {
+            let c = &mut s.contact;
+            c.twisting = slot(
+                c.twisting,
+                TwistingModel::None,
+                TwistingModel::default(),
+                on,
+            );
+        },
+        detail: None,
+    },
+    Effect {
+        name: "rolling",
+        what: "EPSD rolling resistance (Ai et al. 2011)",
+        through_fluid: false,
+        is_on: |s| s.contact.rolling != RollingModel::None,
+        set: |s, on| {
+            let c = &mut s.contact;
+            c.rolling = slot(c.rolling, RollingModel::None, RollingModel::Epsd, on);
+        },
+        detail: None,
+    },
+    Effect {
+        name: "fluid",
+        what: "the fluid node: volume-averaged flow with void fraction",
+        through_fluid: false,
+        is_on: |s| s.coupling.is_some(),
+        set: |s, on| {
+            if !on {
+                s.coupling = None;
+                s.fluid = None;
+            }
+        },
+        detail: None,
+    },
+    Effect {
+        name: "drag",
+        what: "drag law of [coupling].drag (default standard_ergun)",
+        through_fluid: true,
+        is_on: |s| coupling(s).is_some_and(|k| k.drag.is_some()),
+        set: |s, on| {
+            with_coupling(s, |c| {
+                c.drag = match (on, c.drag) {
+                    (false, _) => None,
+                    (true, None) => Some(crate::drag::DragLaw::StandardErgun),
+                    (true, d) => d,
+                }
+            })
+        },
+        detail: Some(|s| {
+            coupling(s)
+                .and_then(|k| k.drag)
+                .map_or("off".into(), |d| format!("{d:?}"))
+        }),
+    },
+    Effect {
+        name: "buoyancy",
+        what: "hydrostatic buoyancy -rho_f V g",
+        through_fluid: true,
+        is_on: |s| coupling(s).is_some_and(|k| k.buoyancy),
+        set: |s, on| with_coupling(s, |c| c.buoyancy = on),
+        detail: None,
+    },
+    Effect {
+        name: "pressure_gradient",
+        what: "dynamic pressure-gradient force -V grad p'",
+        through_fluid: true,
+        is_on: |s| coupling(s).is_some_and(|k| k.pressure_gradient),
+        set: |s, on| with_coupling(s, |c| c.pressure_gradient = on),
+        detail: None,
+    },
+    Effect {
+        name: "added_mass",
+        what: "added mass C_m rho_f V (the paper's M term)",
+        through_fluid: true,
+        is_on: |s| coupling(s).is_some_and(|k| k.added_mass > 0.0),
+        set: |s, on| {
+            with_coupling(s, |c| {
+                c.added_mass = match (on, c.added_mass) {
+                    (false, _) => 0.0,
+                    (true, cm) if cm > 0.0 => cm,
+                    (true, _) => 0.5,
+                }
+            })
+        },
+        detail: Some(|s| coupling(s).map_or("off".into(), |k| format!("C_m = {}", k.added_mass))),
+    },
 ];
 
-/// The effects that act through the fluid (each needs `"fluid"` in the list).
-pub const FLUID_FORCES: [&str; 4] = ["drag", "buoyancy", "pressure_gradient", "added_mass"];
+/// The names of the effects that act through the fluid (each needs `"fluid"` in the list).
+pub fn fluid_forces() -> impl Iterator<Item = &'static str> {
+    EFFECTS.iter().filter(|e| e.through_fluid).map(|e| e.name)
+}
 
 /// Names that are known but not offered, with the reason.
 const NOT_OFFERED: &[(&str, &str)] = &[(
@@ -44,7 +203,7 @@ const NOT_OFFERED: &[(&str, &str)] = &[(
 fn allowed_list() -> String {
     EFFECTS
         .iter()
-        .map(|(n, _)| format!("\"{n}\""))
+        .map(|e| format!("\"{}\"", e.name))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -63,7 +222,7 @@ pub fn apply(scene: &mut Scene) -> Result<(), (String, String)> {
                 format!("\"{name}\": {why}; allowed: {}", allowed_list()),
             ));
         }
-        if !EFFECTS.iter().any(|(n, _)| n == name) {
+        if !EFFECTS.iter().any(|e| e.name == name) {
             return Err((
                 key,
                 format!("unknown effect \"{name}\"; allowed: {}", allowed_list()),
@@ -80,79 +239,31 @@ pub fn apply(scene: &mut Scene) -> Result<(), (String, String)> {
             "\"hertz\" must be listed: the normal contact spring cannot be off".into(),
         ));
     }
-    let c = &mut scene.contact;
-    c.damping = match (on("damping"), c.damping) {
-        (false, _) => DampingModel::None,
-        (true, DampingModel::None) => DampingModel::default(),
-        (true, d) => d,
-    };
-    c.tangential = match (on("tangential"), c.tangential) {
-        (false, _) => TangentialModel::None,
-        (true, TangentialModel::None) => TangentialModel::default(),
-        (true, t) => t,
-    };
-    c.twisting = match (on("twisting"), c.twisting) {
-        (false, _) => TwistingModel::None,
-        (true, TwistingModel::None) => TwistingModel::default(),
-        (true, t) => t,
-    };
-    c.rolling = match (on("rolling"), c.rolling) {
-        (false, _) => RollingModel::None,
-        (true, RollingModel::None) => RollingModel::Epsd,
-        (true, r) => r,
-    };
-    if !on("fluid") {
-        if let Some(f) = FLUID_FORCES.iter().find(|f| on(f)) {
+    if on("fluid") {
+        if scene.coupling.is_none() {
             return Err((
                 "effects".into(),
-                format!("\"{f}\" needs \"fluid\" in the list (a dry scene has no fluid forces)"),
+                "\"fluid\" needs the [coupling] and [fluid] tables (see docs/scene.md)".into(),
             ));
         }
-        scene.coupling = None;
-        scene.fluid = None;
-        return Ok(());
-    }
-    let Some(coupling) = scene.coupling.as_mut() else {
+    } else if let Some(f) = fluid_forces().find(|f| on(f)) {
         return Err((
             "effects".into(),
-            "\"fluid\" needs the [coupling] and [fluid] tables (see docs/scene.md)".into(),
+            format!("\"{f}\" needs \"fluid\" in the list (a dry scene has no fluid forces)"),
         ));
-    };
-    coupling.drag = match (on("drag"), coupling.drag) {
-        (false, _) => None,
-        (true, None) => Some(crate::drag::DragLaw::StandardErgun),
-        (true, d) => d,
-    };
-    coupling.buoyancy = on("buoyancy");
-    coupling.pressure_gradient = on("pressure_gradient");
-    coupling.added_mass = match (on("added_mass"), coupling.added_mass) {
-        (false, _) => 0.0,
-        (true, cm) if cm > 0.0 => cm,
-        (true, _) => 0.5,
-    };
+    }
+    for effect in EFFECTS {
+        (effect.set)(scene, on(effect.name));
+    }
     Ok(())
 }
 
 /// The effects that are on in a scene (after [`apply`]), in the order of [`EFFECTS`].
 pub fn resolved(scene: &Scene) -> Vec<&'static str> {
-    let c = &scene.contact;
-    let coupling = scene.coupling.as_ref();
-    let on = [
-        true,
-        c.damping != DampingModel::None,
-        c.tangential != TangentialModel::None,
-        c.twisting != TwistingModel::None,
-        c.rolling != RollingModel::None,
-        coupling.is_some(),
-        coupling.is_some_and(|k| k.drag.is_some()),
-        coupling.is_some_and(|k| k.buoyancy),
-        coupling.is_some_and(|k| k.pressure_gradient),
-        coupling.is_some_and(|k| k.added_mass > 0.0),
-    ];
     EFFECTS
         .iter()
-        .zip(on)
-        .filter_map(|((n, _), on)| on.then_some(*n))
+        .filter(|e| (e.is_on)(scene))
+        .map(|e| e.name)
         .collect()
 }
 
@@ -196,7 +307,7 @@ viscosity = 1e-6
         assert!(e.contains("wet.toml:2"), "{e}");
         assert!(e.contains("effects[1]"), "{e}");
         assert!(e.contains("unknown effect \"magnetism\""), "{e}");
-        for (name, _) in super::EFFECTS {
+        for name in super::EFFECTS.iter().map(|e| e.name) {
             assert!(
                 e.contains(&format!("\"{name}\"")),
                 "{name} missing from: {e}"

@@ -5,7 +5,7 @@
 //! tangential factor `K_t = 8 ((2−ν₁)/G₁ + (2−ν₂)/G₂)⁻¹ √r* δ^½` (Mindlin 1949, paper eq. 9).
 //! A rigid material (walls) contributes zero compliance.
 
-use crate::contact::damping::{alpha_prime, TensionRule};
+use crate::contact::ContactModels;
 use serde::{Deserialize, Serialize};
 
 /// One material as written in a scene.
@@ -90,23 +90,15 @@ pub struct PairParams {
 }
 
 impl PairParams {
-    /// Effective constants for materials `a` and `b`. Restitution and friction of unlike
-    /// materials are the arithmetic means (documented in `docs/dem-model.md`).
-    pub fn new(a: &Material, b: &Material, rule: TensionRule) -> Self {
-        let cn = a.normal_compliance() + b.normal_compliance();
-        let ct = a.tangential_compliance() + b.tangential_compliance();
+    /// Effective constants for materials `a` and `b`, each slot's from that slot. Restitution
+    /// and friction of unlike materials are the arithmetic means (`docs/dem-model.md`).
+    pub fn new(a: &Material, b: &Material, models: &ContactModels) -> Self {
         let e_n = 0.5 * (a.restitution + b.restitution);
-        let e_t = 0.5 * (a.tangential_restitution() + b.tangential_restitution());
-        let ln_t = e_t.ln().abs() / std::f64::consts::PI;
-        let beta_t = if e_t >= 1.0 {
-            0.0
-        } else {
-            2.0 * ln_t / (1.0 + ln_t * ln_t).sqrt()
-        };
+        let (kt_factor, beta_t) = models.tangential.coefficients(a, b);
         PairParams {
-            kn_factor: 4.0 / 3.0 / cn,
-            kt_factor: 8.0 / ct,
-            alpha_n: alpha_prime(e_n, rule),
+            kn_factor: models.normal.stiffness_factor(a, b),
+            kt_factor,
+            alpha_n: models.damping.coefficient(e_n),
             beta_t,
             friction: 0.5 * (a.friction + b.friction),
             rolling_friction: 0.5 * (a.rolling_friction + b.rolling_friction),
@@ -124,12 +116,12 @@ pub struct PairTable {
 
 impl PairTable {
     /// Build the table for `materials` (walls use the same table).
-    pub fn new(materials: &[Material], rule: TensionRule) -> Self {
+    pub fn new(materials: &[Material], models: &ContactModels) -> Self {
         let n = materials.len();
         let mut entries = Vec::with_capacity(n * n);
         for a in materials {
             for b in materials {
-                entries.push(PairParams::new(a, b, rule));
+                entries.push(PairParams::new(a, b, models));
             }
         }
         PairTable { n, entries }

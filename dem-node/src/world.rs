@@ -74,7 +74,7 @@ pub struct DemWorld {
 impl DemWorld {
     /// Build a world, check the initial state and compute the forces at t = 0.
     pub fn new(config: WorldConfig, particles: Particles) -> Result<Self, DemError> {
-        let pairs = PairTable::new(&config.materials, config.models.damping.tension());
+        let pairs = PairTable::new(&config.materials, &config.models);
         let mut walls = Walls::for_box(&config.walls, config.domain_lo, config.domain_hi);
         walls.resize(particles.len());
         let n = particles.len();

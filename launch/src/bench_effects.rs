@@ -114,7 +114,9 @@ pub fn effect_costs(scene: &Path, out: &Path, repeat: usize) -> Result<Vec<Effec
         // Leaving out "fluid" also leaves out every fluid force (they need it).
         let keep: Vec<Value> = on
             .iter()
-            .filter(|x| *x != e && !(*e == "fluid" && dem_node::effects::FLUID_FORCES.contains(x)))
+            .filter(|x| {
+                *x != e && !(*e == "fluid" && dem_node::effects::fluid_forces().any(|f| f == **x))
+            })
             .map(|x| Value::String(x.to_string()))
             .collect();
         listed.insert("effects".into(), Value::Array(keep));

@@ -96,16 +96,14 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         (interval / diffusion).ceil().max(1.0),
         fluid.fluid.cfl
     ));
+    let forces: Vec<String> = dem_node::effects::EFFECTS
+        .iter()
+        .filter(|e| e.through_fluid)
+        .map(|e| format!("{} {}", e.name.replace('_', " "), e.state(s)))
+        .collect();
     r.lines.push(format!(
-        "fluid forces: drag {}, buoyancy {}, pressure gradient {}, added mass {}, void fraction {:?} (min {})",
-        c.drag.map_or("none".into(), |d| format!("{d:?}")),
-        if c.buoyancy { "on" } else { "off" },
-        if c.pressure_gradient { "on" } else { "off" },
-        if c.added_mass > 0.0 {
-            format!("C_m = {}", c.added_mass)
-        } else {
-            "off".into()
-        },
+        "fluid forces: {}, void fraction {:?} (min {})",
+        forces.join(", "),
         c.void_fraction,
         c.min_void_fraction
     ));
@@ -248,7 +246,7 @@ fn impact_speed_warning(
 
 #[cfg(test)]
 mod tests {
-    /// The fluid-forces line names every fluid force of `dem_node::effects::FLUID_FORCES`
+    /// The fluid-forces line names every fluid force of `dem_node::effects::EFFECTS`
     /// with its state (issue 12: the pressure gradient had drifted out of it).
     #[test]
     fn the_fluid_forces_line_names_every_fluid_force_and_its_state() {
@@ -262,7 +260,7 @@ mod tests {
                 .expect("a fluid-forces line")
         };
         let on = line(&scene);
-        for name in dem_node::effects::FLUID_FORCES {
+        for name in dem_node::effects::fluid_forces() {
             assert!(on.contains(&name.replace('_', " ")), "{name} missing: {on}");
         }
         assert!(on.contains("pressure gradient on"), "{on}");

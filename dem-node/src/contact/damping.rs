@@ -47,7 +47,66 @@ impl Default for DampingModel {
     }
 }
 
+/// The damped normal force of one step.
+#[derive(Debug, Clone, Copy)]
+pub struct DampedNormal {
+    /// Total normal force `e_n + d_n` (N), clamped at ≥ 0 under [`TensionRule::Clamp`].
+    pub total: f64,
+    /// Work done by the dashpot during the step (J).
+    pub dissipated: f64,
+}
+
 impl DampingModel {
+    /// Pair coefficient α′ for the pair's restitution `e_n` (eq. 25); 0 when off.
+    pub fn coefficient(&self, restitution: f64) -> f64 {
+        match self {
+            DampingModel::None => 0.0,
+            DampingModel::Tsuji { tension } => alpha_prime(restitution, *tension),
+        }
+    }
+
+    /// The total normal force from the elastic force `e_n`, the Hertz constant `K_n`, `√δ`
+    /// and the approach speed `v_n` (> 0 closing): `η_n = α′ √(m* K_n) δ^¼` (eqs. 12, 25).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn force(
+        &self,
+        alpha: f64,
+        m_eff: f64,
+        k_n: f64,
+        sqrt_d: f64,
+        e_n: f64,
+        v_n: f64,
+        dt: f64,
+    ) -> DampedNormal {
+        match *self {
+            DampingModel::None => DampedNormal {
+                total: e_n,
+                dissipated: 0.0,
+            },
+            DampingModel::Tsuji { tension } => {
+                // η_n = α′ √(m* K_n) δ^¼ = α′ √(m* K_n √δ).
+                let eta_n = alpha * (m_eff * k_n * sqrt_d).sqrt();
+                let mut f_n = e_n + eta_n * v_n;
+                if tension == TensionRule::Clamp && f_n < 0.0 {
+                    f_n = 0.0;
+                }
+                DampedNormal {
+                    total: f_n,
+                    dissipated: (f_n - e_n) * v_n * dt,
+                }
+            }
+        }
+    }
+
+    /// One line for the start-of-run report.
+    pub fn describe(&self) -> String {
+        match self {
+            DampingModel::None => "none".to_string(),
+            DampingModel::Tsuji { tension } => format!("tsuji (eq. 25, tension = {tension:?})"),
+        }
+    }
+
     /// The tension rule (Clamp for `None`: an elastic force is never negative anyway).
     pub fn tension(&self) -> TensionRule {
         match self {

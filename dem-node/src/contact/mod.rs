@@ -67,7 +67,9 @@ pub struct ContactOutput {
     pub normal_elastic: f64,
 }
 
-/// Evaluate one closed contact (`geom.delta > 0`) and update its history in place.
+/// Evaluate one closed contact (`geom.delta > 0`) and update its history in place: the
+/// composition of the slots, each computing its own part from the geometry, the history
+/// and the pair's coefficients.
 #[inline]
 pub fn evaluate(
     models: &ContactModels,
@@ -84,72 +86,66 @@ pub fn evaluate(
     // Normal spring and dashpot (eqs. 10–13, 25).
     let (e_n, k_n) = models.normal.force_with(params, geom, sqrt_d);
     let v_n = geom.v_rel.dot(&n); // approach speed, > 0 when closing
-    let mut f_n = e_n;
     let mut dissipated = 0.0;
-    if let DampingModel::Tsuji { tension } = models.damping {
-        // η_n = α′ √(m* K_n) δ^¼ = α′ √(m* K_n √δ).
-        let eta_n = params.alpha_n * (geom.m_eff * k_n * sqrt_d).sqrt();
-        f_n = e_n + eta_n * v_n;
-        if tension == TensionRule::Clamp && f_n < 0.0 {
-            f_n = 0.0;
-        }
-        dissipated += (f_n - e_n) * v_n * dt;
-    }
+    let damped = models
+        .damping
+        .force(params.alpha_n, geom.m_eff, k_n, sqrt_d, e_n, v_n, dt);
+    let f_n = damped.total;
+    dissipated += damped.dissipated;
     let mut force = -f_n * n;
 
     // Tangential spring, dashpot and Coulomb slider (eqs. 14–19, 26).
     let mut n_cross_ft = Vec3::zeros();
     let v_t = geom.v_rel - v_n * n;
-    let mut k_t = 0.0;
-    let mut eta_t = 0.0;
-    if let TangentialModel::Mindlin { coulomb } = models.tangential {
-        let normal = match coulomb {
-            tangential::CoulombBasis::Total => f_n.max(0.0),
-            tangential::CoulombBasis::Elastic => e_n,
-        };
-        k_t = params.kt_factor * sqrt_rd;
-        eta_t = params.beta_t * (geom.m_eff * k_t).sqrt();
-        let out = tangential::mindlin(
-            &mut history.spring_t,
-            n,
-            v_t,
-            k_t,
-            eta_t,
-            params.friction * normal,
-            dt,
-        );
+    let (mut k_t, mut eta_t) = (0.0, 0.0);
+    if let Some(out) = models.tangential.force(
+        params,
+        geom.m_eff,
+        sqrt_rd,
+        &mut history.spring_t,
+        n,
+        v_t,
+        f_n,
+        e_n,
+        dt,
+    ) {
         dissipated += out.dissipated;
         force += out.force;
         n_cross_ft = n.cross(&out.force);
+        (k_t, eta_t) = (out.k_t, out.eta_t);
     }
 
     // Twisting moment about n (eqs. 20–24).
     let mut moment = Vec3::zeros();
     let twist_rate = geom.w_rel.dot(&n);
-    if let Some(consts) =
-        models
-            .twisting
-            .constants(sqrt_rd, geom.r_eff, k_t, eta_t, params.friction, e_n)
-    {
-        let out = twisting::moment(&mut history.spring_twist, twist_rate, consts, dt);
+    if let Some(out) = models.twisting.moment(
+        &mut history.spring_twist,
+        twist_rate,
+        sqrt_rd,
+        geom.r_eff,
+        k_t,
+        eta_t,
+        params.friction,
+        e_n,
+        dt,
+    ) {
         moment += out.moment * n;
         dissipated += out.dissipated;
     }
 
     // Rolling resistance (optional slot).
-    if let RollingModel::Epsd = models.rolling {
-        let w_roll = geom.w_rel - twist_rate * n;
-        let out = rolling::epsd(
-            &mut history.spring_roll,
-            n,
-            w_roll,
-            k_n,
-            geom.delta,
-            geom.r_eff,
-            params.rolling_friction,
-            f_n,
-            dt,
-        );
+    if let Some(out) = models.rolling.moment(
+        &mut history.spring_roll,
+        n,
+        geom.w_rel,
+        twist_rate,
+        k_n,
+        geom.delta,
+        geom.r_eff,
+        params.rolling_friction,
+        f_n,
+        dt,
+    ) {
         moment += out.moment;
         dissipated += out.dissipated;
     }
@@ -164,7 +160,8 @@ pub fn evaluate(
 }
 
 /// Elastic energy stored in a closed contact's springs (J): Hertz `(2/5) K_n δ^{5/2}` plus
-/// `|e|²/(2k)` of the tangential, twisting and rolling springs at the current stiffness.
+/// `|e|²/(2k)` of the tangential, twisting and rolling springs at the current stiffness,
+/// each from its slot.
 pub fn stored_energy(
     models: &ContactModels,
     params: &PairParams,
@@ -172,26 +169,48 @@ pub fn stored_energy(
     history: &ContactHistory,
 ) -> f64 {
     let (e_n, k_n) = models.normal.force(params, geom);
-    let mut e = models.normal.energy(k_n, geom.delta);
-    let spring = |s2: f64, k: f64| if k > 0.0 { s2 / (2.0 * k) } else { 0.0 };
     let a = (geom.r_eff * geom.delta).sqrt();
-    let mut k_t = 0.0;
-    let mut eta_t = 0.0;
-    if let TangentialModel::Mindlin { .. } = models.tangential {
-        k_t = params.kt_factor * a;
-        eta_t = params.beta_t * (geom.m_eff * k_t).sqrt();
-        e += spring(history.spring_t.norm_squared(), k_t);
-    }
-    if let Some((k, _, _)) =
+    let (tangential, k_t, eta_t) =
         models
-            .twisting
-            .constants(a, geom.r_eff, k_t, eta_t, params.friction, e_n)
-    {
-        e += spring(history.spring_twist * history.spring_twist, k);
+            .tangential
+            .stored_energy(params, geom.m_eff, a, &history.spring_t);
+    models.normal.energy(k_n, geom.delta)
+        + tangential
+        + models.twisting.stored_energy(
+            history.spring_twist,
+            a,
+            geom.r_eff,
+            k_t,
+            eta_t,
+            params.friction,
+            e_n,
+        )
+        + models.rolling.stored_energy(
+            &history.spring_roll,
+            k_n,
+            geom.delta,
+            geom.r_eff,
+            params.rolling_friction,
+        )
+}
+
+impl ContactModels {
+    /// Each slot's own checks, as `(key, message)` of the first that fails.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        self.twisting
+            .validate()
+            .map_err(|m| ("contact.twisting", m))
     }
-    if let RollingModel::Epsd = models.rolling {
-        let k = rolling::stiffness(k_n, geom.delta, geom.r_eff, params.rolling_friction);
-        e += spring(history.spring_roll.norm_squared(), k);
+
+    /// One paragraph for the start-of-run report, one clause per slot.
+    pub fn describe(&self) -> String {
+        format!(
+            "normal: {}; damping: {}; tangential: {}; twisting: {}; rolling: {:?}",
+            self.normal.describe(),
+            self.damping.describe(),
+            self.tangential.describe(),
+            self.twisting.describe(),
+            self.rolling
+        )
     }
-    e
 }

@@ -25,6 +25,49 @@ pub struct RollOutput {
     pub dissipated: f64,
 }
 
+impl RollingModel {
+    /// The rolling moment on i from the relative spin `ωᵢ − ωⱼ` (its twist about n removed
+    /// here), `K_n`, δ, r*, μ_r and the total normal force; `None` when the slot is off.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn moment(
+        &self,
+        spring: &mut Vec3,
+        n: Vec3,
+        w_rel: Vec3,
+        twist_rate: f64,
+        k_n: f64,
+        delta: f64,
+        r_eff: f64,
+        mu_r: f64,
+        f_n: f64,
+        dt: f64,
+    ) -> Option<RollOutput> {
+        match self {
+            RollingModel::None => None,
+            RollingModel::Epsd => {
+                let w_roll = w_rel - twist_rate * n;
+                Some(epsd(spring, n, w_roll, k_n, delta, r_eff, mu_r, f_n, dt))
+            }
+        }
+    }
+
+    /// Stored energy `|M_r|²/(2 k_r)` of the spring (0 when off).
+    pub fn stored_energy(&self, spring: &Vec3, k_n: f64, delta: f64, r_eff: f64, mu_r: f64) -> f64 {
+        match self {
+            RollingModel::None => 0.0,
+            RollingModel::Epsd => {
+                let k = stiffness(k_n, delta, r_eff, mu_r);
+                if k > 0.0 {
+                    spring.norm_squared() / (2.0 * k)
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
 /// Rolling stiffness `k_r = 2.25 μ_r² r*² (1.5 K_n δ^½)` (Ai et al. 2011, eq. 6).
 #[inline(always)]
 pub fn stiffness(k_n_hertz: f64, delta: f64, r_eff: f64, mu_r: f64) -> f64 {

@@ -5,6 +5,9 @@
 //! (Marshall 2009, J. Comput. Phys. 228: `K_r r² = ½ K_t a²`, `η_r r² = ½ η_s a²`,
 //! `|M_r| ≤ (2/3) μ a e_n`, with `a = √(r* δ)` the contact radius), as LAMMPS's
 //! `twisting marshall` does. [`TwistingModel::Linear`] uses constants given in the scene.
+//!
+//! The slot owns its constants, its moment ([`TwistingModel::moment`]), and its checks
+//! ([`TwistingModel::validate`]).
 use serde::{Deserialize, Serialize};
 
 /// Twisting slot.
@@ -34,6 +37,76 @@ pub struct TwistOutput {
 }
 
 impl TwistingModel {
+    /// The slot's own check: the linear constants must be ≥ 0 (message for
+    /// `contact.twisting`).
+    pub fn validate(&self) -> Result<(), String> {
+        if let TwistingModel::Linear {
+            stiffness,
+            damping,
+            friction,
+        } = *self
+        {
+            if !(stiffness >= 0.0 && damping >= 0.0 && friction >= 0.0) {
+                return Err("stiffness, damping and friction must be ≥ 0".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// Update the twisting spring from the relative twist rate `(ωᵢ−ωⱼ)·n` and return the
+    /// moment on i about n; `None` when the slot is off. `k_t`, `eta_t` are the tangential
+    /// slot's constants (0 when it is off), `e_n` the elastic normal force.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn moment(
+        &self,
+        spring: &mut f64,
+        twist_rate: f64,
+        contact_radius: f64,
+        r_eff: f64,
+        k_t: f64,
+        eta_t: f64,
+        mu: f64,
+        e_n: f64,
+        dt: f64,
+    ) -> Option<TwistOutput> {
+        let consts = self.constants(contact_radius, r_eff, k_t, eta_t, mu, e_n)?;
+        Some(moment(spring, twist_rate, consts, dt))
+    }
+
+    /// Stored energy `e_r²/(2k)` of the spring (0 when off).
+    #[allow(clippy::too_many_arguments)]
+    pub fn stored_energy(
+        &self,
+        spring: f64,
+        contact_radius: f64,
+        r_eff: f64,
+        k_t: f64,
+        eta_t: f64,
+        mu: f64,
+        e_n: f64,
+    ) -> f64 {
+        match self.constants(contact_radius, r_eff, k_t, eta_t, mu, e_n) {
+            Some((k, _, _)) if k > 0.0 => spring * spring / (2.0 * k),
+            _ => 0.0,
+        }
+    }
+
+    /// One line for the start-of-run report.
+    pub fn describe(&self) -> String {
+        match self {
+            TwistingModel::None => "none".to_string(),
+            TwistingModel::Marshall => "marshall (eqs. 20-24, Marshall 2009 constants)".to_string(),
+            TwistingModel::Linear {
+                stiffness,
+                damping,
+                friction,
+            } => {
+                format!("linear (K_r = {stiffness}, eta_r = {damping}, limit {friction} e_n r*)")
+            }
+        }
+    }
+
     /// `(K_r r², η_r r², limit)` of the slot, or `None` when it is off.
     #[inline(always)]
     pub fn constants(

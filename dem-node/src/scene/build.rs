@@ -1,0 +1,248 @@
+//! Building a [`DemWorld`] from a validated scene: particles placed (poured fills
+//! settled first), walls set, step chosen.
+
+use super::{Fill, LoadedScene, SceneError, SceneInfo};
+use crate::particles::{NewParticle, Particles};
+use crate::pour;
+use crate::release;
+use crate::timestep::StepChoice;
+use crate::walls::Face;
+use crate::world::{DemWorld, WorldConfig};
+use crate::Vec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+impl LoadedScene {
+    /// The world's configuration from the scene, with these walls, step and skin (the
+    /// main world, and the poured fill's, which replaces domain and walls).
+    fn world_config(&self, walls: Vec<(Face, u16)>, dt: f64, skin: f64) -> WorldConfig {
+        let s = &self.scene;
+        WorldConfig {
+            materials: s.materials.clone(),
+            models: s.contact,
+            domain_lo: Vec3::from(s.domain.lo),
+            domain_hi: Vec3::from(s.domain.hi),
+            walls,
+            gravity: Vec3::from(s.domain.gravity),
+            dt,
+            skin,
+            max_initial_overlap: s.run.max_initial_overlap,
+        }
+    }
+
+    /// Neighbour skin: `neighbor.skin`, else two thirds of the largest radius of `p`.
+    fn skin(&self, p: &Particles) -> f64 {
+        self.scene
+            .neighbor
+            .skin
+            .unwrap_or(2.0 * p.max_radius() / 3.0)
+    }
+
+    /// Build the world (particles placed, step chosen, walls set).
+    pub fn build(&self) -> Result<(DemWorld, SceneInfo), SceneError> {
+        let s = &self.scene;
+        let mut sets: Vec<Vec<NewParticle>> = Vec::new();
+        let mut set_names = Vec::new();
+        let mut poured_sets = Vec::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(s.run.seed);
+        for (k, set) in s.particles.iter().enumerate() {
+            let mat = self.material_index(&format!("particles[{k}].material"), &set.material)?;
+            let density = s.scene_material(mat).density;
+            let r0 = set.diameter / 2.0;
+            let spread = set.diameter_spread;
+            let r_max = r0 * (1.0 + spread);
+            let draw = |rng: &mut ChaCha8Rng| {
+                if spread > 0.0 {
+                    r0 * (1.0 + rng.gen_range(-spread..spread))
+                } else {
+                    r0
+                }
+            };
+            let placed = release::place(&set.release, r_max, draw, &mut rng)
+                .map_err(|m| self.err(&format!("particles[{k}].release"), m))?;
+            let v0 = Vec3::from(set.velocity);
+            let w0 = Vec3::from(set.angular_velocity);
+            let mut members = Vec::with_capacity(placed.x.len());
+            for (n, x) in placed.x.iter().enumerate() {
+                members.push(NewParticle {
+                    x: *x,
+                    v: placed.v.get(n).copied().unwrap_or(v0),
+                    omega: placed.omega.get(n).copied().unwrap_or(w0),
+                    radius: placed.radius[n],
+                    density,
+                    material: mat,
+                    set: k as u16,
+                });
+            }
+            if let Some(c) = set.release.poured_container() {
+                poured_sets.push((k, c));
+            }
+            sets.push(members);
+            set_names.push(set.name.clone().unwrap_or_else(|| format!("set{k}")));
+        }
+        let wall_mat = match &s.domain.wall_material {
+            Some(name) => self.material_index("domain.wall_material", name)?,
+            None => 0,
+        };
+        let mut fills = Vec::new();
+        if !poured_sets.is_empty() {
+            // The pour runs with the step of the column (a higher fall than after it).
+            let column = Particles::from_new(sets.iter().flatten().copied());
+            let step = self.choose_step(&column)?;
+            let template = self.world_config(Vec::new(), step.dt, self.skin(&column));
+            for (k, container) in poured_sets {
+                let set = &mut sets[k];
+                let Some(first) = set.first().copied() else {
+                    continue;
+                };
+                let x: Vec<Vec3> = set.iter().map(|p| p.x).collect();
+                let r: Vec<f64> = set.iter().map(|p| p.radius).collect();
+                let poured = pour::settle(
+                    &template,
+                    container,
+                    wall_mat,
+                    first.material,
+                    first.density,
+                    &x,
+                    &r,
+                )
+                .map_err(|m| self.err(&format!("particles[{k}].release"), m))?;
+                *set = poured
+                    .x
+                    .iter()
+                    .zip(&poured.radius)
+                    .map(|(x, r)| NewParticle {
+                        x: *x,
+                        radius: *r,
+                        ..first
+                    })
+                    .collect();
+                fills.push((k, poured));
+            }
+        }
+        let set_counts: Vec<usize> = sets.iter().map(Vec::len).collect();
+        let particles = Particles::from_new(sets.into_iter().flatten());
+        if s.output.trajectory && particles.len() > 100 {
+            return Err(self.err(
+                "output.trajectory",
+                format!(
+                    "is only for scenes of ≤ 100 particles (this one has {})",
+                    particles.len()
+                ),
+            ));
+        }
+
+        let step = self.choose_step(&particles)?;
+        let mut walls: Vec<(Face, u16)> = Vec::new();
+        for f in &s.domain.walls {
+            if walls.iter().any(|(g, _)| g == f) {
+                return Err(self.err(
+                    "domain.walls",
+                    format!("face \"{}\" is listed twice", f.name()),
+                ));
+            }
+            walls.push((*f, wall_mat));
+        }
+        let skin = self.skin(&particles);
+        let top = particles
+            .x
+            .iter()
+            .map(|x| x.z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let config = self.world_config(walls, step.dt, skin);
+        let world =
+            DemWorld::new(config, particles).map_err(|e| self.err("particles", e.to_string()))?;
+        let output_interval = s.output.interval.unwrap_or(s.run.duration / 100.0);
+        // Frames fall on whole steps; when the duration is a whole number of intervals the
+        // run ends on a frame (the simulated time may differ from `duration` by < 1 step
+        // per frame).
+        let every = ((output_interval / step.dt).round() as u64).max(1);
+        let frames = s.run.duration / output_interval;
+        let steps = if (frames - frames.round()).abs() < 1e-9 {
+            (frames.round() as u64).max(1) * every
+        } else {
+            (s.run.duration / step.dt).ceil() as u64
+        };
+        Ok((
+            world,
+            SceneInfo {
+                step,
+                set_counts,
+                set_names,
+                skin,
+                reference_z: s.output.reference_z.unwrap_or(top),
+                output_interval,
+                steps,
+                scales: self.cloud_scales(),
+                fills: fills
+                    .into_iter()
+                    .map(|(k, p)| Fill {
+                        set: k,
+                        packing: p.packing,
+                        poured: p.poured,
+                        struck_off: p.struck_off,
+                        time: p.time,
+                        final_speed: p.final_speed,
+                    })
+                    .collect(),
+            },
+        ))
+    }
+
+    /// The DEM step: `fraction × t_c` (eq. 27) for the smallest radius of each set, at the
+    /// scene's impact speed, or the fixed `dt`.
+    fn choose_step(&self, p: &Particles) -> Result<StepChoice, SceneError> {
+        let s = &self.scene;
+        let g = Vec3::from(s.domain.gravity);
+        let speed = match s.timestep.impact_speed {
+            Some(v) => v,
+            None => {
+                let v0 = p.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+                let gn = g.norm();
+                let fall = if gn > 0.0 {
+                    let down = g / gn;
+                    let lo = Vec3::from(s.domain.lo);
+                    let hi = Vec3::from(s.domain.hi);
+                    // Lowest point of the box along gravity, highest particle against it.
+                    let floor = [lo.x, hi.x]
+                        .iter()
+                        .flat_map(|&x| [lo.y, hi.y].map(|y| (x, y)))
+                        .flat_map(|(x, y)| [lo.z, hi.z].map(|z| Vec3::new(x, y, z)))
+                        .map(|c| c.dot(&down))
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let h = p.x.iter().map(|x| floor - x.dot(&down)).fold(0.0, f64::max);
+                    (2.0 * gn * h).sqrt()
+                } else {
+                    0.0
+                };
+                let v = (v0 * v0 + fall * fall).sqrt();
+                if v <= 0.0 {
+                    return Err(self.err(
+                        "timestep.impact_speed",
+                        "cannot be derived (no gravity and no initial speed): give it",
+                    ));
+                }
+                v
+            }
+        };
+        let mut tc = f64::INFINITY;
+        for (k, set) in s.particles.iter().enumerate() {
+            let Some(m) = s.materials.iter().find(|m| m.name == set.material) else {
+                return Err(self.err(&format!("particles[{k}].material"), "unknown material"));
+            };
+            let r = set.diameter / 2.0 * (1.0 - set.diameter_spread);
+            tc = tc.min(s.contact.normal.contact_time(m, r, speed));
+        }
+        let (dt, fixed) = match s.timestep.dt {
+            Some(dt) => (dt, true),
+            None => (s.timestep.fraction * tc, false),
+        };
+        Ok(StepChoice {
+            contact_time: tc,
+            impact_speed: speed,
+            fraction: s.timestep.fraction,
+            dt,
+            fixed,
+        })
+    }
+}

@@ -1,0 +1,74 @@
+//! The error a bad scene produces, and the line a dotted key is on.
+
+/// A bad scene: which file, which key, on which line (when it can be found), and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError {
+    pub file: String,
+    pub key: String,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+impl std::fmt::Display for SceneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "{}:{}: `{}`: {}", self.file, l, self.key, self.message),
+            None => write!(f, "{}: `{}`: {}", self.file, self.key, self.message),
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// Best-effort line of a dotted key such as `particles[1].release.bulk_volume`:
+/// the n-th `[[particles]]` (or `[particles]`) table, then the first line in it that assigns
+/// the last key (or, for a table key, its header).
+pub fn locate_key(source: &str, key: &str) -> Option<usize> {
+    let mut parts: Vec<(&str, Option<usize>)> = Vec::new();
+    for seg in key.split('.') {
+        match seg.find('[') {
+            Some(b) => {
+                let idx = seg[b + 1..].trim_end_matches(']').parse().ok();
+                parts.push((&seg[..b], idx));
+            }
+            None => parts.push((seg, None)),
+        }
+    }
+    let (table, index) = *parts.first()?;
+    let leaf = parts.last()?.0;
+    let lines: Vec<&str> = source.lines().collect();
+    let mut start = None;
+    let mut seen = 0usize;
+    for (n, l) in lines.iter().enumerate() {
+        let t = l.trim();
+        if t == format!("[[{table}]]") || t == format!("[{table}]") {
+            if index.is_none_or(|i| i == seen) {
+                start = Some(n);
+                break;
+            }
+            seen += 1;
+        }
+    }
+    let start = start?;
+    if parts.len() == 1 {
+        return Some(start + 1);
+    }
+    for (n, l) in lines.iter().enumerate().skip(start + 1) {
+        let t = l.trim_start();
+        if t.starts_with('[') && !t.starts_with("[ ") {
+            break;
+        }
+        let is_assign = |s: &str| {
+            s.find(leaf).is_some_and(|p| {
+                let before_ok = p == 0
+                    || !s.as_bytes()[p - 1].is_ascii_alphanumeric() && s.as_bytes()[p - 1] != b'_';
+                let rest = s[p + leaf.len()..].trim_start();
+                before_ok && rest.starts_with('=')
+            })
+        };
+        if is_assign(t) {
+            return Some(n + 1);
+        }
+    }
+    Some(start + 1)
+}

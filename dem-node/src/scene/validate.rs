@@ -1,0 +1,250 @@
+//! Scene validation: every key checked before anything is allocated, each error naming
+//! the file, key and line (`SceneError`).
+
+use super::{LoadedScene, SceneError, BYTES_PER_PARTICLE};
+use crate::release::{Packing, Release};
+
+impl LoadedScene {
+    /// Validate the `[coupling].kernel` table: exactly one width, positive, and wide enough
+    /// for the largest particle (`kernel::MIN_SIGMA_DIAMETERS`).
+    fn validate_kernel(&self, k: &crate::coupling::kernel::KernelSpec) -> Result<(), SceneError> {
+        use crate::coupling::kernel::MIN_SIGMA_DIAMETERS;
+        let key = match (k.sigma, k.sigma_diameters) {
+            (Some(_), None) => "coupling.kernel.sigma",
+            (None, Some(_)) => "coupling.kernel.sigma_diameters",
+            _ => {
+                return Err(self.err(
+                    "coupling.kernel",
+                    "give exactly one of `sigma` (m) or `sigma_diameters` (diameters of the largest particle set)",
+                ))
+            }
+        };
+        let d = self.largest_diameter();
+        let sigma = k
+            .sigma_for(self.largest_nominal_diameter())
+            .unwrap_or(f64::NAN);
+        if !(sigma.is_finite() && sigma > 0.0) {
+            return Err(self.err(
+                key,
+                format!("gives σ = {sigma} m; must be a finite number > 0"),
+            ));
+        }
+        if sigma < MIN_SIGMA_DIAMETERS * d {
+            return Err(self.err(
+                key,
+                format!(
+                    "gives σ = {sigma:.4e} m, under {MIN_SIGMA_DIAMETERS} × the largest particle diameter ({d:.4e} m): a lone particle would fill more than half the kernel's core; use σ ≥ {:.4e} m",
+                    MIN_SIGMA_DIAMETERS * d
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let s = &self.scene;
+        let positive = |key: &str, v: f64| -> Result<(), SceneError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.err(key, format!("is {v}; must be a finite number > 0")))
+            }
+        };
+        positive("run.duration", s.run.duration)?;
+        match (&s.coupling, &s.fluid) {
+            (Some(_), None) => {
+                return Err(self.err(
+                    "coupling",
+                    "a scene with [coupling] needs a [fluid] table for the fluid node",
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(self.err(
+                    "fluid",
+                    "a scene with [fluid] needs [coupling] (substeps, drag, …) for the particles",
+                ))
+            }
+            _ => {}
+        }
+        if let Some(c) = &s.coupling {
+            if c.substeps == 0 {
+                return Err(self.err(
+                    "coupling.substeps",
+                    "must be ≥ 1 (DEM steps per fluid step)",
+                ));
+            }
+            if !(c.added_mass >= 0.0 && c.added_mass.is_finite()) {
+                return Err(self.err(
+                    "coupling.added_mass",
+                    format!("is {}; must be ≥ 0 (0 turns the effect off)", c.added_mass),
+                ));
+            }
+            if !(c.min_void_fraction > 0.0 && c.min_void_fraction < 1.0) {
+                return Err(self.err("coupling.min_void_fraction", "must be in (0, 1)"));
+            }
+            if let Some(k) = &c.kernel {
+                self.validate_kernel(k)?;
+            }
+            if let crate::coupling::void_fraction::VoidFractionMethod::Divided { divisions } =
+                c.void_fraction
+            {
+                if !(2..=20).contains(&divisions) {
+                    return Err(self.err(
+                        "coupling.void_fraction.divisions",
+                        format!("is {divisions}; must be in 2..=20"),
+                    ));
+                }
+            }
+        }
+        // Before anything is placed: the particles' memory by estimate.
+        if !(s.run.max_memory_gib.is_finite() && s.run.max_memory_gib > 0.0) {
+            return Err(self.err(
+                "run.max_memory_gib",
+                format!("is {}; must be a number > 0 (GiB)", s.run.max_memory_gib),
+            ));
+        }
+        let n = self.particle_estimate_f64();
+        let gib = n * BYTES_PER_PARTICLE / 2f64.powi(30);
+        if !n.is_finite() || gib > s.run.max_memory_gib {
+            return Err(self.err(
+                "particles",
+                format!(
+                    "about {n:.3e} particles, about {gib:.3e} GiB at {BYTES_PER_PARTICLE} bytes each, over `run.max_memory_gib` = {} GiB; release fewer or larger particles, or raise that limit",
+                    s.run.max_memory_gib
+                ),
+            ));
+        }
+        if !(0.0..1.0).contains(&s.run.max_initial_overlap) {
+            return Err(self.err("run.max_initial_overlap", "must be in [0, 1)"));
+        }
+        for a in 0..3 {
+            if s.domain.hi[a].partial_cmp(&s.domain.lo[a]) != Some(std::cmp::Ordering::Greater) {
+                return Err(self.err(
+                    "domain.hi",
+                    format!("must be above `domain.lo` on every axis (axis {a})"),
+                ));
+            }
+        }
+        if s.materials.is_empty() {
+            return Err(self.err("materials", "at least one [[materials]] entry is needed"));
+        }
+        for (k, m) in s.materials.iter().enumerate() {
+            let key = |f: &str| format!("materials[{k}].{f}");
+            if !m.rigid {
+                positive(&key("youngs_modulus"), m.youngs_modulus)?;
+            }
+            positive(&key("density"), m.density)?;
+            if !(-1.0 < m.poisson_ratio && m.poisson_ratio < 0.5) {
+                return Err(self.err(
+                    &key("poisson_ratio"),
+                    format!("is {}; must be in (-1, 0.5)", m.poisson_ratio),
+                ));
+            }
+            if !(m.friction >= 0.0 && m.friction.is_finite()) {
+                return Err(self.err(&key("friction"), "must be ≥ 0"));
+            }
+            if !(m.restitution > 0.0 && m.restitution <= 1.0) {
+                return Err(self.err(
+                    &key("restitution"),
+                    format!("is {}; must be in (0, 1]", m.restitution),
+                ));
+            }
+            if let Some(et) = m.tangential_restitution {
+                if !(et > 0.0 && et <= 1.0) {
+                    return Err(self.err(&key("tangential_restitution"), "must be in (0, 1]"));
+                }
+            }
+            if m.rolling_friction.is_nan() || m.rolling_friction < 0.0 {
+                return Err(self.err(&key("rolling_friction"), "must be ≥ 0"));
+            }
+            if s.materials[..k].iter().any(|o| o.name == m.name) {
+                return Err(self.err(
+                    &key("name"),
+                    format!("material \"{}\" is defined twice", m.name),
+                ));
+            }
+        }
+        if let Some(w) = &s.domain.wall_material {
+            self.material_index("domain.wall_material", w)?;
+        }
+        positive("timestep.fraction", s.timestep.fraction)?;
+        if let Some(v) = s.timestep.impact_speed {
+            positive("timestep.impact_speed", v)?;
+        }
+        if let Some(dt) = s.timestep.dt {
+            positive("timestep.dt", dt)?;
+        }
+        if let Some(skin) = s.neighbor.skin {
+            positive("neighbor.skin", skin)?;
+        }
+        s.contact
+            .validate()
+            .map_err(|(key, message)| self.err(key, message))?;
+        if s.particles.is_empty() {
+            return Err(self.err("particles", "at least one [[particles]] set is needed"));
+        }
+        for (k, set) in s.particles.iter().enumerate() {
+            let key = |f: &str| format!("particles[{k}].{f}");
+            self.material_index(&key("material"), &set.material)?;
+            positive(&key("diameter"), set.diameter)?;
+            if !(0.0..1.0).contains(&set.diameter_spread) {
+                return Err(self.err(&key("diameter_spread"), "must be in [0, 1)"));
+            }
+            match &set.release {
+                Release::Box {
+                    size,
+                    bulk_volume,
+                    packing,
+                    packing_fraction,
+                    gap,
+                    ..
+                } => {
+                    positive(&key("release.size"), size[0].min(size[1]))?;
+                    positive(&key("release.bulk_volume"), *bulk_volume)?;
+                    if !(0.0..1.0).contains(gap) {
+                        return Err(self.err(&key("release.gap"), "must be in [0, 1)"));
+                    }
+                    if let Some(phi) = packing_fraction {
+                        if *packing != Packing::Random {
+                            return Err(self.err(
+                                &key("release.packing_fraction"),
+                                "applies only to packing = \"random\"",
+                            ));
+                        }
+                        if !(*phi > 0.0 && *phi < 0.45) {
+                            return Err(self.err(
+                                &key("release.packing_fraction"),
+                                format!(
+                                    "is {phi}; must be in (0, 0.45) for random sequential addition"
+                                ),
+                            ));
+                        }
+                    }
+                }
+                Release::Lattice {
+                    spacing,
+                    counts,
+                    jitter,
+                    ..
+                } => {
+                    positive(&key("release.spacing"), *spacing)?;
+                    if counts.contains(&0) {
+                        return Err(self.err(&key("release.counts"), "every count must be ≥ 1"));
+                    }
+                    if jitter.is_nan() || *jitter < 0.0 {
+                        return Err(self.err(&key("release.jitter"), "must be ≥ 0"));
+                    }
+                }
+                Release::List { positions, .. } => {
+                    if positions.is_empty() {
+                        return Err(self.err(&key("release.positions"), "is empty"));
+                    }
+                }
+            }
+        }
+        if let Some(i) = s.output.interval {
+            positive("output.interval", i)?;
+        }
+        Ok(())
+    }
+}
