@@ -1,6 +1,6 @@
-//! The FMI 3.0 C API. Every entry point runs inside [`guard`], so no panic crosses the C
-//! boundary (a panic becomes `fmi3Fatal`), and checks the call against the FMI state
-//! machine in one place ([`allowed`]). Functions of interface types this FMU does not
+//! The FMI 3.0 C API. Every entry point on an instance goes through [`entry`]: the null
+//! check, the panic guard (no panic crosses the C boundary; a panic becomes `fmi3Fatal`)
+//! and the check of the call against the FMI state machine in one table ([`allowed`]). Functions of interface types this FMU does not
 //! implement (Model Exchange, Scheduled Execution, clocks, derivatives, …) are exported
 //! as FMI 3.0.1 requires and return `fmi3Error` with a log message.
 #![allow(clippy::missing_safety_doc, clippy::too_many_arguments)]
@@ -40,6 +40,11 @@ pub enum Op {
     DoStep,
     Terminate,
     FmuState,
+    /// Calls valid in every state of a live instance (logging, reset, structural reads,
+    /// serializing a state already taken).
+    Any,
+    /// Structural parameters (nx, ny, nz): before initialization only (no configuration mode).
+    SetStructural,
 }
 
 /// The FMI 3.0 co-simulation state machine (spec §4.2, without event and configuration
@@ -55,6 +60,8 @@ pub fn allowed(op: Op, s: State) -> bool {
         Op::DoStep => s == StepMode,
         Op::Terminate => matches!(s, StepMode | InitializationMode),
         Op::FmuState => matches!(s, InitializationMode | StepMode | Terminated),
+        Op::Any => true,
+        Op::SetStructural => s == Instantiated,
     }
 }
 
@@ -122,6 +129,21 @@ fn guard<F: FnOnce() -> Status>(f: F) -> Status {
     catch_unwind(AssertUnwindSafe(f)).unwrap_or(FATAL)
 }
 
+/// The one entry of every call on an instance: the null check, the panic guard and the
+/// state check of [`allowed`] for `op`, then `f`.
+fn entry(inst: *mut c_void, op: Op, name: &str, f: impl FnOnce(&mut Instance) -> Status) -> Status {
+    guard(|| {
+        // SAFETY: the importer passes back the pointer fmi3InstantiateCoSimulation returned.
+        let Some(i) = (unsafe { instance(inst) }) else {
+            return ERROR;
+        };
+        if let Err(s) = i.check(op, name) {
+            return s;
+        }
+        f(i)
+    })
+}
+
 unsafe fn instance<'a>(p: *mut c_void) -> Option<&'a mut Instance> {
     // SAFETY: the importer passes back the pointer fmi3InstantiateCoSimulation returned.
     unsafe { (p as *mut Instance).as_mut() }
@@ -166,12 +188,9 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     _n: usize,
     _categories: *const *const c_char,
 ) -> Status {
-    guard(|| match unsafe { instance(inst) } {
-        Some(i) => {
-            i.logging_on = logging_on;
-            OK
-        }
-        None => ERROR,
+    entry(inst, Op::Any, "fmi3SetDebugLogging", |i| {
+        i.logging_on = logging_on;
+        OK
     })
 }
 
@@ -278,50 +297,42 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     _stop_time_defined: bool,
     _stop_time: f64,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
-        if let Err(s) = i.check(Op::EnterInitializationMode, "fmi3EnterInitializationMode") {
-            return s;
-        }
-        if start_time != 0.0 {
-            return i.fail(&format!("start time {start_time} s: this FMU starts at 0"));
-        }
-        if let Err(s) = i.ensure_built() {
-            return s;
-        }
-        i.state = State::InitializationMode;
-        OK
-    })
+    entry(
+        inst,
+        Op::EnterInitializationMode,
+        "fmi3EnterInitializationMode",
+        |i| {
+            if start_time != 0.0 {
+                return i.fail(&format!("start time {start_time} s: this FMU starts at 0"));
+            }
+            if let Err(s) = i.ensure_built() {
+                return s;
+            }
+            i.state = State::InitializationMode;
+            OK
+        },
+    )
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(inst: *mut c_void) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
-        if let Err(s) = i.check(Op::ExitInitializationMode, "fmi3ExitInitializationMode") {
-            return s;
-        }
-        if let Err(s) = i.ensure_built() {
-            return s;
-        }
-        i.state = State::StepMode;
-        OK
-    })
+    entry(
+        inst,
+        Op::ExitInitializationMode,
+        "fmi3ExitInitializationMode",
+        |i| {
+            if let Err(s) = i.ensure_built() {
+                return s;
+            }
+            i.state = State::StepMode;
+            OK
+        },
+    )
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3Terminate(inst: *mut c_void) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
-        if let Err(s) = i.check(Op::Terminate, "fmi3Terminate") {
-            return s;
-        }
+    entry(inst, Op::Terminate, "fmi3Terminate", |i| {
         i.state = State::Terminated;
         OK
     })
@@ -329,10 +340,7 @@ pub unsafe extern "C" fn fmi3Terminate(inst: *mut c_void) -> Status {
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3Reset(inst: *mut c_void) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::Any, "fmi3Reset", |i| {
         let dims = i.model.params.dims;
         i.model = Model::new(i.model.resources.clone(), dims);
         i.dirty = true;
@@ -352,18 +360,12 @@ pub unsafe extern "C" fn fmi3DoStep(
     early_return: *mut bool,
     last_successful_time: *mut f64,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::DoStep, "fmi3DoStep", |i| {
         for p in [event_handling_needed, terminate, early_return] {
             if !p.is_null() {
                 // SAFETY: output flags provided by the importer.
                 unsafe { *p = false };
             }
-        }
-        if let Err(s) = i.check(Op::DoStep, "fmi3DoStep") {
-            return s;
         }
         let r = i.model.do_step(t, h);
         if !last_successful_time.is_null() {
@@ -412,15 +414,9 @@ pub unsafe extern "C" fn fmi3GetFloat64(
     values: *mut f64,
     n_values: usize,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::Get, "fmi3GetFloat64", |i| {
         let vrs = unsafe { slice(vr, nvr) };
         let out = unsafe { slice_mut(values, n_values) };
-        if let Err(s) = i.check(Op::Get, "fmi3GetFloat64") {
-            return s;
-        }
         let sz = match sizes(i, vrs, Kind::Float64, n_values) {
             Ok(s) => s,
             Err(e) => return i.fail(&e),
@@ -454,10 +450,7 @@ pub unsafe extern "C" fn fmi3SetFloat64(
     values: *const f64,
     n_values: usize,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::SetInput, "fmi3SetFloat64", |i| {
         let vrs = unsafe { slice(vr, nvr) };
         let vals = unsafe { slice(values, n_values) };
         let sz = match sizes(i, vrs, Kind::Float64, n_values) {
@@ -510,10 +503,7 @@ pub unsafe extern "C" fn fmi3GetUInt64(
     values: *mut u64,
     n_values: usize,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::Any, "fmi3GetUInt64", |i| {
         let vrs = unsafe { slice(vr, nvr) };
         let out = unsafe { slice_mut(values, n_values) };
         if let Err(e) = sizes(i, vrs, Kind::UInt64, n_values) {
@@ -548,18 +538,11 @@ pub unsafe extern "C" fn fmi3SetUInt64(
     values: *const u64,
     n_values: usize,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::SetStructural, "fmi3SetUInt64", |i| {
         let vrs = unsafe { slice(vr, nvr) };
         let vals = unsafe { slice(values, n_values) };
         if let Err(e) = sizes(i, vrs, Kind::UInt64, n_values) {
             return i.fail(&e);
-        }
-        if i.state != State::Instantiated {
-            return i
-                .fail("nx, ny, nz can only be set before initialization (no configuration mode)");
         }
         for (&vr, &x) in vrs.iter().zip(vals) {
             let a = match vr {
@@ -591,10 +574,7 @@ pub unsafe extern "C" fn fmi3GetString(
     values: *mut *const c_char,
     n_values: usize,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::Any, "fmi3GetString", |i| {
         let vrs = unsafe { slice(vr, nvr) };
         let out = unsafe { slice_mut(values, n_values) };
         if let Err(e) = sizes(i, vrs, Kind::String, n_values) {
@@ -616,17 +596,11 @@ pub unsafe extern "C" fn fmi3SetString(
     values: *const *const c_char,
     n_values: usize,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::SetParameter, "fmi3SetString", |i| {
         let vrs = unsafe { slice(vr, nvr) };
         let vals = unsafe { slice(values, n_values) };
         if let Err(e) = sizes(i, vrs, Kind::String, n_values) {
             return i.fail(&e);
-        }
-        if let Err(s) = i.check(Op::SetParameter, "setting scene") {
-            return s;
         }
         if let Some(&p) = vals.first() {
             i.model.params.scene = unsafe { text(p) };
@@ -638,13 +612,7 @@ pub unsafe extern "C" fn fmi3SetString(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetFMUState(inst: *mut c_void, state: *mut *mut c_void) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
-        if let Err(s) = i.check(Op::FmuState, "fmi3GetFMUState") {
-            return s;
-        }
+    entry(inst, Op::FmuState, "fmi3GetFMUState", |i| {
         if state.is_null() {
             return i.fail("null state pointer");
         }
@@ -662,13 +630,7 @@ pub unsafe extern "C" fn fmi3GetFMUState(inst: *mut c_void, state: *mut *mut c_v
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetFMUState(inst: *mut c_void, state: *mut c_void) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
-        if let Err(s) = i.check(Op::FmuState, "fmi3SetFMUState") {
-            return s;
-        }
+    entry(inst, Op::FmuState, "fmi3SetFMUState", |i| {
         // SAFETY: a state this FMU made with fmi3GetFMUState or fmi3DeserializeFMUState.
         match unsafe { (state as *const Model).as_ref() } {
             Some(m) => {
@@ -682,8 +644,8 @@ pub unsafe extern "C" fn fmi3SetFMUState(inst: *mut c_void, state: *mut c_void) 
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3FreeFMUState(_inst: *mut c_void, state: *mut *mut c_void) -> Status {
-    guard(|| {
+pub unsafe extern "C" fn fmi3FreeFMUState(inst: *mut c_void, state: *mut *mut c_void) -> Status {
+    entry(inst, Op::Any, "fmi3FreeFMUState", |_| {
         if !state.is_null() {
             // SAFETY: as in fmi3GetFMUState.
             unsafe {
@@ -703,10 +665,7 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
     state: *mut c_void,
     size: *mut usize,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::Any, "fmi3SerializedFMUStateSize", |i| {
         // SAFETY: a state this FMU made.
         let Some(m) = (unsafe { (state as *const Model).as_ref() }) else {
             return i.fail("null FMU state");
@@ -727,10 +686,7 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
     bytes: *mut u8,
     size: usize,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::Any, "fmi3SerializeFMUState", |i| {
         // SAFETY: a state this FMU made.
         let Some(m) = (unsafe { (state as *const Model).as_ref() }) else {
             return i.fail("null FMU state");
@@ -754,10 +710,7 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
     size: usize,
     state: *mut *mut c_void,
 ) -> Status {
-    guard(|| {
-        let Some(i) = (unsafe { instance(inst) }) else {
-            return ERROR;
-        };
+    entry(inst, Op::Any, "fmi3DeserializeFMUState", |i| {
         let data = unsafe { slice(bytes, size) };
         match Model::deserialize(data, i.model.resources.clone()) {
             Ok(m) => {
@@ -779,9 +732,8 @@ macro_rules! unsupported {
     ($($name:ident),* $(,)?) => {$(
         #[no_mangle]
         pub unsafe extern "C" fn $name(inst: *mut c_void) -> Status {
-            guard(|| match unsafe { instance(inst) } {
-                Some(i) => i.fail(concat!(stringify!($name), " is not supported by this co-simulation FMU")),
-                None => ERROR,
+            entry(inst, Op::Any, stringify!($name), |i| {
+                i.fail(concat!(stringify!($name), " is not supported by this co-simulation FMU"))
             })
         }
     )*};

@@ -59,6 +59,41 @@ pub struct FluidConfig {
     pub poisson: PoissonParams,
 }
 
+impl FluidConfig {
+    /// Water-like defaults on `grid` with `boundaries` and viscosity `nu`: no body force,
+    /// CFL 0.5, adaptive step, the default (skew-symmetric central) advection and the
+    /// default pressure solver. Change fields with struct update syntax.
+    pub fn new(grid: Grid, boundaries: Boundaries, viscosity: f64) -> Self {
+        FluidConfig {
+            grid,
+            boundaries,
+            viscosity,
+            body_force: [0.0; 3],
+            cfl: 0.5,
+            dt: None,
+            advection: Advection::default(),
+            poisson: PoissonParams::default(),
+        }
+    }
+
+    /// The same with the pressure solved to `tolerance` (the tests' usual change).
+    pub fn with_tolerance(mut self, tolerance: f64) -> Self {
+        self.poisson.tolerance = tolerance;
+        self
+    }
+}
+
+impl Default for FluidConfig {
+    /// Still water (ν = 1e-6 m²/s) in a closed 10 cm box of 10³ cells with no-slip walls.
+    fn default() -> Self {
+        FluidConfig::new(
+            Grid::new([10; 3], [0.1; 3], [0.0; 3]),
+            Boundaries::all(Bc::NoSlip { velocity: [0.0; 3] }),
+            1.0e-6,
+        )
+    }
+}
+
 /// Bad input or a failed step.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FluidError {

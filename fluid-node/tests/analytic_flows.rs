@@ -1,23 +1,10 @@
 //! Analytic flows (VALIDATION.md F2–F4) and the still-water checks.
 use fluid_node::bc::{Bc, Boundaries};
-use fluid_node::poisson::PoissonParams;
-use fluid_node::solver::{Advection, FluidConfig, FluidError, FluidSolver};
+use fluid_node::solver::{FluidConfig, FluidError, FluidSolver};
 use fluid_node::Grid;
 
 fn config(grid: Grid, boundaries: Boundaries, nu: f64) -> FluidConfig {
-    FluidConfig {
-        grid,
-        boundaries,
-        viscosity: nu,
-        body_force: [0.0; 3],
-        cfl: 0.5,
-        dt: None,
-        advection: Advection::Central,
-        poisson: PoissonParams {
-            tolerance: 1e-10,
-            ..PoissonParams::default()
-        },
-    }
+    FluidConfig::new(grid, boundaries, nu).with_tolerance(1e-10)
 }
 
 /// Taylor–Green vortex on [0, 2π]² (x–z, one cell across y), ν = 0.01: E(t)/E₀ after time t.

@@ -1,8 +1,7 @@
 //! Bit-identical results on 1 and 2 threads; pressure iterations that do not grow with the
 //! grid on the real projection problem; mass conservation every step.
 use fluid_node::bc::{Bc, Boundaries};
-use fluid_node::poisson::PoissonParams;
-use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
+use fluid_node::solver::{FluidConfig, FluidSolver};
 use fluid_node::Grid;
 
 fn cavity3d(n: usize) -> FluidSolver {
@@ -10,19 +9,9 @@ fn cavity3d(n: usize) -> FluidSolver {
     b.0[2][1] = Bc::NoSlip {
         velocity: [1.0, 0.0, 0.0],
     };
-    FluidSolver::new(FluidConfig {
-        grid: Grid::new([n, n, n], [1.0; 3], [0.0; 3]),
-        boundaries: b,
-        viscosity: 0.01,
-        body_force: [0.0; 3],
-        cfl: 0.5,
-        dt: None,
-        advection: Advection::Central,
-        poisson: PoissonParams {
-            tolerance: 1e-8,
-            ..PoissonParams::default()
-        },
-    })
+    FluidSolver::new(
+        FluidConfig::new(Grid::new([n, n, n], [1.0; 3], [0.0; 3]), b, 0.01).with_tolerance(1e-8),
+    )
     .expect("valid")
 }
 

@@ -4,7 +4,6 @@
 //! (Σ ε u·∇φ = −Σ φ ∇·(εu) = 0), so the water's energy `½ Σ ε u²` can only fall. The
 //! round-1 advective form grows it; the skew-symmetric form holds it.
 use fluid_node::bc::{Bc, Boundaries};
-use fluid_node::poisson::PoissonParams;
 use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
 use fluid_node::Grid;
 
@@ -17,17 +16,9 @@ fn bed_tank(advection: Advection, nu: f64, cfl: f64) -> FluidSolver {
     let wall = Bc::NoSlip { velocity: [0.0; 3] };
     let b = Boundaries([[wall, wall], [wall, wall], [wall, Bc::Slip]]);
     let cfg = FluidConfig {
-        grid,
-        boundaries: b,
-        viscosity: nu,
-        body_force: [0.0; 3],
         cfl,
-        dt: None,
         advection,
-        poisson: PoissonParams {
-            tolerance: 1e-11,
-            ..PoissonParams::default()
-        },
+        ..FluidConfig::new(grid, b, nu).with_tolerance(1e-11)
     };
     let mut s = FluidSolver::new(cfg).expect("valid config");
     let mut seed = 0x2545_f491_4f6c_dd1du64;

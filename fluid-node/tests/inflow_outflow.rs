@@ -2,8 +2,7 @@
 //! profile, the outflow carries exactly the inflow, and the fully developed pressure drop
 //! is the laminar one (dφ/dx = −12 ν U / H²).
 use fluid_node::bc::{Bc, Boundaries};
-use fluid_node::poisson::PoissonParams;
-use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
+use fluid_node::solver::{FluidConfig, FluidSolver};
 use fluid_node::Grid;
 
 #[test]
@@ -19,20 +18,8 @@ fn a_channel_with_inflow_and_outflow_develops_poiseuille_flow() {
     ];
     b.0[1] = [Bc::Slip, Bc::Slip];
     let grid = Grid::new([nx, 1, nz], [6.0, h / nz as f64, h], [0.0; 3]);
-    let mut s = FluidSolver::new(FluidConfig {
-        grid,
-        boundaries: b,
-        viscosity: nu,
-        body_force: [0.0; 3],
-        cfl: 0.5,
-        dt: None,
-        advection: Advection::Central,
-        poisson: PoissonParams {
-            tolerance: 1e-10,
-            ..PoissonParams::default()
-        },
-    })
-    .expect("valid");
+    let mut s =
+        FluidSolver::new(FluidConfig::new(grid, b, nu).with_tolerance(1e-10)).expect("valid");
     while s.time < 30.0 {
         s.step().expect("stable");
     }

@@ -1,8 +1,7 @@
 //! Lid-driven cavity in the quasi-2D mode (one cell across y, slip walls on the y faces)
 //! against Ghia, Ghia & Shin (1982), VALIDATION.md F1.
 use fluid_node::bc::{Bc, Boundaries};
-use fluid_node::poisson::PoissonParams;
-use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
+use fluid_node::solver::{FluidConfig, FluidSolver};
 use fluid_node::Grid;
 
 /// Ghia et al. Table I: u on the vertical centreline, (y, Re 100, Re 1000); lid row excluded.
@@ -27,19 +26,14 @@ fn cavity(n: usize, re: f64) -> FluidSolver {
     b.0[2][1] = Bc::NoSlip {
         velocity: [1.0, 0.0, 0.0],
     };
-    FluidSolver::new(FluidConfig {
-        grid: Grid::new([n, 1, n], [1.0, 1.0 / n as f64, 1.0], [0.0; 3]),
-        boundaries: b,
-        viscosity: 1.0 / re,
-        body_force: [0.0; 3],
-        cfl: 0.5,
-        dt: None,
-        advection: Advection::Central,
-        poisson: PoissonParams {
-            tolerance: 1e-8,
-            ..PoissonParams::default()
-        },
-    })
+    FluidSolver::new(
+        FluidConfig::new(
+            Grid::new([n, 1, n], [1.0, 1.0 / n as f64, 1.0], [0.0; 3]),
+            b,
+            1.0 / re,
+        )
+        .with_tolerance(1e-8),
+    )
     .expect("valid cavity")
 }
 

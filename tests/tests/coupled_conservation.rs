@@ -19,8 +19,7 @@ use dem_node::world::{DemWorld, WorldConfig};
 use dem_node::Vec3;
 use fluid_node::bc::{Bc, Boundaries};
 use fluid_node::coupled::FluidSide;
-use fluid_node::poisson::PoissonParams;
-use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
+use fluid_node::solver::{FluidConfig, FluidSolver};
 use fluid_node::Grid;
 use plunge_launch::in_process::InProcessFluid;
 
@@ -49,19 +48,14 @@ fn run(momentum: MomentumExchange, pg: bool, substeps: u32) -> (Vec3, Vec3, Vec3
     let rho = 10.0;
     let n = [4, 4, 4];
     let h = 2e-3;
-    let fluid = FluidSolver::new(FluidConfig {
-        grid: Grid::new(n, [4.0 * h; 3], [0.0; 3]),
-        boundaries: Boundaries::all(Bc::Periodic),
-        viscosity: 1.5e-3,
-        body_force: [0.0; 3],
-        cfl: 0.5,
-        dt: None,
-        advection: Advection::Central,
-        poisson: PoissonParams {
-            tolerance: 1e-12,
-            ..PoissonParams::default()
-        },
-    })
+    let fluid = FluidSolver::new(
+        FluidConfig::new(
+            Grid::new(n, [4.0 * h; 3], [0.0; 3]),
+            Boundaries::all(Bc::Periodic),
+            1.5e-3,
+        )
+        .with_tolerance(1e-12),
+    )
     .expect("fluid");
     let mut p = Particles::default();
     p.push(NewParticle {

@@ -13,8 +13,7 @@ use dem_node::particles::{NewParticle, Particles};
 use dem_node::world::{DemWorld, WorldConfig};
 use dem_node::Vec3;
 use fluid_node::bc::{Bc, Boundaries};
-use fluid_node::poisson::PoissonParams;
-use fluid_node::solver::{Advection, FluidConfig, FluidSolver};
+use fluid_node::solver::{FluidConfig, FluidSolver};
 use fluid_node::Grid;
 use plunge_proto::msg::FieldFrame;
 use plunge_proto::{decode_frame, encode_frame, field_values, make_field};
@@ -46,17 +45,13 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
     b.0[2][1] = Bc::Slip; // rigid water surface
     let dt_fluid = 2e-3;
     let mut fluid = FluidSolver::new(FluidConfig {
-        grid: Grid::new(n, [0.08, 0.08, 0.40], [0.0; 3]),
-        boundaries: b,
-        viscosity: WATER.viscosity / WATER.density,
-        body_force: [0.0; 3],
-        cfl: 0.5,
         dt: Some(dt_fluid),
-        advection: Advection::Central,
-        poisson: PoissonParams {
-            tolerance: 1e-10,
-            ..PoissonParams::default()
-        },
+        ..FluidConfig::new(
+            Grid::new(n, [0.08, 0.08, 0.40], [0.0; 3]),
+            b,
+            WATER.viscosity / WATER.density,
+        )
+        .with_tolerance(1e-10)
     })
     .expect("fluid");
 

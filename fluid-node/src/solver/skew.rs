@@ -153,7 +153,7 @@ impl FluidSolver {
 mod tests {
     use crate::bc::{Bc, Boundaries};
     use crate::poisson::PoissonParams;
-    use crate::solver::{Advection, FluidConfig, FluidSolver};
+    use crate::solver::{FluidConfig, FluidSolver};
     use crate::Grid;
 
     /// A random flow and a random ε (0.35–1) with a random ∂ε/∂t on a 7 x 6 x 9 grid: odd
@@ -161,14 +161,8 @@ mod tests {
     fn random_state(b: Boundaries) -> FluidSolver {
         let grid = Grid::new([7, 6, 9], [0.07, 0.06, 0.09], [0.0; 3]);
         let cfg = FluidConfig {
-            grid,
-            boundaries: b,
-            viscosity: 1e-6,
-            body_force: [0.0; 3],
-            cfl: 0.5,
-            dt: None,
-            advection: Advection::Central,
             poisson: PoissonParams::default(),
+            ..FluidConfig::new(grid, b, 1e-6)
         };
         let mut s = FluidSolver::new(cfg).expect("valid");
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
