@@ -19,7 +19,9 @@ pub struct Packaged {
     pub dem_step: f64,
     /// Its duration (s), the default stop time.
     pub stop_time: f64,
+    /// Density of the water the FMU assumes by default (kg/m³).
     pub fluid_density: f64,
+    /// Kinematic viscosity of that water by default (m²/s).
     pub fluid_viscosity: f64,
 }
 

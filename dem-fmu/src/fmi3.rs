@@ -23,22 +23,34 @@ type LogMessage = unsafe extern "C" fn(*mut c_void, Status, *const c_char, *cons
 /// The FMI states this FMU goes through.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum State {
+    /// Created; parameters may be set.
     Instantiated,
+    /// Between fmi3EnterInitializationMode and fmi3ExitInitializationMode.
     InitializationMode,
+    /// Stepping with fmi3DoStep.
     StepMode,
+    /// After fmi3Terminate: outputs may still be read.
     Terminated,
 }
 
 /// The calls whose allowed states differ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Op {
+    /// Setting a parameter (scene, fluid density or viscosity).
     SetParameter,
+    /// Setting an input (the fluid velocity).
     SetInput,
+    /// Reading a variable.
     Get,
+    /// fmi3EnterInitializationMode.
     EnterInitializationMode,
+    /// fmi3ExitInitializationMode.
     ExitInitializationMode,
+    /// fmi3DoStep.
     DoStep,
+    /// fmi3Terminate.
     Terminate,
+    /// Getting or setting an FMU state.
     FmuState,
     /// Calls valid in every state of a live instance (logging, reset, structural reads,
     /// serializing a state already taken).
@@ -177,11 +189,13 @@ unsafe fn text(p: *const c_char) -> String {
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.4: the FMI version this binary implements.
 pub extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.5: switch logging of non-error messages on or off.
 pub unsafe extern "C" fn fmi3SetDebugLogging(
     inst: *mut c_void,
     logging_on: bool,
@@ -195,6 +209,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
 }
 
 #[no_mangle]
+/// FMI 3.0 §4.3.1: create a co-simulation instance (null on a wrong token or on event mode).
 pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     name: *const c_char,
     token: *const c_char,
@@ -250,6 +265,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
 }
 
 #[no_mangle]
+/// Model Exchange is not offered: returns null.
 pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     _name: *const c_char,
     _token: *const c_char,
@@ -263,6 +279,7 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
 }
 
 #[no_mangle]
+/// Scheduled Execution is not offered: returns null.
 pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     _name: *const c_char,
     _token: *const c_char,
@@ -279,6 +296,7 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.4: free an instance made by fmi3InstantiateCoSimulation.
 pub unsafe extern "C" fn fmi3FreeInstance(inst: *mut c_void) {
     let _ = catch_unwind(AssertUnwindSafe(|| {
         if !inst.is_null() {
@@ -289,6 +307,7 @@ pub unsafe extern "C" fn fmi3FreeInstance(inst: *mut c_void) {
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.6: build the DEM world from the scene and enter initialization (start time 0 only).
 pub unsafe extern "C" fn fmi3EnterInitializationMode(
     inst: *mut c_void,
     _tolerance_defined: bool,
@@ -315,6 +334,7 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.6: leave initialization and enter step mode.
 pub unsafe extern "C" fn fmi3ExitInitializationMode(inst: *mut c_void) -> Status {
     entry(
         inst,
@@ -331,6 +351,7 @@ pub unsafe extern "C" fn fmi3ExitInitializationMode(inst: *mut c_void) -> Status
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.6: end stepping; outputs stay readable.
 pub unsafe extern "C" fn fmi3Terminate(inst: *mut c_void) -> Status {
     entry(inst, Op::Terminate, "fmi3Terminate", |i| {
         i.state = State::Terminated;
@@ -339,6 +360,7 @@ pub unsafe extern "C" fn fmi3Terminate(inst: *mut c_void) -> Status {
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.6: back to the instantiated state with the default parameters.
 pub unsafe extern "C" fn fmi3Reset(inst: *mut c_void) -> Status {
     entry(inst, Op::Any, "fmi3Reset", |i| {
         let dims = i.model.params.dims;
@@ -350,6 +372,7 @@ pub unsafe extern "C" fn fmi3Reset(inst: *mut c_void) -> Status {
 }
 
 #[no_mangle]
+/// FMI 3.0 §4.2.1: advance the DEM by `h` against the fluid velocity last set (one coupling step).
 pub unsafe extern "C" fn fmi3DoStep(
     inst: *mut c_void,
     t: f64,
@@ -407,6 +430,7 @@ fn sizes(i: &Instance, vrs: &[u32], kind: Kind, n_values: usize) -> Result<Vec<u
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.7: read Float64 variables (scalars and the ε and momentum-source arrays).
 pub unsafe extern "C" fn fmi3GetFloat64(
     inst: *mut c_void,
     vr: *const u32,
@@ -443,6 +467,7 @@ pub unsafe extern "C" fn fmi3GetFloat64(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.7: set Float64 inputs and parameters.
 pub unsafe extern "C" fn fmi3SetFloat64(
     inst: *mut c_void,
     vr: *const u32,
@@ -496,6 +521,7 @@ pub unsafe extern "C" fn fmi3SetFloat64(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.7: read UInt64 variables (grid dimensions, particle count).
 pub unsafe extern "C" fn fmi3GetUInt64(
     inst: *mut c_void,
     vr: *const u32,
@@ -531,6 +557,7 @@ pub unsafe extern "C" fn fmi3GetUInt64(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.7: set the structural parameters nx, ny, nz (before initialization).
 pub unsafe extern "C" fn fmi3SetUInt64(
     inst: *mut c_void,
     vr: *const u32,
@@ -567,6 +594,7 @@ pub unsafe extern "C" fn fmi3SetUInt64(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.7: read the scene path.
 pub unsafe extern "C" fn fmi3GetString(
     inst: *mut c_void,
     vr: *const u32,
@@ -589,6 +617,7 @@ pub unsafe extern "C" fn fmi3GetString(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.7: set the scene path.
 pub unsafe extern "C" fn fmi3SetString(
     inst: *mut c_void,
     vr: *const u32,
@@ -611,6 +640,7 @@ pub unsafe extern "C" fn fmi3SetString(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.10: copy the instance state (the whole DEM world) into a new FMU state.
 pub unsafe extern "C" fn fmi3GetFMUState(inst: *mut c_void, state: *mut *mut c_void) -> Status {
     entry(inst, Op::FmuState, "fmi3GetFMUState", |i| {
         if state.is_null() {
@@ -629,6 +659,7 @@ pub unsafe extern "C" fn fmi3GetFMUState(inst: *mut c_void, state: *mut *mut c_v
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.10: restore an FMU state taken with fmi3GetFMUState.
 pub unsafe extern "C" fn fmi3SetFMUState(inst: *mut c_void, state: *mut c_void) -> Status {
     entry(inst, Op::FmuState, "fmi3SetFMUState", |i| {
         // SAFETY: a state this FMU made with fmi3GetFMUState or fmi3DeserializeFMUState.
@@ -644,6 +675,7 @@ pub unsafe extern "C" fn fmi3SetFMUState(inst: *mut c_void, state: *mut c_void) 
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.10: free an FMU state.
 pub unsafe extern "C" fn fmi3FreeFMUState(inst: *mut c_void, state: *mut *mut c_void) -> Status {
     entry(inst, Op::Any, "fmi3FreeFMUState", |_| {
         if !state.is_null() {
@@ -660,6 +692,7 @@ pub unsafe extern "C" fn fmi3FreeFMUState(inst: *mut c_void, state: *mut *mut c_
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.10: size in bytes of a serialized FMU state.
 pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
     inst: *mut c_void,
     state: *mut c_void,
@@ -680,6 +713,7 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.10: serialize an FMU state into the importer's buffer.
 pub unsafe extern "C" fn fmi3SerializeFMUState(
     inst: *mut c_void,
     state: *mut c_void,
@@ -704,6 +738,7 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
 }
 
 #[no_mangle]
+/// FMI 3.0 §2.2.10: rebuild an FMU state from serialized bytes.
 pub unsafe extern "C" fn fmi3DeserializeFMUState(
     inst: *mut c_void,
     bytes: *const u8,
@@ -731,6 +766,7 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
 macro_rules! unsupported {
     ($($name:ident),* $(,)?) => {$(
         #[no_mangle]
+        /// Not supported by this co-simulation FMU: logs and returns fmi3Error.
         pub unsafe extern "C" fn $name(inst: *mut c_void) -> Status {
             entry(inst, Op::Any, stringify!($name), |i| {
                 i.fail(concat!(stringify!($name), " is not supported by this co-simulation FMU"))

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! The Plunge DEM node as an FMI 3.0 co-simulation FMU: any FMI master can load it, step
 //! it, feed it a fluid velocity field and read back the void fraction, the momentum source
 //! and the cloud metrics (`docs/fmu.md`).

@@ -20,8 +20,11 @@ use std::path::{Path, PathBuf};
 /// Parameters (settable before initialization ends).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
+    /// Path of the scene file, relative to the FMU's resources folder or absolute.
     pub scene: String,
+    /// Fluid density ρ_f (kg/m³).
     pub fluid_density: f64,
+    /// Fluid kinematic viscosity ν (m²/s).
     pub fluid_viscosity: f64,
     /// [nx, ny, nz].
     pub dims: [u64; 3],
@@ -30,12 +33,17 @@ pub struct Params {
 /// The built simulation.
 #[derive(Debug, Clone)]
 pub struct Sim {
+    /// The DEM world.
     pub world: DemWorld,
+    /// What the scene derived (step, particle sets, output interval).
     pub info: SceneInfo,
+    /// The fluid grid the arrays live on.
     pub grid: FluidGrid,
     /// The DEM participant (a scene with `[coupling]`), or none (dry).
     pub participant: Option<DemParticipant>,
+    /// Void fraction ε per cell, the last output.
     pub void_fraction: Vec<f64>,
+    /// Momentum source per cell (x, y, z interleaved), the last output.
     pub momentum_source: Vec<f64>,
     /// Communication steps taken.
     pub steps: u64,
@@ -44,18 +52,26 @@ pub struct Sim {
 /// One recorded communication step (for the replay log).
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepRecord {
+    /// Communication point at the step's start (s).
     pub t: f64,
+    /// Communication step size (s).
     pub h: f64,
+    /// Fluid face velocities the master set for this step.
     pub fluid_velocity: Vec<f64>,
 }
 
 /// Everything an instance holds besides its C-side bookkeeping.
 #[derive(Debug, Clone)]
 pub struct Model {
+    /// The parameters.
     pub params: Params,
+    /// The FMU's resources folder.
     pub resources: PathBuf,
+    /// The fluid velocity input, as last set.
     pub fluid_velocity: Vec<f64>,
+    /// The simulation, once built.
     pub sim: Option<Sim>,
+    /// Every communication step taken, for the replay log.
     pub log: Vec<StepRecord>,
 }
 

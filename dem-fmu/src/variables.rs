@@ -4,8 +4,11 @@
 /// FMI 3 base type of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
+    /// A 64-bit float.
     Float64,
+    /// A 64-bit unsigned integer.
     UInt64,
+    /// A string.
     String,
 }
 
@@ -30,13 +33,19 @@ pub enum Role {
 /// One variable.
 #[derive(Debug, Clone, Copy)]
 pub struct Var {
+    /// Value reference.
     pub vr: u32,
+    /// Name in modelDescription.xml.
     pub name: &'static str,
+    /// Its type.
     pub kind: Kind,
+    /// Its causality.
     pub role: Role,
     /// Array shape as value references of structural parameters (or 0 for a literal 3).
     pub dims: &'static [Dim],
+    /// Description in modelDescription.xml.
     pub description: &'static str,
+    /// Unit, if it has one.
     pub unit: Option<&'static str>,
 }
 
@@ -49,25 +58,45 @@ pub enum Dim {
     Fixed(u64),
 }
 
+/// Value reference of `time`.
 pub const TIME: u32 = 0;
+/// Value reference of `scene`.
 pub const SCENE: u32 = 1;
+/// Value reference of `fluid_density`.
 pub const FLUID_DENSITY: u32 = 2;
+/// Value reference of `fluid_viscosity`.
 pub const FLUID_VISCOSITY: u32 = 3;
+/// Value reference of `nx`.
 pub const NX: u32 = 10;
+/// Value reference of `ny`.
 pub const NY: u32 = 11;
+/// Value reference of `nz`.
 pub const NZ: u32 = 12;
+/// Value reference of `fluid_velocity`.
 pub const FLUID_VELOCITY: u32 = 20;
+/// Value reference of `void_fraction`.
 pub const VOID_FRACTION: u32 = 30;
+/// Value reference of `momentum_source`.
 pub const MOMENTUM_SOURCE: u32 = 31;
+/// Value reference of `particle_count`.
 pub const PARTICLE_COUNT: u32 = 40;
+/// Value reference of `front_depth`.
 pub const FRONT_DEPTH: u32 = 41;
+/// Value reference of `centroid_depth`.
 pub const CENTROID_DEPTH: u32 = 42;
+/// Value reference of `settling_speed`.
 pub const SETTLING_SPEED: u32 = 43;
+/// Value reference of `spread_x`.
 pub const SPREAD_X: u32 = 44;
+/// Value reference of `spread_y`.
 pub const SPREAD_Y: u32 = 45;
+/// Value reference of `roundness`.
 pub const ROUNDNESS: u32 = 46;
+/// Value reference of `anisotropy`.
 pub const ANISOTROPY: u32 = 47;
+/// Value reference of `kinetic_energy`.
 pub const KINETIC_ENERGY: u32 = 48;
+/// Value reference of `mean_velocity_z`.
 pub const MEAN_VELOCITY_Z: u32 = 49;
 
 const CELLS: &[Dim] = &[Dim::Of(NZ), Dim::Of(NY), Dim::Of(NX)];

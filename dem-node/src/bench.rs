@@ -20,21 +20,30 @@ pub enum BenchCase {
 /// Benchmark settings.
 #[derive(Debug, Clone, Copy)]
 pub struct BenchOptions {
+    /// Worker threads.
     pub threads: usize,
+    /// Which synthetic scene.
     pub case: BenchCase,
     /// Real glass (E = 6.3e10 Pa, dt = 7.7544e-7 s) instead of the soft 1e7 Pa.
     pub stiff: bool,
+    /// DEM steps to time.
     pub steps: u64,
 }
 
 /// Result of a benchmark.
 #[derive(Debug, Clone)]
 pub struct BenchResult {
+    /// Particles in the scene.
     pub particles: usize,
+    /// DEM steps timed.
     pub steps: u64,
+    /// Wall time of those steps (s).
     pub seconds: f64,
+    /// Contacts open at the end.
     pub contacts_at_end: usize,
+    /// Kinetic energy at the end (J), a check that the runs agree.
     pub kinetic_energy_at_end: f64,
+    /// Height of the highest particle at the end (m).
     pub top_at_end: f64,
     /// Time per stage and neighbour builds of the timed steps.
     pub stages: String,

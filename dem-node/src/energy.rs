@@ -6,7 +6,9 @@ use crate::world::DemWorld;
 /// Energies of the system at one instant (J).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Energies {
+    /// Translational kinetic energy Σ ½ m v² (J).
     pub kinetic_translation: f64,
+    /// Rotational kinetic energy Σ ½ I ω² (J).
     pub kinetic_rotation: f64,
     /// `−Σ m g·x` (zero at the origin).
     pub potential: f64,

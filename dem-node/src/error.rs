@@ -8,9 +8,13 @@ pub enum DemError {
     /// or the input was inconsistent.
     #[error("non-finite {quantity} of particle {particle} at step {step} (t = {time:.6e} s)")]
     NonFinite {
+        /// DEM step.
         step: u64,
+        /// Simulated time (s).
         time: f64,
+        /// Index of the particle.
         particle: usize,
+        /// Which quantity became non-finite.
         quantity: &'static str,
     },
     /// A particle crossed the domain box (an open face, or a wall it tunnelled through).
@@ -20,11 +24,17 @@ pub enum DemError {
         position.x, position.y, position.z, lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
     )]
     LeftDomain {
+        /// DEM step.
         step: u64,
+        /// Simulated time (s).
         time: f64,
+        /// Index of the particle.
         particle: usize,
+        /// Where it was (m).
         position: Vec3,
+        /// Domain lower corner (m).
         lo: Vec3,
+        /// Domain upper corner (m).
         hi: Vec3,
     },
     /// The initial state is not usable (overlaps beyond the allowed amount, outside the box).
@@ -33,8 +43,10 @@ pub enum DemError {
     /// Writing an output file failed.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The file.
         path: String,
         #[source]
+        /// The I/O error.
         source: std::io::Error,
     },
 }

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! Plunge DEM node: the particle solver of the Plunge CFD-DEM toolkit.
 //!
 //! The contact law follows Shigematsu, Oda, Tano & Hirose (the seed paper, eqs. 1–31):

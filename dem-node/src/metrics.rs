@@ -16,9 +16,11 @@ pub struct CloudMetrics {
     pub settling_speed: f64,
     /// Horizontal extents `x₉₉ − x₀₁` and `y₉₉ − y₀₁` (m).
     pub spread_x: f64,
+    /// Spread across y: max − min of the particle centres (m).
     pub spread_y: f64,
     /// Standard deviations of x and y (m).
     pub std_x: f64,
+    /// Standard deviation of the particle centres across y (m).
     pub std_y: f64,
     /// Plan-view diagonal/side extent ratio: mean percentile extent along the two
     /// diagonals over the mean along x and y. 1.24 for a uniformly filled square (√2 for
@@ -34,7 +36,9 @@ pub struct CloudMetrics {
 /// bead diameter `D` against the depth over the container width `B₀`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CloudScales {
+    /// Bead diameter D (m).
     pub diameter: f64,
+    /// Container width B₀ (m).
     pub container_width: f64,
 }
 

@@ -28,6 +28,7 @@ pub struct NeighborList {
     pub first_start: Vec<u32>,
     /// Pairs with particle j second: `second_pairs[second_start[j]..second_start[j+1]]`.
     pub second_start: Vec<u32>,
+    /// The second index of each pair, in CSR order by first index.
     pub second_pairs: Vec<u32>,
     /// Positions at the last build (for the displacement check).
     x_build: Vec<Vec3>,

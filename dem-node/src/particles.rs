@@ -5,17 +5,23 @@ use crate::Vec3;
 /// All particles of a world. Index = particle id.
 #[derive(Debug, Clone, Default)]
 pub struct Particles {
+    /// Centre positions (m).
     pub x: Vec<Vec3>,
+    /// Velocities (m/s).
     pub v: Vec<Vec3>,
+    /// Angular velocities (rad/s).
     pub omega: Vec<Vec3>,
     /// Contact + body force of the current step (N).
     pub force: Vec<Vec3>,
     /// Contact torque of the current step (N·m).
     pub torque: Vec<Vec3>,
+    /// Radii (m).
     pub radius: Vec<f64>,
+    /// Masses (kg).
     pub mass: Vec<f64>,
     /// Moment of inertia `2/5 m r²` (solid sphere).
     pub inertia: Vec<f64>,
+    /// Material index into the scene's materials.
     pub material: Vec<u16>,
     /// Index of the particle set the particle came from (for output and metrics).
     pub set: Vec<u16>,
@@ -36,12 +42,19 @@ pub struct Particles {
 /// One particle to add.
 #[derive(Debug, Clone, Copy)]
 pub struct NewParticle {
+    /// Centre position (m).
     pub x: Vec3,
+    /// Velocity (m/s).
     pub v: Vec3,
+    /// Angular velocity (rad/s).
     pub omega: Vec3,
+    /// Radius (m).
     pub radius: f64,
+    /// Density (kg/m³).
     pub density: f64,
+    /// Material index.
     pub material: u16,
+    /// Index of the particle set it belongs to.
     pub set: u16,
 }
 
@@ -118,11 +131,17 @@ impl Particles {
 /// particles while writing their forces.
 #[derive(Clone, Copy)]
 pub struct ParticleView<'a> {
+    /// Centre positions (m).
     pub x: &'a [Vec3],
+    /// Velocities (m/s).
     pub v: &'a [Vec3],
+    /// Angular velocities (rad/s).
     pub omega: &'a [Vec3],
+    /// Radii (m).
     pub radius: &'a [f64],
+    /// Masses (kg).
     pub mass: &'a [f64],
+    /// Material indices.
     pub material: &'a [u16],
 }
 

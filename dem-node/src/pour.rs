@@ -15,22 +15,28 @@ use crate::Vec3;
 /// The container of a poured set: plan `lo..hi` (x, y), floor `lo.z`, fill line `hi.z`.
 #[derive(Debug, Clone, Copy)]
 pub struct Container {
+    /// Lower corner of the container (m).
     pub lo: Vec3,
+    /// Upper corner of the container (m).
     pub hi: Vec3,
 }
 
 /// What a pour gave.
 #[derive(Debug, Clone)]
 pub struct Poured {
+    /// Settled centre positions (m).
     pub x: Vec<Vec3>,
+    /// Their radii (m).
     pub radius: Vec<f64>,
     /// Solid volume kept over the bulk volume.
     pub packing: f64,
     /// Beads poured and beads struck off.
     pub poured: usize,
+    /// Beads removed above the fill line.
     pub struck_off: usize,
     /// Simulated pour time (s) and the largest bead speed at its end (m/s).
     pub time: f64,
+    /// Largest bead speed when the settling stopped (m/s).
     pub final_speed: f64,
 }
 

@@ -15,11 +15,16 @@ pub enum Release {
     /// A box container of plan size `size` centred at `center` (x, y), bottom at `bottom`,
     /// filled with bulk volume `bulk_volume` (m³) of particles, opened at t = 0.
     Box {
+        /// Centre of the box in x and y (m).
         center: [f64; 2],
+        /// Box size in x and y (m).
         size: [f64; 2],
+        /// Height of the box bottom (m).
         bottom: f64,
+        /// Bulk volume V₀ (m³): the box height follows from it.
         bulk_volume: f64,
         #[serde(default)]
+        /// How the box is filled.
         packing: Packing,
         /// Target solid fraction for `packing = "random"` (default 0.35; RSA jams near 0.38).
         #[serde(default)]
@@ -32,20 +37,28 @@ pub enum Release {
     /// ± `jitter` per coordinate; `count` < all sites leaves the top layer partly filled
     /// (sites chosen at random), as `bench/peers/gen_block.py` does.
     Lattice {
+        /// Centre of the first particle (m).
         origin: [f64; 3],
+        /// Particles per axis.
         counts: [usize; 3],
+        /// Centre-to-centre spacing (m).
         spacing: f64,
         #[serde(default)]
+        /// Random offset as a fraction of the spacing.
         jitter: f64,
         #[serde(default)]
+        /// Keep only the first `count` positions.
         count: Option<usize>,
     },
     /// Explicit centres (and optional per-particle velocities / angular velocities).
     List {
+        /// Centre positions (m).
         positions: Vec<[f64; 3]>,
         #[serde(default)]
+        /// Initial velocities (m/s); zero when not given.
         velocities: Vec<[f64; 3]>,
         #[serde(default)]
+        /// Initial angular velocities (rad/s); zero when not given.
         angular_velocities: Vec<[f64; 3]>,
     },
 }
@@ -110,9 +123,13 @@ impl Release {
 /// Placed particles of one set.
 #[derive(Debug, Clone, Default)]
 pub struct Placed {
+    /// Centre positions (m).
     pub x: Vec<Vec3>,
+    /// Velocities (m/s).
     pub v: Vec<Vec3>,
+    /// Angular velocities (rad/s).
     pub omega: Vec<Vec3>,
+    /// Radii (m).
     pub radius: Vec<f64>,
 }
 

@@ -24,6 +24,7 @@ use std::time::Instant;
 /// Options of a run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
+    /// Output folder.
     pub out: PathBuf,
     /// Show a progress bar on stderr (only drawn on a terminal).
     pub progress: bool,
@@ -55,11 +56,17 @@ impl RunOptions {
 /// What a finished (or stopped) run reports.
 #[derive(Debug, Clone)]
 pub struct RunSummary {
+    /// DEM steps taken.
     pub steps: u64,
+    /// Simulated time (s).
     pub simulated: f64,
+    /// Wall time (s).
     pub wall_seconds: f64,
+    /// Particles at the end.
     pub particles: usize,
+    /// Energies at the end.
     pub final_energies: Energies,
+    /// Cloud metrics at the end.
     pub final_metrics: CloudMetrics,
 }
 
@@ -74,12 +81,16 @@ impl RunSummary {
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     #[error("{0}")]
+    /// The scene is invalid.
     Scene(#[from] SceneError),
     #[error("{0} (outputs up to this point are in the run directory)")]
+    /// The DEM solver failed.
     Solver(#[from] DemError),
     #[error("coupling: {0} (outputs up to this point are in the run directory)")]
+    /// The coupling failed (peer, frame or handshake).
     Coupling(String),
     #[error("interrupted (outputs up to this point are in the run directory)")]
+    /// Stopped by a signal (Ctrl-C or SIGTERM).
     Interrupted,
 }
 

@@ -9,16 +9,22 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize, Serialize)]
 pub enum Face {
     #[serde(rename = "x-")]
+    /// The x = lo face.
     XMin,
     #[serde(rename = "x+")]
+    /// The x = hi face.
     XMax,
     #[serde(rename = "y-")]
+    /// The y = lo face.
     YMin,
     #[serde(rename = "y+")]
+    /// The y = hi face.
     YMax,
     #[serde(rename = "z-")]
+    /// The z = lo face (the floor).
     ZMin,
     #[serde(rename = "z+")]
+    /// The z = hi face.
     ZMax,
 }
 
@@ -61,10 +67,13 @@ impl Face {
 /// One plane wall.
 #[derive(Debug, Clone, Copy)]
 pub struct Wall {
+    /// Which face of the box.
     pub face: Face,
+    /// A point on the wall plane (m).
     pub point: Vec3,
     /// Inward unit normal (towards the particles).
     pub normal: Vec3,
+    /// Material index of the wall.
     pub material: u16,
 }
 
@@ -72,7 +81,9 @@ pub struct Wall {
 /// stored particle-major: `history[i * walls.len() + w]`.
 #[derive(Debug, Clone, Default)]
 pub struct Walls {
+    /// The walls.
     pub walls: Vec<Wall>,
+    /// Contact history per particle and wall, `[particle * walls + wall]`.
     pub history: Vec<ContactHistory>,
 }
 

@@ -21,13 +21,17 @@ use std::time::{Duration, Instant};
 /// Everything but the particles that defines a world.
 #[derive(Debug, Clone)]
 pub struct WorldConfig {
+    /// Materials of particles and walls.
     pub materials: Vec<Material>,
+    /// The contact model per slot.
     pub models: ContactModels,
     /// Domain box; a particle whose centre leaves it stops the run.
     pub domain_lo: Vec3,
+    /// Domain upper corner (m).
     pub domain_hi: Vec3,
     /// Box faces that are walls, with the wall material index.
     pub walls: Vec<(Face, u16)>,
+    /// Gravity (m/s²).
     pub gravity: Vec3,
     /// Time step (s).
     pub dt: f64,
@@ -40,29 +44,46 @@ pub struct WorldConfig {
 /// Wall-clock time per stage, summed over the run.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Counters {
+    /// Time in the neighbour search.
     pub neighbor: Duration,
+    /// Time in the contact forces.
     pub contacts: Duration,
+    /// Time in the integration.
     pub integrate: Duration,
+    /// Time in the per-step checks.
     pub checks: Duration,
 }
 
 /// The particle system and its contact state.
 #[derive(Debug, Clone)]
 pub struct DemWorld {
+    /// The particles.
     pub particles: Particles,
+    /// The neighbour list with contact histories.
     pub neighbors: NeighborList,
+    /// The box walls.
     pub walls: Walls,
+    /// The contact model per slot.
     pub models: ContactModels,
+    /// The materials.
     pub materials: Vec<Material>,
+    /// Pair coefficients per material pair.
     pub pairs: PairTable,
+    /// Gravity (m/s²).
     pub gravity: Vec3,
+    /// DEM step (s).
     pub dt: f64,
+    /// Simulated time (s).
     pub time: f64,
+    /// Steps taken.
     pub step: u64,
+    /// Domain lower corner (m).
     pub domain_lo: Vec3,
+    /// Domain upper corner (m).
     pub domain_hi: Vec3,
     /// Energy dissipated since t = 0 (J).
     pub dissipated: f64,
+    /// Time per stage.
     pub counters: Counters,
     pub(crate) pair_out: Vec<PairOut>,
     pub(crate) first_sums: Vec<crate::forces::FirstSum>,

@@ -22,8 +22,11 @@ pub struct ZenohFluidPort {
 /// What this node announces in its handshake.
 #[derive(Debug, Clone)]
 pub struct DemAnnouncement {
+    /// Coupling interval (s).
     pub interval: f64,
+    /// Coupling steps in the run.
     pub steps: u64,
+    /// The scene's `[coupling]` table.
     pub spec: CouplingSpec,
     /// The grid the scene expects (refuse another), if it says.
     pub expected_grid: Option<FluidGrid>,

@@ -8,6 +8,7 @@ pub enum Bc {
     /// No-slip wall moving with `velocity` in its own plane (a lid); normal velocity 0.
     NoSlip {
         #[serde(default)]
+        /// Wall velocity in its own plane (m/s); zero for a fixed wall.
         velocity: [f64; 3],
     },
     /// Free-slip wall: normal velocity 0, no shear (the paper's rigid water surface).
@@ -16,7 +17,10 @@ pub enum Bc {
     Periodic,
     /// Prescribed velocity: the normal component sets the inflow, the tangential ones the
     /// velocity of the fluid entering (no-slip with that velocity).
-    Inflow { velocity: [f64; 3] },
+    Inflow {
+        /// Velocity of the entering fluid (m/s).
+        velocity: [f64; 3],
+    },
     /// Outflow at fixed pressure (φ = 0 on the face), zero normal gradient of the velocity.
     Outflow,
 }

@@ -177,9 +177,13 @@ pub fn fields(s: &FluidSolver, step: u64, dt: f64, density: f64) -> FluidFields 
 /// both run it: load the particle fields, set a ramped inflow to its current velocity,
 /// advance one interval.
 pub struct FluidSide {
+    /// The fluid solver.
     pub solver: FluidSolver,
+    /// Fluid density ρ_f (kg/m³), to turn forces per volume into accelerations.
     pub density: f64,
+    /// Coupling interval (s).
     pub interval: f64,
+    /// The inflow ramp, if the scene has one.
     pub ramp: Option<crate::scene::InflowRamp>,
 }
 

@@ -5,8 +5,11 @@ use serde::{Deserialize, Serialize};
 /// Cell counts and spacings of the box `[origin, origin + n·h]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Grid {
+    /// Cells per axis.
     pub n: [usize; 3],
+    /// Cell size per axis (m).
     pub h: [f64; 3],
+    /// Lower corner (m).
     pub origin: [f64; 3],
 }
 

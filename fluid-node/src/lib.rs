@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! Plunge fluid node: volume-averaged incompressible flow with void fraction ε on a
 //! staggered (MAC) grid (paper eqs. 32–33, MODEL.md §2; the paper's DEMAC method is MAC-type).
 //!

@@ -24,6 +24,7 @@ unsafe impl Sync for SharedMut {}
 pub struct PoissonParams {
     /// Stop when ‖r‖₂ ≤ tolerance · ‖b‖₂.
     pub tolerance: f64,
+    /// Most CG iterations before the solve is called failed.
     pub max_iterations: usize,
     /// Smoothing sweeps before and after the coarse correction.
     pub sweeps: usize,
@@ -44,6 +45,7 @@ impl Default for PoissonParams {
 /// What a solve did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoissonInfo {
+    /// CG iterations taken.
     pub iterations: usize,
     /// Final ‖r‖₂ / ‖b‖₂.
     pub relative_residual: f64,
@@ -53,7 +55,9 @@ pub struct PoissonInfo {
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[error("pressure solve did not converge: relative residual {relative_residual:.3e} after {iterations} iterations")]
 pub struct PoissonError {
+    /// CG iterations taken.
     pub iterations: usize,
+    /// Final ‖r‖₂ / ‖b‖₂.
     pub relative_residual: f64,
 }
 

@@ -11,9 +11,12 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields)]
 pub struct FluidScene {
     #[serde(default)]
+    /// Free-form title.
     pub title: Option<String>,
+    /// `[fluid]`: grid, properties, step and boundaries.
     pub fluid: FluidSpec,
     #[serde(default)]
+    /// `[output]`: what is written.
     pub output: FluidOutput,
 }
 
@@ -38,6 +41,7 @@ pub struct FluidSpec {
     /// Box size (m).
     pub size: [f64; 3],
     #[serde(default)]
+    /// Lower corner of the box (m).
     pub origin: [f64; 3],
     /// Kinematic viscosity (m²/s); water at 20 °C: 1.0034e-6.
     pub viscosity: f64,
@@ -51,12 +55,16 @@ pub struct FluidSpec {
     #[serde(default)]
     pub snapshot_interval: Option<f64>,
     #[serde(default = "default_cfl")]
+    /// Target Courant number of the adaptive step.
     pub cfl: f64,
     #[serde(default)]
+    /// Fixed fluid step (s); must satisfy the stability limits.
     pub dt: Option<f64>,
     #[serde(default)]
+    /// Advection scheme.
     pub advection: Advection,
     #[serde(default)]
+    /// Uniform body force per unit mass (m/s²).
     pub body_force: [f64; 3],
     /// Uniform void fraction (a prescribed porous medium; 1 = clear fluid).
     #[serde(default = "one")]
@@ -70,6 +78,7 @@ pub struct FluidSpec {
     /// An inflow face whose velocity changes linearly in time (fluidisation ramps).
     #[serde(default)]
     pub inflow_ramp: Option<InflowRamp>,
+    /// Boundary condition per face.
     pub boundaries: FaceBcs,
 }
 
@@ -78,10 +87,15 @@ pub struct FluidSpec {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct InflowRamp {
+    /// The inflow face, `x-` … `z+`.
     pub face: String,
+    /// Start of the ramp (s).
     pub start: f64,
+    /// End of the ramp (s).
     pub end: f64,
+    /// Inflow velocity before `start` (m/s).
     pub from: [f64; 3],
+    /// Inflow velocity after `end` (m/s).
     pub to: [f64; 3],
 }
 
@@ -115,7 +129,9 @@ impl InflowRamp {
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PorousLayer {
+    /// Top of the layer (m).
     pub top: f64,
+    /// Void fraction below it.
     pub void_fraction: f64,
 }
 
@@ -124,16 +140,22 @@ pub struct PorousLayer {
 #[serde(deny_unknown_fields)]
 pub struct FaceBcs {
     #[serde(rename = "x-")]
+    /// The x = lo face.
     pub x_lo: Bc,
     #[serde(rename = "x+")]
+    /// The x = hi face.
     pub x_hi: Bc,
     #[serde(rename = "y-")]
+    /// The y = lo face.
     pub y_lo: Bc,
     #[serde(rename = "y+")]
+    /// The y = hi face.
     pub y_hi: Bc,
     #[serde(rename = "z-")]
+    /// The z = lo face.
     pub z_lo: Bc,
     #[serde(rename = "z+")]
+    /// The z = hi face.
     pub z_hi: Bc,
 }
 
@@ -160,6 +182,7 @@ fn water_density() -> f64 {
 /// DEM node; `[fluid]` itself still refuses unknown keys).
 #[derive(Debug, Clone, Deserialize)]
 pub struct CoupledFluidScene {
+    /// The `[fluid]` table.
     pub fluid: FluidSpec,
 }
 

@@ -45,7 +45,9 @@ pub enum Advection {
 /// Everything that defines a fluid run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FluidConfig {
+    /// The staggered (MAC) grid.
     pub grid: Grid,
+    /// Boundary condition per face.
     pub boundaries: Boundaries,
     /// Kinematic viscosity ν (m²/s).
     pub viscosity: f64,
@@ -55,7 +57,9 @@ pub struct FluidConfig {
     pub cfl: f64,
     /// Fixed step (s); must satisfy the stability limits.
     pub dt: Option<f64>,
+    /// Advection scheme.
     pub advection: Advection,
+    /// Pressure solver settings.
     pub poisson: PoissonParams,
 }
 
@@ -98,25 +102,37 @@ impl Default for FluidConfig {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FluidError {
     #[error("invalid fluid input: {0}")]
+    /// A bad configuration or field.
     Input(String),
     #[error("fixed time step {dt:e} s exceeds the stability limit {limit:e} s ({reason})")]
+    /// A fixed step above the stability limit.
     StepTooLarge {
+        /// The fixed step (s).
         dt: f64,
+        /// The stability limit (s).
         limit: f64,
+        /// Which limit (advective Courant number or diffusion).
         reason: &'static str,
     },
     #[error(transparent)]
+    /// The pressure solve did not converge.
     Pressure(#[from] PoissonError),
     #[error(
         "the flow diverged: velocity {component} became non-finite at step {step}, t = {time:.6} s, \
          on the face at ({:.4}, {:.4}, {:.4}) m (it was {speed_before:.3e} m/s one step before)",
         position[0], position[1], position[2]
     )]
+    /// A velocity became NaN or infinite.
     NonFinite {
+        /// Fluid step.
         step: u64,
+        /// Simulated time (s).
         time: f64,
+        /// Which component (`u_x`, `u_y`, `u_z`).
         component: &'static str,
+        /// Position of the face (m).
         position: [f64; 3],
+        /// Its speed one step before (m/s).
         speed_before: f64,
     },
     #[error(
@@ -124,11 +140,17 @@ pub enum FluidError {
          which needs more than {max_substeps} fluid steps per coupling interval of {interval:e} s",
         position[0], position[1], position[2]
     )]
+    /// The flow runs away: the adaptive step would need too many sub-steps per interval.
     Runaway {
+        /// Largest speed (m/s).
         speed: f64,
+        /// Where (m).
         position: [f64; 3],
+        /// Simulated time (s).
         time: f64,
+        /// Sub-step limit per interval.
         max_substeps: u32,
+        /// Coupling interval (s).
         interval: f64,
     },
 }
@@ -136,6 +158,7 @@ pub enum FluidError {
 /// Fluid state and solver.
 #[derive(Debug, Clone)]
 pub struct FluidSolver {
+    /// The configuration.
     pub cfg: FluidConfig,
     /// Face velocities, one array per component (grid face order).
     pub u: [Vec<f64>; 3],
@@ -149,7 +172,9 @@ pub struct FluidSolver {
     pub source: [Vec<f64>; 3],
     /// Linear drag coefficient per face (1/s), implicit.
     pub drag: [Vec<f64>; 3],
+    /// Simulated time (s).
     pub time: f64,
+    /// Steps taken.
     pub steps: u64,
     eps_face: [Vec<f64>; 3],
     poisson: PoissonSolver,

@@ -12,9 +12,13 @@ use std::process::{Command, Stdio};
 /// The two wall times and what follows from them.
 #[derive(Debug, Clone)]
 pub struct CouplingCost {
+    /// Exchanges timed.
     pub exchanges: u64,
+    /// Seconds per exchange in-process.
     pub in_process: f64,
+    /// Seconds per exchange over Zenoh.
     pub over_zenoh: f64,
+    /// Bytes per exchange (both directions).
     pub bytes_per_exchange: f64,
 }
 

@@ -14,10 +14,15 @@ use toml::{Table, Value};
 /// One effect's three timings (s) and the noise (largest spread of repeated runs).
 #[derive(Debug, Clone)]
 pub struct EffectCost {
+    /// The effect's name.
     pub effect: String,
+    /// Wall time with everything on (s).
     pub on: f64,
+    /// Wall time with the effect left out of the `effects` list (s).
     pub off_by_list: f64,
+    /// Wall time with the effect switched off in its table (s).
     pub off_by_table: f64,
+    /// Spread of repeated runs (s).
     pub noise: f64,
     /// The two "off" runs ended in the same state, bit for bit (the same work was done).
     pub same_bits: bool,

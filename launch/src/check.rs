@@ -9,7 +9,9 @@ use std::path::Path;
 /// What `check` found: lines to print and warnings.
 #[derive(Debug, Default)]
 pub struct CheckReport {
+    /// What will run, one line each.
     pub lines: Vec<String>,
+    /// Warnings (the scene runs, but see them).
     pub warnings: Vec<String>,
     /// The scene needs a fluid node.
     pub coupled: bool,

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! Scene files of the Plunge toolkit (`launch/scenes/`) and the `plunge` launcher's parts:
 //! finding the node binaries, checking a scene, and starting and watching the nodes.
 

@@ -7,7 +7,9 @@ use std::process::Command;
 /// The two node programs.
 #[derive(Debug, Clone)]
 pub struct NodeBinaries {
+    /// The dem-node binary.
     pub dem: PathBuf,
+    /// The fluid-node binary.
     pub fluid: PathBuf,
 }
 

@@ -13,7 +13,9 @@ use std::time::{Duration, Instant};
 
 /// One node to start.
 pub struct NodeSpec {
+    /// Name in messages (`dem`, `fluid`).
     pub label: &'static str,
+    /// The command to start.
     pub command: Command,
     /// Parse `progress STEP STEPS TIME` lines from its stdout.
     pub progress: bool,
@@ -22,12 +24,16 @@ pub struct NodeSpec {
 /// How each node ended.
 #[derive(Debug)]
 pub struct Outcome {
+    /// Name in messages.
     pub label: &'static str,
+    /// Exit status, if it ended.
     pub status: Option<ExitStatus>,
+    /// Whether the launcher killed it.
     pub killed: bool,
 }
 
 impl Outcome {
+    /// Whether it ended with status 0 and was not killed.
     pub fn ok(&self) -> bool {
         self.status.is_some_and(|s| s.success())
     }

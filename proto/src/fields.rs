@@ -88,8 +88,11 @@ impl LedgerValues {
 /// Particle side → fluid side, once per coupling step: the state at `time`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ParticleFields {
+    /// Coupling step number.
     pub step: u64,
+    /// Simulated time of the state (s).
     pub time: f64,
+    /// Coupling interval (s).
     pub dt: f64,
     /// ε per cell.
     pub void_fraction: Vec<f64>,
@@ -101,15 +104,18 @@ pub struct ParticleFields {
     /// Semi-implicit exchange: the drag coefficient per unit volume K (kg/(m³·s)) on the
     /// faces; the fluid then applies `momentum_source − K u` with u implicit.
     pub drag_coefficient: Option<[Vec<f64>; 3]>,
+    /// The conservation ledger of the step.
     pub ledger: LedgerValues,
 }
 
 /// Fluid side → particle side, once per coupling step.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct FluidFields {
+    /// Coupling step number.
     pub step: u64,
     /// Time of the velocity field.
     pub time: f64,
+    /// Coupling interval (s).
     pub dt: f64,
     /// Interstitial fluid velocity on the faces (m/s), one array per axis.
     pub velocity: [Vec<f64>; 3],
@@ -120,19 +126,25 @@ pub struct FluidFields {
 
 /// Names of the fields on the wire.
 pub mod names {
+    /// ε per cell.
     pub const VOID_FRACTION: &str = "void_fraction";
+    /// ∂ε/∂t per cell.
     pub const VOID_FRACTION_RATE: &str = "void_fraction_rate";
+    /// Momentum source per face, per axis.
     pub const MOMENTUM_SOURCE: [&str; 3] = [
         "momentum_source_x",
         "momentum_source_y",
         "momentum_source_z",
     ];
+    /// Semi-implicit drag coefficient per face, per axis.
     pub const DRAG_COEFFICIENT: [&str; 3] = [
         "drag_coefficient_x",
         "drag_coefficient_y",
         "drag_coefficient_z",
     ];
+    /// Fluid face velocity, per axis.
     pub const VELOCITY: [&str; 3] = ["velocity_x", "velocity_y", "velocity_z"];
+    /// Pressure gradient ∇p′ per face, per axis.
     pub const PRESSURE_GRADIENT: [&str; 3] = [
         "pressure_gradient_x",
         "pressure_gradient_y",

@@ -9,36 +9,81 @@ use prost::Message;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FrameError {
     #[error("frame is not a valid protobuf message: {0}")]
+    /// Not a protobuf message.
     Decode(String),
     #[error("peer speaks protocol {peer}.x, this node {ours}.x")]
-    Version { peer: u32, ours: u32 },
+    /// Another major protocol version.
+    Version {
+        /// The peer's major version.
+        peer: u32,
+        /// Ours.
+        ours: u32,
+    },
     #[error("frame belongs to run {got:?}, this node is in run {expected:?}")]
-    RunId { expected: String, got: String },
+    /// Another run.
+    RunId {
+        /// Our run id.
+        expected: String,
+        /// The frame's.
+        got: String,
+    },
     #[error("field {name:?} says {count} values but carries {bytes} bytes (8 per value)")]
+    /// A field's count disagrees with its bytes.
     Count {
+        /// Field name.
         name: String,
+        /// Values it says it has.
         count: u64,
+        /// Bytes it carries.
         bytes: usize,
     },
     #[error("frame checksum {got:#018x} does not match its content ({computed:#018x}): corrupted in transit")]
-    Checksum { got: u64, computed: u64 },
+    /// The checksum does not match.
+    Checksum {
+        /// The checksum in the frame.
+        got: u64,
+        /// The checksum of its content.
+        computed: u64,
+    },
     #[error("frame has no field {0:?}")]
+    /// A required field is missing.
     MissingField(String),
     #[error("field {name:?} has {got} values, the grid needs {expected}")]
+    /// A field has the wrong length for the grid.
     Length {
+        /// Field name.
         name: String,
+        /// Values the grid needs.
         expected: usize,
+        /// Values it has.
         got: usize,
     },
     #[error("frame is for grid {got}, this node's grid is {expected}")]
-    GridId { expected: u64, got: u64 },
+    /// Another grid.
+    GridId {
+        /// Our grid id.
+        expected: u64,
+        /// The frame's.
+        got: u64,
+    },
     #[error("frame is for step {got}, this node expects step {expected}")]
-    Step { expected: u64, got: u64 },
+    /// Another step than expected.
+    Step {
+        /// The step we expect.
+        expected: u64,
+        /// The frame's.
+        got: u64,
+    },
     #[error("field {name:?} of step {step} holds {value} at index {index}: only finite values are taken")]
+    /// A NaN or infinite value.
     NonFinite {
+        /// Field name.
         name: String,
+        /// Step of the frame.
         step: u64,
+        /// Index of the value.
         index: usize,
+        /// The value.
         value: f64,
     },
 }

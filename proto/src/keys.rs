@@ -14,9 +14,13 @@
 /// What a key carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Topic {
+    /// The handshake (hello and its answer).
     Handshake,
+    /// Field frames.
     Frame,
+    /// STOP and ERROR.
     Control,
+    /// Liveliness tokens.
     Alive,
 }
 

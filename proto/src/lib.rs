@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! The wire contract between the Plunge nodes: protobuf messages (`proto/plunge.proto`,
 //! compiled by protox at build time, no system `protoc`), the Zenoh key-expression layout,
 //! and the frame codec with its checks (protocol version, run id, element counts, checksum).

@@ -37,7 +37,9 @@ pub fn keep_large_buffers() {
 /// `tcp/127.0.0.1:7447` or `unixsock-stream//tmp/plunge.sock`).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Endpoints {
+    /// Locators to listen on.
     pub listen: Vec<String>,
+    /// Locators to connect to.
     pub connect: Vec<String>,
 }
 
@@ -45,26 +47,49 @@ pub struct Endpoints {
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
     #[error("zenoh: {0}")]
+    /// Zenoh failed.
     Zenoh(String),
     #[error("bad link setting: {0}")]
+    /// A bad setting.
     Config(String),
     #[error("no {peer} node appeared within {secs:.1} s (run id {run_id:?}; is it started with the same run id and endpoints?)")]
+    /// The peer never appeared.
     NoPeer {
+        /// The peer's role.
         peer: &'static str,
+        /// The run id.
         run_id: String,
+        /// How long we waited (s).
         secs: f64,
     },
     #[error("the {peer} node is gone (its liveliness token was withdrawn: it exited, crashed or stopped answering for a lease of {lease_ms} ms)")]
-    PeerGone { peer: &'static str, lease_ms: u64 },
-    #[error("the {peer} node stopped the run: {reason}")]
-    PeerStopped { peer: &'static str, reason: String },
-    #[error("waited {secs:.1} s for {what} from the {peer} node (it is alive but silent; raise --step-timeout for slow steps)")]
-    Timeout {
-        what: &'static str,
+    /// The peer's liveliness token went away.
+    PeerGone {
+        /// The peer's role.
         peer: &'static str,
+        /// The lease (ms).
+        lease_ms: u64,
+    },
+    #[error("the {peer} node stopped the run: {reason}")]
+    /// The peer sent STOP or ERROR.
+    PeerStopped {
+        /// The peer's role.
+        peer: &'static str,
+        /// Its reason.
+        reason: String,
+    },
+    #[error("waited {secs:.1} s for {what} from the {peer} node (it is alive but silent; raise --step-timeout for slow steps)")]
+    /// The peer is alive but silent.
+    Timeout {
+        /// What we waited for.
+        what: &'static str,
+        /// The peer's role.
+        peer: &'static str,
+        /// How long we waited (s).
         secs: f64,
     },
     #[error("handshake refused: {0}")]
+    /// The peer refused the handshake.
     Refused(String),
 }
 
@@ -85,9 +110,13 @@ pub fn role_name(role: Role) -> &'static str {
 /// Settings of a [`Link`].
 #[derive(Debug, Clone)]
 pub struct LinkConfig {
+    /// Run id both peers must share.
     pub run_id: String,
+    /// Our role.
     pub role: Role,
+    /// The peer's role.
     pub peer: Role,
+    /// Where to listen and connect.
     pub endpoints: Endpoints,
     /// How long to wait for the peer to appear and answer the handshake.
     pub peer_timeout: Duration,
@@ -159,9 +188,13 @@ pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Con
 /// Time spent in the link, for the run counters.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct LinkStats {
+    /// Frames sent.
     pub frames_sent: u64,
+    /// Frames received.
     pub frames_received: u64,
+    /// Bytes sent.
     pub bytes_sent: u64,
+    /// Bytes received.
     pub bytes_received: u64,
     /// Inside `put` (serialisation into Zenoh's queues).
     pub send: Duration,
@@ -184,6 +217,7 @@ pub struct Link {
     handshake_sub: Fifo,
     alive_sub: Fifo,
     _token: LivelinessToken,
+    /// Counters of the link.
     pub stats: LinkStats,
 }
 

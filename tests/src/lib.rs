@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! Helpers for the cross-crate tests: locate the workspace binaries.
 use std::path::PathBuf;
 

@@ -35,6 +35,7 @@ pub enum DampingModel {
     /// Tsuji et al. (1992) δ^¼ dashpot with α′ from e_n (paper eq. 25).
     Tsuji {
         #[serde(default)]
+        /// What the normal force may do at the end of the contact.
         tension: TensionRule,
     },
 }

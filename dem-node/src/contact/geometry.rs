@@ -22,10 +22,15 @@ pub struct ContactGeometry {
 /// Kinematic state of one body at a contact.
 #[derive(Debug, Clone, Copy)]
 pub struct Body {
+    /// Centre position (m).
     pub x: Vec3,
+    /// Velocity (m/s).
     pub v: Vec3,
+    /// Angular velocity (rad/s).
     pub omega: Vec3,
+    /// Radius (m).
     pub radius: f64,
+    /// Mass (kg).
     pub mass: f64,
 }
 

@@ -29,14 +29,19 @@ pub use twisting::TwistingModel;
 #[serde(deny_unknown_fields)]
 pub struct ContactModels {
     #[serde(default)]
+    /// Normal spring (eqs. 6–7, 11).
     pub normal: NormalModel,
     #[serde(default)]
+    /// Normal dashpot (eqs. 12, 25).
     pub damping: DampingModel,
     #[serde(default)]
+    /// Tangential spring, dashpot and slider (eqs. 14–19, 26).
     pub tangential: TangentialModel,
     #[serde(default)]
+    /// Twisting moment (eqs. 20–24).
     pub twisting: TwistingModel,
     #[serde(default)]
+    /// Rolling resistance (not in the paper; off by default).
     pub rolling: RollingModel,
 }
 

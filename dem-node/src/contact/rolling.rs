@@ -22,6 +22,7 @@ pub enum RollingModel {
 pub struct RollOutput {
     /// Moment on i (tangent-plane vector).
     pub moment: Vec3,
+    /// Energy dissipated by the slider this step (J).
     pub dissipated: f64,
 }
 

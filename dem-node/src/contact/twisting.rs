@@ -22,8 +22,11 @@ pub enum TwistingModel {
     /// The paper's eqs. 21–22 with fixed `K_r` (N/m) and `η_r` (N·s/m) and `r = r*`;
     /// limit `|M_r| ≤ friction · e_n · r*`.
     Linear {
+        /// Twisting stiffness K_r (N/m).
         stiffness: f64,
+        /// Twisting damping η_r (N·s/m).
         damping: f64,
+        /// Limit factor: |M_r| ≤ friction · e_n · r*.
         friction: f64,
     },
 }
@@ -33,6 +36,7 @@ pub enum TwistingModel {
 pub struct TwistOutput {
     /// Moment on i about n (N·m).
     pub moment: f64,
+    /// Energy dissipated by the dashpot and the slider this step (J).
     pub dissipated: f64,
 }
 

@@ -20,11 +20,19 @@ use rayon::prelude::*;
 #[derive(Debug, Clone)]
 pub enum FrozenFluid {
     /// Uniform velocity and void fraction everywhere (still water: zero velocity, ε = 1).
-    Uniform { velocity: Vec3, void_fraction: f64 },
+    Uniform {
+        /// Fluid velocity (m/s).
+        velocity: Vec3,
+        /// Void fraction ε.
+        void_fraction: f64,
+    },
     /// Fields on the fluid grid: face velocities and ε per cell.
     Grid {
+        /// The fluid grid.
         grid: FluidGrid,
+        /// Face velocities (the MAC grid's).
         velocity: FaceVelocity,
+        /// Void fraction ε per cell.
         void_fraction: Vec<f64>,
         /// With the exchange kernel: ε is interpolated trilinearly between cell centres (the
         /// kernel's smooth ε) instead of read from the particle's cell, and this holds, per
@@ -68,13 +76,17 @@ impl FrozenFluid {
 /// Which fluid forces are in the loop (only these are computed).
 #[derive(Debug, Clone)]
 pub struct FluidForces {
+    /// Fluid density and viscosity.
     pub fluid: FluidProps,
+    /// Drag law, or `None` when drag is off.
     pub drag: Option<DragLaw>,
+    /// Hydrostatic buoyancy −ρ_f V g.
     pub buoyancy: bool,
     /// The pressure-gradient force −V ∇p′ (needs ∇p′ from the fluid).
     pub pressure_gradient: bool,
     /// Added-mass coefficient C_m, or `None` when the effect is off.
     pub added_mass: Option<f64>,
+    /// The fluid state the forces are computed from (frozen over a coupling step).
     pub state: FrozenFluid,
 }
 

@@ -5,8 +5,11 @@ use crate::Vec3;
 /// A uniform cell-centred grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FluidGrid {
+    /// Lower corner (m).
     pub origin: Vec3,
+    /// Cell size per axis (m).
     pub h: Vec3,
+    /// Cells per axis.
     pub n: [usize; 3],
 }
 

@@ -8,6 +8,7 @@ use crate::Vec3;
 /// (`i + (n₀+δ₀)(j + (n₁+δ₁)k)`, δ = 1 along the component's axis).
 #[derive(Debug, Clone, Default)]
 pub struct FaceVelocity {
+    /// Normal velocity on the x, y and z faces (the MAC layout of docs/protocol.md).
     pub u: [Vec<f64>; 3],
 }
 

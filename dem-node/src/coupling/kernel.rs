@@ -39,8 +39,10 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields)]
 pub struct KernelSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Kernel width σ in metres.
     pub sigma: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Kernel width σ in diameters of the largest particle set (resolved to `sigma` at load).
     pub sigma_diameters: Option<f64>,
 }
 
@@ -98,6 +100,7 @@ fn m4_cdf(t: f64) -> f64 {
 }
 
 impl Kernel {
+    /// The cubic B-spline kernel of standard deviation `sigma` (m) on `grid`.
     pub fn new(sigma: f64, grid: FluidGrid) -> Self {
         Kernel { sigma, grid }
     }
@@ -265,6 +268,7 @@ pub struct Filter {
 }
 
 impl Filter {
+    /// The per-axis share tables of `kernel`, ready to filter a field.
     pub fn new(kernel: &Kernel) -> Self {
         let g = *kernel.grid();
         let rows = [Layout::Cells, Layout::Faces].map(|layout| {

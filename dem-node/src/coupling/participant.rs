@@ -34,14 +34,17 @@ use plunge_proto::ParticleFields;
 #[derive(Debug, thiserror::Error)]
 pub enum ParticipantError {
     #[error("{0}")]
+    /// The exchange failed (peer gone, bad frame, timeout).
     Port(#[from] PortError),
     #[error("{0}")]
+    /// The DEM solver failed (a particle escaped, a value became non-finite).
     Solver(#[from] DemError),
 }
 
 /// What the caller does around a coupling step (outputs, progress, an interrupt flag). Its
 /// error type says how the caller wants failures back.
 pub trait StepObserver {
+    /// The observer's own error; a participant error converts into it.
     type Error: From<ParticipantError>;
     /// The fields of a coupling step are about to go out (e.g. write the ledger row).
     fn sending(&mut self, _world: &DemWorld, _fields: &ParticleFields) -> Result<(), Self::Error> {

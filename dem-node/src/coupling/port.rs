@@ -24,8 +24,11 @@ use plunge_proto::{FluidFields, LedgerValues, ParticleFields};
 /// What the fluid side announced in its handshake.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FluidSetup {
+    /// The fluid's grid.
     pub grid: FluidGrid,
+    /// Its grid id (checked in every frame).
     pub grid_id: u64,
+    /// Fluid density and viscosity.
     pub fluid: FluidProps,
 }
 
@@ -51,7 +54,9 @@ pub trait FluidPort {
 /// The particle side of the exchange: fields out, frozen fluid in.
 #[derive(Debug, Clone)]
 pub struct ParticleSide {
+    /// The scene's `[coupling]` table.
     pub spec: CouplingSpec,
+    /// The fluid's grid and properties from the handshake.
     pub setup: FluidSetup,
     /// Coupling interval (s).
     pub interval: f64,

@@ -47,6 +47,7 @@ pub enum MomentumExchange {
 #[serde(deny_unknown_fields)]
 pub struct CouplingSpec {
     #[serde(default)]
+    /// Serial or parallel exchange order (docs/protocol.md §4).
     pub scheme: Scheme,
     /// DEM steps per fluid step (the coupling interval is this many DEM steps).
     pub substeps: u32,

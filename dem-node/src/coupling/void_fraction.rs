@@ -26,12 +26,15 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(tag = "method", rename_all = "snake_case", deny_unknown_fields)]
 pub enum VoidFractionMethod {
+    /// Each particle's whole volume in the cell holding its centre.
     CentreInCell,
+    /// The particle's volume divided among the cells it overlaps.
     Divided {
         /// Lattice points per axis over the sphere's bounding cube (≥ 2).
         #[serde(default = "default_divisions")]
         divisions: usize,
     },
+    /// Exact sphere–box intersection volumes.
     Analytic,
 }
 

@@ -3,9 +3,13 @@
 /// A bad scene: which file, which key, on which line (when it can be found), and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneError {
+    /// The scene file.
     pub file: String,
+    /// The dotted key at fault, e.g. `particles[0].diameter`.
     pub key: String,
+    /// Its line in the file, when it can be found.
     pub line: Option<usize>,
+    /// What is wrong and what is allowed.
     pub message: String,
 }
 

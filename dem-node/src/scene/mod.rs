@@ -20,20 +20,30 @@ use std::path::{Path, PathBuf};
 /// A loaded scene with the path and source it came from (for error lines).
 #[derive(Debug, Clone)]
 pub struct LoadedScene {
+    /// The parsed scene (effects list applied, kernel width resolved).
     pub scene: Scene,
+    /// The file it came from.
     pub path: PathBuf,
+    /// Its text, for error lines.
     pub source: String,
 }
 
 /// What [`LoadedScene::build`] derived, for the start-of-run report.
 #[derive(Debug, Clone)]
 pub struct SceneInfo {
+    /// The DEM step and where it came from.
     pub step: StepChoice,
+    /// Particles per set.
     pub set_counts: Vec<usize>,
+    /// Name of each set.
     pub set_names: Vec<String>,
+    /// Neighbour skin (m).
     pub skin: f64,
+    /// Height depths are measured from (m).
     pub reference_z: f64,
+    /// Interval of the time-series outputs (s).
     pub output_interval: f64,
+    /// DEM steps in the run.
     pub steps: u64,
     /// Length scales of the cloud metrics' normalised columns (the paper's figure 5).
     pub scales: crate::metrics::CloudScales,
@@ -62,10 +72,13 @@ pub struct Fill {
     pub set: usize,
     /// Solid fraction reached below the bulk-volume line.
     pub packing: f64,
+    /// Beads poured before the strike-off.
     pub poured: usize,
+    /// Beads removed above the fill line.
     pub struck_off: usize,
     /// Pour time (s) and the largest bead speed at its end (m/s).
     pub time: f64,
+    /// Largest bead speed when the settling stopped (m/s).
     pub final_speed: f64,
 }
 

@@ -17,17 +17,25 @@ pub struct Scene {
     /// The effects in the loop (see [`crate::effects`]); absent = the tables decide.
     #[serde(default)]
     pub effects: Option<Vec<String>>,
+    /// `[run]`: duration, seed and limits.
     pub run: RunSpec,
+    /// `[domain]`: the box and gravity.
     pub domain: DomainSpec,
     #[serde(default)]
+    /// `[timestep]`: the DEM step rule (eq. 27).
     pub timestep: TimestepSpec,
+    /// `[[materials]]`.
     pub materials: Vec<Material>,
     #[serde(default)]
+    /// `[contact]`: a model per slot.
     pub contact: ContactModels,
     #[serde(default)]
+    /// `[neighbor]`: the neighbour search.
     pub neighbor: NeighborSpec,
+    /// `[[particles]]`: the particle sets.
     pub particles: Vec<ParticleSet>,
     #[serde(default)]
+    /// `[output]`: what is written.
     pub output: OutputSpec,
     /// How the particles meet the fluid; absent = a dry scene.
     #[serde(default)]
@@ -78,9 +86,12 @@ fn default_overlap() -> f64 {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSpec {
+    /// Lower corner (m).
     pub lo: [f64; 3],
+    /// Upper corner (m).
     pub hi: [f64; 3],
     #[serde(default = "default_gravity")]
+    /// Gravity (m/s²).
     pub gravity: [f64; 3],
     /// Faces of the box that are walls: any of "x-", "x+", "y-", "y+", "z-", "z+".
     #[serde(default)]
@@ -138,13 +149,16 @@ pub struct NeighborSpec {
 #[serde(deny_unknown_fields)]
 pub struct ParticleSet {
     #[serde(default)]
+    /// Name for reports (default `set<k>`).
     pub name: Option<String>,
+    /// Name of a material in `[[materials]]`.
     pub material: String,
     /// Diameter (m).
     pub diameter: f64,
     /// Relative half-width of a uniform diameter distribution (0 = monodisperse).
     #[serde(default)]
     pub diameter_spread: f64,
+    /// Where and how the particles start.
     pub release: Release,
     /// Initial velocity of the whole set (m/s).
     #[serde(default)]

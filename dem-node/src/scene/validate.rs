@@ -41,6 +41,7 @@ impl LoadedScene {
         Ok(())
     }
 
+    /// Check every key; the first error names the file, key, line and allowed values.
     pub fn validate(&self) -> Result<(), SceneError> {
         let s = &self.scene;
         let positive = |key: &str, v: f64| -> Result<(), SceneError> {

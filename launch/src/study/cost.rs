@@ -18,22 +18,32 @@ use toml::{Table as Toml, Value};
 /// One variant of the scene.
 #[derive(Debug, Clone)]
 pub struct Variant {
+    /// The knob varied (e.g. `fluid cells`).
     pub knob: &'static str,
+    /// Its setting, for the table.
     pub label: String,
     /// The finest setting of its knob (the reference of the group).
     pub reference: bool,
+    /// The scene with the knob set.
     pub scene: Toml,
 }
 
 /// One measured variant.
 #[derive(Debug, Clone)]
 pub struct Measured {
+    /// The knob varied.
     pub knob: &'static str,
+    /// Its setting.
     pub label: String,
+    /// Whether this is the reference (most accurate) run.
     pub reference: bool,
+    /// Wall time (s).
     pub wall: f64,
+    /// Cloud centroid depth at the end (m).
     pub centroid_depth: f64,
+    /// Cloud spread at the end (m).
     pub spread: f64,
+    /// Mean settling speed (m/s).
     pub mean_speed: f64,
     /// Largest relative difference of the three from the knob's reference.
     pub error: f64,

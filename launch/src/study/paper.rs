@@ -30,7 +30,9 @@ const WATER_DEPTH: f64 = 0.30;
 /// What the study is asked to do.
 #[derive(Debug, Clone)]
 pub struct PaperStudy {
+    /// Folder of the paper scenes.
     pub scenes_dir: PathBuf,
+    /// Output folder.
     pub out: PathBuf,
     /// Simulated time of each wet run (None = the scene's own, 0.8 s).
     pub duration: Option<f64>,
@@ -39,9 +41,13 @@ pub struct PaperStudy {
 /// One trend of MODEL.md §4 and what the runs say about it.
 #[derive(Debug, Clone)]
 pub struct Trend {
+    /// Trend id (1a … D).
     pub id: &'static str,
+    /// What the paper says.
     pub statement: &'static str,
+    /// Whether our runs show it.
     pub holds: bool,
+    /// The numbers behind the verdict.
     pub numbers: String,
 }
 

@@ -10,15 +10,20 @@ pub type PointGroup = (String, Vec<(f64, f64, String)>);
 /// One named curve.
 #[derive(Debug, Clone)]
 pub struct Line {
+    /// Legend label.
     pub label: String,
+    /// (x, y) points.
     pub points: Vec<(f64, f64)>,
 }
 
 /// One plan-view panel: particle centres and flow vectors (from, to).
 #[derive(Debug, Clone)]
 pub struct Panel {
+    /// Plot title.
     pub title: String,
+    /// (x, y) points.
     pub points: Vec<(f64, f64)>,
+    /// Arrows from one point to another.
     pub arrows: Vec<((f64, f64), (f64, f64))>,
 }
 

@@ -5,7 +5,9 @@ use std::path::Path;
 /// A CSV file as named numeric columns.
 #[derive(Debug, Clone)]
 pub struct Table {
+    /// Column names.
     pub header: Vec<String>,
+    /// Rows of values.
     pub rows: Vec<Vec<f64>>,
 }
 
