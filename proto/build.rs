@@ -1,4 +1,6 @@
 //! Compile `proto/plunge.proto` with protox (a Rust protobuf compiler): no system `protoc`.
+//! Only with the `wire` feature; without it the crate has no generated code.
+#[cfg(feature = "wire")]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed=proto/plunge.proto");
     let fds = protox::compile(["proto/plunge.proto"], ["proto"])?;
@@ -7,3 +9,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     prost_build::Config::new().bytes(["."]).compile_fds(fds)?;
     Ok(())
 }
+
+#[cfg(not(feature = "wire"))]
+fn main() {}

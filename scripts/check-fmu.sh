@@ -11,7 +11,11 @@ so="${CARGO_TARGET_DIR:-target}/release/libdem_fmu.so"
 if strings "$so" | grep -q 'zenoh'; then
   echo "FAIL $so links zenoh (build dem-fmu alone: scripts/build-fmu.sh)"; exit 1
 fi
-echo "ok   the FMU binary ($(du -m "$so" | cut -f1) MB) holds no zenoh code"
+# Decision 42: nor the protobuf codec (prost is made only at the node binaries' edge).
+if strings "$so" | grep -q 'prost'; then
+  echo "FAIL $so links prost"; exit 1
+fi
+echo "ok   the FMU binary ($(du -m "$so" | cut -f1) MB) holds no zenoh or prost code"
 if [ ! -x .venv-fmi/bin/python ]; then
   python3 -m venv .venv-fmi
   .venv-fmi/bin/pip install --quiet "fmpy==0.3.32"

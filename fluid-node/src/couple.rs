@@ -11,12 +11,12 @@ macro_rules! say {
         let _ = writeln!(std::io::stderr(), $($t)*);
     }};
 }
-use fluid_node::coupled::{fluid_properties, grid_description, FluidSide};
+use fluid_node::coupled::{grid_spec, FluidSide};
 use fluid_node::output::{layer_rows, VtrSeries, LAYERS_HEADER};
 use fluid_node::scene::CoupledFluidScene;
 use fluid_node::solver::FluidSolver;
 use plunge_proto::cli::LinkArgs;
-use plunge_proto::msg::{ControlKind, Handshake, Role};
+use plunge_proto::msg::{ControlKind, FluidProperties, GridDescription, Handshake, Role};
 use plunge_proto::transport::Link;
 use plunge_proto::{GridDims, ParticleFields};
 use std::io::Write;
@@ -71,7 +71,8 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
         s.cfg.grid.n
     );
     let mut link = Link::open(link_cfg).map_err(|e| (3, e.to_string()))?;
-    let grid = grid_description(&s);
+    // The prost messages are made here, at the binary's edge (issue 12).
+    let grid = GridDescription::from(&grid_spec(&s));
     let grid_id = grid.grid_id;
     let dims = GridDims(s.cfg.grid.n);
     let theirs = link
@@ -79,7 +80,11 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
             software: format!("plunge fluid-node {}", env!("CARGO_PKG_VERSION")),
             capabilities: vec!["void_fraction_rate".into()],
             grid: Some(grid),
-            fluid: Some(fluid_properties(&s, density)),
+            fluid: Some(FluidProperties {
+                density,
+                kinematic_viscosity: s.cfg.viscosity,
+                gravity: vec![],
+            }),
             ..Default::default()
         })
         .map_err(|e| (3, e.to_string()))?;

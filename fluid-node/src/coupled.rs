@@ -3,8 +3,7 @@
 //! as many equal sub-steps as stability needs, and return the face velocities. The node
 //! binary wraps this with the Zenoh link; tests run it in-process.
 use crate::solver::{FluidError, FluidSolver};
-use plunge_proto::msg::{FluidProperties, GridDescription};
-use plunge_proto::{FluidFields, ParticleFields};
+use plunge_proto::{FluidFields, GridSpec, ParticleFields};
 
 /// Names of the boundary kinds in the handshake.
 fn bc_name(b: &crate::Bc) -> &'static str {
@@ -17,44 +16,15 @@ fn bc_name(b: &crate::Bc) -> &'static str {
     }
 }
 
-/// The grid as announced in the handshake; `grid_id` is an FNV-1a hash of the cell counts,
-/// origin and spacing, so both sides can tell two grids apart.
-pub fn grid_description(s: &FluidSolver) -> GridDescription {
+/// The grid as the handshake announces it (its id: [`GridSpec::grid_id`]).
+pub fn grid_spec(s: &FluidSolver) -> GridSpec {
     let g = s.cfg.grid;
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |bytes: &[u8]| {
-        for b in bytes {
-            h ^= u64::from(*b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    };
-    for a in 0..3 {
-        eat(&(g.n[a] as u64).to_le_bytes());
-        eat(&g.origin[a].to_le_bytes());
-        eat(&g.h[a].to_le_bytes());
-    }
-    GridDescription {
-        grid_id: h,
-        origin: g.origin.to_vec(),
-        spacing: g.h.to_vec(),
-        cells: g.n.iter().map(|&n| n as u32).collect(),
-        boundaries: s
-            .cfg
-            .boundaries
-            .0
-            .iter()
-            .flat_map(|f| f.iter().map(bc_name))
-            .map(String::from)
-            .collect(),
-    }
-}
-
-/// The fluid properties for the handshake.
-pub fn fluid_properties(s: &FluidSolver, density: f64) -> FluidProperties {
-    FluidProperties {
-        density,
-        kinematic_viscosity: s.cfg.viscosity,
-        gravity: vec![],
+    let b = &s.cfg.boundaries.0;
+    GridSpec {
+        cells: g.n,
+        origin: g.origin,
+        spacing: g.h,
+        boundaries: [0, 1, 2, 3, 4, 5].map(|k| bc_name(&b[k / 2][k % 2])),
     }
 }
 

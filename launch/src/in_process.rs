@@ -8,7 +8,7 @@ use dem_node::drag::FluidProps;
 use dem_node::run::{run_coupled, RunError, RunOptions, RunSummary};
 use dem_node::scene::LoadedScene;
 use dem_node::Vec3;
-use fluid_node::coupled::{grid_description, FluidSide};
+use fluid_node::coupled::{grid_spec, FluidSide};
 use fluid_node::scene::CoupledFluidScene;
 use fluid_node::solver::FluidSolver;
 use plunge_proto::{FluidFields, ParticleFields};
@@ -44,14 +44,14 @@ pub fn run_in_process(scene: &Path, out: &Path) -> Result<RunSummary, String> {
     let mut cfg = fluid.config();
     cfg.dt = None;
     let solver = FluidSolver::new(cfg).map_err(|e| e.to_string())?;
-    let g = grid_description(&solver);
+    let g = grid_spec(&solver);
     let setup = FluidSetup {
         grid: FluidGrid {
-            origin: Vec3::from_column_slice(&g.origin),
-            h: Vec3::from_column_slice(&g.spacing),
-            n: solver.cfg.grid.n,
+            origin: Vec3::from(g.origin),
+            h: Vec3::from(g.spacing),
+            n: g.cells,
         },
-        grid_id: g.grid_id,
+        grid_id: g.grid_id(),
         fluid: FluidProps {
             density: fluid.fluid.density,
             viscosity: fluid.fluid.viscosity * fluid.fluid.density,

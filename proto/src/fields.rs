@@ -1,26 +1,48 @@
-//! The two field sets of a coupling step as plain Rust values, and their conversion to and
-//! from [`FieldFrame`]s. Solver code uses these types and never touches prost messages; the
-//! field names and array lengths are fixed here, once, for every participant
-//! (`docs/protocol.md`, "Fields").
-use crate::frame::{decode_frame_owned, encode_frame, field_values, make_field, FrameError};
-use crate::msg::{FieldFrame, GridDescription, Ledger};
+//! The two field sets of a coupling step, the ledger and the grid as plain Rust values.
+//! Solver code uses these types and never touches prost messages; they build without the
+//! `wire` feature (the FMU and the solver libraries use them so). The field names and array
+//! lengths are fixed here, once, for every participant (`docs/protocol.md`, "Fields");
+//! `codec.rs` turns them into frames.
+
+/// The fluid grid as the handshake announces it: uniform cells, SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridSpec {
+    /// Cells per axis.
+    pub cells: [usize; 3],
+    /// Lower corner (m).
+    pub origin: [f64; 3],
+    /// Cell size per axis (m).
+    pub spacing: [f64; 3],
+    /// Boundary kind per face, `x-, x+, y-, y+, z-, z+` (e.g. `no_slip`, `slip`).
+    pub boundaries: [&'static str; 6],
+}
+
+impl GridSpec {
+    /// The grid id every frame repeats: FNV-1a 64 over, per axis, the cell count (u64 LE),
+    /// the origin and the spacing (f64 LE), so both sides can tell two grids apart
+    /// (`docs/protocol.md`, "Handshake").
+    pub fn grid_id(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for b in bytes {
+                h ^= u64::from(*b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        for a in 0..3 {
+            eat(&(self.cells[a] as u64).to_le_bytes());
+            eat(&self.origin[a].to_le_bytes());
+            eat(&self.spacing[a].to_le_bytes());
+        }
+        h
+    }
+}
 
 /// Cell counts of the fluid grid, from which every array length follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct GridDims(pub [usize; 3]);
 
 impl GridDims {
-    /// From a handshake's grid description.
-    pub fn of(grid: &GridDescription) -> Result<Self, String> {
-        if grid.cells.len() != 3 || grid.cells.contains(&0) {
-            return Err(format!(
-                "grid description has cells {:?}; need 3 counts ≥ 1",
-                grid.cells
-            ));
-        }
-        Ok(GridDims([0, 1, 2].map(|a| grid.cells[a] as usize)))
-    }
-
     /// Number of cells.
     pub fn cells(&self) -> usize {
         self.0.iter().product()
@@ -34,7 +56,7 @@ impl GridDims {
     }
 }
 
-/// The conservation ledger of one frame (see [`Ledger`]).
+/// The conservation ledger of one frame (the `Ledger` message).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LedgerValues {
     /// Total fluid force on the particles (N) that the momentum source answers.
@@ -63,25 +85,6 @@ impl LedgerValues {
         let v = (self.particle_volume - self.solid_volume_from_eps).abs()
             / self.particle_volume.max(1e-300);
         (d / scale, v)
-    }
-
-    fn to_msg(self) -> Ledger {
-        Ledger {
-            drag_on_particles: self.drag_on_particles.to_vec(),
-            source_to_fluid: self.source_to_fluid.to_vec(),
-            particle_volume: self.particle_volume,
-            solid_volume_from_eps: self.solid_volume_from_eps,
-        }
-    }
-
-    fn from_msg(l: &Ledger) -> Self {
-        let three = |v: &[f64]| [0, 1, 2].map(|a| v.get(a).copied().unwrap_or(0.0));
-        LedgerValues {
-            drag_on_particles: three(&l.drag_on_particles),
-            source_to_fluid: three(&l.source_to_fluid),
-            particle_volume: l.particle_volume,
-            solid_volume_from_eps: l.solid_volume_from_eps,
-        }
     }
 }
 
@@ -150,211 +153,4 @@ pub mod names {
         "pressure_gradient_y",
         "pressure_gradient_z",
     ];
-}
-
-/// Extra check on top of [`decode_frame`]: the field has the length the grid implies.
-fn sized(frame: &FieldFrame, name: &str, expected: usize) -> Result<Vec<f64>, FrameError> {
-    let v = field_values(frame, name)?;
-    if v.len() != expected {
-        return Err(FrameError::Length {
-            name: name.to_string(),
-            expected,
-            got: v.len(),
-        });
-    }
-    Ok(v)
-}
-
-fn check_grid(frame: &FieldFrame, grid_id: u64) -> Result<(), FrameError> {
-    if frame.grid_id != grid_id {
-        return Err(FrameError::GridId {
-            expected: grid_id,
-            got: frame.grid_id,
-        });
-    }
-    Ok(())
-}
-
-/// The three per-axis face fields `names` (each the length of that axis' faces).
-fn axes(f: &FieldFrame, names: [&str; 3], dims: GridDims) -> Result<[Vec<f64>; 3], FrameError> {
-    Ok([
-        sized(f, names[0], dims.faces(0))?,
-        sized(f, names[1], dims.faces(1))?,
-        sized(f, names[2], dims.faces(2))?,
-    ])
-}
-
-/// [`axes`] when the frame carries them (decided by the first name), else `None`.
-fn optional_axes(
-    f: &FieldFrame,
-    names: [&str; 3],
-    dims: GridDims,
-) -> Result<Option<[Vec<f64>; 3]>, FrameError> {
-    if f.fields.iter().any(|x| x.name == names[0]) {
-        axes(f, names, dims).map(Some)
-    } else {
-        Ok(None)
-    }
-}
-
-/// Append three per-axis fields.
-fn push_axes(fields: &mut Vec<crate::msg::Field>, names: [&str; 3], values: &[Vec<f64>; 3]) {
-    for (name, v) in names.iter().zip(values) {
-        fields.push(make_field(name, v));
-    }
-}
-
-impl ParticleFields {
-    /// Encode as a frame of run `run_id` on grid `grid_id`.
-    pub fn encode(&self, run_id: &str, grid_id: u64) -> Vec<u8> {
-        let mut fields = vec![
-            make_field(names::VOID_FRACTION, &self.void_fraction),
-            make_field(names::VOID_FRACTION_RATE, &self.void_fraction_rate),
-        ];
-        push_axes(&mut fields, names::MOMENTUM_SOURCE, &self.momentum_source);
-        if let Some(k) = &self.drag_coefficient {
-            push_axes(&mut fields, names::DRAG_COEFFICIENT, k);
-        }
-        encode_frame(FieldFrame {
-            run_id: run_id.to_string(),
-            step: self.step,
-            time: self.time,
-            dt: self.dt,
-            grid_id,
-            fields,
-            ledger: Some(self.ledger.to_msg()),
-            ..Default::default()
-        })
-    }
-
-    /// Decode and check a frame against the run, the grid id and the grid's sizes.
-    pub fn decode(
-        bytes: impl Into<bytes::Bytes>,
-        run_id: &str,
-        grid_id: u64,
-        dims: GridDims,
-    ) -> Result<Self, FrameError> {
-        let f = decode_frame_owned(bytes.into(), run_id)?;
-        check_grid(&f, grid_id)?;
-        Ok(ParticleFields {
-            step: f.step,
-            time: f.time,
-            dt: f.dt,
-            void_fraction: sized(&f, names::VOID_FRACTION, dims.cells())?,
-            void_fraction_rate: sized(&f, names::VOID_FRACTION_RATE, dims.cells())?,
-            momentum_source: axes(&f, names::MOMENTUM_SOURCE, dims)?,
-            drag_coefficient: optional_axes(&f, names::DRAG_COEFFICIENT, dims)?,
-            ledger: f
-                .ledger
-                .as_ref()
-                .map(LedgerValues::from_msg)
-                .unwrap_or_default(),
-        })
-    }
-}
-
-impl FluidFields {
-    /// Encode as a frame of run `run_id` on grid `grid_id`.
-    pub fn encode(&self, run_id: &str, grid_id: u64) -> Vec<u8> {
-        let mut fields = Vec::with_capacity(6);
-        push_axes(&mut fields, names::VELOCITY, &self.velocity);
-        if let Some(g) = &self.pressure_gradient {
-            push_axes(&mut fields, names::PRESSURE_GRADIENT, g);
-        }
-        encode_frame(FieldFrame {
-            run_id: run_id.to_string(),
-            step: self.step,
-            time: self.time,
-            dt: self.dt,
-            grid_id,
-            fields,
-            ..Default::default()
-        })
-    }
-
-    /// Decode and check a frame against the run, the grid id and the grid's sizes.
-    pub fn decode(
-        bytes: impl Into<bytes::Bytes>,
-        run_id: &str,
-        grid_id: u64,
-        dims: GridDims,
-    ) -> Result<Self, FrameError> {
-        let f = decode_frame_owned(bytes.into(), run_id)?;
-        check_grid(&f, grid_id)?;
-        Ok(FluidFields {
-            step: f.step,
-            time: f.time,
-            dt: f.dt,
-            velocity: axes(&f, names::VELOCITY, dims)?,
-            pressure_gradient: optional_axes(&f, names::PRESSURE_GRADIENT, dims)?,
-        })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn dims() -> GridDims {
-        GridDims([3, 2, 4])
-    }
-
-    fn particle_fields() -> ParticleFields {
-        let d = dims();
-        ParticleFields {
-            step: 5,
-            time: 0.01,
-            dt: 2e-3,
-            void_fraction: (0..d.cells()).map(|i| 1.0 - 0.01 * i as f64).collect(),
-            void_fraction_rate: vec![0.0; d.cells()],
-            momentum_source: [0, 1, 2].map(|a| (0..d.faces(a)).map(|i| i as f64).collect()),
-            drag_coefficient: Some([0, 1, 2].map(|a| vec![3.5; d.faces(a)])),
-            ledger: LedgerValues {
-                drag_on_particles: [0.0, 0.0, 2.0],
-                source_to_fluid: [0.0, 0.0, -2.0],
-                particle_volume: 1e-6,
-                solid_volume_from_eps: 1e-6,
-            },
-        }
-    }
-
-    #[test]
-    fn particle_fields_round_trip_and_faces_are_counted_per_axis() {
-        let d = dims();
-        assert_eq!([d.faces(0), d.faces(1), d.faces(2)], [32, 36, 30]);
-        let p = particle_fields();
-        let back = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect("valid");
-        assert_eq!(back, p);
-        assert_eq!(back.ledger.imbalance(), (0.0, 0.0));
-    }
-
-    #[test]
-    fn a_frame_for_another_grid_is_refused_saying_what_differs() {
-        let p = particle_fields();
-        let e = ParticleFields::decode(p.encode("r", 9), "r", 10, dims()).expect_err("id");
-        assert_eq!(e.to_string(), "frame is for grid 9, this node's grid is 10");
-        let e = ParticleFields::decode(p.encode("r", 9), "r", 9, GridDims([3, 2, 5]))
-            .expect_err("size");
-        assert!(
-            e.to_string()
-                .contains("field \"void_fraction\" has 24 values, the grid needs 30"),
-            "{e}"
-        );
-    }
-
-    #[test]
-    fn fluid_fields_round_trip() {
-        let d = dims();
-        let f = FluidFields {
-            step: 3,
-            time: 0.5,
-            dt: 1e-3,
-            velocity: [0, 1, 2].map(|a| (0..d.faces(a)).map(|i| 0.1 * i as f64).collect()),
-            pressure_gradient: Some([0, 1, 2].map(|a| vec![-2.5; d.faces(a)])),
-        };
-        assert_eq!(
-            FluidFields::decode(f.encode("r", 1), "r", 1, d).expect("ok"),
-            f
-        );
-    }
 }

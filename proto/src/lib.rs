@@ -3,19 +3,26 @@
 //! compiled by protox at build time, no system `protoc`), the Zenoh key-expression layout,
 //! and the frame codec with its checks (protocol version, run id, element counts, checksum).
 //!
-//! With the `transport` feature (on by default) it also holds the one Zenoh session builder
+//! The field sets, the ledger and the grid (`fields`) are plain Rust and build alone. The
+//! `wire` feature adds the protobuf messages, the frame codec and `codec` (field sets to and
+//! from frames); prost comes in only with it. With the `transport` feature (on by default,
+//! implies `wire`) it also holds the one Zenoh session builder
 //! and the lock-step [`transport::Link`] every participant uses. This crate holds no
 //! physics; `docs/protocol.md` describes the sequence.
 
 #[cfg(feature = "transport")]
 pub mod cli;
+#[cfg(feature = "wire")]
+pub mod codec;
 pub mod fields;
+#[cfg(feature = "wire")]
 pub mod frame;
 pub mod keys;
 #[cfg(feature = "transport")]
 pub mod transport;
 
-/// Generated message types (package `plunge.v0`).
+/// Generated message types (package `plunge.v0`; the `wire` feature).
+#[cfg(feature = "wire")]
 pub mod msg {
     include!(concat!(env!("OUT_DIR"), "/plunge.v0.rs"));
 }
@@ -23,5 +30,6 @@ pub mod msg {
 /// Version of the exchange protocol: a peer with another major version is refused.
 pub const PROTOCOL_VERSION: (u32, u32) = (0, 3);
 
-pub use fields::{FluidFields, GridDims, LedgerValues, ParticleFields};
+pub use fields::{FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields};
+#[cfg(feature = "wire")]
 pub use frame::{decode_frame, encode_frame, field_values, make_field, FrameError};

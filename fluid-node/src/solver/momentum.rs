@@ -1,0 +1,220 @@
+//! The discrete momentum operators on the MAC faces: neighbours with the boundary
+//! conditions, the viscous Laplacian, the velocity interpolated to a face, and the
+//! predictor's advection and diffusion terms (MODEL.md §2).
+
+use super::{Advection, FluidSolver};
+use crate::bc::Bc;
+use rayon::prelude::*;
+
+impl FluidSolver {
+    /// Value of component `a` at the face next to `idx` along `b` (`dir` = ±1), with the
+    /// ghost value of the boundary condition when it lies outside.
+    #[inline(always)]
+    pub(super) fn neighbour(&self, a: usize, idx: [usize; 3], b: usize, dir: isize) -> f64 {
+        let g = self.cfg.grid;
+        let here = self.u[a][g.f(a, idx[0], idx[1], idx[2])];
+        let mut j = idx;
+        if b == a {
+            let n = g.n[a];
+            if self.cfg.boundaries.periodic(a) {
+                j[a] = ((idx[a] as isize + dir).rem_euclid(n as isize)) as usize;
+            } else {
+                j[a] = (idx[a] as isize + dir) as usize;
+            }
+            return self.u[a][g.f(a, j[0], j[1], j[2])];
+        }
+        let n = g.n[b] as isize;
+        let t = idx[b] as isize + dir;
+        if (0..n).contains(&t) {
+            j[b] = t as usize;
+            return self.u[a][g.f(a, j[0], j[1], j[2])];
+        }
+        match self.cfg.boundaries.0[b][if dir < 0 { 0 } else { 1 }] {
+            Bc::Periodic => {
+                j[b] = t.rem_euclid(n) as usize;
+                self.u[a][g.f(a, j[0], j[1], j[2])]
+            }
+            Bc::NoSlip { velocity } | Bc::Inflow { velocity } => 2.0 * velocity[a] - here,
+            Bc::Slip | Bc::Outflow => here,
+        }
+    }
+
+    /// ∇²u_a at face `idx` (ghost values at walls).
+    pub(super) fn laplacian(&self, a: usize, idx: [usize; 3]) -> f64 {
+        let g = self.cfg.grid;
+        let here = self.u[a][g.f(a, idx[0], idx[1], idx[2])];
+        let mut s = 0.0;
+        for b in 0..3 {
+            if b == a && g.n[a] == 1 {
+                continue;
+            }
+            let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
+            s += (m - 2.0 * here + p) / (g.h[b] * g.h[b]);
+        }
+        s
+    }
+
+    /// Velocity component `b` interpolated to face `idx` of component `a` (mean of the four
+    /// surrounding b-faces).
+    pub(super) fn velocity_at_face(&self, a: usize, idx: [usize; 3], b: usize) -> f64 {
+        let g = self.cfg.grid;
+        let n = g.n[a];
+        let lo_a = if idx[a] > 0 {
+            idx[a] - 1
+        } else if self.cfg.boundaries.periodic(a) {
+            n - 1
+        } else {
+            0
+        };
+        let hi_a = if idx[a] < n {
+            idx[a]
+        } else if self.cfg.boundaries.periodic(a) {
+            0
+        } else {
+            n - 1
+        };
+        let mut s = 0.0;
+        for ca in [lo_a, hi_a] {
+            for fb in [idx[b], idx[b] + 1] {
+                let mut j = idx;
+                j[a] = ca;
+                j[b] = fb;
+                s += self.u[b][g.f(b, j[0], j[1], j[2])];
+            }
+        }
+        0.25 * s
+    }
+
+    /// Advection term `(u·∇)u_a` on every face of component `a` (zero on boundary faces).
+    /// Advection `(u·∇)u_a` and Laplacian `∇²u_a` on every face of component `a` (zero on
+    /// faces the momentum equation does not update). Faces away from the boundary take a
+    /// fast path with fixed strides; the others the general one with ghost values. Both
+    /// evaluate the same formulas.
+    /// With `with_advection` false only the Laplacian is computed (the skew-symmetric
+    /// advection has its own pass) and the advection array stays zero.
+    pub(super) fn momentum_terms(&self, a: usize, with_advection: bool) -> (Vec<f64>, Vec<f64>) {
+        let g = self.cfg.grid;
+        let mut adv = vec![0.0; g.faces(a)];
+        let mut lap = vec![0.0; g.faces(a)];
+        if g.n[a] == 1 && !self.cfg.boundaries.periodic(a) {
+            return (adv, lap);
+        }
+        let d = g.face_dims(a);
+        let stride = [1, d[0], d[0] * d[1]];
+        let ua = &self.u[a];
+        let central = self.cfg.advection != Advection::Upwind;
+        let periodic_a = self.cfg.boundaries.periodic(a);
+        // Strides of the other components' face arrays, for the four-face averages.
+        let strides_of = |b: usize| {
+            let mut db = g.n;
+            db[b] += 1;
+            [1, db[0], db[0] * db[1]]
+        };
+        let sb_all = [strides_of(0), strides_of(1), strides_of(2)];
+        let plane = d[0] * d[1];
+        let inv_h = g.h.map(|h| 1.0 / h);
+        let inv_h2 = g.h.map(|h| 1.0 / (h * h));
+        adv.par_chunks_mut(plane)
+            .zip(lap.par_chunks_mut(plane))
+            .enumerate()
+            .for_each(|(k, (adv_p, lap_p))| {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let idx = [i, j, k];
+                        if (!periodic_a && idx[a] == 0) || idx[a] == g.n[a] {
+                            continue;
+                        }
+                        let f = i + d[0] * (j + d[1] * k);
+                        let o = i + d[0] * j;
+                        let fast = (0..3).all(|b| {
+                            if b == a {
+                                idx[a] >= 1
+                            } else {
+                                g.n[b] == 1 || (idx[b] >= 1 && idx[b] + 2 <= g.n[b])
+                            }
+                        });
+                        if !fast {
+                            if with_advection {
+                                adv_p[o] = self.advection_at(a, idx);
+                            }
+                            lap_p[o] = self.laplacian(a, idx);
+                            continue;
+                        }
+                        let here = ua[f];
+                        let (mut sa, mut sl) = (0.0, 0.0);
+                        for b in 0..3 {
+                            if g.n[b] == 1 {
+                                if b != a {
+                                    // Ghost values of the one-cell axis (slip: no contribution).
+                                    let m = self.neighbour(a, idx, b, -1);
+                                    let p = self.neighbour(a, idx, b, 1);
+                                    sl += (m - 2.0 * here + p) * inv_h2[b];
+                                }
+                                continue;
+                            }
+                            let (m, p) = (ua[f - stride[b]], ua[f + stride[b]]);
+                            sl += (m - 2.0 * here + p) * inv_h2[b];
+                            if !with_advection {
+                                continue;
+                            }
+                            let vel = if b == a {
+                                here
+                            } else {
+                                // Mean of the four b-faces around this a-face.
+                                let ub = &self.u[b];
+                                let sb = sb_all[b];
+                                let mut c = idx;
+                                c[a] -= 1;
+                                let f0 = c[0] * sb[0] + c[1] * sb[1] + c[2] * sb[2];
+                                0.25 * (ub[f0]
+                                    + ub[f0 + sb[a]]
+                                    + ub[f0 + sb[b]]
+                                    + ub[f0 + sb[a] + sb[b]])
+                            };
+                            let grad = if central {
+                                0.5 * (p - m) * inv_h[b]
+                            } else if vel > 0.0 {
+                                (here - m) * inv_h[b]
+                            } else {
+                                (p - here) * inv_h[b]
+                            };
+                            sa += vel * grad;
+                        }
+                        adv_p[o] = sa;
+                        lap_p[o] = sl;
+                    }
+                }
+            });
+        (adv, lap)
+    }
+
+    /// Advection `(u·∇)u_a` at one face (general path, ghost values at the boundary).
+    pub(super) fn advection_at(&self, a: usize, idx: [usize; 3]) -> f64 {
+        let g = self.cfg.grid;
+        let here = self.u[a][g.f(a, idx[0], idx[1], idx[2])];
+        let mut s = 0.0;
+        for b in 0..3 {
+            if g.n[b] == 1 {
+                continue;
+            }
+            let vel = if b == a {
+                here
+            } else {
+                self.velocity_at_face(a, idx, b)
+            };
+            let (m, p) = (self.neighbour(a, idx, b, -1), self.neighbour(a, idx, b, 1));
+            let grad = match self.cfg.advection {
+                Advection::Central | Advection::CentralAdvective => (p - m) / (2.0 * g.h[b]),
+                Advection::Upwind => {
+                    if vel > 0.0 {
+                        (here - m) / g.h[b]
+                    } else {
+                        (p - here) / g.h[b]
+                    }
+                }
+            };
+            s += vel * grad;
+        }
+        s
+    }
+}
