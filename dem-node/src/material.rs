@@ -77,8 +77,9 @@ pub struct PairParams {
     pub kn_factor: f64,
     /// `8 ((2−ν₁)/G₁ + (2−ν₂)/G₂)⁻¹` so that `K_t = kt_factor √(r* δ)` (eq. 9).
     pub kt_factor: f64,
-    /// Dimensionless normal damping α′ (eq. 25), from e_n.
-    pub alpha_n: f64,
+    /// Dimensionless normal damping α′ (eq. 25) from e_n, tabulated over the step
+    /// (calibrated on the discrete integrator); `None` without damping.
+    pub alpha_n: Option<&'static crate::contact::damping::AlphaTable>,
     /// `(2|ln e_t|/π) / √(1 + (ln e_t/π)²)` so that `η_s = beta_t √(m* K_t)` (eq. 26).
     pub beta_t: f64,
     /// Sliding friction μ.

@@ -12,6 +12,20 @@
 //!
 //! VALIDATION.md D3 tabulates both mappings; `tests/chung_ooi_d3_restitution.rs` checks them.
 //! Mass convention: `m*` is the reduced mass `mᵢmⱼ/(mᵢ+mⱼ)` (the particle mass on a wall).
+//!
+//! **The restitution asked for is the one obtained at the step the code runs** (issue 13,
+//! `docs/dem-model.md`). Two things make that so:
+//! - The dashpot force is a time derivative, `η_n v_n = α′ √(m* K_n) δ^¼ δ̇ = dG/dt` with
+//!   `G(δ) = (4/5) α′ √(m* K_n) δ^{5/4}`, so each step applies the exact impulse of its
+//!   drift, `(G(δₙ₊₁) − G(δₙ))/Δt` (history: the last `G`). A contact that begins part-way
+//!   through a step gets exactly the dashpot impulse since first touch; with `η_n v_n`
+//!   sampled at the step's end the steep δ^¼ made the restitution depend on that phase by
+//!   up to ±10 % at e = 0.2 and dt = t_c/10.
+//! - α′ is calibrated on that discrete integrator ([`discrete_restitution`], velocity
+//!   Verlet on the dimensionless contact, averaged over 16 starting phases) as a function of
+//!   the contact's step in its own time unit, `τ = Δt / T` with
+//!   `T = (m*/K_n)^{2/5} v₀^{−1/5}` and v₀ the approach speed at first touch; the value is
+//!   chosen at first touch and kept for the contact ([`AlphaTable`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -48,6 +62,156 @@ impl Default for DampingModel {
     }
 }
 
+/// Starting phases within a step the discrete calibration averages over.
+const PHASES: usize = 16;
+
+/// The calibration's range of `τ = Δt/T`: the dimensionless elastic contact lasts 3.218, so
+/// this is t_c/1000 … t_c/3 (below: the value at `TAU_MIN`, within 0.1 % of the continuous α′).
+const TAU_MIN: f64 = 3.218e-3;
+const TAU_MAX: f64 = 1.0727;
+const TABLE_POINTS: usize = 49;
+
+/// Restitution of one head-on impact of the dimensionless contact under the integrator the
+/// code runs: velocity Verlet, the elastic force `u^{3/2}` at the new position and the
+/// dashpot as the step difference of `G(u) = (4/5) α′ u^{5/4}`, the contact starting
+/// `phase` ∈ (0, 1) of a step `τ` before the first force evaluation.
+pub fn discrete_impact(alpha: f64, tau: f64, phase: f64, rule: TensionRule) -> f64 {
+    let h = 0.5 * tau;
+    let g = |u: f64| 0.8 * alpha * u * u.sqrt().sqrt();
+    let (mut u, mut w, mut acc, mut g_prev) = (-(1.0 - phase) * tau, 1.0_f64, 0.0_f64, 0.0);
+    let max_steps = (100.0 / tau) as usize + 100;
+    for _ in 0..max_steps {
+        let wh = w + h * acc;
+        u += tau * wh;
+        let f = if u > 0.0 {
+            let gu = g(u);
+            let mut f = u * u.sqrt() + (gu - g_prev) / tau;
+            g_prev = gu;
+            if rule == TensionRule::Clamp && f < 0.0 {
+                f = 0.0;
+            }
+            f
+        } else {
+            g_prev = 0.0;
+            0.0
+        };
+        acc = -f;
+        w = wh + h * acc;
+        if u <= 0.0 && w < 0.0 {
+            return -w;
+        }
+    }
+    0.0
+}
+
+/// [`discrete_impact`] averaged over [`PHASES`] starting phases.
+pub fn discrete_restitution(alpha: f64, tau: f64, rule: TensionRule) -> f64 {
+    (0..PHASES)
+        .map(|k| discrete_impact(alpha, tau, (k as f64 + 0.5) / PHASES as f64, rule))
+        .sum::<f64>()
+        / PHASES as f64
+}
+
+/// α′ that gives restitution `e` on the discrete integrator at step `tau`, by bisection to
+/// 1e-9 (relative). The discrete restitution falls with α′ only up to a minimum: beyond it
+/// the explicit dashpot overshoots (at τ = t_c/10 from α′ ≈ 3, at t_c/3 from α′ ≈ 0.5). The
+/// bracket is found by marching α′ up from a quarter of the continuous value in steps of
+/// 10 %, so it stays on the falling branch; when even the minimum is above `e` (steps
+/// coarser than about t_c/5 at e = 0.2), the α′ of that minimum is returned: the most damping
+/// that step can give.
+pub fn discrete_alpha(e: f64, tau: f64, rule: TensionRule) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let (mut lo, mut prev) = (0.0, f64::INFINITY);
+    let mut a = 0.25 * alpha_prime(e, rule).max(1e-4);
+    let hi = loop {
+        let r = discrete_restitution(a, tau, rule);
+        if r <= e {
+            break a;
+        }
+        if r > prev || a > 1.0e3 {
+            return lo;
+        }
+        (lo, prev) = (a, r);
+        a *= 1.1;
+    };
+    let mut hi = hi;
+    while hi - lo > 1e-9 * hi {
+        let mid = 0.5 * (lo + hi);
+        if discrete_restitution(mid, tau, rule) > e {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// α′ of one restitution and tension rule on the discrete integrator, tabulated over
+/// `ln τ` from t_c/1000 to t_c/3 (49 points, 13 % apart; linear in between).
+#[derive(Debug, PartialEq)]
+pub struct AlphaTable {
+    /// The restitution it was built for.
+    pub restitution: f64,
+    /// The tension rule it was built for.
+    pub rule: TensionRule,
+    /// α′ at `TAU_MIN · (TAU_MAX/TAU_MIN)^(k/(n−1))`.
+    alpha: Vec<f64>,
+}
+
+impl AlphaTable {
+    /// The table for `e` under `rule`, built once per process and shared (a few ms each).
+    pub fn shared(e: f64, rule: TensionRule) -> &'static AlphaTable {
+        use std::sync::{Mutex, OnceLock};
+        static CACHE: OnceLock<Mutex<Vec<&'static AlphaTable>>> = OnceLock::new();
+        let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+        let mut tables = cache.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(t) = tables
+            .iter()
+            .find(|t| t.restitution.to_bits() == e.to_bits() && t.rule == rule)
+        {
+            return t;
+        }
+        let alpha = (0..TABLE_POINTS)
+            .map(|k| discrete_alpha(e, Self::tau_at(k), rule))
+            .collect();
+        let t: &'static AlphaTable = Box::leak(Box::new(AlphaTable {
+            restitution: e,
+            rule,
+            alpha,
+        }));
+        tables.push(t);
+        t
+    }
+
+    fn tau_at(k: usize) -> f64 {
+        TAU_MIN * (TAU_MAX / TAU_MIN).powf(k as f64 / (TABLE_POINTS - 1) as f64)
+    }
+
+    /// α′ at step `tau` (clamped to the table's range).
+    pub fn at(&self, tau: f64) -> f64 {
+        let tau = if tau.is_finite() { tau } else { TAU_MIN };
+        let x = (tau.clamp(TAU_MIN, TAU_MAX) / TAU_MIN).ln() / (TAU_MAX / TAU_MIN).ln()
+            * (TABLE_POINTS - 1) as f64;
+        let k = (x.floor() as usize).min(TABLE_POINTS - 2);
+        let s = x - k as f64;
+        self.alpha[k] + s * (self.alpha[k + 1] - self.alpha[k])
+    }
+
+    /// α′ for a contact of reduced mass `m_eff`, Hertz constant `k_n` that began at approach
+    /// speed `v0`, stepped by `dt`: the table at `τ = dt (K_n/m*)^{2/5} v₀^{1/5}`. A contact
+    /// that began without approaching (v₀ ≤ 0: an initial overlap) takes the fine-step value.
+    pub fn for_contact(&self, m_eff: f64, k_n: f64, v0: f64, dt: f64) -> f64 {
+        let tau = if v0 > 0.0 {
+            dt * (k_n / m_eff).powf(0.4) * v0.powf(0.2)
+        } else {
+            0.0
+        };
+        self.at(tau)
+    }
+}
+
 /// The damped normal force of one step.
 #[derive(Debug, Clone, Copy)]
 pub struct DampedNormal {
@@ -58,45 +222,51 @@ pub struct DampedNormal {
 }
 
 impl DampingModel {
-    /// Pair coefficient α′ for the pair's restitution `e_n` (eq. 25); 0 when off.
-    pub fn coefficient(&self, restitution: f64) -> f64 {
+    /// Pair coefficient: the α′ table of the pair's restitution `e_n` (eq. 25, calibrated
+    /// on the discrete integrator); `None` when the slot is off.
+    pub fn coefficient(&self, restitution: f64) -> Option<&'static AlphaTable> {
         match self {
-            DampingModel::None => 0.0,
-            DampingModel::Tsuji { tension } => alpha_prime(restitution, *tension),
+            DampingModel::None => None,
+            DampingModel::Tsuji { tension } => Some(AlphaTable::shared(restitution, *tension)),
         }
     }
 
-    /// The total normal force from the elastic force `e_n`, the Hertz constant `K_n`, `√δ`
-    /// and the approach speed `v_n` (> 0 closing): `η_n = α′ √(m* K_n) δ^¼` (eqs. 12, 25).
+    /// The total normal force from the elastic force `e_n`, the Hertz constant `K_n`, the
+    /// overlap δ and the approach speed `v_n` (> 0 closing): `η_n v_n = dG/dt` applied as the
+    /// step's exact impulse `(G(δ) − G_prev)/Δt`, `G = (4/5) α′ √(m* K_n) δ^{5/4}` (eqs. 12,
+    /// 25). `history` holds `(G_prev, α′)` of the contact, α′ chosen at first touch.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn force(
         &self,
-        alpha: f64,
+        table: Option<&AlphaTable>,
         m_eff: f64,
         k_n: f64,
-        sqrt_d: f64,
+        delta: f64,
         e_n: f64,
         v_n: f64,
+        history: (&mut f64, &mut f64),
         dt: f64,
     ) -> DampedNormal {
-        match *self {
-            DampingModel::None => DampedNormal {
+        let (DampingModel::Tsuji { tension }, Some(table)) = (*self, table) else {
+            return DampedNormal {
                 total: e_n,
                 dissipated: 0.0,
-            },
-            DampingModel::Tsuji { tension } => {
-                // η_n = α′ √(m* K_n) δ^¼ = α′ √(m* K_n √δ).
-                let eta_n = alpha * (m_eff * k_n * sqrt_d).sqrt();
-                let mut f_n = e_n + eta_n * v_n;
-                if tension == TensionRule::Clamp && f_n < 0.0 {
-                    f_n = 0.0;
-                }
-                DampedNormal {
-                    total: f_n,
-                    dissipated: (f_n - e_n) * v_n * dt,
-                }
-            }
+            };
+        };
+        let (g_prev, alpha) = history;
+        if *alpha == 0.0 {
+            *alpha = table.for_contact(m_eff, k_n, v_n, dt);
+        }
+        let g = 0.8 * *alpha * (m_eff * k_n).sqrt() * delta * delta.sqrt().sqrt();
+        let mut f_n = e_n + (g - *g_prev) / dt;
+        *g_prev = g;
+        if tension == TensionRule::Clamp && f_n < 0.0 {
+            f_n = 0.0;
+        }
+        DampedNormal {
+            total: f_n,
+            dissipated: (f_n - e_n) * v_n * dt,
         }
     }
 

@@ -55,6 +55,10 @@ pub struct ContactHistory {
     pub spring_twist: f64,
     /// Rolling-resistance elastic moment on i (tangent-plane vector).
     pub spring_roll: Vec3,
+    /// The dashpot's `G(δ)` at the last step (its impulse is the step difference).
+    pub dashpot_g: f64,
+    /// α′ of this contact, chosen at first touch (0: not yet).
+    pub dashpot_alpha: f64,
 }
 
 /// What one contact evaluation produces.
@@ -92,9 +96,16 @@ pub fn evaluate(
     let (e_n, k_n) = models.normal.force_with(params, geom, sqrt_d);
     let v_n = geom.v_rel.dot(&n); // approach speed, > 0 when closing
     let mut dissipated = 0.0;
-    let damped = models
-        .damping
-        .force(params.alpha_n, geom.m_eff, k_n, sqrt_d, e_n, v_n, dt);
+    let damped = models.damping.force(
+        params.alpha_n,
+        geom.m_eff,
+        k_n,
+        geom.delta,
+        e_n,
+        v_n,
+        (&mut history.dashpot_g, &mut history.dashpot_alpha),
+        dt,
+    );
     let f_n = damped.total;
     dissipated += damped.dissipated;
     let mut force = -f_n * n;
