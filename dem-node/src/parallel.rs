@@ -27,11 +27,15 @@ pub fn det_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     partial.iter().sum()
 }
 
-/// Run `f` on a rayon pool with `threads` workers (0 = rayon's default: all cores).
+/// Run `f` on a rayon pool with `threads` workers (0 = rayon's default: all cores). More
+/// workers than the machine has cores are clipped to them (issue 14: 1000 workers on 8 beads
+/// took 45× longer, 100 000 hung); the results do not depend on the count (fixed chunks).
 pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
     if threads == 0 {
         return f();
     }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.min(cores);
     match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
         Ok(pool) => pool.install(f),
         Err(_) => f(),

@@ -43,13 +43,21 @@ impl std::fmt::Display for StepChoice {
                 self.contact_time,
                 self.impact_speed,
                 self.contact_time / self.dt
-            )
+            )?;
         } else {
             write!(
                 f,
                 "dt = {:.4e} s = {} x Hertz contact time t_c = {:.4e} s (paper eq. 27, impact speed {:.3} m/s)",
                 self.dt, self.fraction, self.contact_time, self.impact_speed
-            )
+            )?;
         }
+        if self.dt > 0.5 * self.contact_time {
+            write!(
+                f,
+                "; WARNING: {:.2} contact times, a contact at that speed is not resolved (at least 2 steps; the paper uses t_c/10)",
+                self.dt / self.contact_time
+            )?;
+        }
+        Ok(())
     }
 }

@@ -291,3 +291,122 @@ fn a_non_finite_value_stops_the_run_naming_particle_step_and_quantity() {
         other => panic!("expected NonFinite, got {other:?}"),
     }
 }
+
+/// Issue 14's bad-input table: runaway and non-finite settings are refused before the run,
+/// each naming the key (and the numbers that make it absurd).
+#[test]
+fn runaway_and_non_finite_settings_are_refused_naming_the_key() {
+    let refused = |text: &str| -> String {
+        match LoadedScene::from_str(text, "bad.toml") {
+            Err(e) => e.to_string(),
+            Ok(s) => match s.build() {
+                Err(e) => e.to_string(),
+                Ok(_) => panic!("accepted:\n{text}"),
+            },
+        }
+    };
+    let table: [(&str, &str, &str, &str); 13] = [
+        (
+            "hi = [0.1, 0.1, 0.1]",
+            "hi = [0.1, 0.1, inf]",
+            "`domain.hi`",
+            "finite",
+        ),
+        (
+            "lo = [0.0, 0.0, 0.0]",
+            "lo = [nan, 0.0, 0.0]",
+            "`domain.lo`",
+            "finite",
+        ),
+        (
+            "[domain]",
+            "[domain]\ngravity = [nan, 0.0, 0.0]",
+            "`domain.gravity`",
+            "finite",
+        ),
+        (
+            "positions = [[0.05, 0.05, 0.05]] }",
+            "positions = [[0.05, nan, 0.05]] }",
+            "`particles[0].release.positions[0]`",
+            "finite",
+        ),
+        (
+            "positions = [[0.05, 0.05, 0.05]] }",
+            "positions = [[0.05, 0.05, 0.05]], velocities = [[0.0, 0.0, -inf]] }",
+            "`particles[0].release.velocities[0]`",
+            "finite",
+        ),
+        (
+            "diameter = 0.003",
+            "diameter = 0.003\nvelocity = [inf, 0.0, 0.0]",
+            "`particles[0].velocity`",
+            "finite",
+        ),
+        (
+            "duration = 0.1",
+            "duration = 0.1\n[timestep]\ndt = 1e-300",
+            "`timestep.dt`",
+            "DEM steps",
+        ),
+        (
+            "duration = 0.1",
+            "duration = 1e20",
+            "`run.duration`",
+            "more than 1e11",
+        ),
+        (
+            "duration = 0.1",
+            "duration = 0.1\nthreads = 100000",
+            "`run.threads`",
+            "at most 4096",
+        ),
+        (
+            "release = { kind",
+            "release = { kind",
+            "`output.interval`",
+            "frames",
+        ),
+        (
+            "duration = 0.1",
+            "duration = \"0.1\"",
+            "`run.duration`",
+            "expected f64",
+        ),
+        (
+            "duration = 0.1",
+            "duration = 0.1\nseed = -3",
+            "`run.seed`",
+            "",
+        ),
+        (
+            "[[particles]]",
+            "[[particles]]\ndiameter_spread = nan",
+            "`particles[0].diameter_spread`",
+            "",
+        ),
+    ];
+    for (from, to, key, fragment) in table {
+        let mut text = MINIMAL.replace(from, to);
+        if key == "`output.interval`" {
+            text.push_str("[output]\ninterval = 1e-9\n");
+        }
+        assert_ne!(text, MINIMAL, "edit {from:?} found nothing");
+        let msg = refused(&text);
+        assert!(
+            msg.contains(key) && msg.contains(fragment),
+            "{to:?}: expected {key} and {fragment:?} in: {msg}"
+        );
+        assert!(msg.starts_with("bad.toml:"), "{msg}");
+    }
+    // A fixed step of several contact times is warned about in the step report.
+    let coarse = MINIMAL.replace("duration = 0.1", "duration = 0.1\n[timestep]\ndt = 1e-3");
+    let (_, info) = LoadedScene::from_str(&coarse, "coarse.toml")
+        .expect("loads")
+        .build()
+        .expect("builds");
+    let report = info.step.to_string();
+    assert!(
+        report.contains("WARNING") && report.contains("contact times"),
+        "{report}"
+    );
+}

@@ -102,6 +102,19 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
             ),
         ));
     }
+    // An interval the grid cannot step in MAX_SUBSTEPS steps even at rest (its diffusion
+    // limit) is refused here, naming the numbers, rather than failing at step 0.
+    let needed = interval / s.diffusion_limit();
+    if needed > f64::from(fluid_node::coupled::MAX_SUBSTEPS) {
+        return Err(refuse(
+            &link,
+            format!(
+                "the DEM node asks for a coupling interval of {interval:e} s; this grid's diffusion limit of {:.3e} s needs {needed:.3e} fluid steps for it, more than {}",
+                s.diffusion_limit(),
+                fluid_node::coupled::MAX_SUBSTEPS
+            ),
+        ));
+    }
     let parallel = match theirs.scheme.as_str() {
         "serial" | "" => false,
         "parallel" => true,

@@ -113,9 +113,13 @@ pub fn advance(s: &mut FluidSolver, interval: f64) -> Result<u32, FluidError> {
             plan_start += f64::from(k) * h;
             m = plan(interval - plan_start, s.stable_dt());
             k = 0;
-            continue;
+            // A plan that saturates the count can never shorten h below the limit (issue
+            // 14: a 1e300 s interval spun here); it is a runaway like any over the cap.
+            if m < u32::MAX {
+                continue;
+            }
         }
-        if taken >= MAX_SUBSTEPS {
+        if taken >= MAX_SUBSTEPS || m == u32::MAX {
             let (speed, position) = s.fastest_face();
             return Err(FluidError::Runaway {
                 speed,
@@ -170,5 +174,33 @@ impl FluidSide {
     /// The velocity frame of step `k`.
     pub fn frame(&self, k: u64) -> FluidFields {
         fields(&self.solver, k, self.interval, self.density)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::FluidConfig;
+
+    /// Issue 14: a 1e300 s interval spun forever re-planning a saturated step count.
+    #[test]
+    fn an_interval_no_step_count_can_cover_is_a_runaway_not_a_hang() {
+        let mut s = FluidSolver::new(FluidConfig::default()).expect("valid");
+        let t = std::time::Instant::now();
+        match advance(&mut s, 1e300) {
+            Err(FluidError::Runaway { max_substeps, .. }) => {
+                assert_eq!(max_substeps, MAX_SUBSTEPS)
+            }
+            other => panic!("expected a runaway, got {other:?}"),
+        }
+        assert!(t.elapsed().as_secs_f64() < 5.0, "took {:?}", t.elapsed());
+        // A sane interval still advances exactly.
+        let mut s = FluidSolver::new(FluidConfig::default()).expect("valid");
+        let taken = advance(&mut s, 0.01).expect("advances");
+        assert!(
+            taken >= 1 && (s.time - 0.01).abs() < 1e-12,
+            "{taken} steps to {}",
+            s.time
+        );
     }
 }

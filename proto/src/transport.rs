@@ -177,6 +177,13 @@ pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Con
         "{period_init_ms: 50, period_max_ms: 500, period_increase_factor: 1.5}",
     )?;
     set(&mut c, "transport/link/tx/lease", &lease_ms.to_string())?;
+    // Opening a link to a frozen peer: its kernel still accepts the TCP connection into the
+    // listen backlog, so an open waits for the Zenoh handshake. Zenoh's default 10 s made a
+    // frozen fluid node seen after 12 s (issue 14); a quarter of the lease keeps it within
+    // ~2.5 s. Opens on loopback take 1–22 ms (../shared/notes/zenoh-measured.md §6).
+    let open_ms = (lease_ms / 4).max(250).to_string();
+    set(&mut c, "transport/unicast/open_timeout", &open_ms)?;
+    set(&mut c, "transport/unicast/accept_timeout", &open_ms)?;
     // Link buffers as tuned in the Zenoh note (§2): 256 KiB frames 0.75 → 0.51 ms here.
     set(&mut c, "transport/link/rx/buffer_size", "16777216")?;
     set(&mut c, "transport/link/tx/queue/size/data", "16")?;

@@ -191,6 +191,76 @@ fn killing_the_fluid_node_mid_run_is_reported_within_three_seconds() {
     assert!(csv_rows(&dir.join("dem/trajectory.csv")).len() > 100);
 }
 
+/// Freeze one node (SIGSTOP: process alive, socket open) mid-run and time how long the
+/// other takes to stop with "… is gone". Issue 14: a frozen fluid node was seen after 12 s
+/// (the DEM node reconnected into the frozen process's listen backlog and waited out
+/// Zenoh's 10 s open timeout); the target is 3 s either side.
+fn frozen_peer_is_noticed(freeze_fluid: bool) {
+    let dir = scratch_dir(if freeze_fluid {
+        "zenoh-freeze-fluid"
+    } else {
+        "zenoh-freeze-dem"
+    });
+    let text = bead_scene(&[("duration = 0.6", "duration = 30.0")]);
+    let scene = write_scene(&dir, "long.toml", &text);
+    let ep = format!("tcp/127.0.0.1:{}", free_port());
+    let mut fluid = spawn(
+        "fluid-node",
+        &["--run-id", "freeze", "--listen", &ep],
+        &scene,
+        &dir.join("fluid"),
+    );
+    let mut dem = spawn(
+        "dem-node",
+        &["--run-id", "freeze", "--connect", &ep],
+        &scene,
+        &dir.join("dem"),
+    );
+    let t = Instant::now();
+    while exchange_lines(&dir) < 50 {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let (frozen, watcher) = if freeze_fluid {
+        (&mut fluid, &mut dem)
+    } else {
+        (&mut dem, &mut fluid)
+    };
+    let stop = |sig: &str, pid: u32| {
+        Command::new("kill")
+            .args([sig, &pid.to_string()])
+            .status()
+            .expect("kill runs")
+    };
+    stop("-STOP", frozen.id());
+    let froze = Instant::now();
+    let (ok, err) = wait_with_deadline(watcher, Duration::from_secs(20));
+    let took = froze.elapsed();
+    stop("-KILL", frozen.id());
+    let _ = frozen.wait();
+    let peer = if freeze_fluid { "fluid" } else { "dem" };
+    eprintln!("frozen {peer} node noticed after {took:?}");
+    assert!(!ok, "the other node must fail when its peer freezes");
+    assert!(err.contains(&format!("{peer} node is gone")), "{err}");
+    assert!(
+        took < Duration::from_secs(3),
+        "frozen {peer} node noticed after {took:?}"
+    );
+}
+
+#[test]
+fn a_frozen_fluid_node_is_noticed_within_three_seconds() {
+    frozen_peer_is_noticed(true);
+}
+
+#[test]
+fn a_frozen_dem_node_is_noticed_within_three_seconds() {
+    frozen_peer_is_noticed(false);
+}
+
 #[test]
 fn a_fluid_grid_other_than_the_scenes_is_refused_saying_what_differs() {
     let dir = scratch_dir("zenoh-grid");

@@ -22,7 +22,7 @@
 //!   sampled at the step's end the steep δ^¼ made the restitution depend on that phase by
 //!   up to ±10 % at e = 0.2 and dt = t_c/10.
 //! - α′ is calibrated on that discrete integrator ([`discrete_restitution`], velocity
-//!   Verlet on the dimensionless contact, averaged over 16 starting phases) as a function of
+//!   Verlet on the dimensionless contact, averaged over 8 starting phases) as a function of
 //!   the contact's step in its own time unit, `τ = Δt / T` with
 //!   `T = (m*/K_n)^{2/5} v₀^{−1/5}` and v₀ the approach speed at first touch; the value is
 //!   chosen at first touch and kept for the contact ([`AlphaTable`]).
@@ -62,14 +62,17 @@ impl Default for DampingModel {
     }
 }
 
-/// Starting phases within a step the discrete calibration averages over.
-const PHASES: usize = 16;
+/// Starting phases within a step the discrete calibration averages over (the mean of a
+/// smooth periodic function over evenly spaced phases converges fast: 8 and 16 phases give
+/// the same α′ to 1e-4).
+const PHASES: usize = 8;
 
 /// The calibration's range of `τ = Δt/T`: the dimensionless elastic contact lasts 3.218, so
-/// this is t_c/1000 … t_c/3 (below: the value at `TAU_MIN`, within 0.1 % of the continuous α′).
-const TAU_MIN: f64 = 3.218e-3;
-const TAU_MAX: f64 = 1.0727;
-const TABLE_POINTS: usize = 49;
+/// this is t_c/300 … t_c/3. Finer steps take the value at `TAU_MIN` (their restitution then
+/// differs from the asked one by the integrator's bias at t_c/300, under 0.1 %).
+const TAU_MIN: f64 = 3.218 / 300.0;
+const TAU_MAX: f64 = 3.218 / 3.0;
+const TABLE_POINTS: usize = 41;
 
 /// Restitution of one head-on impact of the dimensionless contact under the integrator the
 /// code runs: velocity Verlet, the elastic force `u^{3/2}` at the new position and the
@@ -112,19 +115,24 @@ pub fn discrete_restitution(alpha: f64, tau: f64, rule: TensionRule) -> f64 {
         / PHASES as f64
 }
 
-/// α′ that gives restitution `e` on the discrete integrator at step `tau`, by bisection to
-/// 1e-9 (relative). The discrete restitution falls with α′ only up to a minimum: beyond it
+/// α′ that gives restitution `e` on the discrete integrator at step `tau`, to 1e-10 in the
+/// restitution. The discrete restitution falls with α′ only up to a minimum: beyond it
 /// the explicit dashpot overshoots (at τ = t_c/10 from α′ ≈ 3, at t_c/3 from α′ ≈ 0.5). The
-/// bracket is found by marching α′ up from a quarter of the continuous value in steps of
+/// bracket is found by marching α′ up from half the continuous value in steps of
 /// 10 %, so it stays on the falling branch; when even the minimum is above `e` (steps
 /// coarser than about t_c/5 at e = 0.2), the α′ of that minimum is returned: the most damping
 /// that step can give.
 pub fn discrete_alpha(e: f64, tau: f64, rule: TensionRule) -> f64 {
+    discrete_alpha_from(e, tau, rule, alpha_prime(e, rule))
+}
+
+/// [`discrete_alpha`] with the continuous α′ (the march's start) already at hand.
+fn discrete_alpha_from(e: f64, tau: f64, rule: TensionRule, continuous: f64) -> f64 {
     if e >= 1.0 {
         return 0.0;
     }
     let (mut lo, mut prev) = (0.0, f64::INFINITY);
-    let mut a = 0.25 * alpha_prime(e, rule).max(1e-4);
+    let mut a = 0.5 * continuous.max(1e-4);
     let hi = loop {
         let r = discrete_restitution(a, tau, rule);
         if r <= e {
@@ -136,32 +144,55 @@ pub fn discrete_alpha(e: f64, tau: f64, rule: TensionRule) -> f64 {
         (lo, prev) = (a, r);
         a *= 1.1;
     };
-    let mut hi = hi;
-    while hi - lo > 1e-9 * hi {
-        let mid = 0.5 * (lo + hi);
-        if discrete_restitution(mid, tau, rule) > e {
-            lo = mid;
+    // Regula falsi with the Illinois rule on the bracket (the restitution is smooth in α′):
+    // a handful of evaluations instead of bisection's thirty.
+    let (mut a_lo, mut a_hi) = (lo, hi);
+    let (mut f_lo, mut f_hi) = (
+        discrete_restitution(a_lo, tau, rule) - e,
+        discrete_restitution(a_hi, tau, rule) - e,
+    );
+    let mut side = 0;
+    for _ in 0..60 {
+        let mid = (a_lo * f_hi - a_hi * f_lo) / (f_hi - f_lo);
+        let f_mid = discrete_restitution(mid, tau, rule) - e;
+        if f_mid.abs() < 1e-10 || (a_hi - a_lo) < 1e-9 * a_hi {
+            return mid;
+        }
+        if f_mid > 0.0 {
+            (a_lo, f_lo) = (mid, f_mid);
+            if side == 1 {
+                f_hi *= 0.5;
+            }
+            side = 1;
         } else {
-            hi = mid;
+            (a_hi, f_hi) = (mid, f_mid);
+            if side == -1 {
+                f_lo *= 0.5;
+            }
+            side = -1;
         }
     }
-    0.5 * (lo + hi)
+    0.5 * (a_lo + a_hi)
 }
 
 /// α′ of one restitution and tension rule on the discrete integrator, tabulated over
-/// `ln τ` from t_c/1000 to t_c/3 (49 points, 13 % apart; linear in between).
+/// `ln τ` from t_c/300 to t_c/3 (41 points, 12 % apart; linear in between). Each point is
+/// computed the first time a contact needs it (a run's contacts span a few points; a point
+/// costs well under a millisecond at t_c/10 and a few at t_c/300).
 #[derive(Debug, PartialEq)]
 pub struct AlphaTable {
     /// The restitution it was built for.
     pub restitution: f64,
     /// The tension rule it was built for.
     pub rule: TensionRule,
-    /// α′ at `TAU_MIN · (TAU_MAX/TAU_MIN)^(k/(n−1))`.
-    alpha: Vec<f64>,
+    /// The continuous α′ ([`alpha_prime`]), where each point's search starts.
+    continuous: f64,
+    /// α′ at `TAU_MIN · (TAU_MAX/TAU_MIN)^(k/(n−1))`, once computed.
+    alpha: Vec<std::sync::OnceLock<f64>>,
 }
 
 impl AlphaTable {
-    /// The table for `e` under `rule`, built once per process and shared (a few ms each).
+    /// The table for `e` under `rule`, one per process, shared.
     pub fn shared(e: f64, rule: TensionRule) -> &'static AlphaTable {
         use std::sync::{Mutex, OnceLock};
         static CACHE: OnceLock<Mutex<Vec<&'static AlphaTable>>> = OnceLock::new();
@@ -173,16 +204,25 @@ impl AlphaTable {
         {
             return t;
         }
-        let alpha = (0..TABLE_POINTS)
-            .map(|k| discrete_alpha(e, Self::tau_at(k), rule))
-            .collect();
         let t: &'static AlphaTable = Box::leak(Box::new(AlphaTable {
             restitution: e,
             rule,
-            alpha,
+            continuous: alpha_prime(e, rule),
+            alpha: (0..TABLE_POINTS).map(|_| OnceLock::new()).collect(),
         }));
         tables.push(t);
         t
+    }
+
+    fn point(&self, k: usize) -> f64 {
+        *self.alpha[k].get_or_init(|| {
+            discrete_alpha_from(
+                self.restitution,
+                Self::tau_at(k),
+                self.rule,
+                self.continuous,
+            )
+        })
     }
 
     fn tau_at(k: usize) -> f64 {
@@ -196,7 +236,8 @@ impl AlphaTable {
             * (TABLE_POINTS - 1) as f64;
         let k = (x.floor() as usize).min(TABLE_POINTS - 2);
         let s = x - k as f64;
-        self.alpha[k] + s * (self.alpha[k + 1] - self.alpha[k])
+        let (a, b) = (self.point(k), self.point(k + 1));
+        a + s * (b - a)
     }
 
     /// α′ for a contact of reduced mass `m_eff`, Hertz constant `k_n` that began at approach
@@ -232,7 +273,7 @@ impl DampingModel {
     }
 
     /// The total normal force from the elastic force `e_n`, the Hertz constant `K_n`, the
-    /// overlap δ and the approach speed `v_n` (> 0 closing): `η_n v_n = dG/dt` applied as the
+    /// overlap δ (and √δ) and the approach speed `v_n` (> 0 closing): `η_n v_n = dG/dt` applied as the
     /// step's exact impulse `(G(δ) − G_prev)/Δt`, `G = (4/5) α′ √(m* K_n) δ^{5/4}` (eqs. 12,
     /// 25). `history` holds `(G_prev, α′)` of the contact, α′ chosen at first touch.
     #[allow(clippy::too_many_arguments)]
@@ -243,6 +284,7 @@ impl DampingModel {
         m_eff: f64,
         k_n: f64,
         delta: f64,
+        sqrt_d: f64,
         e_n: f64,
         v_n: f64,
         history: (&mut f64, &mut f64),
@@ -258,7 +300,7 @@ impl DampingModel {
         if *alpha == 0.0 {
             *alpha = table.for_contact(m_eff, k_n, v_n, dt);
         }
-        let g = 0.8 * *alpha * (m_eff * k_n).sqrt() * delta * delta.sqrt().sqrt();
+        let g = 0.8 * *alpha * (m_eff * k_n).sqrt() * delta * sqrt_d.sqrt();
         let mut f_n = e_n + (g - *g_prev) / dt;
         *g_prev = g;
         if tension == TensionRule::Clamp && f_n < 0.0 {

@@ -101,6 +101,7 @@ pub fn evaluate(
         geom.m_eff,
         k_n,
         geom.delta,
+        sqrt_d,
         e_n,
         v_n,
         (&mut history.dashpot_g, &mut history.dashpot_alpha),

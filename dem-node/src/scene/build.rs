@@ -237,6 +237,23 @@ impl LoadedScene {
             Some(dt) => (dt, true),
             None => (s.timestep.fraction * tc, false),
         };
+        // Runaway settings (issue 14), refused before the run starts.
+        let key = if fixed {
+            "timestep.dt"
+        } else {
+            "timestep.fraction"
+        };
+        let steps = s.run.duration / dt;
+        if steps.is_nan() || steps > super::validate::MAX_STEPS {
+            return Err(self.err(
+                if fixed { key } else { "run.duration" },
+                format!(
+                    "{steps:.3e} DEM steps of {dt:.3e} s for {} s, more than {:.0e}: shorten the run or lengthen the step",
+                    s.run.duration,
+                    super::validate::MAX_STEPS
+                ),
+            ));
+        }
         Ok(StepChoice {
             contact_time: tc,
             impact_speed: speed,

@@ -76,3 +76,26 @@ pub fn locate_key(source: &str, key: &str) -> Option<usize> {
     }
     Some(start + 1)
 }
+
+/// The dotted key assigned on line `line` (1-based) of `source`, with its table:
+/// `run.duration` for `duration = "0.01"` under `[run]` (issue 14: type errors named the
+/// line but not the key). `None` when the line assigns nothing.
+pub fn key_at_line(source: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = source.lines().collect();
+    let text = lines.get(line.checked_sub(1)?)?.trim();
+    let (name, _) = text.split_once('=')?;
+    let name = name.trim();
+    if name.is_empty() || name.starts_with('[') || name.starts_with('#') {
+        return None;
+    }
+    let table = lines[..line - 1]
+        .iter()
+        .rev()
+        .map(|l| l.trim())
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{name}"),
+        _ => name.to_string(),
+    })
+}

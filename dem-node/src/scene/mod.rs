@@ -116,7 +116,9 @@ impl LoadedScene {
                 .map(|s| source[..s.start.min(source.len())].matches('\n').count() + 1);
             SceneError {
                 file: file.clone(),
-                key: "(syntax)".into(),
+                key: line
+                    .and_then(|l| error::key_at_line(source, l))
+                    .unwrap_or_else(|| "(syntax)".into()),
                 line,
                 message: e.message().trim().to_string(),
             }

@@ -2,6 +2,14 @@
 //! the file, key and line (`SceneError`).
 
 use super::{LoadedScene, SceneError, BYTES_PER_PARTICLE};
+
+/// Most worker threads a scene may ask for.
+pub const MAX_THREADS: usize = 4096;
+/// Most output frames a run may write.
+pub const MAX_FRAMES: f64 = 1.0e5;
+/// Most DEM steps a run may take (10¹¹: days at the bench's 10⁶–10⁷ particle-steps/s
+/// for one particle); more is a runaway setting, not a simulation.
+pub const MAX_STEPS: f64 = 1.0e11;
 use crate::release::{Packing, Release};
 
 impl LoadedScene {
@@ -52,6 +60,28 @@ impl LoadedScene {
             }
         };
         positive("run.duration", s.run.duration)?;
+        let finite = |key: &str, v: &[f64]| -> Result<(), SceneError> {
+            if v.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(self.err(
+                    key,
+                    format!("is {v:?}; every component must be a finite number"),
+                ))
+            }
+        };
+        finite("domain.lo", &s.domain.lo)?;
+        finite("domain.hi", &s.domain.hi)?;
+        finite("domain.gravity", &s.domain.gravity)?;
+        if s.run.threads > MAX_THREADS {
+            return Err(self.err(
+                "run.threads",
+                format!(
+                    "is {}; must be at most {MAX_THREADS} (0 = all cores; more than the machine's cores are clipped to them)",
+                    s.run.threads
+                ),
+            ));
+        }
         match (&s.coupling, &s.fluid) {
             (Some(_), None) => {
                 return Err(self.err(
@@ -188,18 +218,23 @@ impl LoadedScene {
             let key = |f: &str| format!("particles[{k}].{f}");
             self.material_index(&key("material"), &set.material)?;
             positive(&key("diameter"), set.diameter)?;
+            finite(&key("velocity"), &set.velocity)?;
+            finite(&key("angular_velocity"), &set.angular_velocity)?;
             if !(0.0..1.0).contains(&set.diameter_spread) {
                 return Err(self.err(&key("diameter_spread"), "must be in [0, 1)"));
             }
             match &set.release {
                 Release::Box {
+                    center,
                     size,
+                    bottom,
                     bulk_volume,
                     packing,
                     packing_fraction,
                     gap,
-                    ..
                 } => {
+                    finite(&key("release.center"), center)?;
+                    finite(&key("release.bottom"), &[*bottom])?;
                     positive(&key("release.size"), size[0].min(size[1]))?;
                     positive(&key("release.bulk_volume"), *bulk_volume)?;
                     if !(0.0..1.0).contains(gap) {
@@ -223,11 +258,13 @@ impl LoadedScene {
                     }
                 }
                 Release::Lattice {
+                    origin,
                     spacing,
                     counts,
                     jitter,
                     ..
                 } => {
+                    finite(&key("release.origin"), origin)?;
                     positive(&key("release.spacing"), *spacing)?;
                     if counts.contains(&0) {
                         return Err(self.err(&key("release.counts"), "every count must be ≥ 1"));
@@ -236,15 +273,38 @@ impl LoadedScene {
                         return Err(self.err(&key("release.jitter"), "must be ≥ 0"));
                     }
                 }
-                Release::List { positions, .. } => {
+                Release::List {
+                    positions,
+                    velocities,
+                    angular_velocities,
+                } => {
                     if positions.is_empty() {
                         return Err(self.err(&key("release.positions"), "is empty"));
+                    }
+                    for (name, list) in [
+                        ("positions", positions),
+                        ("velocities", velocities),
+                        ("angular_velocities", angular_velocities),
+                    ] {
+                        for (i, v) in list.iter().enumerate() {
+                            finite(&key(&format!("release.{name}[{i}]")), v)?;
+                        }
                     }
                 }
             }
         }
         if let Some(i) = s.output.interval {
             positive("output.interval", i)?;
+            let frames = s.run.duration / i;
+            if frames > MAX_FRAMES {
+                return Err(self.err(
+                    "output.interval",
+                    format!(
+                        "is {i:e} s: {frames:.3e} frames of {} s, more than {MAX_FRAMES:.0e} (each writes a file per node); raise it",
+                        s.run.duration
+                    ),
+                ));
+            }
         }
         Ok(())
     }
