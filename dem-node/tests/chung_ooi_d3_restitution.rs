@@ -57,7 +57,10 @@ fn simulated_restitution(e_in: f64, steps_per_tc: f64, rule: TensionRule) -> f64
     let wall = rigid(&mat);
     let tc = hertz_contact_time(r, rho, e, nu, v); // eq. 27 (two spheres; the wall's is shorter)
     let models = ContactModels {
-        damping: DampingModel::Tsuji { tension: rule },
+        damping: DampingModel::Tsuji {
+            tension: rule,
+            integration: Default::default(),
+        },
         ..ContactModels::default()
     };
     let mut w = world(

@@ -10,6 +10,9 @@
 //! wall contact at the bead–bead step, and a 2 m/s impact at the 0.5 m/s step. α′ follows
 //! each contact's own step (chosen at first touch from its approach speed).
 //!
+//! The dashpot is `integration = "exact"` (not yet the default: decision 44); one test
+//! shows the default `sampled` one misses the asked restitution at this step.
+//!
 //! Asserted: the mean over the phases within 0.5 % of e_n; every phase within 1.2 % (2 %
 //! for the 2 m/s impact, at t_c/7.6 of its own contact).
 mod common;
@@ -33,8 +36,13 @@ enum Case {
     FasterThanTheStepWasChosenFor,
 }
 
-/// Restitution of one impact: the relative normal speed after over before.
+/// Restitution of one impact with the exact dashpot.
 fn impact(case: Case, e_n: f64, phase: f64) -> f64 {
+    impact_with(case, e_n, phase, exact_dashpot_models())
+}
+
+/// Restitution of one impact: the relative normal speed after over before.
+fn impact_with(case: Case, e_n: f64, phase: f64, models: dem_node::contact::ContactModels) -> f64 {
     let (e, nu, rho) = GLASS;
     let glass = material("glass", e, nu, rho, 0.3, e_n);
     let r1 = 3.38e-3 / 2.0;
@@ -66,7 +74,7 @@ fn impact(case: Case, e_n: f64, phase: f64) -> f64 {
     let mut w = match case {
         Case::Wall | Case::WallAtTheBeadStep => world(
             vec![glass.clone(), rigid(&glass)],
-            paper_models(),
+            models,
             vec![(Face::ZMin, 1)],
             lo,
             hi,
@@ -89,7 +97,7 @@ fn impact(case: Case, e_n: f64, phase: f64) -> f64 {
             let z = 0.02;
             world(
                 vec![glass],
-                paper_models(),
+                models,
                 vec![],
                 lo,
                 hi,
@@ -190,4 +198,23 @@ fn a_wall_contact_stepped_with_the_bead_step_still_rebounds_as_asked() {
 fn a_faster_impact_than_the_step_was_chosen_for_still_rebounds_as_asked() {
     // t_c/7.6: the phase spread is second order in the step, 1.8 % here (the mean stays).
     check(Case::FasterThanTheStepWasChosenFor, 0.02);
+}
+
+/// The default (sampled) dashpot at t_c/10: the phase-averaged restitution misses e_n = 0.2
+/// by more than 5 %, the reason `exact` exists.
+#[test]
+fn the_sampled_dashpot_misses_the_asked_restitution_at_tc_over_10() {
+    let e_n = 0.2;
+    let got: Vec<f64> = (0..PHASES)
+        .map(|k| {
+            impact_with(
+                Case::Wall,
+                e_n,
+                (k as f64 + 0.5) / PHASES as f64,
+                paper_models(),
+            )
+        })
+        .collect();
+    let mean = got.iter().sum::<f64>() / PHASES as f64;
+    assert!(mean / e_n - 1.0 < -0.05, "sampled mean {mean} over {got:?}");
 }

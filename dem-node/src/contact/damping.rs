@@ -51,13 +51,33 @@ pub enum DampingModel {
         #[serde(default)]
         /// What the normal force may do at the end of the contact.
         tension: TensionRule,
+        #[serde(default)]
+        /// How the dashpot is stepped.
+        integration: DashpotIntegration,
     },
+}
+
+/// How the dashpot is stepped (docs/dem-model.md, "Restitution at t_c/10").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DashpotIntegration {
+    /// `η_n(δ) v_n` at the step's end with the continuous α′ (the default for now: the
+    /// restitution obtained at t_c/10 depends on the phase of first touch, −11 % on average
+    /// at e = 0.2).
+    #[default]
+    Sampled,
+    /// The exact impulse of each drift, `(G(δ) − G_prev)/Δt`, with α′ calibrated on this
+    /// integrator per contact step: the restitution asked is obtained at t_c/10 (within
+    /// 0.03 % on average, 0.7 % for any phase). Not the default yet: it moves the P2
+    /// fluidised bed's plateau from 3.5 % to 5.0 % below the buoyant weight (decision 44).
+    Exact,
 }
 
 impl Default for DampingModel {
     fn default() -> Self {
         DampingModel::Tsuji {
             tension: TensionRule::Clamp,
+            integration: DashpotIntegration::Sampled,
         }
     }
 }
@@ -185,8 +205,9 @@ pub struct AlphaTable {
     pub restitution: f64,
     /// The tension rule it was built for.
     pub rule: TensionRule,
-    /// The continuous α′ ([`alpha_prime`]), where each point's search starts.
-    continuous: f64,
+    /// The continuous α′ ([`alpha_prime`]): the sampled dashpot's, and where each point's
+    /// search starts.
+    pub continuous: f64,
     /// α′ at `TAU_MIN · (TAU_MAX/TAU_MIN)^(k/(n−1))`, once computed.
     alpha: Vec<std::sync::OnceLock<f64>>,
 }
@@ -268,7 +289,7 @@ impl DampingModel {
     pub fn coefficient(&self, restitution: f64) -> Option<&'static AlphaTable> {
         match self {
             DampingModel::None => None,
-            DampingModel::Tsuji { tension } => Some(AlphaTable::shared(restitution, *tension)),
+            DampingModel::Tsuji { tension, .. } => Some(AlphaTable::shared(restitution, *tension)),
         }
     }
 
@@ -290,17 +311,42 @@ impl DampingModel {
         history: (&mut f64, &mut f64),
         dt: f64,
     ) -> DampedNormal {
-        let (DampingModel::Tsuji { tension }, Some(table)) = (*self, table) else {
+        let (
+            DampingModel::Tsuji {
+                tension,
+                integration,
+            },
+            Some(table),
+        ) = (*self, table)
+        else {
             return DampedNormal {
                 total: e_n,
                 dissipated: 0.0,
             };
         };
+        if integration == DashpotIntegration::Sampled {
+            // η_n = α′ √(m* K_n) δ^¼ = α′ √(m* K_n √δ), sampled with the step's v_n.
+            let eta_n = table.continuous * (m_eff * k_n * sqrt_d).sqrt();
+            let mut f_n = e_n + eta_n * v_n;
+            if tension == TensionRule::Clamp && f_n < 0.0 {
+                f_n = 0.0;
+            }
+            return DampedNormal {
+                total: f_n,
+                dissipated: (f_n - e_n) * v_n * dt,
+            };
+        }
         let (g_prev, alpha) = history;
-        if *alpha == 0.0 {
+        let first_touch = *alpha == 0.0;
+        if first_touch {
             *alpha = table.for_contact(m_eff, k_n, v_n, dt);
         }
         let g = 0.8 * *alpha * (m_eff * k_n).sqrt() * delta * sqrt_d.sqrt();
+        if first_touch && v_n <= 0.0 {
+            // An overlap that is not closing (one present at t = 0, e.g. a poured fill) did
+            // not form during the last drift: its dashpot starts from here, with no impulse.
+            *g_prev = g;
+        }
         let mut f_n = e_n + (g - *g_prev) / dt;
         *g_prev = g;
         if tension == TensionRule::Clamp && f_n < 0.0 {
@@ -316,7 +362,10 @@ impl DampingModel {
     pub fn describe(&self) -> String {
         match self {
             DampingModel::None => "none".to_string(),
-            DampingModel::Tsuji { tension } => format!("tsuji (eq. 25, tension = {tension:?})"),
+            DampingModel::Tsuji {
+                tension,
+                integration,
+            } => format!("tsuji (eq. 25, tension = {tension:?}, integration = {integration:?})"),
         }
     }
 
@@ -324,7 +373,7 @@ impl DampingModel {
     pub fn tension(&self) -> TensionRule {
         match self {
             DampingModel::None => TensionRule::Clamp,
-            DampingModel::Tsuji { tension } => *tension,
+            DampingModel::Tsuji { tension, .. } => *tension,
         }
     }
 }

@@ -37,6 +37,7 @@ pub fn paper_models() -> ContactModels {
     ContactModels {
         damping: DampingModel::Tsuji {
             tension: TensionRule::Clamp,
+            integration: Default::default(),
         },
         ..ContactModels::default()
     }
@@ -165,4 +166,15 @@ pub fn run_impact(
 /// Relative deviation |a − b| / |b|.
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
+}
+
+/// [`paper_models`] with the dashpot stepped by its exact impulse and the discrete α′.
+pub fn exact_dashpot_models() -> ContactModels {
+    ContactModels {
+        damping: DampingModel::Tsuji {
+            tension: TensionRule::Clamp,
+            integration: dem_node::contact::damping::DashpotIntegration::Exact,
+        },
+        ..ContactModels::default()
+    }
 }
