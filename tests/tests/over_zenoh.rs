@@ -147,25 +147,28 @@ fn wait_with_deadline(child: &mut std::process::Child, limit: Duration) -> (bool
     }
 }
 
-#[test]
-fn killing_the_fluid_node_mid_run_is_reported_within_three_seconds() {
-    let dir = scratch_dir("zenoh-kill");
+/// A 30 s bead run of both nodes started by hand under run id `run_id`, returned once 50
+/// exchanges are logged (the fluid node's exchange log is unbuffered).
+fn a_long_run_under_way(
+    name: &str,
+    run_id: &str,
+) -> (std::path::PathBuf, std::process::Child, std::process::Child) {
+    let dir = scratch_dir(name);
     let text = bead_scene(&[("duration = 0.6", "duration = 30.0")]);
     let scene = write_scene(&dir, "long.toml", &text);
     let ep = format!("tcp/127.0.0.1:{}", free_port());
-    let mut fluid = spawn(
+    let fluid = spawn(
         "fluid-node",
-        &["--run-id", "kill", "--listen", &ep],
+        &["--run-id", run_id, "--listen", &ep],
         &scene,
         &dir.join("fluid"),
     );
-    let mut dem = spawn(
+    let dem = spawn(
         "dem-node",
-        &["--run-id", "kill", "--connect", &ep],
+        &["--run-id", run_id, "--connect", &ep],
         &scene,
         &dir.join("dem"),
     );
-    // Let it run a while: the fluid node's exchange log (unbuffered) grows each step.
     let t = Instant::now();
     while exchange_lines(&dir) < 50 {
         assert!(
@@ -174,6 +177,13 @@ fn killing_the_fluid_node_mid_run_is_reported_within_three_seconds() {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    (dir, fluid, dem)
+}
+
+#[test]
+fn killing_the_fluid_node_mid_run_is_reported_within_three_seconds() {
+    let name = "zenoh-kill";
+    let (dir, mut fluid, mut dem) = a_long_run_under_way(name, "kill");
     fluid.kill().expect("kill the fluid node");
     let killed = Instant::now();
     let _ = fluid.wait();
@@ -196,34 +206,12 @@ fn killing_the_fluid_node_mid_run_is_reported_within_three_seconds() {
 /// (the DEM node reconnected into the frozen process's listen backlog and waited out
 /// Zenoh's 10 s open timeout); the target is 3 s either side.
 fn frozen_peer_is_noticed(freeze_fluid: bool) {
-    let dir = scratch_dir(if freeze_fluid {
+    let name = if freeze_fluid {
         "zenoh-freeze-fluid"
     } else {
         "zenoh-freeze-dem"
-    });
-    let text = bead_scene(&[("duration = 0.6", "duration = 30.0")]);
-    let scene = write_scene(&dir, "long.toml", &text);
-    let ep = format!("tcp/127.0.0.1:{}", free_port());
-    let mut fluid = spawn(
-        "fluid-node",
-        &["--run-id", "freeze", "--listen", &ep],
-        &scene,
-        &dir.join("fluid"),
-    );
-    let mut dem = spawn(
-        "dem-node",
-        &["--run-id", "freeze", "--connect", &ep],
-        &scene,
-        &dir.join("dem"),
-    );
-    let t = Instant::now();
-    while exchange_lines(&dir) < 50 {
-        assert!(
-            t.elapsed() < Duration::from_secs(30),
-            "the run did not start"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    };
+    let (_dir, mut fluid, mut dem) = a_long_run_under_way(name, "freeze");
     let (frozen, watcher) = if freeze_fluid {
         (&mut fluid, &mut dem)
     } else {
