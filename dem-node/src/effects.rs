@@ -4,8 +4,8 @@
 //! without `"fluid"` the scene is dry (no fluid node is started). Unknown names are refused
 //! with the allowed list. Without the list, the tables alone say what runs.
 //!
-//! One table, [`EFFECTS`], has a row per effect: its name, what it switches on, whether it
-//! acts through the fluid, how to read it from the tables and how to set it. [`apply`],
+//! One table, [`EFFECTS`], has a row per effect (with what it switches on as a comment): its
+//! name, whether it acts through the fluid, how to read it from the tables and how to set it. [`apply`],
 //! [`resolved`], `plunge check` and `plunge bench effects` all read that table.
 use crate::contact::{DampingModel, RollingModel, TangentialModel, TwistingModel};
 use crate::coupling::spec::CouplingSpec;
@@ -15,8 +15,6 @@ use crate::scene::Scene;
 pub struct Effect {
     /// The name in `effects = [...]`.
     pub name: &'static str,
-    /// What it switches on, with the paper's equations.
-    pub what: &'static str,
     /// Whether it acts through the fluid (and so needs `"fluid"` in the list).
     pub through_fluid: bool,
     /// Whether the scene's tables have it on.
@@ -62,7 +60,7 @@ fn with_coupling(s: &mut Scene, f: impl FnOnce(&mut CouplingSpec)) {
 pub const EFFECTS: &[Effect] = &[
     Effect {
         name: "hertz",
-        what: "Hertz normal spring (eqs. 6-7, 11); cannot be off",
+        // Hertz normal spring (eqs. 6-7, 11); cannot be off
         through_fluid: false,
         is_on: |_| true,
         set: |_, _| {},
@@ -70,7 +68,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "damping",
-        what: "Tsuji delta^1/4 normal dashpot (eqs. 12, 25)",
+        // Tsuji delta^1/4 normal dashpot (eqs. 12, 25)
         through_fluid: false,
         is_on: |s| s.contact.damping != DampingModel::None,
         set: |s, on| {
@@ -81,7 +79,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "tangential",
-        what: "Mindlin tangential spring, dashpot and Coulomb slider (eqs. 14-19, 26)",
+        // Mindlin tangential spring, dashpot and Coulomb slider (eqs. 14-19, 26)
         through_fluid: false,
         is_on: |s| s.contact.tangential != TangentialModel::None,
         set: |s, on| {
@@ -97,7 +95,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "twisting",
-        what: "twisting spring and dashpot (eqs. 20-24)",
+        // twisting spring and dashpot (eqs. 20-24)
         through_fluid: false,
         is_on: |s| s.contact.twisting != TwistingModel::None,
         set: |s, on| {
@@ -113,7 +111,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "rolling",
-        what: "EPSD rolling resistance (Ai et al. 2011)",
+        // EPSD rolling resistance (Ai et al. 2011)
         through_fluid: false,
         is_on: |s| s.contact.rolling != RollingModel::None,
         set: |s, on| {
@@ -124,7 +122,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "fluid",
-        what: "the fluid node: volume-averaged flow with void fraction",
+        // the fluid node: volume-averaged flow with void fraction
         through_fluid: false,
         is_on: |s| s.coupling.is_some(),
         set: |s, on| {
@@ -137,7 +135,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "drag",
-        what: "drag law of [coupling].drag (default standard_ergun)",
+        // drag law of [coupling].drag (default standard_ergun)
         through_fluid: true,
         is_on: |s| coupling(s).is_some_and(|k| k.drag.is_some()),
         set: |s, on| {
@@ -157,7 +155,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "buoyancy",
-        what: "hydrostatic buoyancy -rho_f V g",
+        // hydrostatic buoyancy -rho_f V g
         through_fluid: true,
         is_on: |s| coupling(s).is_some_and(|k| k.buoyancy),
         set: |s, on| with_coupling(s, |c| c.buoyancy = on),
@@ -165,7 +163,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "pressure_gradient",
-        what: "dynamic pressure-gradient force -V grad p'",
+        // dynamic pressure-gradient force -V grad p'
         through_fluid: true,
         is_on: |s| coupling(s).is_some_and(|k| k.pressure_gradient),
         set: |s, on| with_coupling(s, |c| c.pressure_gradient = on),
@@ -173,7 +171,7 @@ pub const EFFECTS: &[Effect] = &[
     },
     Effect {
         name: "added_mass",
-        what: "added mass C_m rho_f V (the paper's M term)",
+        // added mass C_m rho_f V (the paper's M term)
         through_fluid: true,
         is_on: |s| coupling(s).is_some_and(|k| k.added_mass > 0.0),
         set: |s, on| {

@@ -104,34 +104,14 @@ fn main() -> ExitCode {
             } else {
                 threads
             };
-            if threads == 0 {
-                return go();
-            }
-            match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-                Ok(pool) => pool.install(go),
-                Err(e) => {
-                    eprintln!("error: cannot start {threads} threads: {e}");
-                    ExitCode::from(1)
-                }
-            }
+            on_threads(threads, go)
         }
         Command::Bench {
             n,
             steps,
             threads,
             advection,
-        } => {
-            if threads == 0 {
-                return bench(n, steps, advection);
-            }
-            match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-                Ok(pool) => pool.install(|| bench(n, steps, advection)),
-                Err(e) => {
-                    eprintln!("error: cannot start {threads} threads: {e}");
-                    ExitCode::from(1)
-                }
-            }
-        }
+        } => on_threads(threads, || bench(n, steps, advection)),
     }
 }
 
@@ -270,4 +250,21 @@ fn bench(n: usize, steps: u64, advection: Advection) -> ExitCode {
         (n * n * n) as f64 * steps as f64 / wall
     );
     ExitCode::SUCCESS
+}
+
+/// Run `f` on a pool of `threads` workers (0 = all cores). More than the machine's cores are
+/// clipped to them (issue 14: 100 000 workers hung); the results do not depend on the count.
+fn on_threads(threads: usize, f: impl FnOnce() -> ExitCode + Send) -> ExitCode {
+    if threads == 0 {
+        return f();
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.min(cores);
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(f),
+        Err(e) => {
+            eprintln!("error: cannot start {threads} threads: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

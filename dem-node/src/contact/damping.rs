@@ -13,8 +13,9 @@
 //! VALIDATION.md D3 tabulates both mappings; `tests/chung_ooi_d3_restitution.rs` checks them.
 //! Mass convention: `m*` is the reduced mass `mᵢmⱼ/(mᵢ+mⱼ)` (the particle mass on a wall).
 //!
-//! **The restitution asked for is the one obtained at the step the code runs** (issue 13,
-//! `docs/dem-model.md`). Two things make that so:
+//! **With `integration = "exact"` the restitution asked for is the one obtained at the step
+//! the code runs** (issue 13, `docs/dem-model.md`; not yet the default, decision 44). Two
+//! things make that so:
 //! - The dashpot force is a time derivative, `η_n v_n = α′ √(m* K_n) δ^¼ δ̇ = dG/dt` with
 //!   `G(δ) = (4/5) α′ √(m* K_n) δ^{5/4}`, so each step applies the exact impulse of its
 //!   drift, `(G(δₙ₊₁) − G(δₙ))/Δt` (history: the last `G`). A contact that begins part-way
@@ -265,6 +266,10 @@ impl AlphaTable {
     /// speed `v0`, stepped by `dt`: the table at `τ = dt (K_n/m*)^{2/5} v₀^{1/5}`. A contact
     /// that began without approaching (v₀ ≤ 0: an initial overlap) takes the fine-step value.
     pub fn for_contact(&self, m_eff: f64, k_n: f64, v0: f64, dt: f64) -> f64 {
+        if self.continuous == 0.0 {
+            // Elastic (e = 1): every point is 0; no table walk on each step of the contact.
+            return 0.0;
+        }
         let tau = if v0 > 0.0 {
             dt * (k_n / m_eff).powf(0.4) * v0.powf(0.2)
         } else {
@@ -294,9 +299,10 @@ impl DampingModel {
     }
 
     /// The total normal force from the elastic force `e_n`, the Hertz constant `K_n`, the
-    /// overlap δ (and √δ) and the approach speed `v_n` (> 0 closing): `η_n v_n = dG/dt` applied as the
-    /// step's exact impulse `(G(δ) − G_prev)/Δt`, `G = (4/5) α′ √(m* K_n) δ^{5/4}` (eqs. 12,
-    /// 25). `history` holds `(G_prev, α′)` of the contact, α′ chosen at first touch.
+    /// overlap δ (and √δ) and the approach speed `v_n` (> 0 closing), eqs. 12, 25: `sampled`,
+    /// `η_n v_n` at the step's end with the continuous α′; `exact`, `η_n v_n = dG/dt` as the
+    /// step's impulse `(G(δ) − G_prev)/Δt`, `G = (4/5) α′ √(m* K_n) δ^{5/4}`, where
+    /// `history` holds `(G_prev, α′)` of the contact, α′ chosen at first touch.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn force(
@@ -324,31 +330,27 @@ impl DampingModel {
                 dissipated: 0.0,
             };
         };
-        if integration == DashpotIntegration::Sampled {
+        let d_n = match integration {
             // η_n = α′ √(m* K_n) δ^¼ = α′ √(m* K_n √δ), sampled with the step's v_n.
-            let eta_n = table.continuous * (m_eff * k_n * sqrt_d).sqrt();
-            let mut f_n = e_n + eta_n * v_n;
-            if tension == TensionRule::Clamp && f_n < 0.0 {
-                f_n = 0.0;
+            DashpotIntegration::Sampled => table.continuous * (m_eff * k_n * sqrt_d).sqrt() * v_n,
+            DashpotIntegration::Exact => {
+                let (g_prev, alpha) = history;
+                let first_touch = *alpha == 0.0;
+                if first_touch {
+                    *alpha = table.for_contact(m_eff, k_n, v_n, dt);
+                }
+                let g = 0.8 * *alpha * (m_eff * k_n).sqrt() * delta * sqrt_d.sqrt();
+                if first_touch && v_n <= 0.0 {
+                    // An overlap that is not closing (one present at t = 0, e.g. a poured
+                    // fill) did not form during the last drift: no impulse from before.
+                    *g_prev = g;
+                }
+                let d = (g - *g_prev) / dt;
+                *g_prev = g;
+                d
             }
-            return DampedNormal {
-                total: f_n,
-                dissipated: (f_n - e_n) * v_n * dt,
-            };
-        }
-        let (g_prev, alpha) = history;
-        let first_touch = *alpha == 0.0;
-        if first_touch {
-            *alpha = table.for_contact(m_eff, k_n, v_n, dt);
-        }
-        let g = 0.8 * *alpha * (m_eff * k_n).sqrt() * delta * sqrt_d.sqrt();
-        if first_touch && v_n <= 0.0 {
-            // An overlap that is not closing (one present at t = 0, e.g. a poured fill) did
-            // not form during the last drift: its dashpot starts from here, with no impulse.
-            *g_prev = g;
-        }
-        let mut f_n = e_n + (g - *g_prev) / dt;
-        *g_prev = g;
+        };
+        let mut f_n = e_n + d_n;
         if tension == TensionRule::Clamp && f_n < 0.0 {
             f_n = 0.0;
         }

@@ -235,6 +235,7 @@ impl LoadedScene {
                 } => {
                     finite(&key("release.center"), center)?;
                     finite(&key("release.bottom"), &[*bottom])?;
+                    finite(&key("release.size"), size)?;
                     positive(&key("release.size"), size[0].min(size[1]))?;
                     positive(&key("release.bulk_volume"), *bulk_volume)?;
                     if !(0.0..1.0).contains(gap) {
