@@ -123,6 +123,7 @@ fn wall_forces(
     walls: &[Wall],
     i: usize,
     hist: &mut [ContactHistory],
+    load: &mut [Vec3],
     dt: f64,
     f: &mut Vec3,
     t: &mut Vec3,
@@ -133,11 +134,12 @@ fn wall_forces(
     }
     let body = p.body(i);
     let ri = p.radius[i];
-    for (w, h) in walls.iter().zip(hist.iter_mut()) {
+    for ((w, h), l) in walls.iter().zip(hist.iter_mut()).zip(load.iter_mut()) {
         match ContactGeometry::sphere_plane(&body, w.point, w.normal) {
             Some(geom) => {
                 let params = table.get(p.material[i], w.material);
                 let c = contact::evaluate(models, params, &geom, h, dt);
+                *l += c.force;
                 *f += c.force;
                 *t += ri * c.n_cross_ft + c.moment;
                 diss += c.dissipated;
@@ -194,6 +196,8 @@ impl DemWorld {
             ..
         } = &mut self.neighbors;
         let wall_hist = &mut self.walls.history;
+        let wall_load = &mut self.walls.load_sum;
+        self.walls.load_evaluations += 1;
         let particle_diss = &mut self.particle_dissipated;
 
         if serial {
@@ -218,6 +222,7 @@ impl DemWorld {
                 force[i] += f_first;
                 torque[i] += t_first;
                 let h = &mut wall_hist[i * nw..(i + 1) * nw];
+                let l = &mut wall_load[i * nw..(i + 1) * nw];
                 particle_diss[i] = d_first
                     + wall_forces(
                         p,
@@ -226,6 +231,7 @@ impl DemWorld {
                         walls,
                         i,
                         h,
+                        l,
                         dt,
                         &mut force[i],
                         &mut torque[i],
@@ -283,22 +289,24 @@ impl DemWorld {
             let active = &*active;
             let sums = &*first_sums;
             let (second_start, second_pairs) = (&*second_start, &*second_pairs);
-            let gather = |i: usize, f: &mut Vec3, t: &mut Vec3, h: &mut [ContactHistory]| {
-                *f = mass[i] * gravity + ext_force[i];
-                *t = Vec3::zeros();
-                let ri = radius[i];
-                for &k in &second_pairs[second_start[i] as usize..second_start[i + 1] as usize] {
-                    if active[k as usize] {
-                        let o = &out[k as usize];
-                        *f -= o.force;
-                        *t += ri * o.n_cross_ft - o.moment;
+            let gather =
+                |i: usize, f: &mut Vec3, t: &mut Vec3, h: &mut [ContactHistory], l: &mut [Vec3]| {
+                    *f = mass[i] * gravity + ext_force[i];
+                    *t = Vec3::zeros();
+                    let ri = radius[i];
+                    for &k in &second_pairs[second_start[i] as usize..second_start[i + 1] as usize]
+                    {
+                        if active[k as usize] {
+                            let o = &out[k as usize];
+                            *f -= o.force;
+                            *t += ri * o.n_cross_ft - o.moment;
+                        }
                     }
-                }
-                let (f_first, t_first, d_first) = sums[i];
-                *f += f_first;
-                *t += t_first;
-                d_first + wall_forces(p, table, &models, walls, i, h, dt, f, t)
-            };
+                    let (f_first, t_first, d_first) = sums[i];
+                    *f += f_first;
+                    *t += t_first;
+                    d_first + wall_forces(p, table, &models, walls, i, h, l, dt, f, t)
+                };
             let per_particle = force
                 .par_iter_mut()
                 .zip(torque.par_iter_mut())
@@ -308,9 +316,10 @@ impl DemWorld {
             if nw > 0 {
                 per_particle
                     .zip(wall_hist.par_chunks_mut(nw))
-                    .for_each(|((i, ((f, t), d)), h)| *d = gather(i, f, t, h));
+                    .zip(wall_load.par_chunks_mut(nw))
+                    .for_each(|(((i, ((f, t), d)), h), l)| *d = gather(i, f, t, h, l));
             } else {
-                per_particle.for_each(|(i, ((f, t), d))| *d = gather(i, f, t, &mut []));
+                per_particle.for_each(|(i, ((f, t), d))| *d = gather(i, f, t, &mut [], &mut []));
             }
         }
         // Dissipation of this step, per particle (its pairs as first member, then its

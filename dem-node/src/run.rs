@@ -15,6 +15,7 @@ use crate::output::vtu::VtuSeries;
 use crate::parallel::with_threads;
 use crate::scene::{LoadedScene, SceneError, SceneInfo};
 use crate::world::DemWorld;
+use crate::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plunge_proto::ParticleFields;
 use std::io::Write;
@@ -285,6 +286,7 @@ fn run_in_pool(
         scene.scene.output.vtu,
         scene.scene.output.trajectory,
         participant.is_some(),
+        !world.walls.walls.is_empty(),
     )?;
     outputs.write(&world, &info, true)?;
 
@@ -463,13 +465,14 @@ impl StepObserver for RunObserver<'_> {
 /// Stage timings and throughput, as printed at the end of a run.
 pub fn counters_report(world: &DemWorld, s: &RunSummary) -> String {
     let c = &world.counters;
-    let total = (c.neighbor + c.contacts + c.integrate + c.checks)
+    let total = (c.neighbor + c.fluid_forces + c.contacts + c.integrate + c.checks)
         .as_secs_f64()
         .max(1e-12);
     let pct = |d: std::time::Duration| 100.0 * d.as_secs_f64() / total;
     format!(
         "steps: {}\nsimulated time: {:.6} s\nwall time: {:.3} s\nparticle-steps/s: {:.4e}\n\
          neighbour builds: {}\nstage neighbour search: {:.3} s ({:.1} %)\n\
+         stage fluid forces: {:.3} s ({:.1} %)\n\
          stage contacts: {:.3} s ({:.1} %)\nstage integration: {:.3} s ({:.1} %)\n\
          stage checks: {:.3} s ({:.1} %)\n",
         s.steps,
@@ -479,6 +482,8 @@ pub fn counters_report(world: &DemWorld, s: &RunSummary) -> String {
         world.neighbors.builds,
         c.neighbor.as_secs_f64(),
         pct(c.neighbor),
+        c.fluid_forces.as_secs_f64(),
+        pct(c.fluid_forces),
         c.contacts.as_secs_f64(),
         pct(c.contacts),
         c.integrate.as_secs_f64(),
@@ -496,10 +501,51 @@ struct Outputs {
     trajectory: Option<CsvSeries>,
     /// Coupled runs: the fluid velocity on the horizontal plane at the cloud's lowest point.
     plan_flow: Option<CsvSeries>,
+    /// Scenes with walls: the mean load on each wall per output interval.
+    wall_loads: Option<WallLoadSeries>,
+}
+
+/// `walls.csv`: the mean force of the particles on each wall between two frames, from the
+/// differences of the walls' summed loads ([`crate::walls::Walls::summed_loads`]).
+struct WallLoadSeries {
+    csv: CsvSeries,
+    previous: Vec<Vec3>,
+    previous_evaluations: u64,
+}
+
+impl WallLoadSeries {
+    fn write(&mut self, w: &DemWorld) -> Result<(), DemError> {
+        let (loads, evaluations) = w.walls.summed_loads();
+        let n = evaluations.saturating_sub(self.previous_evaluations);
+        if n == 0 {
+            return Ok(());
+        }
+        let t = w.time;
+        self.previous.resize(loads.len(), Vec3::zeros());
+        for (l, prev) in loads.iter().zip(self.previous.iter_mut()) {
+            let mean = (l.force - *prev) / n as f64;
+            self.csv.row(&format!(
+                "{t:.9e},{},{:.9e},{:.9e},{:.9e}",
+                l.face.name(),
+                mean.x,
+                mean.y,
+                mean.z
+            ))?;
+            *prev = l.force;
+        }
+        self.previous_evaluations = evaluations;
+        Ok(())
+    }
 }
 
 impl Outputs {
-    fn create(dir: &Path, vtu: bool, trajectory: bool, coupled: bool) -> Result<Self, DemError> {
+    fn create(
+        dir: &Path,
+        vtu: bool,
+        trajectory: bool,
+        coupled: bool,
+        walls: bool,
+    ) -> Result<Self, DemError> {
         Ok(Outputs {
             vtu: vtu.then(|| VtuSeries::new(dir)),
             energy: CsvSeries::create(
@@ -520,6 +566,15 @@ impl Outputs {
                     dir.join("plan_flow.csv"),
                     "t,z_front,x,y,z,ux,uy,uz",
                 )?)
+            } else {
+                None
+            },
+            wall_loads: if walls {
+                Some(WallLoadSeries {
+                    csv: CsvSeries::create(dir.join("walls.csv"), "t,wall,fx,fy,fz")?,
+                    previous: Vec::new(),
+                    previous_evaluations: 0,
+                })
             } else {
                 None
             },
@@ -567,6 +622,9 @@ impl Outputs {
             }
         }
         self.metrics.row(&m.csv_row(t, &info.scales))?;
+        if let Some(l) = &mut self.wall_loads {
+            l.write(w)?;
+        }
         if let Some(v) = &mut self.vtu {
             v.write(&w.particles, t)?;
         }
@@ -578,6 +636,9 @@ impl Outputs {
         self.metrics.flush()?;
         if let Some(p) = &mut self.plan_flow {
             p.flush()?;
+        }
+        if let Some(l) = &mut self.wall_loads {
+            l.csv.flush()?;
         }
         if let Some(t) = &mut self.trajectory {
             t.flush()?;

@@ -85,6 +85,23 @@ pub struct Walls {
     pub walls: Vec<Wall>,
     /// Contact history per particle and wall, `[particle * walls + wall]`.
     pub history: Vec<ContactHistory>,
+    /// The wall's contact force on each particle, summed over the evaluations since t = 0,
+    /// `[particle * walls + wall]`. Written only while in
+    /// contact, so it costs nothing for particles away from the walls; summed per slot in
+    /// step order and over the slots in particle order, so it does not depend on threads.
+    pub load_sum: Vec<Vec3>,
+    /// Force evaluations summed into `load_sum`.
+    pub load_evaluations: u64,
+}
+
+/// The force the particles exert on one wall (summed, or a mean over an interval).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallLoad {
+    /// Which wall.
+    pub face: Face,
+    /// Force on the wall (N); its component along the inward normal is negative when the
+    /// particles push on the wall.
+    pub force: Vec3,
 }
 
 impl Walls {
@@ -105,12 +122,47 @@ impl Walls {
         Walls {
             walls,
             history: Vec::new(),
+            load_sum: Vec::new(),
+            load_evaluations: 0,
         }
     }
 
-    /// Size the history store for `n` particles.
+    /// Size the history and load stores for `n` particles.
     pub fn resize(&mut self, n: usize) {
         self.history
             .resize(n * self.walls.len(), ContactHistory::default());
+        self.load_sum.resize(n * self.walls.len(), Vec3::zeros());
+    }
+
+    /// The force of the particles on each wall (minus the wall's contact force on them),
+    /// summed over every evaluation so far, and the number of evaluations: the difference
+    /// of two such readings over the difference of their counts is the mean load between
+    /// them.
+    pub fn summed_loads(&self) -> (Vec<WallLoad>, u64) {
+        let nw = self.walls.len();
+        let mut sums = vec![Vec3::zeros(); nw];
+        if nw > 0 {
+            for slots in self.load_sum.chunks_exact(nw) {
+                for (s, f) in sums.iter_mut().zip(slots) {
+                    *s -= f;
+                }
+            }
+        }
+        let loads = self
+            .walls
+            .iter()
+            .zip(sums)
+            .map(|(w, force)| WallLoad {
+                face: w.face,
+                force,
+            })
+            .collect();
+        (loads, self.load_evaluations)
+    }
+
+    /// Forget the summed loads (after the t = 0 evaluation, which is not a step).
+    pub fn clear_loads(&mut self) {
+        self.load_sum.fill(Vec3::zeros());
+        self.load_evaluations = 0;
     }
 }

@@ -44,8 +44,12 @@ pub struct WorldConfig {
 /// Wall-clock time per stage, summed over the run.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Counters {
-    /// Time in the neighbour search.
+    /// Time in the neighbour search (the displacement check is in `integrate`: it runs
+    /// in the drift).
     pub neighbor: Duration,
+    /// Time in the fluid hooks between exchanges: drag coefficient, buoyancy and the fluid
+    /// velocity at each particle, every step (zero in a dry scene).
+    pub fluid_forces: Duration,
     /// Time in the contact forces.
     pub contacts: Duration,
     /// Time in the integration.
@@ -127,6 +131,7 @@ impl DemWorld {
         // (Fluid forces are set by `set_fluid`, which re-evaluates the t = 0 forces.)
         world.neighbors.history.fill(ContactHistory::default());
         world.walls.history.fill(ContactHistory::default());
+        world.walls.clear_loads();
         world.dissipated = 0.0;
         Ok(world)
     }
@@ -203,9 +208,11 @@ impl DemWorld {
             self.walls.history.clone(),
             self.dissipated,
         );
+        let loads = (self.walls.load_sum.clone(), self.walls.load_evaluations);
         self.compute_forces();
         self.neighbors.history = springs;
         self.walls.history = walls;
+        (self.walls.load_sum, self.walls.load_evaluations) = loads;
         self.dissipated = diss;
     }
 
@@ -234,6 +241,7 @@ impl DemWorld {
         if moved {
             self.neighbors.build(&self.particles);
         }
+        let t1f = Instant::now();
         if let Some(fluid) = &self.fluid {
             fluid.apply(&mut self.particles, self.gravity);
         }
@@ -247,7 +255,8 @@ impl DemWorld {
         let check = if ok { Ok(()) } else { self.check_state() };
         let t5 = Instant::now();
         self.counters.integrate += (t1 - t0) + (t4 - t3);
-        self.counters.neighbor += t2 - t1;
+        self.counters.neighbor += t1f - t1;
+        self.counters.fluid_forces += t2 - t1f;
         self.counters.contacts += t3 - t2;
         self.counters.checks += t5 - t4;
         check

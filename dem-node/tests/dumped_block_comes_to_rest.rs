@@ -87,6 +87,34 @@ fn dumped_block_comes_to_rest_and_the_pile_gains_no_energy() {
     // potential energy into a little kinetic energy, seen up to 3e-6 of the released energy;
     // it never adds mechanical energy, checked above), but it does not wake up.
     assert!(max_ke < 1e-5 * released, "pile woke up: KE {max_ke:e} J");
+
+    // The pile's weight is on the walls (dem/walls.csv's loads): over 2000 steps at rest
+    // the walls' mean vertical load is the weight within 1e-4 (the pile's momentum change is
+    // ~1e-5 of it: KE < 1e-5 of the released energy), mostly on the floor, and the
+    // horizontal loads of opposite walls cancel.
+    let (before, n0) = w.walls.summed_loads();
+    w.run_steps(2000).expect("stable");
+    let (after, n1) = w.walls.summed_loads();
+    assert_eq!(n1 - n0, 2000, "one load sum per step");
+    let mean = |face: &str| {
+        let k = after
+            .iter()
+            .position(|l| l.face.name() == face)
+            .unwrap_or_else(|| panic!("a {face} wall"));
+        (after[k].force - before[k].force) / 2000.0
+    };
+    let weight: f64 = w.particles.mass.iter().sum::<f64>() * 9.81;
+    let faces = ["x-", "x+", "y-", "y+", "z-"];
+    let down: f64 = -faces.iter().map(|f| mean(f).z).sum::<f64>();
+    let sideways: dem_node::Vec3 = faces.iter().map(|f| mean(f)).sum();
+    eprintln!(
+        "pile of {weight:.5} N: walls carry {down:.5} N, the floor {:.5} N; net horizontal {:.2e} N",
+        -mean("z-").z,
+        sideways.xy().norm()
+    );
+    assert!((down / weight - 1.0).abs() < 1e-4, "walls carry {down} N of {weight} N");
+    assert!(-mean("z-").z > 0.5 * weight, "the floor carries the pile");
+    assert!(sideways.xy().norm() < 1e-4 * weight, "net horizontal load {sideways:?}");
 }
 
 #[test]
@@ -95,16 +123,26 @@ fn one_and_two_threads_give_identical_bits() {
         with_threads(threads, || {
             let mut w = build(threads);
             w.run_steps(3000).expect("stable");
+            // Until the block has reached the floor, so the wall loads are compared too.
+            let floor_loaded =
+                |w: &DemWorld| w.walls.summed_loads().0.iter().any(|l| l.force.z < 0.0);
+            while !floor_loaded(&w) && w.time < 0.5 {
+                w.run_steps(500).expect("stable");
+            }
             (
                 w.particles.x.clone(),
                 w.particles.v.clone(),
                 w.particles.omega.clone(),
                 w.dissipated,
+                w.walls.summed_loads(),
             )
         })
     };
-    let (x1, v1, w1, d1) = run(1);
-    let (x2, v2, w2, d2) = run(2);
+    let (x1, v1, w1, d1, l1) = run(1);
+    let (x2, v2, w2, d2, l2) = run(2);
+    // The wall loads too (dem/walls.csv), and the block has reached the floor by then.
+    assert_eq!(l1, l2, "wall loads");
+    assert!(l1.0.iter().any(|l| l.face.name() == "z-" && l.force.z < 0.0));
     assert!(x1.iter().zip(&x2).all(|(a, b)| a
         .iter()
         .zip(b.iter())

@@ -7,6 +7,13 @@
 //! each must stay within 25 %); above 1.2 U_mf it sits on the buoyant bed weight per area
 //! (within 5 %, time-averaged over the fluctuations of the fluidised bed).
 //!
+//! The plateau's momentum balance is closed too: time-averaged over the fluidised window,
+//! the pressure drop times the area plus the loads of the beads on the floor and the side
+//! walls (`dem/walls.csv`) equals the buoyant weight within 2 %. The plateau's deficit from
+//! the weight (a few per cent, growing while the inflow rises) is the floor's share: the
+//! agitated beads of a bubbling bed keep striking the distributor plate and a particle
+//! pressure at the floor carries that part of the weight, not the fluid (decision 44).
+//!
 //! Why the fixed bed sits at 0.90 of Ergun on the layers' mean ε (issue 13): the bed is not
 //! uniform across a layer (the beads pack looser against the walls), and Ergun's resistance
 //! `(1−ε)²/ε³` is so convex that the flow takes the looser cells. Applied cell by cell, with
@@ -155,10 +162,79 @@ fn the_bed_follows_ergun_then_carries_its_buoyant_weight() {
         "mean Δp / Ergun cell by cell = {cell_ratio} (layer means: {ratio})"
     );
     assert!(plateau.len() >= 10, "{} fluidised snapshots", plateau.len());
+    momentum_balance_closes(&dir.join("run"), &snapshots, 1.2 * umf, weight);
     let mean = plateau.iter().sum::<f64>() / plateau.len() as f64;
     eprintln!("plateau Δp {mean:.2} Pa over {} snapshots", plateau.len());
     assert!(
         (mean / weight - 1.0).abs() < 0.05,
         "plateau {mean:.2} Pa, weight {weight:.2} Pa"
+    );
+}
+
+/// Over the output intervals that lie wholly in the fluidised window (inflow ≥ `u_min`):
+/// mean Δp·A + the mean loads on the floor and the side walls = the buoyant weight, within
+/// 2 %. The loads are interval means from `dem/walls.csv` (t, wall, fx, fy, fz: the force of
+/// the beads on the wall); Δp is the mean of the fluid snapshots in the same intervals.
+fn momentum_balance_closes(
+    run: &std::path::Path,
+    snapshots: &BTreeMap<u64, Vec<Vec<f64>>>,
+    u_min: f64,
+    weight: f64,
+) {
+    const INTERVAL: f64 = 0.05; // [output] interval of the scene
+    let path = run.join("dem/walls.csv");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    // Per output time: the summed z-load of the floor, of the side walls, of the lid.
+    let mut loads: BTreeMap<u64, [f64; 3]> = BTreeMap::new();
+    for line in text.lines().skip(1) {
+        let cols: Vec<&str> = line.split(',').collect();
+        assert_eq!(cols.len(), 5, "{}: {line}", path.display());
+        let t: f64 = cols[0].parse().expect("a time");
+        let fz: f64 = cols[4].parse().expect("a force");
+        let slot = match cols[1] {
+            "z-" => 0,
+            "z+" => 2,
+            _ => 1,
+        };
+        loads.entry((t * 1e6).round() as u64).or_default()[slot] += fz;
+    }
+    let window: Vec<(f64, [f64; 3])> = loads
+        .iter()
+        .map(|(&k, &l)| (k as f64 * 1e-6, l))
+        .filter(|&(t, _)| inflow(t - INTERVAL) >= u_min)
+        .collect();
+    assert!(
+        window.len() >= 5,
+        "{} fluidised load intervals",
+        window.len()
+    );
+    let (t0, t1) = (window[0].0 - INTERVAL, window[window.len() - 1].0);
+    let drops: Vec<f64> = snapshots
+        .iter()
+        .map(|(&k, layers)| (k as f64 * 1e-6, layers))
+        .filter(|&(t, _)| t > t0 + 1e-9 && t <= t1 + 1e-9)
+        .map(|(_, l)| l[0][4] - l[l.len() - 1][4])
+        .collect();
+    let n = window.len() as f64;
+    // The force of the beads on a wall points down where they weigh on it: minus fz is the
+    // share of the weight it carries.
+    let floor = -window.iter().map(|(_, l)| l[0]).sum::<f64>() / n / AREA;
+    let sides = -window.iter().map(|(_, l)| l[1]).sum::<f64>() / n / AREA;
+    let lid = -window.iter().map(|(_, l)| l[2]).sum::<f64>() / n / AREA;
+    let drop = drops.iter().sum::<f64>() / drops.len() as f64;
+    let total = drop + floor + sides + lid;
+    eprintln!(
+        "fluidised {t0:.2}-{t1:.2} s: Δp {:.3}, floor {:.3}, side walls {:.3}, lid {:.3} of the \
+         weight; sum {:.4}",
+        drop / weight,
+        floor / weight,
+        sides / weight,
+        lid / weight,
+        total / weight
+    );
+    assert!(
+        (total / weight - 1.0).abs() < 0.02,
+        "Δp {drop:.2} + floor {floor:.2} + sides {sides:.2} + lid {lid:.2} Pa ≠ weight {weight:.2} Pa"
     );
 }

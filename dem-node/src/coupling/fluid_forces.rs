@@ -58,17 +58,18 @@ impl FrozenFluid {
                 void_fraction,
                 own_solid,
                 pressure_gradient,
-            } => (
-                velocity.at(grid, x),
-                if own_solid.is_some() {
+            } => {
+                let (u, grad_p) = match pressure_gradient.as_deref() {
+                    Some(g) => velocity.at_with(g, grid, x),
+                    None => (velocity.at(grid, x), Vec3::zeros()),
+                };
+                let eps = if own_solid.is_some() {
                     super::kernel::cell_value_at(grid, void_fraction, x)
                 } else {
                     void_fraction[grid.cell_of(x)]
-                },
-                pressure_gradient
-                    .as_deref()
-                    .map_or(Vec3::zeros(), |g| g.at(grid, x)),
-            ),
+                };
+                (u, eps, grad_p)
+            }
         }
     }
 }

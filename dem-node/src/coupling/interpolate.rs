@@ -22,11 +22,27 @@ impl FaceVelocity {
         )
     }
 
+    /// This field and `other` (on the same lattice, e.g. the velocity and ∇p′) at `x`,
+    /// with the interpolation weights computed once per component: the same values as two
+    /// calls of [`FaceVelocity::at`].
+    pub fn at_with(&self, other: &FaceVelocity, grid: &FluidGrid, x: Vec3) -> (Vec3, Vec3) {
+        let mut a_val = Vec3::zeros();
+        let mut b_val = Vec3::zeros();
+        for a in 0..3 {
+            let weights = face_weights(grid, a, x);
+            a_val[a] = Self::weighted(&self.u[a], &weights);
+            b_val[a] = Self::weighted(&other.u[a], &weights);
+        }
+        (a_val, b_val)
+    }
+
     fn component(&self, g: &FluidGrid, a: usize, x: Vec3) -> f64 {
-        face_weights(g, a, x)
-            .iter()
-            .map(|&(f, w)| w * self.u[a][f])
-            .sum()
+        Self::weighted(&self.u[a], &face_weights(g, a, x))
+    }
+
+    #[inline(always)]
+    fn weighted(values: &[f64], weights: &[(usize, f64); 8]) -> f64 {
+        weights.iter().map(|&(f, w)| w * values[f]).sum()
     }
 }
 
@@ -48,7 +64,9 @@ pub fn face_weights(g: &FluidGrid, a: usize, x: Vec3) -> [(usize, f64); 8] {
             continue;
         }
         let s = s.clamp(0.0, top as f64);
-        let i0 = (s.floor() as usize).min(top - 1);
+        // s ≥ 0 (or NaN, which casts to 0 either way): truncation is the floor, without
+        // the libm call `floor` costs on the baseline x86-64 target.
+        let i0 = (s as usize).min(top - 1);
         base[b] = i0;
         w[b] = s - i0 as f64;
     }

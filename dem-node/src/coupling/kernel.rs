@@ -349,7 +349,8 @@ fn corners(g: &FluidGrid, x: Vec3) -> [([usize; 3], f64); 8] {
             continue;
         }
         let s = ((x[b] - g.origin[b]) / g.h[b] - 0.5).clamp(0.0, top as f64);
-        let i = (s.floor() as usize).min(top - 1);
+        // s ≥ 0 (or NaN): truncation is the floor, without a libm call.
+        let i = (s as usize).min(top - 1);
         i0[b] = i;
         w[b] = s - i as f64;
         step[b] = 1;

@@ -23,9 +23,15 @@ use super::{stokes, FluidProps};
 
 /// Huilin & Gidaspow's switch, rescaled to vanish at ε_s = 0 and reach 1 as ε_s → ∞.
 pub fn switch(solid: f64) -> f64 {
-    let phi = |s: f64| 0.5 + (262.5 * (s - 0.2)).atan() / std::f64::consts::PI;
-    let p0 = phi(0.0);
-    ((phi(solid) - p0) / (1.0 - p0)).clamp(0.0, 1.0)
+    /// The published switch at ε_s = 0, computed once (it costs an `atan` per call).
+    static P0: std::sync::LazyLock<f64> = std::sync::LazyLock::new(|| published_switch(0.0));
+    let p0 = *P0;
+    ((published_switch(solid) - p0) / (1.0 - p0)).clamp(0.0, 1.0)
+}
+
+/// Huilin & Gidaspow's φ as published: `½ + atan(262.5 (ε_s − 0.2)) / π`.
+fn published_switch(solid: f64) -> f64 {
+    0.5 + (262.5 * (solid - 0.2)).atan() / std::f64::consts::PI
 }
 
 /// β (kg/s).
