@@ -112,9 +112,15 @@ fn dumped_block_comes_to_rest_and_the_pile_gains_no_energy() {
         -mean("z-").z,
         sideways.xy().norm()
     );
-    assert!((down / weight - 1.0).abs() < 1e-4, "walls carry {down} N of {weight} N");
+    assert!(
+        (down / weight - 1.0).abs() < 1e-4,
+        "walls carry {down} N of {weight} N"
+    );
     assert!(-mean("z-").z > 0.5 * weight, "the floor carries the pile");
-    assert!(sideways.xy().norm() < 1e-4 * weight, "net horizontal load {sideways:?}");
+    assert!(
+        sideways.xy().norm() < 1e-4 * weight,
+        "net horizontal load {sideways:?}"
+    );
 }
 
 #[test]
@@ -142,7 +148,10 @@ fn one_and_two_threads_give_identical_bits() {
     let (x2, v2, w2, d2, l2) = run(2);
     // The wall loads too (dem/walls.csv), and the block has reached the floor by then.
     assert_eq!(l1, l2, "wall loads");
-    assert!(l1.0.iter().any(|l| l.face.name() == "z-" && l.force.z < 0.0));
+    assert!(l1
+        .0
+        .iter()
+        .any(|l| l.face.name() == "z-" && l.force.z < 0.0));
     assert!(x1.iter().zip(&x2).all(|(a, b)| a
         .iter()
         .zip(b.iter())

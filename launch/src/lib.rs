@@ -7,6 +7,7 @@ pub mod bench_effects;
 pub mod check;
 pub mod in_process;
 pub mod nodes;
+pub mod protocol;
 pub mod run;
 pub mod study;
 pub mod supervise;

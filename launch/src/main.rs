@@ -43,6 +43,15 @@ enum Cmd {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Record the exchange (both sides, as the DEM node sees it) to OUT/protocol.mcap
+        /// (`plunge protocol show|check|replay` and Foxglove read it).
+        #[arg(long)]
+        record: bool,
+    },
+    /// Protocol recordings: show, check offline, or replay one side against a live node.
+    Protocol {
+        #[command(subcommand)]
+        what: ProtocolCmd,
     },
     /// Validate a scene for both nodes and print the effects, steps and warnings.
     Check { scene: PathBuf },
@@ -96,6 +105,33 @@ enum StudyCmd {
 }
 
 #[derive(Subcommand)]
+enum ProtocolCmd {
+    /// Channels, message counts and sizes, the run id, the span, STOP/ERROR messages.
+    Show { recording: PathBuf },
+    /// Every message through the decoders and the protocol's rules (handshakes, frame
+    /// checks, step sequence, ledger, STOP); exit status 1 on any violation.
+    Check { recording: PathBuf },
+    /// Play one side of a recording against a live node of the other side, started with
+    /// the recording's run id; the live node's frames are compared with the recorded ones
+    /// (exit status 1 when one differs).
+    Replay {
+        recording: PathBuf,
+        /// The side the recording plays: fluid (a live DEM node connects) or dem.
+        #[arg(long = "as", default_value = "fluid", value_parser = ["fluid", "dem"])]
+        role: String,
+        /// Zenoh locator to listen on (default for --as fluid: tcp/127.0.0.1:7447).
+        #[arg(long)]
+        listen: Vec<String>,
+        /// Zenoh locator of the live node (default for --as dem: tcp/127.0.0.1:7447).
+        #[arg(long)]
+        connect: Vec<String>,
+        /// Seconds to wait for the live node.
+        #[arg(long, default_value_t = 30.0)]
+        peer_timeout: f64,
+    },
+}
+
+#[derive(Subcommand)]
 enum BenchCmd {
     /// What each effect costs, and that an effect switched off costs nothing: the scene as
     /// given, each effect left out of an `effects` list, and each turned off in its own table
@@ -121,8 +157,99 @@ enum BenchCmd {
     },
 }
 
+/// `plunge protocol …`.
+fn protocol(what: ProtocolCmd) -> ExitCode {
+    use plunge_launch::protocol;
+    match what {
+        ProtocolCmd::Show { recording } => match protocol::show(&recording) {
+            Ok(lines) => {
+                for l in lines {
+                    println!("{l}");
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        ProtocolCmd::Check { recording } => match protocol::check(&recording) {
+            Ok(r) => {
+                for l in &r.lines {
+                    println!("ok: {l}");
+                }
+                for p in &r.problems {
+                    println!("FAIL: {p}");
+                }
+                if r.problems.is_empty() {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::from(1)
+                }
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        ProtocolCmd::Replay {
+            recording,
+            role,
+            listen,
+            connect,
+            peer_timeout,
+        } => {
+            let role = if role == "dem" {
+                plunge_proto::msg::Role::Dem
+            } else {
+                plunge_proto::msg::Role::Fluid
+            };
+            let mut endpoints = plunge_proto::transport::Endpoints { listen, connect };
+            if endpoints.listen.is_empty() && endpoints.connect.is_empty() {
+                let d = plunge_proto::cli::DEFAULT_ENDPOINT.to_string();
+                match role {
+                    plunge_proto::msg::Role::Dem => endpoints.connect.push(d),
+                    _ => endpoints.listen.push(d),
+                }
+            }
+            if !(peer_timeout.is_finite() && peer_timeout > 0.0) {
+                eprintln!("error: --peer-timeout is {peer_timeout}; must be seconds > 0");
+                return ExitCode::from(2);
+            }
+            let opts = protocol::Replay {
+                role,
+                endpoints,
+                peer_timeout: std::time::Duration::from_secs_f64(peer_timeout),
+            };
+            match protocol::replay(&recording, &opts) {
+                Ok(r) => {
+                    println!(
+                        "replayed {} frames; {} live frames compared, {} differ{}",
+                        r.sent,
+                        r.compared,
+                        r.differing.len(),
+                        r.differing
+                            .first()
+                            .map_or(String::new(), |s| format!(" (first at step {s})"))
+                    );
+                    if r.differing.is_empty() {
+                        ExitCode::SUCCESS
+                    } else {
+                        ExitCode::from(1)
+                    }
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+    }
+}
+
 fn main() -> ExitCode {
     match Cli::parse().command {
+        Cmd::Protocol { what } => protocol(what),
         Cmd::Check { scene } => match check(&scene) {
             Ok(r) => {
                 for l in &r.lines {
@@ -259,11 +386,13 @@ fn main() -> ExitCode {
             dem_bin,
             fluid_bin,
             quiet,
+            record,
         } => match locate(dem_bin, fluid_bin).and_then(|bins| {
             let opts = RunScene {
                 run_id,
                 port,
                 quiet,
+                record,
             };
             run_scene(&scene, &out, &bins, &opts, &ctrl_c_flag())
         }) {

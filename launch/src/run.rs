@@ -19,6 +19,8 @@ pub struct RunScene {
     pub port: Option<u16>,
     /// No progress bar and no "done" line.
     pub quiet: bool,
+    /// Record the exchange to `out/protocol.mcap` (the DEM node's `--record`).
+    pub record: bool,
 }
 
 /// A flag set by Ctrl-C (installed once per process; later calls share it).
@@ -89,6 +91,9 @@ pub fn run_scene(
             .arg("--out")
             .arg(out.join("dem"))
             .args(["--run-id", &id, "--connect", &endpoint, "--progress-lines"]);
+        if opts.record {
+            dem.arg("--record").arg(out.join("protocol.mcap"));
+        }
         nodes.push(NodeSpec {
             label: "fluid",
             command: fluid,
@@ -100,6 +105,9 @@ pub fn run_scene(
             progress: true,
         });
     } else {
+        if opts.record {
+            eprintln!("warning: --record: a dry scene exchanges nothing; no recording is made");
+        }
         let mut dem = Command::new(&bins.dem);
         dem.arg("run")
             .arg(scene)

@@ -28,6 +28,10 @@ pub struct LinkArgs {
     /// Zenoh lease (ms): a frozen peer is declared gone after about this long.
     #[arg(long, default_value_t = 2000)]
     pub lease_ms: u64,
+    /// Record every message this node sends and receives to this MCAP file (handshakes,
+    /// frames, STOP/ERROR, with times; `plunge protocol show` and Foxglove read it).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<std::path::PathBuf>,
 }
 
 impl LinkArgs {
@@ -56,6 +60,7 @@ impl LinkArgs {
         c.peer_timeout = Duration::from_secs_f64(self.peer_timeout);
         c.step_timeout = Duration::from_secs_f64(self.step_timeout);
         c.lease_ms = self.lease_ms.max(200);
+        c.record.clone_from(&self.record);
         Ok(c)
     }
 }

@@ -19,6 +19,8 @@ pub mod fields;
 pub mod frame;
 pub mod keys;
 #[cfg(feature = "transport")]
+pub mod record;
+#[cfg(feature = "transport")]
 pub mod transport;
 
 /// Generated message types (package `plunge.v0`; the `wire` feature).

@@ -9,6 +9,7 @@
 //! silent no-op).
 use crate::keys::{key, validate_run_id, Topic};
 use crate::msg::{Control, ControlKind, Handshake, Role};
+use crate::record::Recorder;
 use crate::PROTOCOL_VERSION;
 use prost::Message;
 use std::time::{Duration, Instant};
@@ -124,6 +125,9 @@ pub struct LinkConfig {
     pub step_timeout: Duration,
     /// Zenoh link lease (ms): a frozen peer is declared gone after about this long.
     pub lease_ms: u64,
+    /// Record every message this link sends and receives to this MCAP file
+    /// ([`crate::record`]).
+    pub record: Option<std::path::PathBuf>,
 }
 
 impl LinkConfig {
@@ -137,6 +141,7 @@ impl LinkConfig {
             peer_timeout: Duration::from_secs(30),
             step_timeout: Duration::from_secs(600),
             lease_ms: 2000,
+            record: None,
         }
     }
 }
@@ -224,6 +229,7 @@ pub struct Link {
     handshake_sub: Fifo,
     alive_sub: Fifo,
     _token: LivelinessToken,
+    recorder: Option<std::sync::Mutex<Recorder>>,
     /// Counters of the link.
     pub stats: LinkStats,
 }
@@ -233,6 +239,12 @@ impl Link {
     /// peer's liveliness token is seen and our publishers match its subscribers.
     pub fn open(cfg: LinkConfig) -> Result<Link, LinkError> {
         validate_run_id(&cfg.run_id).map_err(LinkError::Config)?;
+        let recorder = match &cfg.record {
+            Some(path) => Some(std::sync::Mutex::new(
+                Recorder::create(path).map_err(|e| LinkError::Config(e.to_string()))?,
+            )),
+            None => None,
+        };
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .enable_all()
@@ -318,6 +330,7 @@ impl Link {
             handshake_sub,
             alive_sub,
             _token: token,
+            recorder,
             stats: LinkStats::default(),
         };
         link.wait_for_peer()?;
@@ -326,6 +339,22 @@ impl Link {
 
     fn peer(&self) -> &'static str {
         role_name(self.cfg.peer)
+    }
+
+    /// Record a message sent by `role` (ours or the peer's) when the link records.
+    fn tap(&self, role: &str, topic: Topic, bytes: &[u8]) -> Result<(), LinkError> {
+        let Some(r) = &self.recorder else {
+            return Ok(());
+        };
+        let mut r = r
+            .lock()
+            .map_err(|_| LinkError::Config("the recorder's lock is poisoned".into()))?;
+        r.record(&key(&self.cfg.run_id, role, topic), topic, bytes)
+            .map_err(|e| LinkError::Config(e.to_string()))
+    }
+
+    fn me(&self) -> &'static str {
+        role_name(self.cfg.role)
     }
 
     fn no_peer(&self) -> LinkError {
@@ -377,12 +406,15 @@ impl Link {
         mine.role = self.cfg.role as i32;
         let bytes = mine.encode_to_vec();
         let timeout = self.cfg.peer_timeout;
+        self.tap(self.me(), Topic::Handshake, &bytes)?;
         let theirs = self.rt.block_on(async {
             self.handshake_pub.put(bytes).await.map_err(z)?;
             let s = self
                 .next(&self.handshake_sub, timeout, "the handshake")
                 .await?;
-            Handshake::decode(&*s.payload().to_bytes())
+            let b = s.payload().to_bytes();
+            self.tap(self.peer(), Topic::Handshake, &b)?;
+            Handshake::decode(&*b)
                 .map_err(|e| LinkError::Refused(format!("handshake is not a valid message: {e}")))
         })?;
         if theirs.protocol_major != PROTOCOL_VERSION.0 {
@@ -428,7 +460,9 @@ impl Link {
                 s = sub.recv_async() => return s.map_err(z),
                 c = self.control_sub.recv_async() => {
                     let c = c.map_err(z)?;
-                    if let Ok(msg) = Control::decode(&*c.payload().to_bytes()) {
+                    let b = c.payload().to_bytes();
+                    self.tap(self.peer(), Topic::Control, &b)?;
+                    if let Ok(msg) = Control::decode(&*b) {
                         if msg.kind == ControlKind::ControlStop as i32 || msg.kind == ControlKind::ControlError as i32 {
                             return Err(LinkError::PeerStopped { peer: self.peer(), reason: msg.reason });
                         }
@@ -450,6 +484,7 @@ impl Link {
     pub fn send_frame(&mut self, bytes: Vec<u8>) -> Result<(), LinkError> {
         let t = Instant::now();
         let n = bytes.len() as u64;
+        self.tap(self.me(), Topic::Frame, &bytes)?;
         self.rt
             .block_on(async { self.frame_pub.put(bytes).await.map_err(z) })?;
         self.stats.send += t.elapsed();
@@ -466,6 +501,7 @@ impl Link {
             let s = self.next(&self.frame_sub, timeout, "a frame").await?;
             Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
         })?;
+        self.tap(self.peer(), Topic::Frame, &bytes)?;
         self.stats.wait += t.elapsed();
         self.stats.frames_received += 1;
         self.stats.bytes_received += bytes.len() as u64;
@@ -485,8 +521,10 @@ impl Link {
             step,
             reason: reason.to_string(),
         };
+        let bytes = msg.encode_to_vec();
+        self.tap(self.me(), Topic::Control, &bytes)?;
         self.rt
-            .block_on(async { self.control_pub.put(msg.encode_to_vec()).await.map_err(z) })
+            .block_on(async { self.control_pub.put(bytes).await.map_err(z) })
     }
 
     /// End of run: tell the peer we are done (STOP "finished"), then wait up to `grace`
@@ -506,7 +544,9 @@ impl Link {
                 tokio::select! {
                     c = self.control_sub.recv_async() => {
                         if let Ok(c) = c {
-                            if let Ok(m) = Control::decode(&*c.payload().to_bytes()) {
+                            let b = c.payload().to_bytes();
+                            let _ = self.tap(self.peer(), Topic::Control, &b);
+                            if let Ok(m) = Control::decode(&*b) {
                                 if m.kind == ControlKind::ControlStop as i32 || m.kind == ControlKind::ControlError as i32 { break; }
                             }
                         } else { break; }
@@ -522,8 +562,20 @@ impl Link {
 
     /// Close the session explicitly (never rely on exit handlers; see the Zenoh note §9.11).
     pub fn close(self) -> Result<(), LinkError> {
-        let Link { rt, session, .. } = self;
-        rt.block_on(async { session.close().await.map_err(z) })
+        let Link {
+            rt,
+            session,
+            recorder,
+            ..
+        } = self;
+        let closed = rt.block_on(async { session.close().await.map_err(z) });
+        if let Some(r) = recorder {
+            let r = r
+                .into_inner()
+                .map_err(|_| LinkError::Config("the recorder's lock is poisoned".into()))?;
+            r.finish().map_err(|e| LinkError::Config(e.to_string()))?;
+        }
+        closed
     }
 
     /// The run id.

@@ -177,3 +177,49 @@ pub fn assert_ok(o: &std::process::Output) {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// Every file under `a` has the same bytes under `b` and `b` has no other files, except the
+/// files named in `skip` (logs and timings that differ from run to run).
+pub fn assert_same_outputs(a: &std::path::Path, b: &std::path::Path, skip: &[&str]) {
+    fn files(root: &std::path::Path, skip: &[&str]) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        let mut dirs = vec![root.to_path_buf()];
+        while let Some(d) = dirs.pop() {
+            let entries = std::fs::read_dir(&d)
+                .unwrap_or_else(|e| panic!("cannot list {}: {e}", d.display()));
+            for e in entries {
+                let p = e.expect("directory entry").path();
+                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                if p.is_dir() {
+                    dirs.push(p);
+                } else if !skip.contains(&name) {
+                    out.push(p.strip_prefix(root).expect("under root").to_path_buf());
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+    let (fa, fb) = (files(a, skip), files(b, skip));
+    assert_eq!(
+        fa,
+        fb,
+        "{} and {} hold different files",
+        a.display(),
+        b.display()
+    );
+    assert!(!fa.is_empty(), "{} holds no files", a.display());
+    for f in &fa {
+        let (x, y) = (
+            std::fs::read(a.join(f)).expect("read"),
+            std::fs::read(b.join(f)).expect("read"),
+        );
+        assert!(
+            x == y,
+            "{} differs between {} and {}",
+            f.display(),
+            a.display(),
+            b.display()
+        );
+    }
+}
