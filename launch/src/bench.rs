@@ -86,12 +86,15 @@ fn coupling_cost_once(
         .map_err(|e| format!("no free port: {e}"))?;
     let ep = format!("tcp/127.0.0.1:{port}");
     let id = format!("bench-{}", std::process::id());
+    // As `plunge run` does: a run key, so the MACs' cost is in the figure.
+    let key = plunge_proto::auth::RunKey::generate()?.to_hex();
     let mut fluid = Command::new(&bins.fluid)
         .arg("couple")
         .arg(scene)
         .arg("--out")
         .arg(out.join("zenoh/fluid"))
         .args(["--run-id", &id, "--listen", &ep, "--threads", "1"])
+        .env(plunge_proto::auth::KEY_ENV, &key)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -102,6 +105,7 @@ fn coupling_cost_once(
         .arg("--out")
         .arg(out.join("zenoh/dem"))
         .args(["--run-id", &id, "--connect", &ep, "--threads", "1"])
+        .env(plunge_proto::auth::KEY_ENV, &key)
         .output()
         .map_err(|e| format!("cannot start {}: {e}", bins.dem.display()))?;
     let fluid_ok = fluid.wait().map(|s| s.success()).unwrap_or(false);

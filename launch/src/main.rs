@@ -128,6 +128,9 @@ enum ProtocolCmd {
         /// Seconds to wait for the live node.
         #[arg(long, default_value_t = 30.0)]
         peer_timeout: f64,
+        /// File holding the live run's key (default: PLUNGE_RUN_KEY, if set).
+        #[arg(long, value_name = "FILE")]
+        key_file: Option<PathBuf>,
     },
 }
 
@@ -198,7 +201,19 @@ fn protocol(what: ProtocolCmd) -> ExitCode {
             listen,
             connect,
             peer_timeout,
+            key_file,
         } => {
+            let key = match &key_file {
+                Some(p) => plunge_proto::auth::RunKey::from_file(p).map(Some),
+                None => plunge_proto::auth::RunKey::from_env(),
+            };
+            let key = match key {
+                Ok(k) => k,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
             let role = if role == "dem" {
                 plunge_proto::msg::Role::Dem
             } else {
@@ -220,6 +235,7 @@ fn protocol(what: ProtocolCmd) -> ExitCode {
                 role,
                 endpoints,
                 peer_timeout: std::time::Duration::from_secs_f64(peer_timeout),
+                key,
             };
             match protocol::replay(&recording, &opts) {
                 Ok(r) => {

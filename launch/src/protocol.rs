@@ -240,6 +240,24 @@ pub struct Replay {
     pub endpoints: Endpoints,
     /// Seconds to wait for the live node.
     pub peer_timeout: Duration,
+    /// The live run's key (the player seals its messages with it), if it has one.
+    pub key: Option<plunge_proto::auth::RunKey>,
+}
+
+/// A recorded frame without its MAC trailer (the MAC of another session; the player seals
+/// the frame again for the live one).
+fn frame_body(data: &[u8]) -> &[u8] {
+    match plunge_proto::msg::FieldFrame::decode(data) {
+        Ok(f) if f.mac.len() == 32 => &data[..data.len() - plunge_proto::auth::TRAILER_LEN],
+        _ => data,
+    }
+}
+
+/// A handshake without what changes from session to session (nonce, MAC).
+fn without_session(mut h: Handshake) -> Handshake {
+    h.nonce = Default::default();
+    h.mac = Default::default();
+    h
 }
 
 /// What a replay found.
@@ -270,20 +288,22 @@ pub fn replay(path: &Path, opts: &Replay) -> Result<ReplayReport, String> {
     let steps = handshake_of(&msgs, "dem")?.steps;
     let mut cfg = LinkConfig::new(&run_id, opts.role, peer_role, opts.endpoints.clone());
     cfg.peer_timeout = opts.peer_timeout;
+    cfg.key.clone_from(&opts.key);
     let mut link = Link::open(cfg).map_err(|e| e.to_string())?;
     let theirs = link.handshake(mine).map_err(|e| e.to_string())?;
     let recorded_theirs = handshake_of(&msgs, peer)?;
-    if theirs != recorded_theirs {
+    if without_session(theirs) != without_session(recorded_theirs) {
         eprintln!("plunge: note: the live {peer} node's handshake differs from the recorded one");
     }
     let mut report = ReplayReport::default();
     for m in msgs.iter().filter(|m| m.topic == "frame") {
         if m.sender == me {
-            link.send_frame(m.data.clone()).map_err(|e| e.to_string())?;
+            link.send_frame(frame_body(&m.data).to_vec())
+                .map_err(|e| e.to_string())?;
             report.sent += 1;
         } else if m.sender == peer {
             let live = link.recv_frame().map_err(|e| e.to_string())?;
-            if live != m.data {
+            if live != frame_body(&m.data) {
                 report.differing.push(report.compared);
             }
             report.compared += 1;

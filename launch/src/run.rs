@@ -77,6 +77,9 @@ pub fn run_scene(
             format!("run-{}-{ms}", std::process::id())
         });
         let endpoint = format!("tcp/127.0.0.1:{}", opts.port.map_or_else(free_port, Ok)?);
+        // A fresh secret per run, given to the nodes in their environment (not on the
+        // command line, where `ps` shows it): no other process can join (docs/protocol.md §7).
+        let key = plunge_proto::auth::RunKey::generate()?.to_hex();
         eprintln!("plunge: run {id}, fluid node on {endpoint}");
         let mut fluid = Command::new(&bins.fluid);
         fluid
@@ -84,13 +87,15 @@ pub fn run_scene(
             .arg(scene)
             .arg("--out")
             .arg(out.join("fluid"))
-            .args(["--run-id", &id, "--listen", &endpoint]);
+            .args(["--run-id", &id, "--listen", &endpoint])
+            .env(plunge_proto::auth::KEY_ENV, &key);
         let mut dem = Command::new(&bins.dem);
         dem.arg("couple")
             .arg(scene)
             .arg("--out")
             .arg(out.join("dem"))
             .args(["--run-id", &id, "--connect", &endpoint, "--progress-lines"]);
+        dem.env(plunge_proto::auth::KEY_ENV, &key);
         if opts.record {
             dem.arg("--record").arg(out.join("protocol.mcap"));
         }

@@ -1,5 +1,6 @@
 //! The command-line options every node shares for its link (`--run-id`, `--listen`,
 //! `--connect`, timeouts), so both nodes spell them alike.
+use crate::auth::RunKey;
 use crate::msg::Role;
 use crate::transport::{Endpoints, LinkConfig};
 use std::time::Duration;
@@ -32,6 +33,33 @@ pub struct LinkArgs {
     /// frames, STOP/ERROR, with times; `plunge protocol show` and Foxglove read it).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<std::path::PathBuf>,
+    /// File holding the run's secret key (64 hex digits; `plunge run` passes its nodes the
+    /// key in PLUNGE_RUN_KEY instead). Without a key anyone who reaches the endpoint can
+    /// join the run (docs/protocol.md §7).
+    #[arg(long, value_name = "FILE")]
+    pub key_file: Option<std::path::PathBuf>,
+    /// Allow --listen/--connect endpoints off this machine (default: loopback and Unix
+    /// sockets only).
+    #[arg(long)]
+    pub allow_remote: bool,
+}
+
+/// Whether a Zenoh locator stays on this machine (loopback address or a Unix socket).
+pub fn is_local(locator: &str) -> bool {
+    let Some((proto, addr)) = locator.split_once('/') else {
+        return false;
+    };
+    if proto.starts_with("unixsock") {
+        return true;
+    }
+    let host = match addr.rsplit_once(':') {
+        Some((h, _)) => h.trim_start_matches('[').trim_end_matches(']'),
+        None => addr,
+    };
+    host == "localhost"
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
 }
 
 impl LinkArgs {
@@ -56,11 +84,59 @@ impl LinkArgs {
                 return Err(format!("{name} is {v}; must be a number of seconds > 0"));
             }
         }
+        for e in ep.listen.iter().chain(&ep.connect) {
+            if !is_local(e) {
+                if !self.allow_remote {
+                    return Err(format!(
+                        "endpoint {e} is not on this machine; pass --allow-remote to use it \
+                         (and a run key: docs/protocol.md §7)"
+                    ));
+                }
+                eprintln!("warning: endpoint {e} is reachable from other machines");
+            }
+        }
+        let key = match &self.key_file {
+            Some(path) => Some(RunKey::from_file(path)?),
+            None => RunKey::from_env()?,
+        };
+        if key.is_none() {
+            eprintln!(
+                "warning: no run key ({} or --key-file): any local process that reaches this \
+                 node's endpoint can join the run",
+                crate::auth::KEY_ENV
+            );
+        }
         let mut c = LinkConfig::new(&self.run_id, role, peer, ep);
+        c.key = key;
         c.peer_timeout = Duration::from_secs_f64(self.peer_timeout);
         c.step_timeout = Duration::from_secs_f64(self.step_timeout);
         c.lease_ms = self.lease_ms.max(200);
         c.record.clone_from(&self.record);
         Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_local;
+
+    #[test]
+    fn loopback_and_unix_sockets_are_local_other_addresses_are_not() {
+        for e in [
+            "tcp/127.0.0.1:7447",
+            "tcp/localhost:7447",
+            "tcp/[::1]:7447",
+            "unixsock-stream//tmp/p.sock",
+        ] {
+            assert!(is_local(e), "{e}");
+        }
+        for e in [
+            "tcp/0.0.0.0:7447",
+            "tcp/192.168.1.4:7447",
+            "tcp/[::]:7447",
+            "tcp",
+        ] {
+            assert!(!is_local(e), "{e}");
+        }
     }
 }

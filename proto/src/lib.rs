@@ -10,6 +10,8 @@
 //! and the lock-step [`transport::Link`] every participant uses. This crate holds no
 //! physics; `docs/protocol.md` describes the sequence.
 
+#[cfg(feature = "wire")]
+pub mod auth;
 #[cfg(feature = "transport")]
 pub mod cli;
 #[cfg(feature = "wire")]

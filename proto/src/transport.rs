@@ -7,6 +7,7 @@
 //! publisher (the default drops), bounded subscriber queues, and step 0 gated on the peer's
 //! liveliness token and on our publishers matching its subscribers (a put before that is a
 //! silent no-op).
+use crate::auth::{self, RunKey, ZENOH_USER};
 use crate::keys::{key, validate_run_id, Topic};
 use crate::msg::{Control, ControlKind, Handshake, Role};
 use crate::record::Recorder;
@@ -128,6 +129,9 @@ pub struct LinkConfig {
     /// Record every message this link sends and receives to this MCAP file
     /// ([`crate::record`]).
     pub record: Option<std::path::PathBuf>,
+    /// The run's secret key: Zenoh sessions without it are refused, and every message
+    /// carries a MAC ([`crate::auth`]). `None`: anyone who reaches the endpoint can join.
+    pub key: Option<RunKey>,
 }
 
 impl LinkConfig {
@@ -142,6 +146,7 @@ impl LinkConfig {
             step_timeout: Duration::from_secs(600),
             lease_ms: 2000,
             record: None,
+            key: None,
         }
     }
 }
@@ -197,6 +202,50 @@ pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Con
     Ok(c)
 }
 
+/// A user-password dictionary for Zenoh, in a file only this user can read, removed when
+/// dropped (Zenoh reads it while the session opens).
+struct Dictionary(std::path::PathBuf);
+
+impl Drop for Dictionary {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// Add Zenoh's user-password authentication with the run key's password to `c`: this
+/// session presents it when it opens a link, and accepts only links that present it.
+fn authenticate(c: &mut zenoh::Config, k: &RunKey) -> Result<Dictionary, LinkError> {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let pwd = k.zenoh_password();
+    let nonce: [u8; 8] = auth::random_bytes().map_err(LinkError::Config)?;
+    let path = std::env::temp_dir().join(format!(
+        "plunge-usrpwd-{}-{}",
+        std::process::id(),
+        nonce.iter().map(|b| format!("{b:02x}")).collect::<String>()
+    ));
+    let io = |e: std::io::Error| LinkError::Config(format!("{}: {e}", path.display()));
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .open(&path)
+        .map_err(io)?;
+    let dict = Dictionary(path.clone());
+    writeln!(f, "{ZENOH_USER}:{pwd}").map_err(io)?;
+    let set = |c: &mut zenoh::Config, k: &str, v: String| {
+        c.insert_json5(k, &v)
+            .map_err(|e| LinkError::Config(format!("{k}: {e}")))
+    };
+    set(c, "transport/auth/usrpwd/user", format!("\"{ZENOH_USER}\""))?;
+    set(c, "transport/auth/usrpwd/password", format!("\"{pwd}\""))?;
+    let p = path
+        .to_str()
+        .ok_or_else(|| LinkError::Config("temp dir is not UTF-8".into()))?;
+    set(c, "transport/auth/usrpwd/dictionary_file", format!("{p:?}"))?;
+    Ok(dict)
+}
+
 /// Time spent in the link, for the run counters.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct LinkStats {
@@ -230,6 +279,10 @@ pub struct Link {
     alive_sub: Fifo,
     _token: LivelinessToken,
     recorder: Option<std::sync::Mutex<Recorder>>,
+    /// The key of this session's frames and control (from the run key and both nonces).
+    session_key: Option<RunKey>,
+    /// Control messages dropped because their MAC did not check.
+    pub refused_control: std::sync::atomic::AtomicU64,
     /// Counters of the link.
     pub stats: LinkStats,
 }
@@ -250,12 +303,17 @@ impl Link {
             .enable_all()
             .build()
             .map_err(|e| LinkError::Zenoh(format!("tokio runtime: {e}")))?;
-        let zcfg = session_config(&cfg.endpoints, cfg.lease_ms)?;
+        let mut zcfg = session_config(&cfg.endpoints, cfg.lease_ms)?;
+        let dictionary = match &cfg.key {
+            Some(k) => Some(authenticate(&mut zcfg, k)?),
+            None => None,
+        };
         let me = role_name(cfg.role);
         let peer = role_name(cfg.peer);
         let run = cfg.run_id.clone();
         let parts = rt.block_on(async {
             let session = zenoh::open(zcfg).await.map_err(z)?;
+            drop(dictionary);
             let sub = |topic| {
                 let s = session.clone();
                 let k = key(&run, peer, topic);
@@ -331,6 +389,8 @@ impl Link {
             alive_sub,
             _token: token,
             recorder,
+            session_key: None,
+            refused_control: Default::default(),
             stats: LinkStats::default(),
         };
         link.wait_for_peer()?;
@@ -351,6 +411,25 @@ impl Link {
             .map_err(|_| LinkError::Config("the recorder's lock is poisoned".into()))?;
         r.record(&key(&self.cfg.run_id, role, topic), topic, bytes)
             .map_err(|e| LinkError::Config(e.to_string()))
+    }
+
+    /// A control message's body when it may be acted on: without a run key, any; with one,
+    /// only one sealed with this session's key (or the run key, for an ERROR sent before
+    /// the session began). Others are counted in `refused_control` and ignored.
+    fn control_body<'a>(&self, sealed: &'a [u8]) -> Option<&'a [u8]> {
+        let Some(run_key) = &self.cfg.key else {
+            return Some(sealed);
+        };
+        let body = self
+            .session_key
+            .as_ref()
+            .and_then(|k| k.open(sealed).ok())
+            .or_else(|| run_key.open(sealed).ok());
+        if body.is_none() {
+            self.refused_control
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        body
     }
 
     fn me(&self) -> &'static str {
@@ -398,25 +477,51 @@ impl Link {
     }
 
     /// Send our handshake and return the peer's, refused when the protocol major version,
-    /// the run id or the role differs.
+    /// the run id or the role differs, or (with a run key) when its MAC does not check.
+    /// With a run key, the two handshakes' nonces make this session's key.
     pub fn handshake(&mut self, mut mine: Handshake) -> Result<Handshake, LinkError> {
         mine.protocol_major = PROTOCOL_VERSION.0;
         mine.protocol_minor = PROTOCOL_VERSION.1;
         mine.run_id = self.cfg.run_id.clone();
         mine.role = self.cfg.role as i32;
-        let bytes = mine.encode_to_vec();
+        let nonce: [u8; 16] = auth::random_bytes().map_err(LinkError::Config)?;
+        mine.nonce = nonce.to_vec().into();
+        mine.mac = Default::default();
+        let mut bytes = mine.encode_to_vec();
+        if let Some(k) = &self.cfg.key {
+            bytes = k.seal(bytes);
+        }
         let timeout = self.cfg.peer_timeout;
         self.tap(self.me(), Topic::Handshake, &bytes)?;
-        let theirs = self.rt.block_on(async {
+        let received = self.rt.block_on(async {
             self.handshake_pub.put(bytes).await.map_err(z)?;
             let s = self
                 .next(&self.handshake_sub, timeout, "the handshake")
                 .await?;
-            let b = s.payload().to_bytes();
-            self.tap(self.peer(), Topic::Handshake, &b)?;
-            Handshake::decode(&*b)
-                .map_err(|e| LinkError::Refused(format!("handshake is not a valid message: {e}")))
+            Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
         })?;
+        self.tap(self.peer(), Topic::Handshake, &received)?;
+        let body = match &self.cfg.key {
+            Some(k) => k.open(&received).map_err(|e| {
+                LinkError::Refused(format!(
+                    "the {} node's handshake: {e}; both participants need the run's key \
+                     ({} or --key-file)",
+                    self.peer(),
+                    auth::KEY_ENV
+                ))
+            })?,
+            None => &received[..],
+        };
+        let theirs = Handshake::decode(body)
+            .map_err(|e| LinkError::Refused(format!("handshake is not a valid message: {e}")))?;
+        if self.cfg.key.is_none() && !theirs.mac.is_empty() {
+            return Err(LinkError::Refused(format!(
+                "the {} node holds a run key and this node has none; give it the same key \
+                 ({} or --key-file)",
+                self.peer(),
+                auth::KEY_ENV
+            )));
+        }
         if theirs.protocol_major != PROTOCOL_VERSION.0 {
             let e = LinkError::Refused(format!(
                 "the {} node speaks protocol {}.{}, this node {}.{}",
@@ -442,6 +547,21 @@ impl Link {
                 theirs.role
             )));
         }
+        if let Some(k) = &self.cfg.key {
+            if theirs.nonce.len() != 16 {
+                return Err(LinkError::Refused(format!(
+                    "the {} node's handshake has a nonce of {} bytes; 16 are needed with a run key",
+                    self.peer(),
+                    theirs.nonce.len()
+                )));
+            }
+            let (dem, fluid) = if self.cfg.role == Role::Dem {
+                (&nonce[..], &theirs.nonce[..])
+            } else {
+                (&theirs.nonce[..], &nonce[..])
+            };
+            self.session_key = Some(k.session(dem, fluid));
+        }
         Ok(theirs)
     }
 
@@ -462,7 +582,8 @@ impl Link {
                     let c = c.map_err(z)?;
                     let b = c.payload().to_bytes();
                     self.tap(self.peer(), Topic::Control, &b)?;
-                    if let Ok(msg) = Control::decode(&*b) {
+                    let Some(body) = self.control_body(&b) else { continue };
+                    if let Ok(msg) = Control::decode(body) {
                         if msg.kind == ControlKind::ControlStop as i32 || msg.kind == ControlKind::ControlError as i32 {
                             return Err(LinkError::PeerStopped { peer: self.peer(), reason: msg.reason });
                         }
@@ -483,6 +604,10 @@ impl Link {
     /// Publish one encoded frame (blocking congestion control: never dropped).
     pub fn send_frame(&mut self, bytes: Vec<u8>) -> Result<(), LinkError> {
         let t = Instant::now();
+        let bytes = match &self.session_key {
+            Some(k) => k.seal(bytes),
+            None => bytes,
+        };
         let n = bytes.len() as u64;
         self.tap(self.me(), Topic::Frame, &bytes)?;
         self.rt
@@ -502,6 +627,17 @@ impl Link {
             Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
         })?;
         self.tap(self.peer(), Topic::Frame, &bytes)?;
+        let mut bytes = bytes;
+        if let Some(k) = &self.session_key {
+            let body = k.open(&bytes).map_err(|e| {
+                LinkError::Refused(format!(
+                    "a frame on {}: {e}; refused",
+                    key(&self.cfg.run_id, self.peer(), Topic::Frame)
+                ))
+            })?;
+            let n = body.len();
+            bytes.truncate(n);
+        }
         self.stats.wait += t.elapsed();
         self.stats.frames_received += 1;
         self.stats.bytes_received += bytes.len() as u64;
@@ -520,8 +656,12 @@ impl Link {
             run_id: self.cfg.run_id.clone(),
             step,
             reason: reason.to_string(),
+            ..Default::default()
         };
-        let bytes = msg.encode_to_vec();
+        let mut bytes = msg.encode_to_vec();
+        if let Some(k) = self.session_key.as_ref().or(self.cfg.key.as_ref()) {
+            bytes = k.seal(bytes);
+        }
         self.tap(self.me(), Topic::Control, &bytes)?;
         self.rt
             .block_on(async { self.control_pub.put(bytes).await.map_err(z) })
@@ -546,7 +686,8 @@ impl Link {
                         if let Ok(c) = c {
                             let b = c.payload().to_bytes();
                             let _ = self.tap(self.peer(), Topic::Control, &b);
-                            if let Ok(m) = Control::decode(&*b) {
+                            let Some(body) = self.control_body(&b) else { continue };
+                            if let Ok(m) = Control::decode(body) {
                                 if m.kind == ControlKind::ControlStop as i32 || m.kind == ControlKind::ControlError as i32 { break; }
                             }
                         } else { break; }
