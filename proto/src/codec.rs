@@ -50,9 +50,22 @@ impl LedgerValues {
     }
 }
 
-/// Extra check on top of [`decode_frame`]: the field has the length the grid implies.
+/// Extra checks on top of [`decode_frame`]: the field has the length the grid implies and
+/// every value lies in the field's range ([`names::bounds`]).
 fn sized(frame: &FieldFrame, name: &str, expected: usize) -> Result<Vec<f64>, FrameError> {
     let v = field_values(frame, name)?;
+    if let Some((lo, hi)) = names::bounds(name) {
+        if let Some(index) = v.iter().position(|x| !(lo..=hi).contains(x)) {
+            return Err(FrameError::OutOfRange {
+                name: name.to_string(),
+                step: frame.step,
+                index,
+                value: v[index],
+                lo,
+                hi,
+            });
+        }
+    }
     if v.len() != expected {
         return Err(FrameError::Length {
             name: name.to_string(),
@@ -252,6 +265,58 @@ mod tests {
         assert_eq!(
             FluidFields::decode(f.encode("r", 1), "r", 1, d).expect("ok"),
             f
+        );
+    }
+
+    #[test]
+    fn values_outside_a_fields_range_are_refused_naming_field_step_and_index() {
+        let d = dims();
+        type Spoil = Box<dyn Fn(&mut ParticleFields)>;
+        let cases: [(&str, Spoil); 3] = [
+            ("void_fraction", Box::new(|p| p.void_fraction[7] = 1.5)),
+            (
+                "momentum_source_z",
+                Box::new(|p| p.momentum_source[2][4] = 1e300),
+            ),
+            (
+                "drag_coefficient_y",
+                Box::new(|p| {
+                    if let Some(k) = &mut p.drag_coefficient {
+                        k[1][2] = -1.0;
+                    }
+                }),
+            ),
+        ];
+        for (name, spoil) in cases {
+            let mut p = particle_fields();
+            spoil(&mut p);
+            let e = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect_err(name);
+            let text = e.to_string();
+            assert!(
+                text.starts_with(&format!("field {name:?} of step 5 holds")),
+                "{text}"
+            );
+            assert!(text.contains("outside its range"), "{text}");
+        }
+        // Each range's ends are taken.
+        let mut p = particle_fields();
+        p.void_fraction[0] = 0.0;
+        p.void_fraction[1] = 1.0;
+        p.momentum_source[0][0] = -1e12;
+        assert!(ParticleFields::decode(p.encode("r", 9), "r", 9, d).is_ok());
+        let mut f = FluidFields {
+            step: 8,
+            time: 0.5,
+            dt: 1e-3,
+            velocity: [0, 1, 2].map(|a| vec![0.0; d.faces(a)]),
+            pressure_gradient: None,
+        };
+        f.velocity[0][3] = 2e4;
+        let e = FluidFields::decode(f.encode("r", 1), "r", 1, d).expect_err("fast");
+        assert!(
+            e.to_string()
+                .starts_with("field \"velocity_x\" of step 8 holds 2e4 at index 3"),
+            "{e}"
         );
     }
 }

@@ -153,4 +153,26 @@ pub mod names {
         "pressure_gradient_y",
         "pressure_gradient_z",
     ];
+
+    /// The range a receiver takes for each field (docs/protocol.md, Fields), or `None` for
+    /// a name it does not know. The limits are far beyond any run that means anything
+    /// (water's speed of sound is 1.5e3 m/s; a glass bed's weight is 2.4e4 N/m³), so a
+    /// value outside them is a sender's blow-up or a forgery, refused at decode (issue 14)
+    /// instead of wrecking the receiver's state steps later.
+    pub fn bounds(name: &str) -> Option<(f64, f64)> {
+        let is = |set: [&str; 3]| set.contains(&name);
+        if name == VOID_FRACTION {
+            Some((0.0, 1.0))
+        } else if name == VOID_FRACTION_RATE {
+            Some((-1e6, 1e6))
+        } else if is(MOMENTUM_SOURCE) || is(PRESSURE_GRADIENT) {
+            Some((-1e12, 1e12))
+        } else if is(DRAG_COEFFICIENT) {
+            Some((0.0, 1e15))
+        } else if is(VELOCITY) {
+            Some((-1e4, 1e4))
+        } else {
+            None
+        }
+    }
 }

@@ -86,6 +86,22 @@ pub enum FrameError {
         /// The value.
         value: f64,
     },
+    #[error("field {name:?} of step {step} holds {value:e} at index {index}: outside its range [{lo:e}, {hi:e}] (docs/protocol.md, Fields)")]
+    /// A value outside the field's stated range.
+    OutOfRange {
+        /// Field name.
+        name: String,
+        /// Step of the frame.
+        step: u64,
+        /// Index of the value (cell or face).
+        index: usize,
+        /// The value.
+        value: f64,
+        /// The range's lower end.
+        lo: f64,
+        /// The range's upper end.
+        hi: f64,
+    },
 }
 
 /// A field of `values` packed as little-endian float64 (one copy on little-endian hosts).

@@ -45,12 +45,22 @@ pub fn run_scene(
         .expect("binary runs")
 }
 
-/// A free loopback TCP port (bound and released; good enough for tests on one machine).
+/// A free loopback TCP port (bound and released), taken below Linux's ephemeral range
+/// (32768–60999): a port the kernel hands out for `:0` can be given again, an instant
+/// later, as the local port of some connecting socket (Zenoh's connect retries make many),
+/// and a listener of a test in parallel then fails with "address in use".
 pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free loopback port")
+    use std::sync::atomic::{AtomicU16, Ordering};
+    static NEXT: AtomicU16 = AtomicU16::new(0);
+    let seed = (std::process::id() % 6000) as u16;
+    for _ in 0..12000 {
+        let k = NEXT.fetch_add(1, Ordering::Relaxed);
+        let port = 20000 + (seed.wrapping_add(k.wrapping_mul(7)) % 12000);
+        if std::net::TcpListener::bind(("127.0.0.1", port)).is_ok() {
+            return port;
+        }
+    }
+    panic!("no free loopback port in 20000-31999")
 }
 
 /// The numeric rows of a CSV file with a header line.
