@@ -17,6 +17,10 @@ pub struct ZenohFluidPort {
     grid_id: u64,
     dims: GridDims,
     run_id: String,
+    /// The coupling interval of the handshake (s).
+    interval: f64,
+    /// Coupling steps of the run.
+    steps: u64,
 }
 
 /// What this node announces in its handshake.
@@ -85,13 +89,7 @@ impl ZenohFluidPort {
         let Some(g) = theirs.grid.as_ref() else {
             return Err(refuse(&link, "the fluid node sent no grid".into()));
         };
-        let dims = GridDims::of(g).map_err(|w| refuse(&link, w))?;
-        if g.origin.len() != 3 || g.spacing.len() != 3 {
-            return Err(refuse(
-                &link,
-                "the grid needs 3 origin and 3 spacing values".into(),
-            ));
-        }
+        let dims = GridDims::checked(g).map_err(|w| refuse(&link, w))?;
         let grid = FluidGrid {
             origin: Vec3::new(g.origin[0], g.origin[1], g.origin[2]),
             h: Vec3::new(g.spacing[0], g.spacing[1], g.spacing[2]),
@@ -108,7 +106,22 @@ impl ZenohFluidPort {
                 "the fluid node sent no fluid properties".into(),
             ));
         };
-        if !(props.density > 0.0 && props.kinematic_viscosity > 0.0) {
+        if !props.gravity.is_empty()
+            && (props.gravity.len() != 3 || props.gravity.iter().any(|g| !g.is_finite()))
+        {
+            return Err(refuse(
+                &link,
+                format!(
+                    "fluid gravity {:?}: informative, but when given 3 finite values (m/s²)",
+                    props.gravity
+                ),
+            ));
+        }
+        if !(props.density.is_finite()
+            && props.density > 0.0
+            && props.kinematic_viscosity.is_finite()
+            && props.kinematic_viscosity > 0.0)
+        {
             return Err(refuse(
                 &link,
                 format!(
@@ -131,6 +144,8 @@ impl ZenohFluidPort {
                 grid_id: g.grid_id,
                 dims,
                 run_id,
+                interval: me.interval,
+                steps: me.steps,
             },
             setup,
         ))
@@ -143,13 +158,31 @@ impl FluidPort for ZenohFluidPort {
             .send_frame(out.encode(&self.run_id, self.grid_id))
             .map_err(e)?;
         let bytes = self.link.recv_frame().map_err(e)?;
-        FluidFields::decode(bytes, &self.run_id, self.grid_id, self.dims).map_err(|x| {
-            let why = format!("bad frame from the fluid node: {x}");
+        let refuse = |why: String| {
+            let why = format!("bad frame from the fluid node: {why}");
             let _ = self
                 .link
                 .send_control(ControlKind::ControlError, out.step, &why);
             PortError(why)
-        })
+        };
+        let f = FluidFields::decode(bytes, &self.run_id, self.grid_id, self.dims)
+            .map_err(|x| refuse(x.to_string()))?;
+        // The fluid adopts the handshake's interval: its frames carry it exactly, and the
+        // time of their state, which lies within the run (docs/protocol.md, "Fields").
+        if f.dt != self.interval {
+            return Err(refuse(format!(
+                "step {} has dt {} s, the handshake's interval is {} s",
+                f.step, f.dt, self.interval
+            )));
+        }
+        let end = self.interval * (self.steps as f64 + 1.0) * (1.0 + 1e-9);
+        if !(f.time >= 0.0 && f.time <= end) {
+            return Err(refuse(format!(
+                "step {} has time {} s, outside [0, {end} s] (the run and one interval)",
+                f.step, f.time
+            )));
+        }
+        Ok(f)
     }
 
     fn finish(&mut self, steps: u64) -> Result<(), PortError> {

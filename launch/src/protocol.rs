@@ -93,8 +93,9 @@ fn handshake_of(msgs: &[Recorded], role: &str) -> Result<Handshake, String> {
     }
 }
 
-/// Replay both sides offline: handshakes (one each, the run id of their keys, the grid from
-/// the fluid side and, if the DEM side sends one too, the same), every frame
+/// Replay both sides offline: handshakes (one each, the run id of their keys, known
+/// capabilities, the grid from the fluid side checked whole with its id and, if the DEM
+/// side sends one too, the same), every frame
 /// through the codec's checks (version, run id, checksum, grid id, field lengths), steps
 /// 0, 1, 2, … on each side with the handshake's dt, the ledger balanced on every DEM frame
 /// (drag on the particles + source to the fluid = 0 within 1e-12 of the drag), and a STOP
@@ -119,12 +120,21 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
             ));
         }
     }
+    for (role, h) in [("dem", &dem), ("fluid", &fluid)] {
+        for c in &h.capabilities {
+            if !plunge_proto::CAPABILITIES.contains(&c.as_str()) {
+                r.problems.push(format!(
+                    "the {role} handshake offers unknown capability {c:?}"
+                ));
+            }
+        }
+    }
     let grid = fluid.grid.clone().unwrap_or_default();
     if dem.grid.as_ref().is_some_and(|g| g != &grid) {
         r.problems
             .push("the DEM handshake carries a grid other than the fluid's".into());
     }
-    let dims = match GridDims::of(&grid) {
+    let dims = match GridDims::checked(&grid) {
         Ok(d) => d,
         Err(e) => {
             r.problems.push(format!("fluid handshake: {e}"));

@@ -1,6 +1,8 @@
 //! The field sets of `fields.rs` to and from [`FieldFrame`]s (the `wire` feature): the
 //! frame codec's checks plus the grid id and the lengths the grid implies.
-use crate::fields::{names, FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields};
+use crate::fields::{
+    grid_hash, names, FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields, BOUNDARY_KINDS,
+};
 use crate::frame::{decode_frame_owned, encode_frame, field_values, make_field, FrameError};
 use crate::msg::{FieldFrame, GridDescription, Ledger};
 
@@ -14,6 +16,64 @@ impl GridDims {
             ));
         }
         Ok(GridDims([0, 1, 2].map(|a| grid.cells[a] as usize)))
+    }
+}
+
+impl GridDims {
+    /// A handshake's grid description checked whole: 3 cell counts ≥ 1, 3 finite origin
+    /// values, 3 finite spacings > 0, 6 boundary kinds from [`BOUNDARY_KINDS`] with
+    /// `periodic` on both faces of an axis or neither, and a `grid_id` that is the hash of
+    /// the counts, origin and spacing ([`grid_hash`]).
+    pub fn checked(g: &GridDescription) -> Result<Self, String> {
+        let dims = GridDims::of(g)?;
+        if g.origin.len() != 3 || g.origin.iter().any(|x| !x.is_finite()) {
+            return Err(format!(
+                "grid origin {:?}: need 3 finite values (m)",
+                g.origin
+            ));
+        }
+        if g.spacing.len() != 3 || g.spacing.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+            return Err(format!(
+                "grid spacing {:?}: need 3 finite values > 0 (m)",
+                g.spacing
+            ));
+        }
+        if g.boundaries.len() != 6 {
+            return Err(format!(
+                "grid has {} boundary kinds; need 6 (x-, x+, y-, y+, z-, z+)",
+                g.boundaries.len()
+            ));
+        }
+        if let Some(b) = g
+            .boundaries
+            .iter()
+            .find(|b| !BOUNDARY_KINDS.contains(&b.as_str()))
+        {
+            return Err(format!(
+                "grid boundary kind {b:?} is not one of {BOUNDARY_KINDS:?}"
+            ));
+        }
+        for a in 0..3 {
+            let p = [0, 1].map(|s| g.boundaries[2 * a + s] == "periodic");
+            if p[0] != p[1] {
+                return Err(format!(
+                    "grid axis {a}: periodic on one face only; a periodic axis is periodic on both"
+                ));
+            }
+        }
+        let three = |v: &[f64]| [v[0], v[1], v[2]];
+        let id = grid_hash(
+            dims.0.map(|n| n as u64),
+            three(&g.origin),
+            three(&g.spacing),
+        );
+        if id != g.grid_id {
+            return Err(format!(
+                "grid id {:#018x} is not the hash of the grid it describes ({id:#018x})",
+                g.grid_id
+            ));
+        }
+        Ok(dims)
     }
 }
 
@@ -318,5 +378,30 @@ mod tests {
                 .starts_with("field \"velocity_x\" of step 8 holds 2e4 at index 3"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_grid_description_is_checked_whole_and_its_id_must_be_its_hash() {
+        let spec = GridSpec {
+            cells: [3, 2, 4],
+            origin: [0.0, -0.5, 0.0],
+            spacing: [0.01, 0.01, 0.02],
+            boundaries: ["periodic", "periodic", "slip", "slip", "no_slip", "outflow"],
+        };
+        let good = GridDescription::from(&spec);
+        assert_eq!(GridDims::checked(&good), Ok(GridDims([3, 2, 4])));
+        let spoilt = |f: &dyn Fn(&mut GridDescription)| {
+            let mut g = good.clone();
+            f(&mut g);
+            GridDims::checked(&g).expect_err("refused")
+        };
+        assert!(spoilt(&|g| g.grid_id = 0x1234).contains("is not the hash of the grid"));
+        // The id is the hash of what it describes: another spacing, another id.
+        assert!(spoilt(&|g| g.spacing[2] = 0.03).contains("is not the hash"));
+        assert!(spoilt(&|g| g.boundaries[3] = "junk".into()).contains("\"junk\" is not one of"));
+        assert!(spoilt(&|g| g.boundaries[1] = "slip".into()).contains("periodic on one face only"));
+        assert!(spoilt(&|g| g.boundaries.truncate(5)).contains("need 6"));
+        assert!(spoilt(&|g| g.spacing[0] = 0.0).contains("spacing"));
+        assert!(spoilt(&|g| g.origin[1] = f64::NAN).contains("origin"));
     }
 }

@@ -22,21 +22,35 @@ impl GridSpec {
     /// the origin and the spacing (f64 LE), so both sides can tell two grids apart
     /// (`docs/protocol.md`, "Handshake").
     pub fn grid_id(&self) -> u64 {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        let mut eat = |bytes: &[u8]| {
-            for b in bytes {
-                h ^= u64::from(*b);
-                h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        };
-        for a in 0..3 {
-            eat(&(self.cells[a] as u64).to_le_bytes());
-            eat(&self.origin[a].to_le_bytes());
-            eat(&self.spacing[a].to_le_bytes());
-        }
-        h
+        grid_hash(self.cells.map(|n| n as u64), self.origin, self.spacing)
     }
 }
+
+/// The grid id of a grid: FNV-1a 64 (offset basis 0xcbf29ce484222325, prime 0x100000001b3)
+/// over 72 bytes, byte by byte: for x, then y, then z, the cell count as u64 little-endian,
+/// the origin and the spacing as f64 little-endian (docs/protocol.md, "Grid id").
+pub fn grid_hash(cells: [u64; 3], origin: [f64; 3], spacing: [f64; 3]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for b in bytes {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    for a in 0..3 {
+        eat(&cells[a].to_le_bytes());
+        eat(&origin[a].to_le_bytes());
+        eat(&spacing[a].to_le_bytes());
+    }
+    h
+}
+
+/// The boundary kinds a grid description may name, per face (docs/protocol.md).
+pub const BOUNDARY_KINDS: [&str; 5] = ["no_slip", "slip", "periodic", "inflow", "outflow"];
+
+/// The capabilities a handshake may offer (docs/protocol.md); any other is refused, so a
+/// misspelt one cannot silently switch a feature off.
+pub const CAPABILITIES: [&str; 3] = ["implicit_drag", "drag_impulse_ledger", "void_fraction_rate"];
 
 /// Cell counts of the fluid grid, from which every array length follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

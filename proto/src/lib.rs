@@ -34,6 +34,9 @@ pub mod msg {
 /// Version of the exchange protocol: a peer with another major version is refused.
 pub const PROTOCOL_VERSION: (u32, u32) = (0, 3);
 
-pub use fields::{FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields};
+pub use fields::{
+    grid_hash, FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields, BOUNDARY_KINDS,
+    CAPABILITIES,
+};
 #[cfg(feature = "wire")]
 pub use frame::{decode_frame, encode_frame, field_values, make_field, FrameError};

@@ -547,6 +547,19 @@ impl Link {
                 theirs.role
             )));
         }
+        if let Some(c) = theirs
+            .capabilities
+            .iter()
+            .find(|c| !crate::CAPABILITIES.contains(&c.as_str()))
+        {
+            let e = LinkError::Refused(format!(
+                "the {} node offers capability {c:?}; known: {:?}",
+                self.peer(),
+                crate::CAPABILITIES
+            ));
+            let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
+            return Err(e);
+        }
         if let Some(k) = &self.cfg.key {
             if theirs.nonce.len() != 16 {
                 return Err(LinkError::Refused(format!(
