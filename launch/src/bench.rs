@@ -3,7 +3,8 @@
 //! sides in one process (`in_process`), once as two processes over Zenoh on loopback. The
 //! solvers do the same work (the results are the same bits, tested), so the difference of
 //! the DEM loop's wall times is the exchange: encode, send, receive, decode, and the
-//! process hand-over.
+//! process hand-over. The Zenoh run is made with a run key, as `plunge run` makes it, and
+//! once more without, so the report also says what the MACs of docs/protocol.md §7 cost.
 use crate::in_process::run_in_process;
 use crate::nodes::NodeBinaries;
 use std::path::Path;
@@ -16,8 +17,10 @@ pub struct CouplingCost {
     pub exchanges: u64,
     /// Seconds per exchange in-process.
     pub in_process: f64,
-    /// Seconds per exchange over Zenoh.
+    /// Wall seconds over Zenoh, with a run key (the MACs).
     pub over_zenoh: f64,
+    /// Wall seconds over Zenoh without a run key.
+    pub over_zenoh_unkeyed: f64,
     /// Bytes per exchange (both directions).
     pub bytes_per_exchange: f64,
 }
@@ -32,11 +35,14 @@ impl CouplingCost {
     pub fn report(&self) -> String {
         format!(
             "exchanges: {}\nbytes per exchange (both ways): {:.0}\nin-process wall: {:.3} s\nover Zenoh wall: {:.3} s\n\
+             over Zenoh without a run key: {:.3} s (the MACs: {:.3} ms per step)\n\
              exchange per step: {:.3} ms\nexchange share of the coupled step: {:.1} %",
             self.exchanges,
             self.bytes_per_exchange,
             self.in_process,
             self.over_zenoh,
+            self.over_zenoh_unkeyed,
+            1e3 * (self.over_zenoh - self.over_zenoh_unkeyed) / self.exchanges.max(1) as f64,
             1e3 * (self.over_zenoh - self.in_process) / self.exchanges.max(1) as f64,
             100.0 * self.share()
         )
@@ -67,6 +73,7 @@ pub fn coupling_cost(
             Some(b) => CouplingCost {
                 in_process: b.in_process.min(c.in_process),
                 over_zenoh: b.over_zenoh.min(c.over_zenoh),
+                over_zenoh_unkeyed: b.over_zenoh_unkeyed.min(c.over_zenoh_unkeyed),
                 ..c
             },
         });
@@ -80,32 +87,51 @@ fn coupling_cost_once(
     bins: &NodeBinaries,
 ) -> Result<CouplingCost, String> {
     let inproc = run_in_process(scene, &out.join("in-process"))?;
+    let key = plunge_proto::auth::RunKey::generate()?.to_hex();
+    let unkeyed = over_zenoh(scene, &out.join("zenoh-unkeyed"), bins, None)?;
+    let mut keyed = over_zenoh(scene, &out.join("zenoh"), bins, Some(&key))?;
+    keyed.in_process = inproc.wall_seconds;
+    keyed.over_zenoh_unkeyed = unkeyed.over_zenoh;
+    Ok(keyed)
+}
+
+/// One run of `scene` over Zenoh with outputs in `out`, with the run key `key` or none.
+fn over_zenoh(
+    scene: &Path,
+    out: &Path,
+    bins: &NodeBinaries,
+    key: Option<&str>,
+) -> Result<CouplingCost, String> {
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
         .map(|a| a.port())
         .map_err(|e| format!("no free port: {e}"))?;
     let ep = format!("tcp/127.0.0.1:{port}");
     let id = format!("bench-{}", std::process::id());
-    // As `plunge run` does: a run key, so the MACs' cost is in the figure.
-    let key = plunge_proto::auth::RunKey::generate()?.to_hex();
-    let mut fluid = Command::new(&bins.fluid)
+    let mut fluid = Command::new(&bins.fluid);
+    let mut dem = Command::new(&bins.dem);
+    for c in [&mut fluid, &mut dem] {
+        match key {
+            Some(k) => c.env(plunge_proto::auth::KEY_ENV, k),
+            None => c.env_remove(plunge_proto::auth::KEY_ENV),
+        };
+    }
+    let mut fluid = fluid
         .arg("couple")
         .arg(scene)
         .arg("--out")
-        .arg(out.join("zenoh/fluid"))
+        .arg(out.join("fluid"))
         .args(["--run-id", &id, "--listen", &ep, "--threads", "1"])
-        .env(plunge_proto::auth::KEY_ENV, &key)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", bins.fluid.display()))?;
-    let dem = Command::new(&bins.dem)
+    let dem = dem
         .arg("couple")
         .arg(scene)
         .arg("--out")
-        .arg(out.join("zenoh/dem"))
+        .arg(out.join("dem"))
         .args(["--run-id", &id, "--connect", &ep, "--threads", "1"])
-        .env(plunge_proto::auth::KEY_ENV, &key)
         .output()
         .map_err(|e| format!("cannot start {}: {e}", bins.dem.display()))?;
     let fluid_ok = fluid.wait().map(|s| s.success()).unwrap_or(false);
@@ -115,9 +141,9 @@ fn coupling_cost_once(
             String::from_utf8_lossy(&dem.stderr)
         ));
     }
-    let counters = std::fs::read_to_string(out.join("zenoh/dem/counters.txt"))
+    let counters = std::fs::read_to_string(out.join("dem/counters.txt"))
         .map_err(|e| format!("no counters from the DEM node: {e}"))?;
-    let log = std::fs::read_to_string(out.join("zenoh/dem/run.log")).unwrap_or_default();
+    let log = std::fs::read_to_string(out.join("dem/run.log")).unwrap_or_default();
     let over_zenoh = number_after(&counters, "wall time: ")
         .ok_or("the DEM node's counters.txt has no wall time")?;
     let exchanges = number_after(&log, "exchange: ").unwrap_or(0.0) as u64;
@@ -132,8 +158,9 @@ fn coupling_cost_once(
     let bytes = (mb(" MB), ") + mb(" MB); ")) * 1e6 / exchanges.max(1) as f64;
     Ok(CouplingCost {
         exchanges,
-        in_process: inproc.wall_seconds,
+        in_process: 0.0,
         over_zenoh,
+        over_zenoh_unkeyed: over_zenoh,
         bytes_per_exchange: bytes,
     })
 }
