@@ -160,6 +160,21 @@ enum BenchCmd {
     },
 }
 
+/// Exit 0 when `ok`, else 1 (a check that ran and failed).
+fn passed(ok: bool) -> ExitCode {
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// Print `e` and exit 2 (the command could not run).
+fn error(e: &str) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}
+
 /// `plunge protocol …`.
 fn protocol(what: ProtocolCmd) -> ExitCode {
     use plunge_launch::protocol;
@@ -184,16 +199,9 @@ fn protocol(what: ProtocolCmd) -> ExitCode {
                 for p in &r.problems {
                     println!("FAIL: {p}");
                 }
-                if r.problems.is_empty() {
-                    ExitCode::SUCCESS
-                } else {
-                    ExitCode::from(1)
-                }
+                passed(r.problems.is_empty())
             }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(2)
-            }
+            Err(e) => error(&e),
         },
         ProtocolCmd::Replay {
             recording,
@@ -248,16 +256,9 @@ fn protocol(what: ProtocolCmd) -> ExitCode {
                             .first()
                             .map_or(String::new(), |s| format!(" (first at step {s})"))
                     );
-                    if r.differing.is_empty() {
-                        ExitCode::SUCCESS
-                    } else {
-                        ExitCode::from(1)
-                    }
+                    passed(r.differing.is_empty())
                 }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(2)
-                }
+                Err(e) => error(&e),
             }
         }
     }

@@ -233,3 +233,63 @@ pub fn assert_same_outputs(a: &std::path::Path, b: &std::path::Path, skip: &[&st
         );
     }
 }
+
+/// A hand-written fluid participant on raw Zenoh, as an outsider would write it from
+/// docs/protocol.md: subscribers on the DEM side's handshake, frame and control keys (the
+/// DEM node waits until each of its publishers has one), a publisher of its own handshake,
+/// and its liveliness token. Tests use it to answer with a handshake of their making.
+pub struct RawFluid {
+    /// The session (close it at the end).
+    pub session: zenoh::Session,
+    /// The DEM node's handshakes.
+    pub handshakes:
+        zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    /// Where to put this participant's handshake.
+    pub handshake_pub: zenoh::pubsub::Publisher<'static>,
+    _kept: (
+        zenoh::pubsub::Subscriber<()>,
+        zenoh::pubsub::Subscriber<()>,
+        zenoh::liveliness::LivelinessToken,
+    ),
+}
+
+impl RawFluid {
+    /// Open it with session config `cfg` in run `run_id`.
+    pub fn open(rt: &tokio::runtime::Runtime, cfg: zenoh::Config, run_id: &str) -> RawFluid {
+        use plunge_proto::keys::{key, Topic};
+        rt.block_on(async {
+            let s = zenoh::open(cfg).await.expect("session");
+            let handshakes = s
+                .declare_subscriber(key(run_id, "dem", Topic::Handshake))
+                .await
+                .expect("subscriber");
+            let quiet = |t| {
+                let s = s.clone();
+                async move {
+                    s.declare_subscriber(key(run_id, "dem", t))
+                        .callback(|_| {})
+                        .await
+                        .expect("subscriber")
+                }
+            };
+            let frames = quiet(Topic::Frame).await;
+            let control = quiet(Topic::Control).await;
+            let handshake_pub = s
+                .declare_publisher(key(run_id, "fluid", Topic::Handshake))
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .await
+                .expect("publisher");
+            let token = s
+                .liveliness()
+                .declare_token(key(run_id, "fluid", Topic::Alive))
+                .await
+                .expect("token");
+            RawFluid {
+                session: s,
+                handshakes,
+                handshake_pub,
+                _kept: (frames, control, token),
+            }
+        })
+    }
+}

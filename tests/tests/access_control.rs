@@ -10,6 +10,7 @@ use plunge_proto::msg::{FieldFrame, Handshake, Role};
 use plunge_proto::transport::{session_config, Endpoints};
 use plunge_tests::{
     assert_same_outputs, bead_scene, free_port, scratch_dir, workspace_binary, write_scene,
+    RawFluid,
 };
 use prost::Message;
 use std::path::{Path, PathBuf};
@@ -357,32 +358,7 @@ fn a_participant_with_the_zenoh_password_but_not_the_run_key_is_refused_at_the_h
         // A raw fluid participant that passes Zenoh's authentication (it has the password)
         // and answers with a handshake sealed with another key, or not sealed at all.
         let cfg = outsider_config(&ep, Some(&run_key), true, &dir.join("dict"));
-        let (session, hs_sub, hs_pub, _token, _subs) = rt.block_on(async {
-            let s = zenoh::open(cfg).await.expect("session");
-            let sub = s
-                .declare_subscriber(key("hs", "dem", Topic::Handshake))
-                .await
-                .expect("sub");
-            // The DEM node waits until each of its publishers has a subscriber.
-            let f = s
-                .declare_subscriber(key("hs", "dem", Topic::Frame))
-                .await
-                .expect("sub");
-            let c = s
-                .declare_subscriber(key("hs", "dem", Topic::Control))
-                .await
-                .expect("sub");
-            let p = s
-                .declare_publisher(key("hs", "fluid", Topic::Handshake))
-                .await
-                .expect("pub");
-            let t = s
-                .liveliness()
-                .declare_token(key("hs", "fluid", Topic::Alive))
-                .await
-                .expect("token");
-            (s, sub, p, t, (f, c))
-        });
+        let raw = RawFluid::open(&rt, cfg, "hs");
         let dem = node(
             "dem-node",
             &scene,
@@ -397,7 +373,7 @@ fn a_participant_with_the_zenoh_password_but_not_the_run_key_is_refused_at_the_h
             ],
         );
         rt.block_on(async {
-            tokio::time::timeout(Duration::from_secs(20), hs_sub.recv_async())
+            tokio::time::timeout(Duration::from_secs(20), raw.handshakes.recv_async())
                 .await
                 .expect("the DEM node sends its handshake")
                 .expect("sample");
@@ -413,7 +389,7 @@ fn a_participant_with_the_zenoh_password_but_not_the_run_key_is_refused_at_the_h
                 Some(k) => k.seal(mine),
                 None => mine,
             };
-            hs_pub.put(bytes).await.expect("put");
+            raw.handshake_pub.put(bytes).await.expect("put");
         });
         let (ok, err) = finish(dem, Duration::from_secs(30));
         assert!(!ok, "{case}: the DEM node must refuse");
@@ -426,6 +402,6 @@ fn a_participant_with_the_zenoh_password_but_not_the_run_key_is_refused_at_the_h
             err.contains(&format!("the fluid node's handshake: {why}")),
             "{case}: {err}"
         );
-        rt.block_on(async { session.close().await.expect("close") });
+        rt.block_on(async { raw.session.close().await.expect("close") });
     }
 }

@@ -284,7 +284,6 @@ fn a_fluid_grid_other_than_the_scenes_is_refused_saying_what_differs() {
 
 #[test]
 fn a_peer_speaking_another_protocol_version_is_refused() {
-    use plunge_proto::keys::{key, Topic};
     use plunge_proto::msg::{Handshake, Role};
     use plunge_proto::transport::{session_config, Endpoints};
     use prost::Message;
@@ -307,40 +306,7 @@ fn a_peer_speaking_another_protocol_version_is_refused() {
         2000,
     )
     .expect("config");
-    let (session, hs_sub, _subs, hs_pub, _token) = rt.block_on(async {
-        let s = zenoh::open(cfg).await.expect("session");
-        let hs_sub = s
-            .declare_subscriber(key("v9", "dem", Topic::Handshake))
-            .await
-            .expect("sub");
-        let f = s
-            .declare_subscriber(key("v9", "dem", Topic::Frame))
-            .await
-            .expect("sub");
-        let c = s
-            .declare_subscriber(key("v9", "dem", Topic::Control))
-            .await
-            .expect("sub");
-        let p = s
-            .declare_publisher(key("v9", "fluid", Topic::Handshake))
-            .congestion_control(zenoh::qos::CongestionControl::Block)
-            .await
-            .expect("pub");
-        let fp = s
-            .declare_publisher(key("v9", "fluid", Topic::Frame))
-            .await
-            .expect("pub");
-        let cp = s
-            .declare_publisher(key("v9", "fluid", Topic::Control))
-            .await
-            .expect("pub");
-        let t = s
-            .liveliness()
-            .declare_token(key("v9", "fluid", Topic::Alive))
-            .await
-            .expect("token");
-        (s, hs_sub, (f, c, fp, cp), p, t)
-    });
+    let raw = plunge_tests::RawFluid::open(&rt, cfg, "v9");
     let mut dem = spawn(
         "dem-node",
         &["--run-id", "v9", "--connect", &ep],
@@ -348,7 +314,7 @@ fn a_peer_speaking_another_protocol_version_is_refused() {
         &dir.join("dem"),
     );
     rt.block_on(async {
-        let _theirs = tokio::time::timeout(Duration::from_secs(20), hs_sub.recv_async())
+        let _theirs = tokio::time::timeout(Duration::from_secs(20), raw.handshakes.recv_async())
             .await
             .expect("the DEM node sends its handshake")
             .expect("sample");
@@ -359,7 +325,10 @@ fn a_peer_speaking_another_protocol_version_is_refused() {
             role: Role::Fluid as i32,
             ..Default::default()
         };
-        hs_pub.put(mine.encode_to_vec()).await.expect("put");
+        raw.handshake_pub
+            .put(mine.encode_to_vec())
+            .await
+            .expect("put");
     });
     let (ok, err) = wait_with_deadline(&mut dem, Duration::from_secs(20));
     assert!(!ok);
@@ -367,7 +336,7 @@ fn a_peer_speaking_another_protocol_version_is_refused() {
         err.contains("the fluid node speaks protocol 9.0, this node 0.3"),
         "{err}"
     );
-    rt.block_on(async { session.close().await.expect("close") });
+    rt.block_on(async { raw.session.close().await.expect("close") });
 }
 
 #[test]
