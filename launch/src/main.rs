@@ -110,7 +110,13 @@ enum ProtocolCmd {
     Show { recording: PathBuf },
     /// Every message through the decoders and the protocol's rules (handshakes, frame
     /// checks, step sequence, ledger, STOP); exit status 1 on any violation.
-    Check { recording: PathBuf },
+    Check {
+        recording: PathBuf,
+        /// File holding the run's key: every MAC is checked too (default: PLUNGE_RUN_KEY,
+        /// if set).
+        #[arg(long, value_name = "FILE")]
+        key_file: Option<PathBuf>,
+    },
     /// Play one side of a recording against a live node of the other side, started with
     /// the recording's run id; the live node's frames are compared with the recorded ones
     /// (exit status 1 when one differs).
@@ -160,6 +166,14 @@ enum BenchCmd {
     },
 }
 
+/// The run key from `--key-file`, else from PLUNGE_RUN_KEY, else none.
+fn run_key(file: Option<&std::path::Path>) -> Result<Option<plunge_proto::auth::RunKey>, String> {
+    match file {
+        Some(p) => plunge_proto::auth::RunKey::from_file(p).map(Some),
+        None => plunge_proto::auth::RunKey::from_env(),
+    }
+}
+
 /// Exit 0 when `ok`, else 1 (a check that ran and failed).
 fn passed(ok: bool) -> ExitCode {
     if ok {
@@ -191,7 +205,12 @@ fn protocol(what: ProtocolCmd) -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        ProtocolCmd::Check { recording } => match protocol::check(&recording) {
+        ProtocolCmd::Check {
+            recording,
+            key_file,
+        } => match run_key(key_file.as_deref())
+            .and_then(|key| protocol::check(&recording, key.as_ref()))
+        {
             Ok(r) => {
                 for l in &r.lines {
                     println!("ok: {l}");
@@ -211,11 +230,7 @@ fn protocol(what: ProtocolCmd) -> ExitCode {
             peer_timeout,
             key_file,
         } => {
-            let key = match &key_file {
-                Some(p) => plunge_proto::auth::RunKey::from_file(p).map(Some),
-                None => plunge_proto::auth::RunKey::from_env(),
-            };
-            let key = match key {
+            let key = match run_key(key_file.as_deref()) {
                 Ok(k) => k,
                 Err(e) => {
                     eprintln!("error: {e}");

@@ -7,6 +7,7 @@
 //!   a regression test of the wire format.
 //! - [`replay`]: one side of a recording played against a live node of the other side; the
 //!   live node's frames are compared byte for byte with the recorded ones.
+use plunge_proto::auth::RunKey;
 use plunge_proto::msg::{Control, ControlKind, Handshake, Role};
 use plunge_proto::record::{self, Recorded};
 use plunge_proto::transport::{role_name, Endpoints, Link, LinkConfig};
@@ -100,9 +101,16 @@ fn handshake_of(msgs: &[Recorded], role: &str) -> Result<Handshake, String> {
 /// 0, 1, 2, … on each side with the handshake's dt, the ledger balanced on every DEM frame
 /// (drag on the particles + source to the fluid = 0 within 1e-12 of the drag), and a STOP
 /// at the end of a complete run.
-pub fn check(path: &Path) -> Result<CheckReport, String> {
+///
+/// With the run's key, also every MAC: the handshakes' with the run key, the frames' and
+/// control messages' with the session key the two handshakes' nonces give (docs/protocol.md
+/// §7).
+pub fn check(path: &Path, key: Option<&RunKey>) -> Result<CheckReport, String> {
     let (msgs, complete, run_id) = load(path)?;
     let mut r = CheckReport::default();
+    if let Some(k) = key {
+        check_macs(&msgs, k, &mut r);
+    }
     let (dem, fluid) = match (handshake_of(&msgs, "dem"), handshake_of(&msgs, "fluid")) {
         (Ok(d), Ok(f)) => (d, f),
         (d, f) => {
@@ -241,6 +249,33 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
     Ok(r)
 }
 
+/// The MACs of every message of a recording (see [`check`]).
+fn check_macs(msgs: &[Recorded], key: &RunKey, r: &mut CheckReport) {
+    let nonce = |role: &str| handshake_of(msgs, role).map(|h| h.nonce.to_vec());
+    let (Ok(dem), Ok(fluid)) = (nonce("dem"), nonce("fluid")) else {
+        return;
+    };
+    let session = key.session(&dem, &fluid);
+    let mut checked = 0;
+    for m in msgs {
+        let ok = match m.topic.as_str() {
+            "handshake" => key.open(&m.data).is_ok(),
+            "control" => session.open(&m.data).is_ok() || key.open(&m.data).is_ok(),
+            _ => session.open(&m.data).is_ok(),
+        };
+        checked += 1;
+        if !ok {
+            r.problems.push(format!(
+                "a {} {} (message {checked}): its MAC does not check with this key",
+                m.sender, m.topic
+            ));
+        }
+    }
+    r.lines.push(format!(
+        "MACs: {checked} messages checked with the run key and the session key of the two nonces"
+    ));
+}
+
 /// How to replay.
 #[derive(Debug, Clone)]
 pub struct Replay {
@@ -251,7 +286,7 @@ pub struct Replay {
     /// Seconds to wait for the live node.
     pub peer_timeout: Duration,
     /// The live run's key (the player seals its messages with it), if it has one.
-    pub key: Option<plunge_proto::auth::RunKey>,
+    pub key: Option<RunKey>,
 }
 
 /// A recorded frame without its MAC trailer (the MAC of another session; the player seals

@@ -77,9 +77,14 @@ pub fn run_scene(
             format!("run-{}-{ms}", std::process::id())
         });
         let endpoint = format!("tcp/127.0.0.1:{}", opts.port.map_or_else(free_port, Ok)?);
-        // A fresh secret per run, given to the nodes in their environment (not on the
-        // command line, where `ps` shows it): no other process can join (docs/protocol.md §7).
-        let key = plunge_proto::auth::RunKey::generate()?.to_hex();
+        // A fresh secret per run (or the one in PLUNGE_RUN_KEY, to share it with an
+        // observer), given to the nodes in their environment (not on the command line,
+        // where `ps` shows it): no other process can join (docs/protocol.md §7).
+        let key = match plunge_proto::auth::RunKey::from_env()? {
+            Some(k) => k,
+            None => plunge_proto::auth::RunKey::generate()?,
+        }
+        .to_hex();
         eprintln!("plunge: run {id}, fluid node on {endpoint}");
         let mut fluid = Command::new(&bins.fluid);
         fluid

@@ -1,6 +1,6 @@
 //! The protocol kit (issue 16) on real runs over real Zenoh: `plunge run --record` writes an
 //! MCAP recording without changing a byte of the run's outputs; `plunge protocol check`
-//! passes it and names a corrupted or missing frame; `plunge protocol replay` plays either
+//! passes it (every MAC too, given the run key) and names a corrupted or missing frame; `plunge protocol replay` plays either
 //! side against a live node of the other, which ends in the same bits as the original run.
 use plunge_proto::keys::Topic;
 use plunge_proto::record::{self, Recorder};
@@ -14,9 +14,13 @@ use std::process::{Command, Output, Stdio};
 /// Files that differ between identical runs (wall times, the launcher's log).
 const TIMINGS: &[&str] = &["counters.txt", "run.log", "launch.log"];
 
-/// `plunge run` of `scene` into `out` with run id `id`, recorded or not.
+/// The run key the recorded runs share (so the test can check their MACs).
+const KEY: &str = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
+
+/// `plunge run` of `scene` into `out` with run id `id` and key [`KEY`], recorded or not.
 fn run(scene: &Path, out: &Path, id: &str, record: bool) -> Output {
     let mut c = Command::new(workspace_binary("plunge"));
+    c.env(plunge_proto::auth::KEY_ENV, KEY);
     c.arg("run")
         .arg(scene)
         .arg("--out")
@@ -115,6 +119,23 @@ fn a_recorded_wet_dump_has_the_same_outputs_checks_clean_and_replays_to_the_same
     assert_ok(&check);
     let checked = String::from_utf8_lossy(&check.stdout);
     assert!(!checked.contains("FAIL"), "{checked}");
+    // With the key every MAC checks; with another, none does.
+    let key_file = dir.join("run.key");
+    std::fs::write(&key_file, KEY).expect("key file");
+    let kf = key_file.to_str().expect("utf-8");
+    let o = plunge(&["protocol", "check", "--key-file", kf], &rec);
+    assert_ok(&o);
+    let out = String::from_utf8_lossy(&o.stdout);
+    let all = 2 * steps + 4;
+    assert!(
+        out.contains(&format!("ok: MACs: {all} messages checked")),
+        "{out}"
+    );
+    std::fs::write(&key_file, "ff".repeat(32)).expect("key file");
+    let o = plunge(&["protocol", "check", "--key-file", kf], &rec);
+    assert_eq!(o.status.code(), Some(1));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(out.matches("its MAC does not check").count(), all, "{out}");
     assert!(
         checked.contains(&format!(
             "frames: {steps} from the DEM side, {steps} from the fluid side"
