@@ -293,3 +293,26 @@ impl RawFluid {
         })
     }
 }
+
+/// Wait for `child` (at most `limit`, then kill it and fail): (succeeded, its stderr).
+pub fn wait_with_deadline(
+    child: &mut std::process::Child,
+    limit: std::time::Duration,
+) -> (bool, String) {
+    let t = std::time::Instant::now();
+    loop {
+        if let Ok(Some(st)) = child.try_wait() {
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                use std::io::Read;
+                let _ = e.read_to_string(&mut err);
+            }
+            return (st.success(), err);
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            panic!("process still running after {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}

@@ -9,15 +9,15 @@ use plunge_proto::keys::{key, Topic};
 use plunge_proto::msg::{FieldFrame, Handshake, Role};
 use plunge_proto::transport::{session_config, Endpoints};
 use plunge_tests::{
-    assert_same_outputs, bead_scene, free_port, scratch_dir, workspace_binary, write_scene,
-    RawFluid,
+    assert_same_outputs, bead_scene, free_port, scratch_dir, wait_with_deadline, workspace_binary,
+    write_scene, RawFluid,
 };
 use prost::Message;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const TIMINGS: &[&str] = &["counters.txt", "run.log"];
 
@@ -44,22 +44,7 @@ fn node(bin: &str, scene: &Path, out: &Path, args: &[&str]) -> Child {
 
 /// Wait for `child` (at most `limit`): (succeeded, stderr).
 fn finish(mut child: Child, limit: Duration) -> (bool, String) {
-    let t = Instant::now();
-    loop {
-        if let Ok(Some(st)) = child.try_wait() {
-            let mut err = String::new();
-            if let Some(mut e) = child.stderr.take() {
-                use std::io::Read;
-                let _ = e.read_to_string(&mut err);
-            }
-            return (st.success(), err);
-        }
-        if t.elapsed() > limit {
-            let _ = child.kill();
-            panic!("process still running after {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_with_deadline(&mut child, limit)
 }
 
 /// A Zenoh session config that connects to `ep`, presenting the Zenoh password of `k`

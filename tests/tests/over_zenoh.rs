@@ -4,8 +4,8 @@
 //! within 3 s, another protocol version or grid refused, two runs at once apart, the
 //! small-particle case (P3) and the semi-implicit exchange.
 use plunge_tests::{
-    assert_ok, bead_scene, csv_rows, free_port, plunge_run, scratch_dir, workspace_binary,
-    write_scene,
+    assert_ok, bead_scene, csv_rows, free_port, plunge_run, scratch_dir, wait_with_deadline,
+    workspace_binary, write_scene,
 };
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -126,25 +126,6 @@ fn spawn(bin: &str, args: &[&str], scene: &Path, out: &Path) -> std::process::Ch
         .stderr(Stdio::piped())
         .spawn()
         .expect("node starts")
-}
-
-fn wait_with_deadline(child: &mut std::process::Child, limit: Duration) -> (bool, String) {
-    let t = Instant::now();
-    loop {
-        if let Ok(Some(st)) = child.try_wait() {
-            let mut err = String::new();
-            if let Some(mut e) = child.stderr.take() {
-                use std::io::Read;
-                let _ = e.read_to_string(&mut err);
-            }
-            return (st.success(), err);
-        }
-        if t.elapsed() > limit {
-            let _ = child.kill();
-            panic!("process still running after {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
 }
 
 /// A 30 s bead run of both nodes started by hand under run id `run_id`, returned once 50
