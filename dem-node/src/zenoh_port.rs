@@ -167,6 +167,13 @@ impl FluidPort for ZenohFluidPort {
         };
         let f = FluidFields::decode(bytes, &self.run_id, self.grid_id, self.dims)
             .map_err(|x| refuse(x.to_string()))?;
+        // The fluid's frame k answers ours of step k, in either scheme.
+        if f.step != out.step {
+            return Err(refuse(format!(
+                "step {} where step {} was due",
+                f.step, out.step
+            )));
+        }
         // The fluid adopts the handshake's interval: its frames carry it exactly, and the
         // time of their state, which lies within the run (docs/protocol.md, "Fields").
         if f.dt != self.interval {

@@ -163,13 +163,19 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
             }
             if parallel {
                 link.send_frame(side.frame(k).encode(&run_id, grid_id))
-                    .map_err(|e| (3, e.to_string()))?;
+                    .map_err(|e| (1, e.to_string()))?;
             }
-            let bytes = link.recv_frame().map_err(|e| (3, e.to_string()))?;
+            let bytes = link.recv_frame().map_err(|e| (1, e.to_string()))?;
             let p = ParticleFields::decode(bytes, &run_id, grid_id, dims)
-                .map_err(|e| (3, format!("bad frame from the DEM node: {e}")))?;
+                .map_err(|e| (1, format!("bad frame from the DEM node: {e}")))?;
             if p.step != k {
-                return Err((3, format!("the DEM node sent step {} for step {k}", p.step)));
+                return Err((
+                    1,
+                    format!(
+                        "bad frame from the DEM node: step {} where step {k} was due",
+                        p.step
+                    ),
+                ));
             }
             let (dm, dv) = p.ledger.imbalance();
             let m = side.take(p).map_err(|e| (1, e.to_string()))?;
@@ -188,7 +194,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
             }
             if !parallel {
                 link.send_frame(side.frame(k).encode(&run_id, grid_id))
-                    .map_err(|e| (3, e.to_string()))?;
+                    .map_err(|e| (1, e.to_string()))?;
             }
             let umax =
                 s.u.iter()

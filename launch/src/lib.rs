@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod bench_effects;
 pub mod check;
+pub mod conform;
 pub mod in_process;
 pub mod nodes;
 pub mod protocol;

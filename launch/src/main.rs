@@ -138,6 +138,55 @@ enum ProtocolCmd {
         #[arg(long, value_name = "FILE")]
         key_file: Option<PathBuf>,
     },
+    /// Drive a participant through every rule of docs/protocol.md (the suite plays the
+    /// other role, breaks one thing per case) and print a pass/fail table, one row per rule;
+    /// exit status 1 when a rule fails.
+    Conform(ConformArgs),
+}
+
+#[derive(clap::Args)]
+struct ConformArgs {
+    /// Our own node in the role: dem or fluid (started for each case).
+    #[arg(long, value_parser = ["dem", "fluid"], conflicts_with_all = ["command", "endpoint"])]
+    ours: Option<String>,
+    /// The participant's role (with --command or --endpoint).
+    #[arg(long, value_parser = ["dem", "fluid"])]
+    role: Option<String>,
+    /// Start the participant with this command for each case (split on spaces; {endpoint}
+    /// is where it connects, {run_id} and {out} are filled in; the run key is in
+    /// PLUNGE_RUN_KEY).
+    #[arg(long, conflicts_with = "endpoint")]
+    command: Option<String>,
+    /// The participant listens here (tcp/HOST:PORT) and is restarted by its owner after
+    /// each case; rules only its exit status can show are not judged.
+    #[arg(long, requires = "run_id")]
+    endpoint: Option<String>,
+    /// The participant's run id (with --endpoint).
+    #[arg(long)]
+    run_id: Option<String>,
+    /// A coupled scene: its [fluid] table is the grid the suite announces as the fluid side
+    /// (and the scene our DEM node runs).
+    #[arg(long, default_value_os_t = plunge_launch::scenes_dir().join("conform.toml"))]
+    scene: PathBuf,
+    /// Folder for the participant's outputs and logs, one per case.
+    #[arg(long, default_value = "runs/conform")]
+    out: PathBuf,
+    /// Only these rules (repeatable; ids as in the table).
+    #[arg(long)]
+    only: Vec<String>,
+    /// Seconds the participant may take to react to a fault.
+    #[arg(long, default_value_t = 5.0)]
+    limit: f64,
+    /// Run without a key (the rules of §7 are not judged); default: a fresh key per suite,
+    /// or the one in --key-file / PLUNGE_RUN_KEY.
+    #[arg(long, conflicts_with = "key_file")]
+    no_key: bool,
+    /// File holding the run key.
+    #[arg(long, value_name = "FILE")]
+    key_file: Option<PathBuf>,
+    /// Also write the table as Markdown to this file.
+    #[arg(long, value_name = "FILE.md")]
+    markdown: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -276,7 +325,95 @@ fn protocol(what: ProtocolCmd) -> ExitCode {
                 Err(e) => error(&e),
             }
         }
+        ProtocolCmd::Conform(a) => conform(a),
     }
+}
+
+/// `plunge protocol conform`.
+fn conform(a: ConformArgs) -> ExitCode {
+    use plunge_launch::conform::{self, Options, Target};
+    use plunge_proto::msg::Role;
+    let role_of = |r: &str| if r == "dem" { Role::Dem } else { Role::Fluid };
+    let (role, target) =
+        match (&a.ours, &a.command, &a.endpoint, &a.role) {
+            (Some(which), _, _, _) => {
+                let bins = match plunge_launch::nodes::locate(None, None) {
+                    Ok(b) => b,
+                    Err(e) => return error(&e),
+                };
+                let bin = if which == "dem" { bins.dem } else { bins.fluid };
+                let scene = a.scene.display().to_string();
+                let argv = [
+                    bin.display().to_string(),
+                    "couple".into(),
+                    scene,
+                    "--out".into(),
+                    "{out}".into(),
+                    "--run-id".into(),
+                    "{run_id}".into(),
+                    "--connect".into(),
+                    "{endpoint}".into(),
+                    "--peer-timeout".into(),
+                    "20".into(),
+                ];
+                (role_of(which), Target::Command(argv.to_vec()))
+            }
+            (None, Some(cmd), None, Some(r)) => (
+                role_of(r),
+                Target::Command(cmd.split_whitespace().map(String::from).collect()),
+            ),
+            (None, None, Some(ep), Some(r)) => (
+                role_of(r),
+                Target::Endpoint {
+                    endpoint: ep.clone(),
+                    run_id: a.run_id.clone().unwrap_or_default(),
+                },
+            ),
+            _ => return error(
+                "say which participant: --ours dem|fluid, or --role dem|fluid with --command CMD \
+                 or --endpoint tcp/HOST:PORT --run-id ID",
+            ),
+        };
+    if !(a.limit.is_finite() && a.limit > 0.0) {
+        return error(&format!("--limit is {}; must be seconds > 0", a.limit));
+    }
+    let key = if a.no_key {
+        None
+    } else {
+        match run_key(a.key_file.as_deref()) {
+            Ok(Some(k)) => Some(k),
+            Ok(None) => match plunge_proto::auth::RunKey::generate() {
+                Ok(k) => Some(k),
+                Err(e) => return error(&e),
+            },
+            Err(e) => return error(&e),
+        }
+    };
+    let opts = Options {
+        role,
+        target,
+        scene: a.scene,
+        out: a.out,
+        only: a.only,
+        limit: std::time::Duration::from_secs_f64(a.limit),
+        startup: std::time::Duration::from_secs(30),
+        lease_ms: 2000,
+        key,
+        dem_steps: 8,
+        dem_dt: 2e-3,
+    };
+    println!("{:<22} {:<20} result", "rule", "section");
+    let report = match conform::run(&opts, |row| println!("{}", conform::row_line(row))) {
+        Ok(r) => r,
+        Err(e) => return error(&e),
+    };
+    println!("{}", report.summary());
+    if let Some(md) = &a.markdown {
+        if let Err(e) = std::fs::write(md, report.markdown()) {
+            return error(&format!("{}: {e}", md.display()));
+        }
+    }
+    passed(report.failed().is_empty())
 }
 
 fn main() -> ExitCode {

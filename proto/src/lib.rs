@@ -21,6 +21,8 @@ pub mod fields;
 pub mod frame;
 pub mod keys;
 #[cfg(feature = "transport")]
+pub mod peer;
+#[cfg(feature = "transport")]
 pub mod record;
 #[cfg(feature = "transport")]
 pub mod transport;

@@ -93,6 +93,14 @@ pub enum LinkError {
     #[error("handshake refused: {0}")]
     /// The peer refused the handshake.
     Refused(String),
+    #[error("bad frame from the {peer} node: {reason}")]
+    /// A frame that cannot be taken (its MAC does not check); the peer was told.
+    BadFrame {
+        /// The peer's role.
+        peer: &'static str,
+        /// Why.
+        reason: String,
+    },
 }
 
 fn z<E: std::fmt::Display>(e: E) -> LinkError {
@@ -204,7 +212,7 @@ pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Con
 
 /// A user-password dictionary for Zenoh, in a file only this user can read, removed when
 /// dropped (Zenoh reads it while the session opens).
-struct Dictionary(std::path::PathBuf);
+pub struct Dictionary(std::path::PathBuf);
 
 impl Drop for Dictionary {
     fn drop(&mut self) {
@@ -214,7 +222,7 @@ impl Drop for Dictionary {
 
 /// Add Zenoh's user-password authentication with the run key's password to `c`: this
 /// session presents it when it opens a link, and accepts only links that present it.
-fn authenticate(c: &mut zenoh::Config, k: &RunKey) -> Result<Dictionary, LinkError> {
+pub fn authenticate(c: &mut zenoh::Config, k: &RunKey) -> Result<Dictionary, LinkError> {
     use std::io::Write;
     use std::os::unix::fs::OpenOptionsExt;
     let pwd = k.zenoh_password();
@@ -501,8 +509,28 @@ impl Link {
             Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
         })?;
         self.tap(self.peer(), Topic::Handshake, &received)?;
+        match self.check_handshake(&received, &nonce) {
+            Ok((theirs, session_key)) => {
+                self.session_key = session_key;
+                Ok(theirs)
+            }
+            Err(e) => {
+                // Every refusal tells the peer why (docs/protocol.md, Start-up), sealed with
+                // the run key: the session key does not exist yet.
+                let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
+                Err(e)
+            }
+        }
+    }
+
+    /// The peer's handshake, decoded and checked, and (with a run key) this session's key.
+    fn check_handshake(
+        &self,
+        received: &[u8],
+        nonce: &[u8; 16],
+    ) -> Result<(Handshake, Option<RunKey>), LinkError> {
         let body = match &self.cfg.key {
-            Some(k) => k.open(&received).map_err(|e| {
+            Some(k) => k.open(received).map_err(|e| {
                 LinkError::Refused(format!(
                     "the {} node's handshake: {e}; both participants need the run's key \
                      ({} or --key-file)",
@@ -510,7 +538,7 @@ impl Link {
                     auth::KEY_ENV
                 ))
             })?,
-            None => &received[..],
+            None => received,
         };
         let theirs = Handshake::decode(body)
             .map_err(|e| LinkError::Refused(format!("handshake is not a valid message: {e}")))?;
@@ -523,16 +551,14 @@ impl Link {
             )));
         }
         if theirs.protocol_major != PROTOCOL_VERSION.0 {
-            let e = LinkError::Refused(format!(
+            return Err(LinkError::Refused(format!(
                 "the {} node speaks protocol {}.{}, this node {}.{}",
                 self.peer(),
                 theirs.protocol_major,
                 theirs.protocol_minor,
                 PROTOCOL_VERSION.0,
                 PROTOCOL_VERSION.1
-            ));
-            let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
-            return Err(e);
+            )));
         }
         if theirs.run_id != self.cfg.run_id {
             return Err(LinkError::Refused(format!(
@@ -552,13 +578,11 @@ impl Link {
             .iter()
             .find(|c| !crate::CAPABILITIES.contains(&c.as_str()))
         {
-            let e = LinkError::Refused(format!(
+            return Err(LinkError::Refused(format!(
                 "the {} node offers capability {c:?}; known: {:?}",
                 self.peer(),
                 crate::CAPABILITIES
-            ));
-            let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
-            return Err(e);
+            )));
         }
         if let Some(k) = &self.cfg.key {
             if theirs.nonce.len() != 16 {
@@ -573,9 +597,10 @@ impl Link {
             } else {
                 (&theirs.nonce[..], &nonce[..])
             };
-            self.session_key = Some(k.session(dem, fluid));
+            let session = k.session(dem, fluid);
+            return Ok((theirs, Some(session)));
         }
-        Ok(theirs)
+        Ok((theirs, None))
     }
 
     /// Wait for the next sample on `sub`, watching the peer's token and control messages.
@@ -642,12 +667,20 @@ impl Link {
         self.tap(self.peer(), Topic::Frame, &bytes)?;
         let mut bytes = bytes;
         if let Some(k) = &self.session_key {
-            let body = k.open(&bytes).map_err(|e| {
-                LinkError::Refused(format!(
-                    "a frame on {}: {e}; refused",
-                    key(&self.cfg.run_id, self.peer(), Topic::Frame)
-                ))
-            })?;
+            let body = match k.open(&bytes) {
+                Ok(b) => b,
+                Err(e) => {
+                    let e = LinkError::BadFrame {
+                        peer: self.peer(),
+                        reason: format!(
+                            "the frame on {}: {e}",
+                            key(&self.cfg.run_id, self.peer(), Topic::Frame)
+                        ),
+                    };
+                    let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
+                    return Err(e);
+                }
+            };
             let n = body.len();
             bytes.truncate(n);
         }

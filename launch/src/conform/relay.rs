@@ -1,0 +1,117 @@
+//! A loopback TCP relay that can stall: it forwards every connection it accepts to one
+//! target, byte for byte, until it is told to stall. From then on it forwards nothing in
+//! either direction and holds every connection (and accepts new ones) without answering,
+//! which is what a frozen process looks like from the other end: the kernel still holds
+//! the sockets, nothing comes back, and Zenoh's lease is the only way to notice.
+use std::io::{Read, Write};
+use std::net::{Shutdown, SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread;
+use std::time::Duration;
+
+/// A running relay (threads end when it is dropped and its connections close).
+pub struct Relay {
+    /// The loopback port it listens on.
+    pub port: u16,
+    stalled: Arc<AtomicBool>,
+    closed: Arc<AtomicBool>,
+}
+
+impl Relay {
+    /// Listen on a fresh loopback port and forward to `target`.
+    pub fn start(target: SocketAddr) -> std::io::Result<Relay> {
+        let listener = TcpListener::bind(("127.0.0.1", 0))?;
+        let port = listener.local_addr()?.port();
+        let stalled = Arc::new(AtomicBool::new(false));
+        let closed = Arc::new(AtomicBool::new(false));
+        let (s, c) = (stalled.clone(), closed.clone());
+        thread::spawn(move || {
+            for conn in listener.incoming() {
+                if c.load(Ordering::SeqCst) {
+                    break;
+                }
+                let Ok(inbound) = conn else { continue };
+                if s.load(Ordering::SeqCst) {
+                    // A frozen process's listen backlog: accepted by the kernel, never served.
+                    hold(inbound, c.clone());
+                    continue;
+                }
+                let Ok(outbound) = TcpStream::connect(target) else {
+                    continue;
+                };
+                for (from, to) in [(&inbound, &outbound), (&outbound, &inbound)] {
+                    if let (Ok(a), Ok(b)) = (from.try_clone(), to.try_clone()) {
+                        let (s, c) = (s.clone(), c.clone());
+                        thread::spawn(move || pump(a, b, s, c));
+                    }
+                }
+            }
+        });
+        Ok(Relay {
+            port,
+            stalled,
+            closed,
+        })
+    }
+
+    /// Stop forwarding (for good).
+    pub fn stall(&self) {
+        self.stalled.store(true, Ordering::SeqCst);
+    }
+}
+
+impl Drop for Relay {
+    fn drop(&mut self) {
+        self.closed.store(true, Ordering::SeqCst);
+        // Wake the accept loop so it sees the flag.
+        let _ = TcpStream::connect(("127.0.0.1", self.port));
+    }
+}
+
+/// Keep a connection open without reading it until the relay closes.
+fn hold(conn: TcpStream, closed: Arc<AtomicBool>) {
+    thread::spawn(move || {
+        while !closed.load(Ordering::SeqCst) {
+            thread::sleep(Duration::from_millis(50));
+        }
+        let _ = conn.shutdown(Shutdown::Both);
+    });
+}
+
+/// Copy `from` to `to` until either closes; once stalled, read nothing more (the bytes
+/// stay in the kernel's buffers) until the relay closes.
+fn pump(mut from: TcpStream, mut to: TcpStream, stalled: Arc<AtomicBool>, closed: Arc<AtomicBool>) {
+    let _ = from.set_read_timeout(Some(Duration::from_millis(50)));
+    let mut buf = vec![0u8; 64 * 1024];
+    loop {
+        if closed.load(Ordering::SeqCst) {
+            break;
+        }
+        if stalled.load(Ordering::SeqCst) {
+            thread::sleep(Duration::from_millis(50));
+            continue;
+        }
+        match from.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => {
+                if stalled.load(Ordering::SeqCst) {
+                    // Read just as the stall began: drop it, as a frozen peer would never
+                    // have sent it.
+                    continue;
+                }
+                if to.write_all(&buf[..n]).is_err() {
+                    break;
+                }
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(_) => break,
+        }
+    }
+    let _ = to.shutdown(Shutdown::Both);
+    let _ = from.shutdown(Shutdown::Both);
+}

@@ -1,0 +1,204 @@
+//! A participant at the message level, for tools that test the protocol (the conformance
+//! suite of `plunge protocol conform`): it declares the same keys, token and subscribers as
+//! a [`crate::transport::Link`], but publishes exactly the bytes it is given (no version,
+//! run id or MAC filled in) and hands every message and every change of the peer's token
+//! to its caller as an [`Event`], in arrival order, without checking anything. That is what
+//! a test needs to send a wrong handshake or a corrupt frame and watch what the participant
+//! under test does.
+use crate::auth::RunKey;
+use crate::keys::{key, validate_run_id, Topic};
+use crate::msg::Role;
+use crate::transport::{authenticate, role_name, session_config, Endpoints, LinkError};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, Receiver};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+use zenoh::Session;
+
+/// What arrived from the peer.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// Bytes on the peer's handshake key.
+    Handshake(Vec<u8>),
+    /// Bytes on the peer's frame key.
+    Frame(Vec<u8>),
+    /// Bytes on the peer's control key.
+    Control(Vec<u8>),
+    /// The peer's liveliness token appeared.
+    PeerAlive,
+    /// The peer's liveliness token was withdrawn (it closed, exited, or its lease expired).
+    PeerGone,
+}
+
+fn z<E: std::fmt::Display>(e: E) -> LinkError {
+    LinkError::Zenoh(e.to_string())
+}
+
+/// A raw participant of one run (see the module doc).
+pub struct RawPeer {
+    rt: tokio::runtime::Runtime,
+    session: Option<Session>,
+    publishers: Vec<(Topic, Publisher<'static>)>,
+    _subscribers: Vec<Subscriber<()>>,
+    token: Option<LivelinessToken>,
+    alive: Arc<AtomicBool>,
+    events: Receiver<Event>,
+}
+
+impl RawPeer {
+    /// Open a session of run `run_id` as `role` (talking to `peer`), with the Zenoh
+    /// settings of every participant and, with `key`, its Zenoh authentication (the
+    /// messages are sealed or not by the caller).
+    pub fn open(
+        run_id: &str,
+        role: Role,
+        peer: Role,
+        endpoints: &Endpoints,
+        lease_ms: u64,
+        key_for_zenoh: Option<&RunKey>,
+    ) -> Result<RawPeer, LinkError> {
+        validate_run_id(run_id).map_err(LinkError::Config)?;
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .map_err(|e| LinkError::Zenoh(format!("tokio runtime: {e}")))?;
+        let mut cfg = session_config(endpoints, lease_ms)?;
+        let dictionary = match key_for_zenoh {
+            Some(k) => Some(authenticate(&mut cfg, k)?),
+            None => None,
+        };
+        let (me, them) = (role_name(role), role_name(peer));
+        let (tx, events) = channel();
+        let alive = Arc::new(AtomicBool::new(false));
+        let (session, publishers, subscribers, token) = rt.block_on(async {
+            let session = zenoh::open(cfg).await.map_err(z)?;
+            drop(dictionary);
+            let mut subscribers = Vec::new();
+            for topic in [Topic::Handshake, Topic::Frame, Topic::Control] {
+                let tx = tx.clone();
+                let wrap = match topic {
+                    Topic::Handshake => Event::Handshake,
+                    Topic::Frame => Event::Frame,
+                    _ => Event::Control,
+                };
+                subscribers.push(
+                    session
+                        .declare_subscriber(key(run_id, them, topic))
+                        .callback(move |s| {
+                            let _ = tx.send(wrap(s.payload().to_bytes().into_owned()));
+                        })
+                        .await
+                        .map_err(z)?,
+                );
+            }
+            let flag = alive.clone();
+            subscribers.push(
+                session
+                    .liveliness()
+                    .declare_subscriber(key(run_id, them, Topic::Alive))
+                    .history(true)
+                    .callback(move |s| {
+                        let up = s.kind() == SampleKind::Put;
+                        flag.store(up, Ordering::SeqCst);
+                        let _ = tx.send(if up {
+                            Event::PeerAlive
+                        } else {
+                            Event::PeerGone
+                        });
+                    })
+                    .await
+                    .map_err(z)?,
+            );
+            let mut publishers = Vec::new();
+            for topic in [Topic::Handshake, Topic::Frame, Topic::Control] {
+                publishers.push((
+                    topic,
+                    session
+                        .declare_publisher(key(run_id, me, topic))
+                        .congestion_control(CongestionControl::Block)
+                        .express(true)
+                        .await
+                        .map_err(z)?,
+                ));
+            }
+            let token = session
+                .liveliness()
+                .declare_token(key(run_id, me, Topic::Alive))
+                .await
+                .map_err(z)?;
+            Ok::<_, LinkError>((session, publishers, subscribers, token))
+        })?;
+        Ok(RawPeer {
+            rt,
+            session: Some(session),
+            publishers,
+            _subscribers: subscribers,
+            token: Some(token),
+            alive,
+            events,
+        })
+    }
+
+    /// Wait until the peer's token is up and each of our publishers matches one of its
+    /// subscribers (before that a put is lost); false when `timeout` passes first.
+    pub fn wait_for_peer(&self, timeout: Duration) -> Result<bool, LinkError> {
+        let deadline = Instant::now() + timeout;
+        self.rt.block_on(async {
+            loop {
+                let mut ready = self.alive.load(Ordering::SeqCst);
+                for (_, p) in &self.publishers {
+                    ready = ready && p.matching_status().await.map_err(z)?.matching();
+                }
+                if ready {
+                    return Ok(true);
+                }
+                if Instant::now() >= deadline {
+                    return Ok(false);
+                }
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        })
+    }
+
+    /// Whether the peer's token is up now.
+    pub fn peer_alive(&self) -> bool {
+        self.alive.load(Ordering::SeqCst)
+    }
+
+    /// Publish `bytes` on our key of `topic`, as they are.
+    pub fn put(&self, topic: Topic, bytes: Vec<u8>) -> Result<(), LinkError> {
+        let p = self
+            .publishers
+            .iter()
+            .find(|(t, _)| *t == topic)
+            .map(|(_, p)| p)
+            .ok_or_else(|| LinkError::Config(format!("no publisher for {topic:?}")))?;
+        self.rt.block_on(async { p.put(bytes).await.map_err(z) })
+    }
+
+    /// The next event, or `None` when `timeout` passes first.
+    pub fn next(&self, timeout: Duration) -> Option<Event> {
+        self.events.recv_timeout(timeout).ok()
+    }
+
+    /// Withdraw our liveliness token (the session stays open).
+    pub fn withdraw_token(&mut self) -> Result<(), LinkError> {
+        if let Some(t) = self.token.take() {
+            self.rt.block_on(async { t.undeclare().await.map_err(z) })?;
+        }
+        Ok(())
+    }
+
+    /// Close the session (the token goes with it).
+    pub fn close(mut self) -> Result<(), LinkError> {
+        match self.session.take() {
+            Some(s) => self.rt.block_on(async { s.close().await.map_err(z) }),
+            None => Ok(()),
+        }
+    }
+}
