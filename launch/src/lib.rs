@@ -9,6 +9,8 @@ pub mod conform;
 pub mod in_process;
 pub mod nodes;
 pub mod protocol;
+pub mod proxy;
+pub mod relay;
 pub mod run;
 pub mod study;
 pub mod supervise;

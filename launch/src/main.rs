@@ -142,6 +142,43 @@ enum ProtocolCmd {
     /// other role, breaks one thing per case) and print a pass/fail table, one row per rule;
     /// exit status 1 when a rule fails.
     Conform(ConformArgs),
+    /// A fault-injection proxy between the two nodes of a run: the DEM node connects to it,
+    /// it connects to the fluid node, and it forwards every message except the ones a
+    /// --fault picks (docs/protocol-kit.md, "Proxy").
+    Proxy(ProxyArgs),
+}
+
+#[derive(clap::Args)]
+struct ProxyArgs {
+    /// The run id both nodes were started with.
+    #[arg(long)]
+    run_id: String,
+    /// Where the proxy listens for the DEM node (give it --connect to this).
+    #[arg(long, default_value = "tcp/127.0.0.1:7448")]
+    dem_side: String,
+    /// Where the fluid node listens.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    fluid_side: String,
+    /// A fault, KIND[:SENDER-TOPIC][@STEP][,KEY=VALUE] (repeatable). KIND: delay (ms=300),
+    /// drop, duplicate, reorder, corrupt (part=fields|header|ledger), truncate, stall,
+    /// disconnect (:dem or :fluid); SENDER-TOPIC: dem-frame, fluid-frame, dem-handshake,
+    /// fluid-handshake, dem-control, fluid-control (default: frames); STEP: a number or
+    /// "last". E.g. drop:fluid-frame@3, corrupt:dem-frame@2,part=ledger, stall@4.
+    #[arg(long = "fault", value_name = "FAULT")]
+    faults: Vec<String>,
+    /// Seal an altered frame again with the session key, so that the receiver's own checks
+    /// (checksum, decoding) must find the fault, not its MAC check.
+    #[arg(long)]
+    reseal: bool,
+    /// File holding the run key (default: PLUNGE_RUN_KEY, if set).
+    #[arg(long, value_name = "FILE")]
+    key_file: Option<PathBuf>,
+    /// Zenoh lease of the proxy's sessions (ms).
+    #[arg(long, default_value_t = 2000)]
+    lease_ms: u64,
+    /// Seconds to wait for both nodes.
+    #[arg(long, default_value_t = 30.0)]
+    peer_timeout: f64,
 }
 
 #[derive(clap::Args)]
@@ -326,6 +363,69 @@ fn protocol(what: ProtocolCmd) -> ExitCode {
             }
         }
         ProtocolCmd::Conform(a) => conform(a),
+        ProtocolCmd::Proxy(a) => proxy(a),
+    }
+}
+
+/// `plunge protocol proxy`: exit 0 when every fault fired, 1 when one never matched a
+/// message, 2 when it could not run.
+fn proxy(a: ProxyArgs) -> ExitCode {
+    use plunge_launch::proxy::{self, fault::Fault, Options};
+    let faults: Result<Vec<Fault>, String> = a.faults.iter().map(|f| Fault::parse(f)).collect();
+    let faults = match faults {
+        Ok(f) => f,
+        Err(e) => return error(&e),
+    };
+    let addr = |flag: &str, l: &str| -> Result<std::net::SocketAddr, String> {
+        use std::net::ToSocketAddrs;
+        l.strip_prefix("tcp/")
+            .and_then(|h| h.to_socket_addrs().ok()?.next())
+            .ok_or_else(|| format!("{flag} {l:?}: need tcp/HOST:PORT"))
+    };
+    let (dem_side, fluid_side) = match (
+        addr("--dem-side", &a.dem_side),
+        addr("--fluid-side", &a.fluid_side),
+    ) {
+        (Ok(d), Ok(f)) => (d, f),
+        (Err(e), _) | (_, Err(e)) => return error(&e),
+    };
+    if !(a.peer_timeout.is_finite() && a.peer_timeout > 0.0) {
+        return error(&format!(
+            "--peer-timeout is {}; must be seconds > 0",
+            a.peer_timeout
+        ));
+    }
+    let key = match run_key(a.key_file.as_deref()) {
+        Ok(k) => k,
+        Err(e) => return error(&e),
+    };
+    let opts = Options {
+        run_id: a.run_id,
+        dem_side,
+        fluid_side,
+        faults,
+        key,
+        reseal: a.reseal,
+        lease_ms: a.lease_ms,
+        startup: std::time::Duration::from_secs_f64(a.peer_timeout),
+    };
+    match proxy::run(&opts, &mut |l| eprintln!("{l}")) {
+        Ok(r) => {
+            println!(
+                "proxy: forwarded {} message(s) to the DEM node, {} to the fluid node; {} fault(s) fired",
+                r.forwarded[0],
+                r.forwarded[1],
+                r.fired.len()
+            );
+            for f in &r.fired {
+                println!("  {f}");
+            }
+            for f in &r.unfired {
+                println!("  fault {f}: never matched a message");
+            }
+            passed(r.unfired.is_empty())
+        }
+        Err(e) => error(&e),
     }
 }
 

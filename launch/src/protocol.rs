@@ -83,12 +83,16 @@ fn handshake_of(msgs: &[Recorded], role: &str) -> Result<Handshake, String> {
         .iter()
         .filter(|m| m.topic == "handshake" && m.sender == role)
         .collect();
+    // A node repeats its handshake, byte for byte, every half lease until it has the
+    // peer's (docs/protocol.md, Start-up): repeats are one handshake, different ones two.
     match hs.as_slice() {
-        [one] => Handshake::decode(&*one.data)
-            .map_err(|e| format!("the {role} handshake is not a valid message: {e}")),
         [] => Err(format!("the recording has no {role} handshake")),
+        [one, rest @ ..] if rest.iter().all(|m| m.data == one.data) => {
+            Handshake::decode(&*one.data)
+                .map_err(|e| format!("the {role} handshake is not a valid message: {e}"))
+        }
         many => Err(format!(
-            "the recording has {} {role} handshakes; a run has one",
+            "the recording has {} different {role} handshakes; a run has one (repeated as it waits)",
             many.len()
         )),
     }

@@ -1,5 +1,5 @@
 //! Field frames: packing of float64 arrays into `bytes`, the frame checksum (FNV-1a 64 over
-//! every field's name, count and data, in order) and decoding with checks that name what
+//! the header, the ledger and every field's name, count and data, in order) and decoding with checks that name what
 //! differs.
 use crate::msg::{Field, FieldFrame};
 use crate::PROTOCOL_VERSION;
@@ -167,10 +167,15 @@ fn check_count(f: &Field) -> Result<(), FrameError> {
     Ok(())
 }
 
-/// FNV-1a 64 (Fowler–Noll–Vo) over the fields: the bytes of each name and of its count,
-/// then the data as little-endian 64-bit words (one multiply per 8 bytes; a trailing
-/// partial word, which a valid field never has, is taken byte by byte).
-pub fn checksum(fields: &[Field]) -> u64 {
+/// FNV-1a 64 (Fowler–Noll–Vo) over the whole frame but its checksum and MAC (protocol
+/// 0.4; docs/protocol.md "Checksum"): the header (protocol major as 4 little-endian bytes,
+/// the run id's UTF-8 bytes, then step, time, dt and grid id as little-endian 64-bit
+/// words, the floats by their bits), the ledger when present (each repeated value's count
+/// as a word, then its values, then the two volumes, all as words), then every field: the
+/// bytes of its name and of its count, then its data as little-endian 64-bit words (one
+/// multiply per 8 bytes; a trailing partial word, which a valid field never has, is taken
+/// byte by byte).
+pub fn checksum(frame: &FieldFrame) -> u64 {
     const PRIME: u64 = 0x0000_0100_0000_01b3;
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let bytes = |h: &mut u64, bytes: &[u8]| {
@@ -179,7 +184,27 @@ pub fn checksum(fields: &[Field]) -> u64 {
             *h = h.wrapping_mul(PRIME);
         }
     };
-    for f in fields {
+    let word = |h: &mut u64, w: u64| {
+        *h ^= w;
+        *h = h.wrapping_mul(PRIME);
+    };
+    bytes(&mut h, &frame.protocol_major.to_le_bytes());
+    bytes(&mut h, frame.run_id.as_bytes());
+    word(&mut h, frame.step);
+    word(&mut h, frame.time.to_bits());
+    word(&mut h, frame.dt.to_bits());
+    word(&mut h, frame.grid_id);
+    if let Some(l) = &frame.ledger {
+        for v in [&l.drag_on_particles, &l.source_to_fluid] {
+            word(&mut h, v.len() as u64);
+            for x in v {
+                word(&mut h, x.to_bits());
+            }
+        }
+        word(&mut h, l.particle_volume.to_bits());
+        word(&mut h, l.solid_volume_from_eps.to_bits());
+    }
+    for f in &frame.fields {
         bytes(&mut h, f.name.as_bytes());
         bytes(&mut h, &f.count.to_le_bytes());
         let words = f.data.chunks_exact(8);
@@ -187,8 +212,7 @@ pub fn checksum(fields: &[Field]) -> u64 {
         for w in words {
             let mut b = [0u8; 8];
             b.copy_from_slice(w);
-            h ^= u64::from_le_bytes(b);
-            h = h.wrapping_mul(PRIME);
+            word(&mut h, u64::from_le_bytes(b));
         }
         bytes(&mut h, tail);
     }
@@ -198,7 +222,7 @@ pub fn checksum(fields: &[Field]) -> u64 {
 /// Fill in the protocol version and checksum and encode.
 pub fn encode_frame(mut frame: FieldFrame) -> Vec<u8> {
     frame.protocol_major = PROTOCOL_VERSION.0;
-    frame.checksum = checksum(&frame.fields);
+    frame.checksum = checksum(&frame);
     frame.encode_to_vec()
 }
 
@@ -225,7 +249,7 @@ pub fn decode_frame_owned(bytes: bytes::Bytes, run_id: &str) -> Result<FieldFram
     for f in &frame.fields {
         check_count(f)?;
     }
-    let computed = checksum(&frame.fields);
+    let computed = checksum(&frame);
     if computed != frame.checksum {
         return Err(FrameError::Checksum {
             got: frame.checksum,
@@ -299,10 +323,45 @@ mod tests {
         }
     }
 
+    /// Protocol 0.4: the checksum covers the header and the ledger too, so the lowest bit
+    /// of the time, the step, the grid id or a ledger value, flipped on the way, is caught
+    /// (each still decodes and passes every range check).
+    #[test]
+    fn a_flipped_bit_in_the_header_or_the_ledger_is_caught_by_the_checksum() {
+        let good = FieldFrame::decode(encode_frame(sample()).as_slice()).expect("decodes");
+        type Edit = fn(&mut FieldFrame);
+        let edits: [(&str, Edit); 6] = [
+            ("time", |f| f.time = f64::from_bits(f.time.to_bits() ^ 1)),
+            ("dt", |f| f.dt = f64::from_bits(f.dt.to_bits() ^ 1)),
+            ("step", |f| f.step ^= 1),
+            ("grid id", |f| f.grid_id ^= 1),
+            ("ledger drag", |f| {
+                if let Some(l) = f.ledger.as_mut() {
+                    l.drag_on_particles[2] = f64::from_bits(l.drag_on_particles[2].to_bits() ^ 1)
+                }
+            }),
+            ("ledger volume", |f| {
+                if let Some(l) = f.ledger.as_mut() {
+                    l.solid_volume_from_eps = f64::from_bits(l.solid_volume_from_eps.to_bits() ^ 1)
+                }
+            }),
+        ];
+        for (what, edit) in edits {
+            let mut f = good.clone();
+            edit(&mut f);
+            match decode_frame(&f.encode_to_vec(), "test-run") {
+                Err(FrameError::Checksum { .. }) => {}
+                other => panic!("a flipped bit in the {what} not caught: {other:?}"),
+            }
+        }
+        // Unchanged, the re-encoded frame still checks.
+        assert!(decode_frame(&good.encode_to_vec(), "test-run").is_ok());
+    }
+
     #[test]
     fn another_version_or_run_is_refused_saying_what_differs() {
         let mut f = sample();
-        f.checksum = checksum(&f.fields);
+        f.checksum = checksum(&f);
         f.protocol_major = 9;
         let e = decode_frame(&f.encode_to_vec(), "test-run").expect_err("version");
         assert_eq!(e.to_string(), "peer speaks protocol 9.x, this node 0.x");

@@ -34,7 +34,7 @@ pub mod msg {
 }
 
 /// Version of the exchange protocol: a peer with another major version is refused.
-pub const PROTOCOL_VERSION: (u32, u32) = (0, 3);
+pub const PROTOCOL_VERSION: (u32, u32) = (0, 4);
 
 pub use fields::{
     grid_hash, FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields, BOUNDARY_KINDS,

@@ -10,7 +10,7 @@ use crate::keys::{key, validate_run_id, Topic};
 use crate::msg::Role;
 use crate::transport::{authenticate, role_name, session_config, Endpoints, LinkError};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{channel, Receiver};
+use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use zenoh::liveliness::LivelinessToken;
@@ -33,6 +33,9 @@ pub enum Event {
     /// The peer's liveliness token was withdrawn (it closed, exited, or its lease expired).
     PeerGone,
 }
+
+/// Where a peer's events go.
+type Sink = Arc<dyn Fn(Event) + Send + Sync>;
 
 fn z<E: std::fmt::Display>(e: E) -> LinkError {
     LinkError::Zenoh(e.to_string())
@@ -61,6 +64,66 @@ impl RawPeer {
         lease_ms: u64,
         key_for_zenoh: Option<&RunKey>,
     ) -> Result<RawPeer, LinkError> {
+        let (tx, events) = channel();
+        let sink: Sink = Arc::new(move |e| {
+            let _ = tx.send(e);
+        });
+        RawPeer::open_with(
+            run_id,
+            role,
+            peer,
+            endpoints,
+            lease_ms,
+            key_for_zenoh,
+            sink,
+            events,
+        )
+    }
+
+    /// [`RawPeer::open`], its events sent tagged with `tag` to `sink` (so that one thread
+    /// can serve several peers, as the fault proxy does); [`RawPeer::next`] then returns
+    /// nothing.
+    #[allow(clippy::too_many_arguments)]
+    pub fn open_into(
+        run_id: &str,
+        role: Role,
+        peer: Role,
+        endpoints: &Endpoints,
+        lease_ms: u64,
+        key_for_zenoh: Option<&RunKey>,
+        tag: u8,
+        sink: Sender<(u8, Event)>,
+    ) -> Result<RawPeer, LinkError> {
+        let sink = std::sync::Mutex::new(sink);
+        let f: Sink = Arc::new(move |e| {
+            if let Ok(s) = sink.lock() {
+                let _ = s.send((tag, e));
+            }
+        });
+        let (_, events) = channel();
+        RawPeer::open_with(
+            run_id,
+            role,
+            peer,
+            endpoints,
+            lease_ms,
+            key_for_zenoh,
+            f,
+            events,
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn open_with(
+        run_id: &str,
+        role: Role,
+        peer: Role,
+        endpoints: &Endpoints,
+        lease_ms: u64,
+        key_for_zenoh: Option<&RunKey>,
+        tx: Sink,
+        events: Receiver<Event>,
+    ) -> Result<RawPeer, LinkError> {
         validate_run_id(run_id).map_err(LinkError::Config)?;
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
@@ -73,7 +136,6 @@ impl RawPeer {
             None => None,
         };
         let (me, them) = (role_name(role), role_name(peer));
-        let (tx, events) = channel();
         let alive = Arc::new(AtomicBool::new(false));
         let (session, publishers, subscribers, token) = rt.block_on(async {
             let session = zenoh::open(cfg).await.map_err(z)?;
@@ -89,9 +151,7 @@ impl RawPeer {
                 subscribers.push(
                     session
                         .declare_subscriber(key(run_id, them, topic))
-                        .callback(move |s| {
-                            let _ = tx.send(wrap(s.payload().to_bytes().into_owned()));
-                        })
+                        .callback(move |s| tx(wrap(s.payload().to_bytes().into_owned())))
                         .await
                         .map_err(z)?,
                 );
@@ -105,7 +165,7 @@ impl RawPeer {
                     .callback(move |s| {
                         let up = s.kind() == SampleKind::Put;
                         flag.store(up, Ordering::SeqCst);
-                        let _ = tx.send(if up {
+                        tx(if up {
                             Event::PeerAlive
                         } else {
                             Event::PeerGone

@@ -14,7 +14,7 @@ use crate::record::Recorder;
 use crate::PROTOCOL_VERSION;
 use prost::Message;
 use std::time::{Duration, Instant};
-use zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use zenoh::handlers::{FifoChannel, FifoChannelHandler, RingChannel, RingChannelHandler};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
@@ -93,6 +93,10 @@ pub enum LinkError {
     #[error("handshake refused: {0}")]
     /// The peer refused the handshake.
     Refused(String),
+    #[error("a frame was lost: {0}")]
+    /// Both peers alive and waiting, and a frame one of them sent never arrived (found by
+    /// the WAITING heartbeat, docs/protocol.md "Failures"); the peer was told.
+    Lost(String),
     #[error("bad frame from the {peer} node: {reason}")]
     /// A frame that cannot be taken (its MAC does not check); the peer was told.
     BadFrame {
@@ -272,6 +276,27 @@ pub struct LinkStats {
 }
 
 type Fifo = Subscriber<FifoChannelHandler<Sample>>;
+/// A subscriber that never blocks Zenoh's thread: when full it drops the oldest sample. A
+/// FIFO that nobody empties (repeated handshakes after the first, WAITING heartbeats while
+/// the node computes a long step) would block the session's whole receive path, frames and
+/// lease keep-alives included.
+type Ring = Subscriber<RingChannelHandler<Sample>>;
+
+/// The subscriber a wait reads from.
+#[derive(Clone, Copy)]
+enum Sub<'a> {
+    Fifo(&'a Fifo),
+    Ring(&'a Ring),
+}
+
+impl Sub<'_> {
+    async fn recv(self) -> zenoh::Result<Sample> {
+        match self {
+            Sub::Fifo(s) => s.recv_async().await,
+            Sub::Ring(s) => s.recv_async().await,
+        }
+    }
+}
 
 /// A lock-step link to the one peer of a run.
 pub struct Link {
@@ -282,8 +307,8 @@ pub struct Link {
     control_pub: Publisher<'static>,
     handshake_pub: Publisher<'static>,
     frame_sub: Fifo,
-    control_sub: Fifo,
-    handshake_sub: Fifo,
+    control_sub: Ring,
+    handshake_sub: Ring,
     alive_sub: Fifo,
     _token: LivelinessToken,
     recorder: Option<std::sync::Mutex<Recorder>>,
@@ -293,6 +318,20 @@ pub struct Link {
     pub refused_control: std::sync::atomic::AtomicU64,
     /// Counters of the link.
     pub stats: LinkStats,
+    /// When our last few frames went out (index, time), to judge a peer's WAITING.
+    sent_at: std::collections::VecDeque<(u64, Instant)>,
+    /// Our handshake as sent, sent again when the peer repeats its own (it lacks ours).
+    my_handshake: Vec<u8>,
+}
+
+/// What a wait in [`Link::next`] is for, and so what it does while it waits.
+enum Wait<'a> {
+    /// The peer's handshake: ours is published again every half lease (a lost one is
+    /// repaired; a receiver takes the first and never reads the key again).
+    Handshake(&'a [u8]),
+    /// The peer's next frame: after a lease, a WAITING heartbeat every half lease, and a
+    /// peer's WAITING judged against what we sent.
+    Frame,
 }
 
 impl Link {
@@ -333,8 +372,18 @@ impl Link {
                 }
             };
             let frame_sub = sub(Topic::Frame).await?;
-            let control_sub = sub(Topic::Control).await?;
-            let handshake_sub = sub(Topic::Handshake).await?;
+            let ring = |topic, n| {
+                let s = session.clone();
+                let k = key(&run, peer, topic);
+                async move {
+                    s.declare_subscriber(k)
+                        .with(RingChannel::new(n))
+                        .await
+                        .map_err(z)
+                }
+            };
+            let control_sub = ring(Topic::Control, 64).await?;
+            let handshake_sub = ring(Topic::Handshake, 4).await?;
             let alive_sub = session
                 .liveliness()
                 .declare_subscriber(key(&run, peer, Topic::Alive))
@@ -400,6 +449,8 @@ impl Link {
             session_key: None,
             refused_control: Default::default(),
             stats: LinkStats::default(),
+            sent_at: Default::default(),
+            my_handshake: Vec::new(),
         };
         link.wait_for_peer()?;
         Ok(link)
@@ -501,10 +552,16 @@ impl Link {
         }
         let timeout = self.cfg.peer_timeout;
         self.tap(self.me(), Topic::Handshake, &bytes)?;
+        self.my_handshake = bytes.clone();
         let received = self.rt.block_on(async {
-            self.handshake_pub.put(bytes).await.map_err(z)?;
+            self.handshake_pub.put(bytes.clone()).await.map_err(z)?;
             let s = self
-                .next(&self.handshake_sub, timeout, "the handshake")
+                .next(
+                    Sub::Ring(&self.handshake_sub),
+                    timeout,
+                    "the handshake",
+                    Wait::Handshake(&bytes),
+                )
                 .await?;
             Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
         })?;
@@ -550,7 +607,11 @@ impl Link {
                 auth::KEY_ENV
             )));
         }
-        if theirs.protocol_major != PROTOCOL_VERSION.0 {
+        // Semantic versioning: before 1.0 a minor version may break the wire (0.4's checksum
+        // does not check 0.3's frames), so under major 0 the minor must match too.
+        if theirs.protocol_major != PROTOCOL_VERSION.0
+            || (PROTOCOL_VERSION.0 == 0 && theirs.protocol_minor != PROTOCOL_VERSION.1)
+        {
             return Err(LinkError::Refused(format!(
                 "the {} node speaks protocol {}.{}, this node {}.{}",
                 self.peer(),
@@ -603,19 +664,30 @@ impl Link {
         Ok((theirs, None))
     }
 
-    /// Wait for the next sample on `sub`, watching the peer's token and control messages.
+    /// Wait for the next sample on `sub`, watching the peer's token and control messages
+    /// (and, by `wait`, repeating our handshake or sending WAITING heartbeats).
     async fn next(
         &self,
-        sub: &Fifo,
+        sub: Sub<'_>,
         timeout: Duration,
         what: &'static str,
+        wait: Wait<'_>,
     ) -> Result<Sample, LinkError> {
         let deadline = tokio::time::sleep(timeout);
         tokio::pin!(deadline);
+        let lease = Duration::from_millis(self.cfg.lease_ms);
+        let first = match wait {
+            Wait::Handshake(_) => lease / 2,
+            Wait::Frame => lease,
+        };
+        let mut beat = tokio::time::interval_at(
+            tokio::time::Instant::now() + first,
+            (lease / 2).max(Duration::from_millis(10)),
+        );
         loop {
             tokio::select! {
                 biased;
-                s = sub.recv_async() => return s.map_err(z),
+                s = sub.recv() => return s.map_err(z),
                 c = self.control_sub.recv_async() => {
                     let c = c.map_err(z)?;
                     let b = c.payload().to_bytes();
@@ -623,7 +695,38 @@ impl Link {
                     let Some(body) = self.control_body(&b) else { continue };
                     if let Ok(msg) = Control::decode(body) {
                         if msg.kind == ControlKind::ControlStop as i32 || msg.kind == ControlKind::ControlError as i32 {
-                            return Err(LinkError::PeerStopped { peer: self.peer(), reason: msg.reason });
+                            let mut reason = msg.reason;
+                            if matches!(wait, Wait::Frame) && msg.kind == ControlKind::ControlStop as i32 {
+                                reason = format!(
+                                    "{reason}, while its frame {} had not arrived (lost, or reordered behind the STOP)",
+                                    self.stats.frames_received
+                                );
+                            }
+                            return Err(LinkError::PeerStopped { peer: self.peer(), reason });
+                        }
+                        if msg.kind == ControlKind::ControlWaiting as i32 && matches!(wait, Wait::Frame) {
+                            if let Some(why) = self.lost(msg.step, lease) {
+                                let _ = self.send_control_async(ControlKind::ControlError, self.stats.frames_received, &format!("a frame was lost: {why}")).await;
+                                return Err(LinkError::Lost(why));
+                            }
+                        }
+                    }
+                }
+                h = self.handshake_sub.recv_async(), if matches!(wait, Wait::Frame) => {
+                    // The peer repeats its handshake: ours did not reach it. Again.
+                    let h = h.map_err(z)?;
+                    self.tap(self.peer(), Topic::Handshake, &h.payload().to_bytes())?;
+                    self.tap(self.me(), Topic::Handshake, &self.my_handshake)?;
+                    self.handshake_pub.put(self.my_handshake.clone()).await.map_err(z)?;
+                }
+                _ = beat.tick() => {
+                    match wait {
+                        Wait::Handshake(mine) => {
+                            self.tap(self.me(), Topic::Handshake, mine)?;
+                            self.handshake_pub.put(mine.to_vec()).await.map_err(z)?;
+                        }
+                        Wait::Frame => {
+                            self.send_control_async(ControlKind::ControlWaiting, self.stats.frames_received, "").await?;
                         }
                     }
                 }
@@ -639,6 +742,28 @@ impl Link {
         }
     }
 
+    /// The peer says it waits for our frame `j` while we wait for its next one: lost when
+    /// we never sent frame `j` (both wait: the frame we wait for is the lost one) or sent it
+    /// a lease or more ago (a live link delivers within a lease); `None` while it may still
+    /// be on its way (a WAITING sent just before our frame arrived).
+    fn lost(&self, j: u64, lease: Duration) -> Option<String> {
+        let r = self.stats.frames_received;
+        let peer = self.peer();
+        if j >= self.stats.frames_sent {
+            return Some(format!(
+                "the {peer} node waits for this node's frame {j}, which this node has not sent, while this node waits for its frame {r}: that frame was lost or held on the way"
+            ));
+        }
+        let (_, at) = self.sent_at.iter().find(|(i, _)| *i == j)?;
+        let age = at.elapsed();
+        (age >= lease).then(|| {
+            format!(
+                "this node's frame {j}, sent {:.1} s ago, has not reached the {peer} node, which waits for it: lost or held on the way",
+                age.as_secs_f64()
+            )
+        })
+    }
+
     /// Publish one encoded frame (blocking congestion control: never dropped).
     pub fn send_frame(&mut self, bytes: Vec<u8>) -> Result<(), LinkError> {
         let t = Instant::now();
@@ -651,6 +776,11 @@ impl Link {
         self.rt
             .block_on(async { self.frame_pub.put(bytes).await.map_err(z) })?;
         self.stats.send += t.elapsed();
+        if self.sent_at.len() == 4 {
+            self.sent_at.pop_front();
+        }
+        self.sent_at
+            .push_back((self.stats.frames_sent, Instant::now()));
         self.stats.frames_sent += 1;
         self.stats.bytes_sent += n;
         Ok(())
@@ -661,7 +791,9 @@ impl Link {
         let t = Instant::now();
         let timeout = self.cfg.step_timeout;
         let bytes = self.rt.block_on(async {
-            let s = self.next(&self.frame_sub, timeout, "a frame").await?;
+            let s = self
+                .next(Sub::Fifo(&self.frame_sub), timeout, "a frame", Wait::Frame)
+                .await?;
             Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
         })?;
         self.tap(self.peer(), Topic::Frame, &bytes)?;
@@ -697,6 +829,29 @@ impl Link {
         step: u64,
         reason: &str,
     ) -> Result<(), LinkError> {
+        let bytes = self.control_bytes(kind, step, reason)?;
+        self.rt
+            .block_on(async { self.control_pub.put(bytes).await.map_err(z) })
+    }
+
+    /// [`Link::send_control`] from inside the link's runtime.
+    async fn send_control_async(
+        &self,
+        kind: ControlKind,
+        step: u64,
+        reason: &str,
+    ) -> Result<(), LinkError> {
+        let bytes = self.control_bytes(kind, step, reason)?;
+        self.control_pub.put(bytes).await.map_err(z)
+    }
+
+    /// A control message encoded, sealed and recorded.
+    fn control_bytes(
+        &self,
+        kind: ControlKind,
+        step: u64,
+        reason: &str,
+    ) -> Result<Vec<u8>, LinkError> {
         let msg = Control {
             kind: kind as i32,
             run_id: self.cfg.run_id.clone(),
@@ -709,8 +864,7 @@ impl Link {
             bytes = k.seal(bytes);
         }
         self.tap(self.me(), Topic::Control, &bytes)?;
-        self.rt
-            .block_on(async { self.control_pub.put(bytes).await.map_err(z) })
+        Ok(bytes)
     }
 
     /// End of run: tell the peer we are done (STOP "finished"), then wait up to `grace`

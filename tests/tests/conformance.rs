@@ -1,7 +1,8 @@
 //! Issue 16 item 3: `plunge protocol conform` over real Zenoh on loopback. Both of our
 //! nodes pass every rule of their role; a fluid participant with two planted defects
 //! (`plunge-broken-fluid`: it re-stamps checksums and never checks the step) fails exactly
-//! the three rules those defects break and passes the other 29, so the suite is shown to
+//! the five rules those defects break (a flipped bit in the data, the header or the
+//! ledger; a skipped or a repeated step) and passes the other 31, so the suite is shown to
 //! tell a defect from a conforming peer, one rule at a time.
 use plunge_tests::{scratch_dir, workspace_binary};
 use std::collections::BTreeSet;
@@ -61,7 +62,7 @@ fn our_dem_node_passes_every_rule_of_its_role() {
     let (code, rows, all) = conform("conform-dem", &["--ours", "dem"]);
     assert_eq!(failed(&rows), BTreeSet::new(), "{all}");
     // Every rule that applies to a DEM participant in a keyed run was judged.
-    assert_eq!(rows.len(), 35, "{all}");
+    assert_eq!(rows.len(), 38, "{all}");
     assert_eq!(code, Some(0), "{all}");
     assert!(
         all.contains("| `frame.checksum` | Checksum |"),
@@ -73,7 +74,7 @@ fn our_dem_node_passes_every_rule_of_its_role() {
 fn our_fluid_node_passes_every_rule_of_its_role() {
     let (code, rows, all) = conform("conform-fluid", &["--ours", "fluid"]);
     assert_eq!(failed(&rows), BTreeSet::new(), "{all}");
-    assert_eq!(rows.len(), 32, "{all}");
+    assert_eq!(rows.len(), 36, "{all}");
     assert_eq!(code, Some(0), "{all}");
 }
 
@@ -89,9 +90,15 @@ fn a_participant_with_planted_defects_fails_exactly_the_rules_it_breaks() {
     let (code, rows, all) = conform("conform-broken", &["--role", "fluid", "--command", &cmd]);
     assert_eq!(
         failed(&rows),
-        BTreeSet::from(["frame.checksum", "frame.step-skip", "frame.duplicate"]),
+        BTreeSet::from([
+            "frame.checksum",
+            "frame.header",
+            "frame.ledger",
+            "frame.step-skip",
+            "frame.duplicate"
+        ]),
         "{all}"
     );
-    assert_eq!(rows.len(), 32, "{all}");
+    assert_eq!(rows.len(), 36, "{all}");
     assert_eq!(code, Some(1), "a failed rule fails the command: {all}");
 }

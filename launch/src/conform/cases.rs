@@ -80,6 +80,8 @@ pub const RULES: &[Rule] = &[
     rule("frame.length", "Fields", "a field one value short (count and bytes agree): refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
     rule("frame.count", "Fields", "a field whose count is not its bytes / 8: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
     rule("frame.checksum", "Checksum", "a frame with one bit of data flipped: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
+    rule("frame.header", "Checksum", "a frame whose time has its lowest bit flipped (in range; checksum not updated): refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
+    rule("frame.ledger", "Checksum", "a DEM frame whose ledger particle volume has its lowest bit flipped (checksum not updated): refuses it: an ERROR with the reason, no further frame, exit 1", FLUID),
     rule("frame.non-finite", "Fields", "a NaN in a field (checksum right): refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
     rule("frame.range", "Fields", "a value of 1e300 in a field: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
     rule("frame.step-skip", "One coupling step k", "the frame of step k + 1 at step k: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
@@ -94,6 +96,8 @@ pub const RULES: &[Rule] = &[
     rule("control.error", "Failures", "an ERROR mid-run: sends no further frame, ends, exit 1", BOTH),
     keyed(rule("control.forged", "7 Access", "a STOP sealed with another key mid-run: ignores it and finishes the run (STOP \"finished\", exit 0)", BOTH)),
     rule("control.reserved", "One coupling step k", "READY and ADVANCE mid-run: ignores them and finishes the run (STOP \"finished\", exit 0)", BOTH),
+    rule("control.waiting", "Failures", "a WAITING for its last frame, sent just now, mid-run: takes it as a heartbeat and finishes the run (STOP \"finished\", exit 0)", BOTH),
+    rule("failure.lost", "Failures", "a WAITING for its next frame, which it has not sent, while it waits for the suite's: takes it as a lost frame, sends ERROR, exit 1", BOTH),
     rule("failure.token", "Failures", "the peer's liveliness token withdrawn mid-run (session open): ends within the limit, exit 1", BOTH),
     by_exit(rule("failure.frozen", "Failures", "the peer frozen mid-run (its link stalls): ends within the lease + the limit, exit 1", BOTH)),
 ];
@@ -434,7 +438,7 @@ fn bad_handshake(ctx: &mut Ctx, id: &str) -> Verdict {
 
 /// Recompute a frame's checksum after an edit (the edit is then the only fault).
 fn rechecksum(f: &mut FieldFrame) {
-    f.checksum = plunge_proto::frame::checksum(&f.fields);
+    f.checksum = plunge_proto::frame::checksum(f);
 }
 
 /// Replace the first value of the first field.
@@ -455,7 +459,10 @@ fn bad_frame(ctx: &mut Ctx, id: &str) -> Verdict {
     let mut f = ctx.frame(AT);
     let mut seal = Seal::Right;
     match id {
-        "frame.grid-id" => f.grid_id ^= 1,
+        "frame.grid-id" => {
+            f.grid_id ^= 1;
+            rechecksum(&mut f);
+        }
         "frame.length" => {
             if let Some(field) = f.fields.first_mut() {
                 let d = field.data.to_vec();
@@ -490,10 +497,29 @@ fn bad_frame(ctx: &mut Ctx, id: &str) -> Verdict {
         }
         "frame.step-skip" => f = ctx.frame(AT + 1),
         "frame.duplicate" => f = ctx.frame(AT - 1),
-        "frame.run-id" => f.run_id = "another-run".into(),
-        "frame.version" => f.protocol_major += 1,
-        "frame.dt" => f.dt *= 2.0,
-        "frame.time" => f.time = -1.0,
+        "frame.run-id" => {
+            f.run_id = "another-run".into();
+            rechecksum(&mut f);
+        }
+        "frame.version" => {
+            f.protocol_major += 1;
+            rechecksum(&mut f);
+        }
+        "frame.dt" => {
+            f.dt *= 2.0;
+            rechecksum(&mut f);
+        }
+        "frame.time" => {
+            f.time = -1.0;
+            rechecksum(&mut f);
+        }
+        // The time's lowest bit flipped, the checksum left: only the checksum can tell.
+        "frame.header" => f.time = f64::from_bits(f.time.to_bits() ^ 1),
+        "frame.ledger" => {
+            if let Some(l) = f.ledger.as_mut() {
+                l.particle_volume = f64::from_bits(l.particle_volume.to_bits() ^ 1);
+            }
+        }
         "frame.mac" => seal = Seal::RunKey,
         "frame.bare" => seal = Seal::Bare,
         _ => return Verdict::Fail(format!("no case {id}")),
@@ -525,6 +551,15 @@ fn mid_run(ctx: &mut Ctx, id: &str) -> Verdict {
         "control.reserved" => ctx
             .send_control(ControlKind::ControlReady, AT, "", Seal::Right)
             .and_then(|()| ctx.send_control(ControlKind::ControlAdvance, AT, "", Seal::Right)),
+        // The participant's last frame is AT - 1 when the suite sends first, else AT.
+        "control.waiting" => {
+            let last = if ctx.sends_first() { AT - 1 } else { AT };
+            ctx.send_control(ControlKind::ControlWaiting, last, "", Seal::Right)
+        }
+        "failure.lost" => {
+            let next = if ctx.sends_first() { AT } else { AT + 1 };
+            ctx.send_control(ControlKind::ControlWaiting, next, "", Seal::Right)
+        }
         "failure.token" => ctx.withdraw_token(),
         "failure.frozen" => {
             if ctx.child.is_none() {
@@ -541,7 +576,7 @@ fn mid_run(ctx: &mut Ctx, id: &str) -> Verdict {
         return Verdict::Fail(e);
     }
     match id {
-        "control.forged" | "control.reserved" => {
+        "control.forged" | "control.reserved" | "control.waiting" => {
             // Then the suite's frame of this step, as if nothing had come.
             let f = ctx.frame(AT);
             if let Err(e) = ctx.send_frame(&f, Seal::Right) {

@@ -1,7 +1,7 @@
 //! The conformance suite's side of a run: a raw peer of the role opposite the participant
 //! under test, which sends good or deliberately broken messages and watches what comes
 //! back ([`Ctx`]), and the participant process itself when the suite starts it.
-use super::relay::Relay;
+use crate::relay::Relay;
 use plunge_proto::auth::RunKey;
 use plunge_proto::keys::Topic;
 use plunge_proto::msg::{

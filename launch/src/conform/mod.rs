@@ -13,11 +13,10 @@
 //! `PLUNGE_RUN_KEY`), or reached at an endpoint where it listens, restarted by its owner
 //! between cases (then rules that only the exit status shows are not judged).
 //!
-//! Every case runs through a loopback relay ([`relay::Relay`]), which the frozen-peer case
+//! Every case runs through a loopback relay ([`crate::relay::Relay`]), which the frozen-peer case
 //! stalls.
 pub mod cases;
 pub mod driver;
-pub mod relay;
 
 use cases::{Rule, Verdict, RULES};
 use driver::{Ctx, Plan};
@@ -297,7 +296,7 @@ fn run_case(
     let (run_id, endpoints, relay) = match &opts.target {
         Target::Command(_) => {
             let port = free_port()?;
-            let relay = relay::Relay::start(([127, 0, 0, 1], port).into())
+            let relay = crate::relay::Relay::start(([127, 0, 0, 1], port).into())
                 .map_err(|e| format!("relay: {e}"))?;
             let run_id = format!(
                 "conform-{}-{}",
@@ -311,8 +310,8 @@ fn run_case(
             (run_id, ep, relay)
         }
         Target::Endpoint { endpoint, run_id } => {
-            let relay =
-                relay::Relay::start(tcp_addr(endpoint)?).map_err(|e| format!("relay: {e}"))?;
+            let relay = crate::relay::Relay::start(tcp_addr(endpoint)?)
+                .map_err(|e| format!("relay: {e}"))?;
             let ep = Endpoints {
                 listen: vec![],
                 connect: vec![format!("tcp/127.0.0.1:{}", relay.port)],

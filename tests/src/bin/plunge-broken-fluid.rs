@@ -5,7 +5,8 @@
 //!
 //! It is the fluid node's coupling loop (the real solver, the real [`Link`]) except that
 //! 1. it re-stamps each DEM frame's checksum before decoding it, so a frame whose content
-//!    does not match its checksum is taken (breaks rule `frame.checksum`), and
+//!    does not match its checksum is taken (breaks rules `frame.checksum`, `frame.header`
+//!    and `frame.ledger`), and
 //! 2. it never compares the frame's step with the one due (breaks `frame.step-skip` and
 //!    `frame.duplicate`).
 //!
@@ -39,7 +40,7 @@ struct Args {
 fn restamp(bytes: Vec<u8>) -> Vec<u8> {
     match FieldFrame::decode(bytes.as_slice()) {
         Ok(mut f) => {
-            f.checksum = checksum(&f.fields);
+            f.checksum = checksum(&f);
             f.encode_to_vec()
         }
         Err(_) => bytes,

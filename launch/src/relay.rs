@@ -1,4 +1,5 @@
-//! A loopback TCP relay that can stall: it forwards every connection it accepts to one
+//! A loopback TCP relay that can stall or be cut (the conformance suite's frozen peer, the
+//! fault proxy's stall and disconnect): it forwards every connection it accepts to one
 //! target, byte for byte, until it is told to stall. From then on it forwards nothing in
 //! either direction and holds every connection (and accepts new ones) without answering,
 //! which is what a frozen process looks like from the other end: the kernel still holds
@@ -21,7 +22,12 @@ pub struct Relay {
 impl Relay {
     /// Listen on a fresh loopback port and forward to `target`.
     pub fn start(target: SocketAddr) -> std::io::Result<Relay> {
-        let listener = TcpListener::bind(("127.0.0.1", 0))?;
+        Relay::start_on(([127, 0, 0, 1], 0).into(), target)
+    }
+
+    /// Listen on `listen` (port 0: a fresh one) and forward to `target`.
+    pub fn start_on(listen: SocketAddr, target: SocketAddr) -> std::io::Result<Relay> {
+        let listener = TcpListener::bind(listen)?;
         let port = listener.local_addr()?.port();
         let stalled = Arc::new(AtomicBool::new(false));
         let closed = Arc::new(AtomicBool::new(false));
@@ -59,13 +65,20 @@ impl Relay {
     pub fn stall(&self) {
         self.stalled.store(true, Ordering::SeqCst);
     }
+
+    /// Close every connection and stop listening: what a cut cable or a dead host's reset
+    /// looks like from both ends (within the pumps' 50 ms poll).
+    pub fn cut(&self) {
+        if !self.closed.swap(true, Ordering::SeqCst) {
+            // Wake the accept loop so it sees the flag.
+            let _ = TcpStream::connect(("127.0.0.1", self.port));
+        }
+    }
 }
 
 impl Drop for Relay {
     fn drop(&mut self) {
-        self.closed.store(true, Ordering::SeqCst);
-        // Wake the accept loop so it sees the flag.
-        let _ = TcpStream::connect(("127.0.0.1", self.port));
+        self.cut();
     }
 }
 
