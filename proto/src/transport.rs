@@ -829,9 +829,8 @@ impl Link {
         step: u64,
         reason: &str,
     ) -> Result<(), LinkError> {
-        let bytes = self.control_bytes(kind, step, reason)?;
         self.rt
-            .block_on(async { self.control_pub.put(bytes).await.map_err(z) })
+            .block_on(self.send_control_async(kind, step, reason))
     }
 
     /// [`Link::send_control`] from inside the link's runtime.

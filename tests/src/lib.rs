@@ -294,6 +294,31 @@ impl RawFluid {
     }
 }
 
+/// `BIN couple SCENE --out OUT ARGS…`, one node of a coupled run started by hand: stdout
+/// dropped, stderr piped; the run key in PLUNGE_RUN_KEY when `key` is given, else that
+/// variable removed (so a key in the test's own environment never leaks in).
+pub fn couple_node(
+    bin: &str,
+    scene: &std::path::Path,
+    out: &std::path::Path,
+    args: &[&str],
+    key: Option<&str>,
+) -> std::process::Child {
+    let mut c = std::process::Command::new(workspace_binary(bin));
+    c.arg("couple")
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped());
+    match key {
+        Some(k) => c.env(plunge_proto::auth::KEY_ENV, k),
+        None => c.env_remove(plunge_proto::auth::KEY_ENV),
+    };
+    c.spawn().expect("node starts")
+}
+
 /// Wait for `child` (at most `limit`, then kill it and fail): (succeeded, its stderr).
 pub fn wait_with_deadline(
     child: &mut std::process::Child,

@@ -9,12 +9,12 @@ use plunge_proto::keys::{key, Topic};
 use plunge_proto::msg::{FieldFrame, Handshake, Role};
 use plunge_proto::transport::{session_config, Endpoints};
 use plunge_tests::{
-    assert_same_outputs, bead_scene, free_port, scratch_dir, wait_with_deadline, workspace_binary,
+    assert_same_outputs, bead_scene, couple_node, free_port, scratch_dir, wait_with_deadline,
     write_scene, RawFluid,
 };
 use prost::Message;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -29,17 +29,7 @@ fn key_file(dir: &Path, name: &str, k: &RunKey) -> PathBuf {
 
 /// `<bin> couple SCENE --out OUT` with `args`.
 fn node(bin: &str, scene: &Path, out: &Path, args: &[&str]) -> Child {
-    Command::new(workspace_binary(bin))
-        .arg("couple")
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .args(args)
-        .env_remove(plunge_proto::auth::KEY_ENV)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("node starts")
+    couple_node(bin, scene, out, args, None)
 }
 
 /// Wait for `child` (at most `limit`): (succeeded, stderr).

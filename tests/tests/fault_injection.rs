@@ -57,19 +57,8 @@ fn node(
     link: [&str; 2],
     key: Option<&str>,
 ) -> std::process::Child {
-    let mut c = Command::new(workspace_binary(bin));
-    c.arg("couple")
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .args(["--run-id", run_id, link[0], link[1], "--peer-timeout", "20"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    match key {
-        Some(k) => c.env("PLUNGE_RUN_KEY", k),
-        None => c.env_remove("PLUNGE_RUN_KEY"),
-    };
-    c.spawn().expect("node starts")
+    let args = ["--run-id", run_id, link[0], link[1], "--peer-timeout", "20"];
+    plunge_tests::couple_node(bin, scene, out, &args, key)
 }
 
 /// The run, with the proxy and `faults` between the nodes (none: the two nodes direct).

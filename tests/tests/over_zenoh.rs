@@ -116,16 +116,7 @@ fn the_same_scene_over_zenoh_and_in_process_gives_the_same_bits() {
 }
 
 fn spawn(bin: &str, args: &[&str], scene: &Path, out: &Path) -> std::process::Child {
-    Command::new(workspace_binary(bin))
-        .arg("couple")
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("node starts")
+    plunge_tests::couple_node(bin, scene, out, args, None)
 }
 
 /// A 30 s bead run of both nodes started by hand under run id `run_id`, returned once 50
