@@ -597,3 +597,21 @@ fn mid_run(ctx: &mut Ctx, id: &str) -> Verdict {
         _ => refused(&ctx.observe(), 1, false),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// docs/protocol.md's conformance table lists every rule the suite judges, and the
+    /// ids are unique (a row per rule).
+    #[test]
+    fn every_rule_is_in_the_protocol_document_once() {
+        let doc = include_str!("../../../docs/protocol.md");
+        let mut seen = std::collections::HashSet::new();
+        for r in RULES {
+            assert!(seen.insert(r.id), "rule {} twice", r.id);
+            let row = format!("| `{}` | {} |", r.id, r.section);
+            assert!(doc.contains(&row), "docs/protocol.md has no row {row}");
+        }
+    }
+}
