@@ -52,45 +52,39 @@ pub struct RawPeer {
     events: Receiver<Event>,
 }
 
+/// Who a raw peer is and how it reaches the other participant.
+#[derive(Clone, Copy)]
+pub struct PeerSpec<'a> {
+    /// The run id.
+    pub run_id: &'a str,
+    /// The role this peer takes.
+    pub role: Role,
+    /// The role of the participant it talks to.
+    pub peer: Role,
+    /// Where it listens and connects.
+    pub endpoints: &'a Endpoints,
+    /// Zenoh lease (ms).
+    pub lease_ms: u64,
+    /// The run key, for Zenoh's authentication (messages are sealed or not by the caller).
+    pub key: Option<&'a RunKey>,
+}
+
 impl RawPeer {
-    /// Open a session of run `run_id` as `role` (talking to `peer`), with the Zenoh
-    /// settings of every participant and, with `key`, its Zenoh authentication (the
-    /// messages are sealed or not by the caller).
-    pub fn open(
-        run_id: &str,
-        role: Role,
-        peer: Role,
-        endpoints: &Endpoints,
-        lease_ms: u64,
-        key_for_zenoh: Option<&RunKey>,
-    ) -> Result<RawPeer, LinkError> {
+    /// Open a session as `spec` says, with the Zenoh settings of every participant and,
+    /// with a key, its Zenoh authentication.
+    pub fn open(spec: &PeerSpec) -> Result<RawPeer, LinkError> {
         let (tx, events) = channel();
         let sink: Sink = Arc::new(move |e| {
             let _ = tx.send(e);
         });
-        RawPeer::open_with(
-            run_id,
-            role,
-            peer,
-            endpoints,
-            lease_ms,
-            key_for_zenoh,
-            sink,
-            events,
-        )
+        RawPeer::open_with(spec, sink, events)
     }
 
     /// [`RawPeer::open`], its events sent tagged with `tag` to `sink` (so that one thread
     /// can serve several peers, as the fault proxy does); [`RawPeer::next`] then returns
     /// nothing.
-    #[allow(clippy::too_many_arguments)]
     pub fn open_into(
-        run_id: &str,
-        role: Role,
-        peer: Role,
-        endpoints: &Endpoints,
-        lease_ms: u64,
-        key_for_zenoh: Option<&RunKey>,
+        spec: &PeerSpec,
         tag: u8,
         sink: Sender<(u8, Event)>,
     ) -> Result<RawPeer, LinkError> {
@@ -101,29 +95,18 @@ impl RawPeer {
             }
         });
         let (_, events) = channel();
-        RawPeer::open_with(
+        RawPeer::open_with(spec, f, events)
+    }
+
+    fn open_with(spec: &PeerSpec, tx: Sink, events: Receiver<Event>) -> Result<RawPeer, LinkError> {
+        let PeerSpec {
             run_id,
             role,
             peer,
             endpoints,
             lease_ms,
-            key_for_zenoh,
-            f,
-            events,
-        )
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn open_with(
-        run_id: &str,
-        role: Role,
-        peer: Role,
-        endpoints: &Endpoints,
-        lease_ms: u64,
-        key_for_zenoh: Option<&RunKey>,
-        tx: Sink,
-        events: Receiver<Event>,
-    ) -> Result<RawPeer, LinkError> {
+            key: key_for_zenoh,
+        } = *spec;
         validate_run_id(run_id).map_err(LinkError::Config)?;
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)

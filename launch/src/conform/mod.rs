@@ -22,7 +22,7 @@ use cases::{Rule, Verdict, RULES};
 use driver::{Ctx, Plan};
 use plunge_proto::auth::RunKey;
 use plunge_proto::msg::{FluidProperties, GridDescription, Role};
-use plunge_proto::peer::RawPeer;
+use plunge_proto::peer::{PeerSpec, RawPeer};
 use plunge_proto::transport::{role_name, Endpoints};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -324,14 +324,14 @@ fn run_case(
     } else {
         Role::Dem
     };
-    let peer = RawPeer::open(
-        &run_id,
-        me,
-        them,
-        &endpoints,
-        opts.lease_ms,
-        opts.key.as_ref(),
-    )
+    let peer = RawPeer::open(&PeerSpec {
+        run_id: &run_id,
+        role: me,
+        peer: them,
+        endpoints: &endpoints,
+        lease_ms: opts.lease_ms,
+        key: opts.key.as_ref(),
+    })
     .map_err(|e| e.to_string())?;
     let participant_endpoint = format!("tcp/127.0.0.1:{}", relay.port);
     let mut ctx = Ctx::new(peer, relay, run_id.clone(), me, plan, opts)?;

@@ -21,7 +21,7 @@ use fault::{Fault, Kind, Part};
 use plunge_proto::auth::{unsealed, RunKey};
 use plunge_proto::keys::Topic;
 use plunge_proto::msg::{Control, ControlKind, FieldFrame, Handshake, Role};
-use plunge_proto::peer::{Event, RawPeer};
+use plunge_proto::peer::{Event, PeerSpec, RawPeer};
 use plunge_proto::transport::{role_name, Endpoints};
 use prost::Message;
 use std::collections::VecDeque;
@@ -165,35 +165,26 @@ pub fn run(opts: &Options, say: &mut dyn FnMut(&str)) -> Result<Report, String> 
     let relay_dem = Relay::start_on(opts.dem_side, ([127, 0, 0, 1], inner).into())
         .map_err(|e| format!("listen on {} for the DEM node: {e}", opts.dem_side))?;
     let relay_fluid = Relay::start(opts.fluid_side).map_err(|e| format!("relay: {e}"))?;
-    let key = opts.key.as_ref();
-    let to_dem = RawPeer::open_into(
-        &opts.run_id,
-        Role::Fluid,
-        Role::Dem,
-        &Endpoints {
-            listen: vec![format!("tcp/127.0.0.1:{inner}")],
-            connect: vec![],
-        },
-        opts.lease_ms,
-        key,
-        0,
-        tx.clone(),
-    )
-    .map_err(|e| e.to_string())?;
-    let to_fluid = RawPeer::open_into(
-        &opts.run_id,
-        Role::Dem,
-        Role::Fluid,
-        &Endpoints {
-            listen: vec![],
-            connect: vec![format!("tcp/127.0.0.1:{}", relay_fluid.port)],
-        },
-        opts.lease_ms,
-        key,
-        1,
-        tx,
-    )
-    .map_err(|e| e.to_string())?;
+    let towards_dem = Endpoints {
+        listen: vec![format!("tcp/127.0.0.1:{inner}")],
+        connect: vec![],
+    };
+    let towards_fluid = Endpoints {
+        listen: vec![],
+        connect: vec![format!("tcp/127.0.0.1:{}", relay_fluid.port)],
+    };
+    let spec = |role, peer, endpoints| PeerSpec {
+        run_id: &opts.run_id,
+        role,
+        peer,
+        endpoints,
+        lease_ms: opts.lease_ms,
+        key: opts.key.as_ref(),
+    };
+    let to_dem = RawPeer::open_into(&spec(Role::Fluid, Role::Dem, &towards_dem), 0, tx.clone())
+        .map_err(|e| e.to_string())?;
+    let to_fluid = RawPeer::open_into(&spec(Role::Dem, Role::Fluid, &towards_fluid), 1, tx)
+        .map_err(|e| e.to_string())?;
     let mut peers = [Some(to_dem), Some(to_fluid)];
     for (i, (who, at)) in [("DEM", opts.dem_side), ("fluid", opts.fluid_side)]
         .into_iter()
