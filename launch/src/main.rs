@@ -376,15 +376,10 @@ fn proxy(a: ProxyArgs) -> ExitCode {
         Ok(f) => f,
         Err(e) => return error(&e),
     };
-    let addr = |flag: &str, l: &str| -> Result<std::net::SocketAddr, String> {
-        use std::net::ToSocketAddrs;
-        l.strip_prefix("tcp/")
-            .and_then(|h| h.to_socket_addrs().ok()?.next())
-            .ok_or_else(|| format!("{flag} {l:?}: need tcp/HOST:PORT"))
-    };
+    use plunge_launch::relay::tcp_addr;
     let (dem_side, fluid_side) = match (
-        addr("--dem-side", &a.dem_side),
-        addr("--fluid-side", &a.fluid_side),
+        tcp_addr("--dem-side", &a.dem_side),
+        tcp_addr("--fluid-side", &a.fluid_side),
     ) {
         (Ok(d), Ok(f)) => (d, f),
         (Err(e), _) | (_, Err(e)) => return error(&e),

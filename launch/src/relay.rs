@@ -128,3 +128,29 @@ fn pump(mut from: TcpStream, mut to: TcpStream, stalled: Arc<AtomicBool>, closed
     let _ = to.shutdown(Shutdown::Both);
     let _ = from.shutdown(Shutdown::Both);
 }
+
+/// A loopback port nobody listens on, below Linux's ephemeral range (a port handed out for
+/// `:0` may come back an instant later as the local port of a connecting socket).
+pub fn free_port() -> Result<u16, String> {
+    let seed: [u8; 2] = plunge_proto::auth::random_bytes()?;
+    let start = u16::from_le_bytes(seed) % 12000;
+    for k in 0..12000u16 {
+        let port = 20000 + (start + k) % 12000;
+        if TcpListener::bind(("127.0.0.1", port)).is_ok() {
+            return Ok(port);
+        }
+    }
+    Err("no free loopback port in 20000-31999".into())
+}
+
+/// The socket address of a Zenoh locator `tcp/HOST:PORT`; `what` names it in the error.
+pub fn tcp_addr(what: &str, locator: &str) -> Result<SocketAddr, String> {
+    use std::net::ToSocketAddrs;
+    let addr = locator
+        .strip_prefix("tcp/")
+        .ok_or_else(|| format!("{what} {locator:?}: need tcp/HOST:PORT"))?;
+    addr.to_socket_addrs()
+        .map_err(|e| format!("{what} {locator:?}: {e}"))?
+        .next()
+        .ok_or_else(|| format!("{what} {locator:?}: no address"))
+}

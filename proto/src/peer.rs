@@ -8,7 +8,7 @@
 use crate::auth::RunKey;
 use crate::keys::{key, validate_run_id, Topic};
 use crate::msg::Role;
-use crate::transport::{authenticate, role_name, session_config, Endpoints, LinkError};
+use crate::transport::{authenticate, role_name, session_config, z, Endpoints, LinkError};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
@@ -36,10 +36,6 @@ pub enum Event {
 
 /// Where a peer's events go.
 type Sink = Arc<dyn Fn(Event) + Send + Sync>;
-
-fn z<E: std::fmt::Display>(e: E) -> LinkError {
-    LinkError::Zenoh(e.to_string())
-}
 
 /// A raw participant of one run (see the module doc).
 pub struct RawPeer {
@@ -88,11 +84,8 @@ impl RawPeer {
         tag: u8,
         sink: Sender<(u8, Event)>,
     ) -> Result<RawPeer, LinkError> {
-        let sink = std::sync::Mutex::new(sink);
         let f: Sink = Arc::new(move |e| {
-            if let Ok(s) = sink.lock() {
-                let _ = s.send((tag, e));
-            }
+            let _ = sink.send((tag, e));
         });
         let (_, events) = channel();
         RawPeer::open_with(spec, f, events)

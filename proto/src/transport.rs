@@ -107,7 +107,7 @@ pub enum LinkError {
     },
 }
 
-fn z<E: std::fmt::Display>(e: E) -> LinkError {
+pub(crate) fn z<E: std::fmt::Display>(e: E) -> LinkError {
     LinkError::Zenoh(e.to_string())
 }
 
@@ -318,17 +318,19 @@ pub struct Link {
     pub refused_control: std::sync::atomic::AtomicU64,
     /// Counters of the link.
     pub stats: LinkStats,
-    /// When our last few frames went out (index, time), to judge a peer's WAITING.
-    sent_at: std::collections::VecDeque<(u64, Instant)>,
-    /// Our handshake as sent, sent again when the peer repeats its own (it lacks ours).
+    /// When our last frame went out, to judge a peer's WAITING.
+    last_sent_at: Option<Instant>,
+    /// Our handshake as sent: repeated while we wait for the peer's, and again when the
+    /// peer repeats its own (it lacks ours).
     my_handshake: Vec<u8>,
 }
 
 /// What a wait in [`Link::next`] is for, and so what it does while it waits.
-enum Wait<'a> {
+#[derive(Clone, Copy)]
+enum Wait {
     /// The peer's handshake: ours is published again every half lease (a lost one is
-    /// repaired; a receiver takes the first and never reads the key again).
-    Handshake(&'a [u8]),
+    /// repaired; a receiver takes the first and ignores repeats).
+    Handshake,
     /// The peer's next frame: after a lease, a WAITING heartbeat every half lease, and a
     /// peer's WAITING judged against what we sent.
     Frame,
@@ -449,7 +451,7 @@ impl Link {
             session_key: None,
             refused_control: Default::default(),
             stats: LinkStats::default(),
-            sent_at: Default::default(),
+            last_sent_at: None,
             my_handshake: Vec::new(),
         };
         link.wait_for_peer()?;
@@ -554,13 +556,13 @@ impl Link {
         self.tap(self.me(), Topic::Handshake, &bytes)?;
         self.my_handshake = bytes.clone();
         let received = self.rt.block_on(async {
-            self.handshake_pub.put(bytes.clone()).await.map_err(z)?;
+            self.handshake_pub.put(bytes).await.map_err(z)?;
             let s = self
                 .next(
                     Sub::Ring(&self.handshake_sub),
                     timeout,
                     "the handshake",
-                    Wait::Handshake(&bytes),
+                    Wait::Handshake,
                 )
                 .await?;
             Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
@@ -671,15 +673,23 @@ impl Link {
         sub: Sub<'_>,
         timeout: Duration,
         what: &'static str,
-        wait: Wait<'_>,
+        wait: Wait,
     ) -> Result<Sample, LinkError> {
         let deadline = tokio::time::sleep(timeout);
         tokio::pin!(deadline);
         let lease = Duration::from_millis(self.cfg.lease_ms);
         let first = match wait {
-            Wait::Handshake(_) => lease / 2,
+            Wait::Handshake => lease / 2,
             Wait::Frame => lease,
         };
+        if matches!(wait, Wait::Frame) {
+            // What came while we computed: a STOP or ERROR still counts, a WAITING is stale
+            // (sent before the peer had our last frame; a live one repeats within half a
+            // lease) and is not judged.
+            while let Ok(Some(c)) = self.control_sub.try_recv() {
+                self.on_control(c, wait, false).await?;
+            }
+        }
         let mut beat = tokio::time::interval_at(
             tokio::time::Instant::now() + first,
             (lease / 2).max(Duration::from_millis(10)),
@@ -689,42 +699,17 @@ impl Link {
                 biased;
                 s = sub.recv() => return s.map_err(z),
                 c = self.control_sub.recv_async() => {
-                    let c = c.map_err(z)?;
-                    let b = c.payload().to_bytes();
-                    self.tap(self.peer(), Topic::Control, &b)?;
-                    let Some(body) = self.control_body(&b) else { continue };
-                    if let Ok(msg) = Control::decode(body) {
-                        if msg.kind == ControlKind::ControlStop as i32 || msg.kind == ControlKind::ControlError as i32 {
-                            let mut reason = msg.reason;
-                            if matches!(wait, Wait::Frame) && msg.kind == ControlKind::ControlStop as i32 {
-                                reason = format!(
-                                    "{reason}, while its frame {} had not arrived (lost, or reordered behind the STOP)",
-                                    self.stats.frames_received
-                                );
-                            }
-                            return Err(LinkError::PeerStopped { peer: self.peer(), reason });
-                        }
-                        if msg.kind == ControlKind::ControlWaiting as i32 && matches!(wait, Wait::Frame) {
-                            if let Some(why) = self.lost(msg.step, lease) {
-                                let _ = self.send_control_async(ControlKind::ControlError, self.stats.frames_received, &format!("a frame was lost: {why}")).await;
-                                return Err(LinkError::Lost(why));
-                            }
-                        }
-                    }
+                    self.on_control(c.map_err(z)?, wait, true).await?;
                 }
                 h = self.handshake_sub.recv_async(), if matches!(wait, Wait::Frame) => {
                     // The peer repeats its handshake: ours did not reach it. Again.
                     let h = h.map_err(z)?;
                     self.tap(self.peer(), Topic::Handshake, &h.payload().to_bytes())?;
-                    self.tap(self.me(), Topic::Handshake, &self.my_handshake)?;
-                    self.handshake_pub.put(self.my_handshake.clone()).await.map_err(z)?;
+                    self.repeat_handshake().await?;
                 }
                 _ = beat.tick() => {
                     match wait {
-                        Wait::Handshake(mine) => {
-                            self.tap(self.me(), Topic::Handshake, mine)?;
-                            self.handshake_pub.put(mine.to_vec()).await.map_err(z)?;
-                        }
+                        Wait::Handshake => self.repeat_handshake().await?,
                         Wait::Frame => {
                             self.send_control_async(ControlKind::ControlWaiting, self.stats.frames_received, "").await?;
                         }
@@ -742,25 +727,75 @@ impl Link {
         }
     }
 
+    /// A control message from the peer: STOP or ERROR end the wait; with `judge`, a
+    /// WAITING that shows a lost frame ends it too (the peer is told); the rest is ignored.
+    async fn on_control(&self, c: Sample, wait: Wait, judge: bool) -> Result<(), LinkError> {
+        let b = c.payload().to_bytes();
+        self.tap(self.peer(), Topic::Control, &b)?;
+        let Some(msg) = self.control_body(&b).and_then(|m| Control::decode(m).ok()) else {
+            return Ok(());
+        };
+        let stop = msg.kind == ControlKind::ControlStop as i32;
+        if stop || msg.kind == ControlKind::ControlError as i32 {
+            let mut reason = msg.reason;
+            // A peer that says it finished owed us the frame we wait for.
+            if matches!(wait, Wait::Frame) && stop && reason == "finished" {
+                reason = format!(
+                    "{reason}, while its frame {} had not arrived (lost, or reordered behind the STOP)",
+                    self.stats.frames_received
+                );
+            }
+            return Err(LinkError::PeerStopped {
+                peer: self.peer(),
+                reason,
+            });
+        }
+        if judge && matches!(wait, Wait::Frame) && msg.kind == ControlKind::ControlWaiting as i32 {
+            if let Some(why) = self.lost(msg.step) {
+                let reason = format!("a frame was lost: {why}");
+                let _ = self
+                    .send_control_async(
+                        ControlKind::ControlError,
+                        self.stats.frames_received,
+                        &reason,
+                    )
+                    .await;
+                return Err(LinkError::Lost(why));
+            }
+        }
+        Ok(())
+    }
+
+    /// Publish our handshake once more, the same bytes.
+    async fn repeat_handshake(&self) -> Result<(), LinkError> {
+        self.tap(self.me(), Topic::Handshake, &self.my_handshake)?;
+        self.handshake_pub
+            .put(self.my_handshake.clone())
+            .await
+            .map_err(z)
+    }
+
     /// The peer says it waits for our frame `j` while we wait for its next one: lost when
-    /// we never sent frame `j` (both wait: the frame we wait for is the lost one) or sent it
-    /// a lease or more ago (a live link delivers within a lease); `None` while it may still
-    /// be on its way (a WAITING sent just before our frame arrived).
-    fn lost(&self, j: u64, lease: Duration) -> Option<String> {
-        let r = self.stats.frames_received;
+    /// we never sent frame `j` (both wait: the frame we wait for is the lost one), or when
+    /// our last frame went out a lease or more ago (a live link delivers within a lease);
+    /// `None` while it may still be on its way (a WAITING sent just before our last frame
+    /// arrived).
+    fn lost(&self, j: u64) -> Option<String> {
+        let (r, n) = (self.stats.frames_received, self.stats.frames_sent);
         let peer = self.peer();
-        if j >= self.stats.frames_sent {
+        if j >= n {
             return Some(format!(
                 "the {peer} node waits for this node's frame {j}, which this node has not sent, while this node waits for its frame {r}: that frame was lost or held on the way"
             ));
         }
-        let (_, at) = self.sent_at.iter().find(|(i, _)| *i == j)?;
-        let age = at.elapsed();
-        (age >= lease).then(|| {
-            format!(
-                "this node's frame {j}, sent {:.1} s ago, has not reached the {peer} node, which waits for it: lost or held on the way",
-                age.as_secs_f64()
-            )
+        let age = self.last_sent_at?.elapsed();
+        let secs = age.as_secs_f64();
+        (age >= Duration::from_millis(self.cfg.lease_ms)).then(|| {
+            if j + 1 == n {
+                format!("this node's frame {j}, sent {secs:.1} s ago, has not reached the {peer} node, which waits for it: lost or held on the way")
+            } else {
+                format!("the {peer} node waits for this node's frame {j}, though this node has sent up to frame {}, the last {secs:.1} s ago: frame {j} was lost or held on the way", n - 1)
+            }
         })
     }
 
@@ -776,11 +811,7 @@ impl Link {
         self.rt
             .block_on(async { self.frame_pub.put(bytes).await.map_err(z) })?;
         self.stats.send += t.elapsed();
-        if self.sent_at.len() == 4 {
-            self.sent_at.pop_front();
-        }
-        self.sent_at
-            .push_back((self.stats.frames_sent, Instant::now()));
+        self.last_sent_at = Some(Instant::now());
         self.stats.frames_sent += 1;
         self.stats.bytes_sent += n;
         Ok(())

@@ -166,3 +166,54 @@ fn nobody_there_is_an_error_after_the_peer_timeout() {
     assert!(matches!(e, LinkError::NoPeer { .. }), "{e}");
     assert!(t.elapsed() < Duration::from_secs(3));
 }
+
+/// Protocol 0.4's WAITING heartbeat must not take a slow peer for a lost frame. Parallel
+/// order (each side sends its frame k, then takes the other's), a DEM side that computes
+/// 2.4 leases between frames and a fluid side that is quick: the fluid side waits and sends
+/// WAITING while the DEM side computes, so those heartbeats queue up unread (the DEM side's
+/// next frame is always there before it looks); the last step is slow on the fluid side, so
+/// the DEM side finally waits with them queued. All of them are stale and the run
+/// completes. (When a WAITING was judged by the age of the frame it names, not of our
+/// last one, this run stopped at step 5: "this node's frame 2, sent 3.6 s ago, … lost".)
+#[test]
+fn slow_steps_past_the_lease_are_not_taken_for_lost_frames() {
+    let (mut fc, mut dc) = pair("link-test-slow");
+    fc.lease_ms = 500;
+    dc.lease_ms = 500;
+    let slow = Duration::from_millis(1200);
+    const STEPS: u64 = 6;
+    let fluid = std::thread::spawn(move || -> Result<u64, LinkError> {
+        let mut link = Link::open(fc)?;
+        link.handshake(Handshake::default())?;
+        for k in 0..STEPS {
+            if k == STEPS - 1 {
+                std::thread::sleep(slow);
+            }
+            link.send_frame(format!("fluid {k}").into_bytes())?;
+            assert_eq!(link.recv_frame()?, format!("dem {k}").into_bytes());
+        }
+        let n = link.stats.frames_received;
+        link.finish(STEPS, Duration::from_secs(2))?;
+        Ok(n)
+    });
+    let mut link = Link::open(dc).expect("dem link");
+    link.handshake(Handshake {
+        steps: STEPS,
+        ..Default::default()
+    })
+    .expect("handshake");
+    for k in 0..STEPS {
+        std::thread::sleep(slow);
+        link.send_frame(format!("dem {k}").into_bytes())
+            .expect("send");
+        let got = link
+            .recv_frame()
+            .unwrap_or_else(|e| panic!("step {k}: {e}"));
+        assert_eq!(got, format!("fluid {k}").into_bytes());
+    }
+    link.finish(STEPS, Duration::from_secs(2)).expect("finish");
+    assert_eq!(
+        fluid.join().expect("fluid thread").expect("fluid link"),
+        STEPS
+    );
+}

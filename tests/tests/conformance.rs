@@ -4,6 +4,8 @@
 //! the five rules those defects break (a flipped bit in the data, the header or the
 //! ledger; a skipped or a repeated step) and passes the other 31, so the suite is shown to
 //! tell a defect from a conforming peer, one rule at a time.
+use plunge_launch::conform::cases::RULES;
+use plunge_proto::msg::Role;
 use plunge_tests::{scratch_dir, workspace_binary};
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -50,6 +52,12 @@ fn conform(tag: &str, args: &[&str]) -> (Option<i32>, Vec<(String, bool)>, Strin
     )
 }
 
+/// How many rules apply to a participant of `role` in a keyed run: every one of them must
+/// have a row.
+fn rules_of(role: Role) -> usize {
+    RULES.iter().filter(|r| r.roles.contains(&role)).count()
+}
+
 fn failed(rows: &[(String, bool)]) -> BTreeSet<&str> {
     rows.iter()
         .filter(|(_, ok)| !ok)
@@ -62,7 +70,7 @@ fn our_dem_node_passes_every_rule_of_its_role() {
     let (code, rows, all) = conform("conform-dem", &["--ours", "dem"]);
     assert_eq!(failed(&rows), BTreeSet::new(), "{all}");
     // Every rule that applies to a DEM participant in a keyed run was judged.
-    assert_eq!(rows.len(), 38, "{all}");
+    assert_eq!(rows.len(), rules_of(Role::Dem), "{all}");
     assert_eq!(code, Some(0), "{all}");
     assert!(
         all.contains("| `frame.checksum` | Checksum |"),
@@ -74,7 +82,7 @@ fn our_dem_node_passes_every_rule_of_its_role() {
 fn our_fluid_node_passes_every_rule_of_its_role() {
     let (code, rows, all) = conform("conform-fluid", &["--ours", "fluid"]);
     assert_eq!(failed(&rows), BTreeSet::new(), "{all}");
-    assert_eq!(rows.len(), 36, "{all}");
+    assert_eq!(rows.len(), rules_of(Role::Fluid), "{all}");
     assert_eq!(code, Some(0), "{all}");
 }
 
@@ -99,6 +107,6 @@ fn a_participant_with_planted_defects_fails_exactly_the_rules_it_breaks() {
         ]),
         "{all}"
     );
-    assert_eq!(rows.len(), 36, "{all}");
+    assert_eq!(rows.len(), rules_of(Role::Fluid), "{all}");
     assert_eq!(code, Some(1), "a failed rule fails the command: {all}");
 }

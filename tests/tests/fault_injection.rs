@@ -159,7 +159,7 @@ fn describe(o: &Outcome) -> String {
 }
 
 /// The run finished with the bits of the run without the proxy.
-fn assert_survived(tag: &str, faults: &[&str], parallel: bool) {
+fn assert_survived(tag: &str, faults: &[&str], parallel: bool) -> Outcome {
     let reference = run(&format!("{tag}-ref"), None, &[], Some(KEY), parallel);
     let o = run(tag, Some(faults), &[], Some(KEY), parallel);
     let all = describe(&o);
@@ -172,6 +172,7 @@ fn assert_survived(tag: &str, faults: &[&str], parallel: bool) {
     );
     assert_same_outputs(&reference.dem.out, &o.dem.out, TIMINGS);
     assert_same_outputs(&reference.fluid.out, &o.fluid.out, TIMINGS);
+    o
 }
 
 /// Both nodes stopped with exit 1 within `within`, each naming the fault (`dem_says`,
@@ -238,7 +239,9 @@ fn a_lost_final_stop_is_survived_with_the_same_bits() {
 fn a_frame_ahead_of_its_handshake_is_taken_in_the_parallel_scheme() {
     // Parallel scheme: the fluid node sends its frame 0 right after its handshake; held
     // and sent after the next message it still arrives on its own key, in time.
-    assert_survived("reorder-parallel", &["reorder:fluid-handshake"], true);
+    let o = assert_survived("reorder-parallel", &["reorder:fluid-handshake"], true);
+    // The handshake was overtaken, not merely released late.
+    assert!(o.proxy_out.contains("proxy: reordered"), "{}", describe(&o));
 }
 
 #[test]

@@ -201,31 +201,6 @@ fn scene_plan(scene: &Path, dt: f64, steps: u64) -> Result<Plan, String> {
     })
 }
 
-/// A loopback port nobody listens on, below Linux's ephemeral range (a port handed out for
-/// `:0` may come back an instant later as the local port of a connecting socket).
-fn free_port() -> Result<u16, String> {
-    let seed: [u8; 2] = plunge_proto::auth::random_bytes()?;
-    let start = u16::from_le_bytes(seed) % 12000;
-    for k in 0..12000u16 {
-        let port = 20000 + (start + k) % 12000;
-        if std::net::TcpListener::bind(("127.0.0.1", port)).is_ok() {
-            return Ok(port);
-        }
-    }
-    Err("no free loopback port in 20000-31999".into())
-}
-
-fn tcp_addr(locator: &str) -> Result<std::net::SocketAddr, String> {
-    use std::net::ToSocketAddrs;
-    let addr = locator.strip_prefix("tcp/").ok_or_else(|| {
-        format!("endpoint {locator:?}: the suite reaches a participant over tcp/HOST:PORT")
-    })?;
-    addr.to_socket_addrs()
-        .map_err(|e| format!("endpoint {locator:?}: {e}"))?
-        .next()
-        .ok_or_else(|| format!("endpoint {locator:?}: no address"))
-}
-
 /// The last `error:` line of a participant's log, if any.
 fn last_error(log: &Path) -> Option<String> {
     let text = std::fs::read_to_string(log).ok()?;
@@ -295,7 +270,7 @@ fn run_case(
     let tag: [u8; 4] = plunge_proto::auth::random_bytes()?;
     let (run_id, endpoints, relay) = match &opts.target {
         Target::Command(_) => {
-            let port = free_port()?;
+            let port = crate::relay::free_port()?;
             let relay = crate::relay::Relay::start(([127, 0, 0, 1], port).into())
                 .map_err(|e| format!("relay: {e}"))?;
             let run_id = format!(
@@ -310,7 +285,7 @@ fn run_case(
             (run_id, ep, relay)
         }
         Target::Endpoint { endpoint, run_id } => {
-            let relay = crate::relay::Relay::start(tcp_addr(endpoint)?)
+            let relay = crate::relay::Relay::start(crate::relay::tcp_addr("--endpoint", endpoint)?)
                 .map_err(|e| format!("relay: {e}"))?;
             let ep = Endpoints {
                 listen: vec![],
@@ -319,15 +294,10 @@ fn run_case(
             (run_id.clone(), ep, relay)
         }
     };
-    let them = if me == Role::Dem {
-        Role::Fluid
-    } else {
-        Role::Dem
-    };
     let peer = RawPeer::open(&PeerSpec {
         run_id: &run_id,
         role: me,
-        peer: them,
+        peer: opts.role,
         endpoints: &endpoints,
         lease_ms: opts.lease_ms,
         key: opts.key.as_ref(),

@@ -44,9 +44,9 @@ pub struct Fault {
     pub kind: Kind,
     /// The sender of the messages it matches (`None`: either).
     pub sender: Option<Role>,
-    /// The topic it matches (`None`: frames).
+    /// The topic it matches (frames unless the rule names another).
     pub topic: Topic,
-    /// The step it matches (`None` with `last`: the run's last step).
+    /// The step it matches (a handshake matches at any).
     pub step: Step,
     /// The text it was given as.
     pub spec: String,
@@ -172,8 +172,7 @@ impl Fault {
             Step::Last => last,
         };
         self.sender.is_none_or(|s| s == sender)
-            && (self.topic == topic
-                || matches!(self.kind, Kind::Stall | Kind::Disconnect(_)) && topic == Topic::Frame)
+            && self.topic == topic
             && (topic == Topic::Handshake || at == Some(step))
     }
 }

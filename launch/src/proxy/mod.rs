@@ -151,17 +151,11 @@ fn seal_like(old: &[u8], new: Vec<u8>, key: Option<&RunKey>) -> Vec<u8> {
     }
 }
 
-fn free_port() -> Result<u16, String> {
-    let l =
-        std::net::TcpListener::bind(("127.0.0.1", 0)).map_err(|e| format!("a free port: {e}"))?;
-    l.local_addr().map(|a| a.port()).map_err(|e| e.to_string())
-}
-
 /// Run the proxy until both nodes are gone; `say` gets one line per event worth telling.
 pub fn run(opts: &Options, say: &mut dyn FnMut(&str)) -> Result<Report, String> {
     let lease = Duration::from_millis(opts.lease_ms);
     let (tx, rx) = channel();
-    let inner = free_port()?;
+    let inner = crate::relay::free_port()?;
     let relay_dem = Relay::start_on(opts.dem_side, ([127, 0, 0, 1], inner).into())
         .map_err(|e| format!("listen on {} for the DEM node: {e}", opts.dem_side))?;
     let relay_fluid = Relay::start(opts.fluid_side).map_err(|e| format!("relay: {e}"))?;
