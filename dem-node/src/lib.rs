@@ -11,6 +11,7 @@
 //! fluid velocity), which the coupling port of a later layer fills.
 
 pub mod bench;
+pub mod checkpoint;
 pub mod contact;
 pub mod coupling;
 pub mod drag;

@@ -2,9 +2,10 @@
 //! check a scene, or benchmark the solver.
 use clap::{Parser, Subcommand, ValueEnum};
 use dem_node::bench::{self, BenchCase, BenchOptions};
-use dem_node::run::{run_coupled, run_scene, RunError, RunOptions, RunSummary};
+use dem_node::run::{run_coupled, run_scene, CheckpointPlan, RunError, RunOptions, RunSummary};
 use dem_node::scene::LoadedScene;
 use dem_node::zenoh_port::{close_after, DemAnnouncement, ZenohFluidPort};
+use plunge_proto::cli::CheckpointArgs;
 use plunge_proto::msg::Role;
 use std::io::IsTerminal;
 use std::path::Path;
@@ -40,6 +41,8 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        #[command(flatten)]
+        checkpoints: CheckpointArgs,
     },
     /// Run the particle side of a coupled scene, exchanging fields with a fluid node over
     /// Zenoh (the fluid node listens on tcp/127.0.0.1:7447 unless told otherwise).
@@ -55,6 +58,8 @@ enum Command {
         /// Print `progress STEP STEPS TIME` lines on stdout (for a launcher).
         #[arg(long)]
         progress_lines: bool,
+        #[command(flatten)]
+        checkpoints: CheckpointArgs,
         #[command(flatten)]
         link: plunge_proto::cli::LinkArgs,
     },
@@ -77,6 +82,13 @@ enum Command {
     },
 }
 
+/// The checkpoint plan of the CLI options.
+fn checkpoint_plan(args: &CheckpointArgs, out: &Path) -> Result<Option<CheckpointPlan>, String> {
+    Ok(args
+        .plan(out)?
+        .map(|(dir, every)| CheckpointPlan { dir, every }))
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum Case {
     Dump,
@@ -92,9 +104,17 @@ fn main() -> ExitCode {
             out,
             threads,
             quiet,
+            checkpoints,
         } => {
             let loaded = match LoadedScene::load(&scene) {
                 Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let checkpoint = match checkpoint_plan(&checkpoints, &out) {
+                Ok(c) => c,
                 Err(e) => {
                     eprintln!("error: {e}");
                     return ExitCode::from(2);
@@ -105,6 +125,8 @@ fn main() -> ExitCode {
                 threads,
                 verbose: true,
                 stop: Some(stop_flag()),
+                checkpoint,
+                restart: checkpoints.restart.clone(),
                 ..RunOptions::new(&out)
             };
             report(run_scene(&loaded, &opts), &out)
@@ -114,8 +136,9 @@ fn main() -> ExitCode {
             out,
             threads,
             progress_lines,
+            checkpoints,
             link,
-        } => couple(&scene, &out, threads, progress_lines, &link),
+        } => couple(&scene, &out, threads, progress_lines, &checkpoints, &link),
         Command::Check { scene } => match LoadedScene::load(&scene).and_then(|s| {
             let (world, info) = s.build()?;
             println!("scene: {}", scene.display());
@@ -208,6 +231,7 @@ fn couple(
     out: &Path,
     threads: Option<usize>,
     progress_lines: bool,
+    checkpoints: &CheckpointArgs,
     link: &plunge_proto::cli::LinkArgs,
 ) -> ExitCode {
     let loaded = match LoadedScene::load(scene) {
@@ -238,10 +262,37 @@ fn couple(
             return ExitCode::from(2);
         }
     };
+    let checkpoint = match checkpoint_plan(checkpoints, out) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    // A restart says in its handshake which step it resumes at; the checkpoint is
+    // checked against the scene here, before anything connects.
+    let first_step = match &checkpoints.restart {
+        None => 0,
+        Some(path) => match std::fs::read_to_string(scene)
+            .map_err(|e| format!("{}: {e}", scene.display()))
+            .and_then(|t| {
+                dem_node::checkpoint::DemCheckpoint::load(
+                    path,
+                    plunge_proto::checkpoint::scene_hash(&t),
+                )
+            }) {
+            Ok((info, _)) => info.step,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        },
+    };
     let plan = dem_node::coupling::CouplingPlan::new(info.step.dt, spec.substeps, info.steps);
     let me = DemAnnouncement {
         interval: plan.interval(),
         steps: plan.steps,
+        first_step,
         spec,
         expected_grid: loaded.expected_fluid_grid(),
     };
@@ -261,6 +312,8 @@ fn couple(
         verbose: true,
         progress_lines,
         stop: Some(stop_flag()),
+        checkpoint,
+        restart: checkpoints.restart.clone(),
         ..RunOptions::new(out)
     };
     let result = run_coupled(&loaded, &opts, &mut port, setup);

@@ -12,7 +12,7 @@ use crate::Vec3;
 use rayon::prelude::*;
 
 /// Half neighbour list with per-pair contact history and per-particle incidence.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct NeighborList {
     /// Extra distance beyond contact kept in the list (m).
     pub skin: f64,

@@ -3,7 +3,7 @@ use crate::contact::geometry::Body;
 use crate::Vec3;
 
 /// All particles of a world. Index = particle id.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     /// Centre positions (m).
     pub x: Vec<Vec3>,

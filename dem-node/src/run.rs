@@ -3,6 +3,7 @@
 //! counters into the output directory. A run that stops on an error keeps everything
 //! written so far and says why in `run.log`.
 
+use crate::checkpoint::{DemCheckpoint, OutputsState, WorldState};
 use crate::coupling::participant::{DemParticipant, Failure, ParticipantError, StepObserver};
 use crate::coupling::plan::CouplingPlan;
 use crate::coupling::port::{FluidPort, FluidSetup};
@@ -38,6 +39,27 @@ pub struct RunOptions {
     pub progress_lines: bool,
     /// Set from outside (Ctrl-C) to stop the run cleanly; outputs are kept.
     pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Write checkpoints as the run goes (issue 14).
+    pub checkpoint: Option<CheckpointPlan>,
+    /// Resume from this checkpoint file (`dem.ckpt`), continuing the outputs in `out`.
+    pub restart: Option<PathBuf>,
+}
+
+/// Where and how often a run writes its checkpoints.
+#[derive(Debug, Clone)]
+pub struct CheckpointPlan {
+    /// The folder of the step folders ([`plunge_proto::checkpoint::step_dir`]).
+    pub dir: PathBuf,
+    /// Simulated time between checkpoints (s), rounded to whole coupling steps (a dry run:
+    /// DEM steps), at least one.
+    pub every: f64,
+}
+
+impl CheckpointPlan {
+    /// The checkpoint period in steps of `step` seconds.
+    pub fn period(&self, step: f64) -> u64 {
+        plunge_proto::checkpoint::period(self.every, step)
+    }
 }
 
 impl RunOptions {
@@ -50,6 +72,8 @@ impl RunOptions {
             verbose: false,
             progress_lines: false,
             stop: None,
+            checkpoint: None,
+            restart: None,
         }
     }
 }
@@ -93,6 +117,9 @@ pub enum RunError {
     #[error("interrupted (outputs up to this point are in the run directory)")]
     /// Stopped by a signal (Ctrl-C or SIGTERM).
     Interrupted,
+    #[error("{0}")]
+    /// A checkpoint could not be written, or the one to resume from is refused.
+    Checkpoint(String),
 }
 
 impl From<ParticipantError> for RunError {
@@ -226,8 +253,25 @@ fn run_in_pool(
 ) -> Result<RunSummary, RunError> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| DemError::io(out, e))?;
+    let scene_hash = std::fs::read_to_string(&scene.path)
+        .map(|t| plunge_proto::checkpoint::scene_hash(&t))
+        .map_err(|e| DemError::io(&scene.path, e))?;
+    let restart = match &opts.restart {
+        Some(path) => Some((
+            path,
+            DemCheckpoint::load(path, scene_hash).map_err(RunError::Checkpoint)?,
+        )),
+        None => None,
+    };
+    let log_file = match restart {
+        Some(_) => std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(out.join("run.log")),
+        None => std::fs::File::create(out.join("run.log")),
+    };
     let mut log = Log {
-        file: std::fs::File::create(out.join("run.log")).ok(),
+        file: log_file.ok(),
         echo: opts.verbose,
     };
     let resolved = toml::to_string_pretty(&scene.scene).unwrap_or_default();
@@ -253,6 +297,32 @@ fn run_in_pool(
         let plan = CouplingPlan::new(world.dt, c.spec.substeps, info.steps);
         DemParticipant::initialize(c.spec.clone(), c.setup.clone(), plan)
     });
+    let (restart_outputs, restarted_at) = match restart {
+        Some((path, (ck_info, ck))) => {
+            let refused =
+                |why: String| RunError::Checkpoint(format!("checkpoint {}: {why}", path.display()));
+            ck.world.restore(&mut world).map_err(refused)?;
+            match (&mut participant, ck.participant) {
+                (Some(p), Some(s)) => p.restore(s),
+                (None, None) => {}
+                (Some(_), None) => {
+                    return Err(refused("holds a dry run; this run is coupled".into()))
+                }
+                (None, Some(_)) => {
+                    return Err(refused("holds a coupled run; this run is dry".into()))
+                }
+            }
+            log.line(&format!(
+                "restarted from {} at step {} (DEM step {}, t = {:.6e} s)",
+                path.display(),
+                ck_info.step,
+                world.step,
+                world.time
+            ));
+            (Some(ck.outputs), Some(ck_info.step))
+        }
+        None => (None, None),
+    };
     let mut steps = info.steps;
     if let Some(p) = &participant {
         let (s, plan) = (p.side(), p.plan());
@@ -274,21 +344,34 @@ fn run_in_pool(
         ));
     }
     let ledger = match &participant {
-        Some(_) => Some(CsvSeries::create(
-            out.join("ledger.csv"),
+        Some(_) => Some(open_csv(
+            out,
+            "ledger.csv",
             "step,t,drag_x,drag_y,drag_z,source_x,source_y,source_z,particle_volume,solid_volume_from_eps",
+            restart_outputs.as_ref(),
         )?),
         None => None,
     };
     let every = ((info.output_interval / world.dt).round() as u64).max(1);
-    let mut outputs = Outputs::create(
+    let mut outputs = Outputs::open(
         out,
-        scene.scene.output.vtu,
-        scene.scene.output.trajectory,
-        participant.is_some(),
-        !world.walls.walls.is_empty(),
+        OutputKinds {
+            vtu: scene.scene.output.vtu,
+            trajectory: scene.scene.output.trajectory,
+            coupled: participant.is_some(),
+            walls: !world.walls.walls.is_empty(),
+        },
+        restart_outputs.as_ref(),
     )?;
-    outputs.write(&world, &info, true)?;
+    if restarted_at.is_none() {
+        outputs.write(&world, &info, true)?;
+    }
+    let checkpoints = opts.checkpoint.as_ref().map(|c| {
+        let step = participant
+            .as_ref()
+            .map_or(world.dt, |p| p.plan().interval());
+        (c.dir.clone(), c.period(step))
+    });
 
     let bar = if opts.progress {
         let b = ProgressBar::with_draw_target(Some(steps), ProgressDrawTarget::stderr());
@@ -328,6 +411,14 @@ fn run_in_pool(
                         u64::from(p.plan().substeps),
                         &mut observer,
                     );
+                    if let (Ok(()), Some((dir, n))) = (&r, &checkpoints) {
+                        let k = p.completed();
+                        if k % n == 0 && !p.done() {
+                            r = observer
+                                .checkpoint(dir, k, scene_hash, &world, p.state())
+                                .map(|line| log.line(&line));
+                        }
+                    }
                 }
                 let failure = match &r {
                     Ok(()) => None,
@@ -343,6 +434,13 @@ fn run_in_pool(
                 while world.step < steps {
                     world.step()?;
                     observer.stepped(&world)?;
+                    if let Some((dir, n)) = &checkpoints {
+                        if world.step % n == 0 && world.step < steps {
+                            let line =
+                                observer.checkpoint(dir, world.step, scene_hash, &world, None)?;
+                            log.line(&line);
+                        }
+                    }
                 }
                 Ok(())
             })(),
@@ -401,6 +499,38 @@ struct RunObserver<'a> {
 }
 
 impl RunObserver<'_> {
+    /// Write the checkpoint of `step` (the coupling step a coupled run resumes at; a dry
+    /// run's DEM step) with the outputs flushed; returns the run-log line.
+    fn checkpoint(
+        &mut self,
+        dir: &Path,
+        step: u64,
+        scene_hash: u64,
+        world: &DemWorld,
+        participant: Option<crate::coupling::participant::ParticipantState>,
+    ) -> Result<String, RunError> {
+        let mut outputs = self.outputs.state()?;
+        if let Some(l) = &mut self.ledger {
+            outputs
+                .csv_lengths
+                .push(("ledger.csv".into(), l.checkpoint()?));
+        }
+        let ck = DemCheckpoint {
+            world: WorldState::of(world),
+            participant,
+            outputs,
+        };
+        let path = plunge_proto::checkpoint::step_dir(dir, step)
+            .join(plunge_proto::checkpoint::Kind::Dem.file_name());
+        ck.save(&path, step, scene_hash)
+            .map_err(RunError::Checkpoint)?;
+        Ok(format!(
+            "checkpoint: step {step} (t = {:.6e} s) in {}",
+            world.time,
+            path.display()
+        ))
+    }
+
     fn interrupted(&self) -> bool {
         self.opts
             .stop
@@ -538,47 +668,96 @@ impl WallLoadSeries {
     }
 }
 
+/// Which files a run writes besides energy and metrics.
+struct OutputKinds {
+    vtu: bool,
+    trajectory: bool,
+    coupled: bool,
+    walls: bool,
+}
+
+/// Create `dir/name` with `header`, or continue it where a checkpoint left it.
+fn open_csv(
+    dir: &Path,
+    name: &str,
+    header: &str,
+    resume: Option<&OutputsState>,
+) -> Result<CsvSeries, RunError> {
+    let path = dir.join(name);
+    let Some(r) = resume else {
+        return Ok(CsvSeries::create(path, header)?);
+    };
+    match r.csv_lengths.iter().find(|(n, _)| n == name) {
+        Some((_, len)) => Ok(CsvSeries::resume(path, *len)?),
+        None => Err(RunError::Checkpoint(format!(
+            "the checkpoint does not know the output {name} this run writes"
+        ))),
+    }
+}
+
 impl Outputs {
-    fn create(
+    /// The files of a new run, or (with `resume`) those of a run restarted from a
+    /// checkpoint, cut back to where they stood then.
+    fn open(
         dir: &Path,
-        vtu: bool,
-        trajectory: bool,
-        coupled: bool,
-        walls: bool,
-    ) -> Result<Self, DemError> {
+        kinds: OutputKinds,
+        resume: Option<&OutputsState>,
+    ) -> Result<Self, RunError> {
+        let csv = |name: &str, header: &str| open_csv(dir, name, header, resume);
+        let vtu = match (kinds.vtu, resume) {
+            (false, _) => None,
+            (true, None) => Some(VtuSeries::new(dir)),
+            (true, Some(r)) => Some(VtuSeries::resume(dir, r.vtu.clone().unwrap_or_default())?),
+        };
         Ok(Outputs {
-            vtu: vtu.then(|| VtuSeries::new(dir)),
-            energy: CsvSeries::create(
-                dir.join("energy.csv"),
+            vtu,
+            energy: csv(
+                "energy.csv",
                 "t,kinetic_translation,kinetic_rotation,potential,elastic,dissipated,total,contacts",
             )?,
-            metrics: CsvSeries::create(dir.join("metrics.csv"), CloudMetrics::CSV_HEADER)?,
-            trajectory: if trajectory {
-                Some(CsvSeries::create(
-                    dir.join("trajectory.csv"),
-                    "t,id,x,y,z,vx,vy,vz,wx,wy,wz",
-                )?)
-            } else {
-                None
+            metrics: csv("metrics.csv", CloudMetrics::CSV_HEADER)?,
+            trajectory: match kinds.trajectory {
+                true => Some(csv("trajectory.csv", "t,id,x,y,z,vx,vy,vz,wx,wy,wz")?),
+                false => None,
             },
-            plan_flow: if coupled {
-                Some(CsvSeries::create(
-                    dir.join("plan_flow.csv"),
-                    "t,z_front,x,y,z,ux,uy,uz",
-                )?)
-            } else {
-                None
+            plan_flow: match kinds.coupled {
+                true => Some(csv("plan_flow.csv", "t,z_front,x,y,z,ux,uy,uz")?),
+                false => None,
             },
-            wall_loads: if walls {
-                Some(WallLoadSeries {
-                    csv: CsvSeries::create(dir.join("walls.csv"), "t,wall,fx,fy,fz")?,
-                    previous: Vec::new(),
-                    previous_evaluations: 0,
-                })
-            } else {
-                None
+            wall_loads: match kinds.walls {
+                true => Some(WallLoadSeries {
+                    csv: csv("walls.csv", "t,wall,fx,fy,fz")?,
+                    previous: resume.map(|r| r.wall_previous.clone()).unwrap_or_default(),
+                    previous_evaluations: resume.map_or(0, |r| r.wall_previous_evaluations),
+                }),
+                false => None,
             },
         })
+    }
+
+    /// Flush every file and say where each stands, for a checkpoint.
+    fn state(&mut self) -> Result<OutputsState, RunError> {
+        let mut s = OutputsState {
+            vtu: self.vtu.as_ref().map(|v| v.entries().to_vec()),
+            ..Default::default()
+        };
+        let mut csvs: Vec<&mut CsvSeries> = vec![&mut self.energy, &mut self.metrics];
+        csvs.extend(self.trajectory.as_mut());
+        csvs.extend(self.plan_flow.as_mut());
+        if let Some(w) = &mut self.wall_loads {
+            s.wall_previous = w.previous.clone();
+            s.wall_previous_evaluations = w.previous_evaluations;
+            csvs.push(&mut w.csv);
+        }
+        for c in csvs {
+            let name = c
+                .path()
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            s.csv_lengths.push((name, c.checkpoint()?));
+        }
+        Ok(s)
     }
 
     fn write(&mut self, w: &DemWorld, info: &SceneInfo, frame: bool) -> Result<(), DemError> {

@@ -30,6 +30,8 @@ pub struct DemAnnouncement {
     pub interval: f64,
     /// Coupling steps in the run.
     pub steps: u64,
+    /// The coupling step the run starts at (0, or the step of the checkpoint it resumes).
+    pub first_step: u64,
     /// The scene's `[coupling]` table.
     pub spec: CouplingSpec,
     /// The grid the scene expects (refuse another), if it says.
@@ -79,6 +81,7 @@ impl ZenohFluidPort {
                 steps: me.steps,
                 scheme: me.spec.scheme.name().into(),
                 substeps: me.spec.substeps,
+                first_step: me.first_step,
                 ..Default::default()
             })
             .map_err(e)?;
@@ -86,6 +89,17 @@ impl ZenohFluidPort {
             let _ = link.send_control(ControlKind::ControlError, 0, &why);
             PortError(format!("handshake refused: {why}"))
         };
+        if theirs.first_step != me.first_step {
+            return Err(refuse(
+                &link,
+                plunge_proto::checkpoint::first_step_difference(
+                    "fluid",
+                    theirs.first_step,
+                    me.first_step,
+                ),
+            ));
+        }
+        link.resume_at(me.first_step);
         let Some(g) = theirs.grid.as_ref() else {
             return Err(refuse(&link, "the fluid node sent no grid".into()));
         };

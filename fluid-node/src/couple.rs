@@ -11,15 +11,16 @@ macro_rules! say {
         let _ = writeln!(std::io::stderr(), $($t)*);
     }};
 }
+use fluid_node::checkpoint::FluidCheckpoint;
 use fluid_node::coupled::{grid_spec, FluidSide};
 use fluid_node::output::{layer_rows, VtrSeries, LAYERS_HEADER};
 use fluid_node::scene::CoupledFluidScene;
 use fluid_node::solver::FluidSolver;
-use plunge_proto::cli::LinkArgs;
+use plunge_proto::cli::{CheckpointArgs, LinkArgs};
 use plunge_proto::msg::{ControlKind, FluidProperties, GridDescription, Handshake, Role};
 use plunge_proto::transport::Link;
 use plunge_proto::{GridDims, ParticleFields};
-use std::io::Write;
+use std::io::{Seek, Write};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -47,7 +48,7 @@ pub fn default_threads(scene: &Path) -> usize {
     }
 }
 
-pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
+pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Result<(), Failure> {
     let file = scene.display().to_string();
     let text =
         std::fs::read_to_string(scene).map_err(|e| (2, format!("{file}: cannot read: {e}")))?;
@@ -55,7 +56,17 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let density = sc.fluid.density;
     let mut cfg = sc.config();
     cfg.dt = None;
-    let s = FluidSolver::new(cfg).map_err(|e| (2, format!("{file}: {e}")))?;
+    let mut s = FluidSolver::new(cfg).map_err(|e| (2, format!("{file}: {e}")))?;
+    let checkpoints = ck.plan(out).map_err(|e| (2, e))?;
+    let scene_hash = plunge_proto::checkpoint::scene_hash(&text);
+    let restart = match &ck.restart {
+        Some(path) => {
+            let (info, state) = FluidCheckpoint::load(path, scene_hash).map_err(|e| (2, e))?;
+            Some((info.step, state))
+        }
+        None => None,
+    };
+    let first_step = restart.as_ref().map_or(0, |r| r.0);
     let link_cfg = args.config(Role::Fluid, Role::Dem).map_err(|e| (2, e))?;
     std::fs::create_dir_all(out).map_err(|e| (1, format!("{}: {e}", out.display())))?;
 
@@ -85,6 +96,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
                 kinematic_viscosity: s.cfg.viscosity,
                 gravity: vec![],
             }),
+            first_step,
             ..Default::default()
         })
         .map_err(|e| (3, e.to_string()))?;
@@ -92,6 +104,13 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
         let _ = link.send_control(ControlKind::ControlError, 0, &why);
         (3, format!("handshake refused: {why}"))
     };
+    if theirs.first_step != first_step {
+        return Err(refuse(
+            &link,
+            plunge_proto::checkpoint::first_step_difference("DEM", theirs.first_step, first_step),
+        ));
+    }
+    link.resume_at(first_step);
     let interval = theirs.dt;
     if !(interval.is_finite() && interval > 0.0) || theirs.steps == 0 {
         return Err(refuse(
@@ -128,27 +147,44 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     let run_id = link.run_id().to_string();
 
     let io = |e: std::io::Error| (1, format!("{}: {e}", out.display()));
-    let mut series = VtrSeries::new(out);
-    series.write(&s).map_err(io)?;
-    let mut layers = std::fs::File::create(out.join("layers.csv")).map_err(io)?;
-    writeln!(layers, "{}", LAYERS_HEADER).map_err(io)?;
-    layers
-        .write_all(layer_rows(&s, density).as_bytes())
-        .map_err(io)?;
-    let mut log = std::fs::File::create(out.join("exchange.csv")).map_err(io)?;
-    writeln!(
-        log,
-        "step,t,fluid_substeps,pressure_iterations,max_continuity_error,ledger_momentum_imbalance,ledger_volume_imbalance,kinetic_energy,max_speed"
-    )
-    .map_err(io)?;
     let snapshot = sc
         .fluid
         .snapshot_interval
         .unwrap_or(interval * theirs.steps as f64 / 20.0);
-    let mut next_snapshot = snapshot;
+    let (mut series, mut layers, mut log, mut next_snapshot, mut substeps_total, mut most_substeps) =
+        match restart {
+            Some((_, state)) => {
+                s.restore(state.solver)
+                    .map_err(|e| (2, format!("checkpoint: {e}")))?;
+                (
+                    VtrSeries::resume(out, state.snapshots).map_err(io)?,
+                    resume_file(&out.join("layers.csv"), state.layers_len).map_err(io)?,
+                    resume_file(&out.join("exchange.csv"), state.exchange_len).map_err(io)?,
+                    state.next_snapshot,
+                    state.substeps_total,
+                    state.most_substeps,
+                )
+            }
+            None => {
+                let mut series = VtrSeries::new(out);
+                series.write(&s).map_err(io)?;
+                let mut layers = std::fs::File::create(out.join("layers.csv")).map_err(io)?;
+                writeln!(layers, "{}", LAYERS_HEADER).map_err(io)?;
+                layers
+                    .write_all(layer_rows(&s, density).as_bytes())
+                    .map_err(io)?;
+                let mut log = std::fs::File::create(out.join("exchange.csv")).map_err(io)?;
+                writeln!(
+                    log,
+                    "step,t,fluid_substeps,pressure_iterations,max_continuity_error,ledger_momentum_imbalance,ledger_volume_imbalance,kinetic_energy,max_speed"
+                )
+                .map_err(io)?;
+                (series, layers, log, snapshot, 0u64, 0u32)
+            }
+        };
+    let checkpoints =
+        checkpoints.map(|(dir, t)| (dir, plunge_proto::checkpoint::period(t, interval)));
     let start = Instant::now();
-    let mut substeps_total = 0u64;
-    let mut most_substeps = 0u32;
     let mut side = FluidSide {
         solver: s,
         density,
@@ -157,7 +193,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
     };
 
     let result = (|| -> Result<(), Failure> {
-        for k in 0..theirs.steps {
+        for k in first_step..theirs.steps {
             if stop.load(Ordering::Relaxed) {
                 return Err((130, "interrupted".into()));
             }
@@ -219,6 +255,23 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
                     .map_err(io)?;
                 next_snapshot += snapshot;
             }
+            if let Some((dir, n)) = &checkpoints {
+                let next = k + 1;
+                if next % n == 0 && next < theirs.steps {
+                    let state = FluidCheckpoint {
+                        solver: s.state(),
+                        next_snapshot,
+                        substeps_total,
+                        most_substeps,
+                        snapshots: series.entries().to_vec(),
+                        layers_len: file_len(&mut layers).map_err(io)?,
+                        exchange_len: file_len(&mut log).map_err(io)?,
+                    };
+                    let path = plunge_proto::checkpoint::step_dir(dir, next)
+                        .join(plunge_proto::checkpoint::Kind::Fluid.file_name());
+                    state.save(&path, next, scene_hash).map_err(|e| (1, e))?;
+                }
+            }
         }
         Ok(())
     })();
@@ -256,4 +309,25 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs) -> Result<(), Failure> {
             ))
         }
     }
+}
+
+/// Open `path` cut back to `len` bytes (its length at a checkpoint), to append from there.
+fn resume_file(path: &Path, len: u64) -> std::io::Result<std::fs::File> {
+    let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
+    let have = f.metadata()?.len();
+    if have < len {
+        return Err(std::io::Error::other(format!(
+            "{} has {have} bytes, fewer than the {len} it had at the checkpoint",
+            path.display()
+        )));
+    }
+    f.set_len(len)?;
+    f.seek(std::io::SeekFrom::End(0))?;
+    Ok(f)
+}
+
+/// Flush `f` and return its length.
+fn file_len(f: &mut std::fs::File) -> std::io::Result<u64> {
+    f.flush()?;
+    f.stream_position()
 }

@@ -11,6 +11,7 @@
 //! runs over Zenoh.
 
 pub mod bc;
+pub mod checkpoint;
 pub mod coupled;
 pub mod grid;
 pub mod output;

@@ -24,6 +24,8 @@ struct Cli {
     command: Command,
 }
 
+// Parsed once per process: the size of the largest variant costs nothing worth boxing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Run a fluid-only scene; ParaView snapshots (fluid.pvd) and a centreline CSV into --out.
@@ -43,6 +45,8 @@ enum Command {
         /// hand-overs cost more than they save on a shared machine; else all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        #[command(flatten)]
+        checkpoints: plunge_proto::cli::CheckpointArgs,
         #[command(flatten)]
         link: plunge_proto::cli::LinkArgs,
     },
@@ -90,9 +94,10 @@ fn main() -> ExitCode {
             scene,
             out,
             threads,
+            checkpoints,
             link,
         } => {
-            let go = || match couple::run(&scene, &out, &link) {
+            let go = || match couple::run(&scene, &out, &link, &checkpoints) {
                 Ok(()) => ExitCode::SUCCESS,
                 Err((code, msg)) => {
                     eprintln!("error: {msg}");

@@ -16,22 +16,28 @@ impl VtrSeries {
     /// A series in `dir`; the numbered snapshots of an earlier run there are removed first,
     /// so the folder never holds snapshots its PVD does not list (issue 14).
     pub fn new(dir: impl AsRef<Path>) -> Self {
-        if let Ok(entries) = std::fs::read_dir(dir.as_ref()) {
-            for e in entries.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                let stale = name
-                    .strip_prefix("fluid_")
-                    .and_then(|r| r.strip_suffix(".vtr"))
-                    .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
-                if stale {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
+        remove_snapshots_from(dir.as_ref(), 0);
         VtrSeries {
             dir: dir.as_ref().to_path_buf(),
             entries: Vec::new(),
         }
+    }
+
+    /// The series of a run restarted from a checkpoint, whose PVD listed `entries`: later
+    /// snapshots are removed and the PVD lists these again.
+    pub fn resume(dir: impl AsRef<Path>, entries: Vec<(f64, String)>) -> std::io::Result<Self> {
+        remove_snapshots_from(dir.as_ref(), entries.len());
+        let s = VtrSeries {
+            dir: dir.as_ref().to_path_buf(),
+            entries,
+        };
+        s.write_pvd()?;
+        Ok(s)
+    }
+
+    /// The snapshots written (time, file name), for a checkpoint.
+    pub fn entries(&self) -> &[(f64, String)] {
+        &self.entries
     }
 
     /// Write a snapshot of `s` and update `fluid.pvd`.
@@ -39,6 +45,10 @@ impl VtrSeries {
         let name = format!("fluid_{:05}.vtr", self.entries.len());
         std::fs::write(self.dir.join(&name), snapshot_xml(s))?;
         self.entries.push((s.time, name));
+        self.write_pvd()
+    }
+
+    fn write_pvd(&self) -> std::io::Result<()> {
         let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
         for (t, n) in &self.entries {
             let _ = writeln!(
@@ -50,6 +60,25 @@ impl VtrSeries {
         let tmp = self.dir.join("fluid.pvd.tmp");
         std::fs::write(&tmp, pvd)?;
         std::fs::rename(tmp, self.dir.join("fluid.pvd"))
+    }
+}
+
+/// Remove the numbered snapshots `fluid_nnnnn.vtr` of `dir` numbered `first` or more
+/// (best effort).
+fn remove_snapshots_from(dir: &Path, first: usize) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let number = name
+            .strip_prefix("fluid_")
+            .and_then(|r| r.strip_suffix(".vtr"))
+            .filter(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|n| n.parse::<usize>().ok());
+        if number.is_some_and(|n| n >= first) {
+            let _ = std::fs::remove_file(e.path());
+        }
     }
 }
 

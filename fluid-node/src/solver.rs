@@ -26,8 +26,10 @@ mod config;
 mod limits;
 mod momentum;
 mod skew;
+mod state;
 
 pub use config::{Advection, FluidConfig, FluidError};
+pub use state::SolverState;
 
 /// Fluid state and solver.
 #[derive(Debug, Clone)]

@@ -11,6 +11,7 @@ pub mod nodes;
 pub mod protocol;
 pub mod proxy;
 pub mod relay;
+pub mod restart;
 pub mod run;
 pub mod study;
 pub mod supervise;

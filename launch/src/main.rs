@@ -25,9 +25,20 @@ enum Cmd {
     /// Run a scene: the nodes it needs as child processes, outputs in --out (dem/, fluid/,
     /// launch.log, scene.toml).
     Run {
-        scene: PathBuf,
-        #[arg(long)]
-        out: PathBuf,
+        /// Scene file (with --restart: optional, and then it must be the run's scene).
+        #[arg(required_unless_present = "restart")]
+        scene: Option<PathBuf>,
+        /// Output folder (created; an earlier run's files there are replaced).
+        #[arg(long, required_unless_present = "restart")]
+        out: Option<PathBuf>,
+        /// Both nodes write a checkpoint every T seconds of simulated time (rounded to
+        /// whole coupling steps) into OUT/checkpoints, to resume with --restart.
+        #[arg(long, value_name = "T")]
+        checkpoint_every: Option<f64>,
+        /// Resume the run in folder DIR from its last complete checkpoint (the scene must
+        /// be unchanged); outputs continue where the checkpoint left them.
+        #[arg(long, value_name = "DIR", conflicts_with = "checkpoint_every")]
+        restart: Option<PathBuf>,
         /// Run id (default: made from the process id and the time; two runs never mix).
         #[arg(long)]
         run_id: Option<String>,
@@ -645,6 +656,8 @@ fn main() -> ExitCode {
         Cmd::Run {
             scene,
             out,
+            checkpoint_every,
+            restart,
             run_id,
             port,
             dem_bin,
@@ -652,11 +665,29 @@ fn main() -> ExitCode {
             quiet,
             record,
         } => match locate(dem_bin, fluid_bin).and_then(|bins| {
+            let (scene, out, restart) = match restart {
+                Some(dir) => {
+                    if out.as_ref().is_some_and(|o| o != &dir) {
+                        return Err(format!(
+                            "--restart {} continues that folder; --out may only name the same",
+                            dir.display()
+                        ));
+                    }
+                    let point = plunge_launch::restart::plan_restart(&dir, scene.as_deref())?;
+                    (point.scene.clone(), dir, Some(point))
+                }
+                None => match (scene, out) {
+                    (Some(s), Some(o)) => (s, o, None),
+                    _ => return Err("a scene and --out are needed (or --restart DIR)".into()),
+                },
+            };
             let opts = RunScene {
                 run_id,
                 port,
                 quiet,
                 record,
+                checkpoint_every,
+                restart,
             };
             run_scene(&scene, &out, &bins, &opts, &ctrl_c_flag())
         }) {

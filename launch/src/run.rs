@@ -3,6 +3,7 @@
 //! port), watch them, and say how each ended.
 use crate::check::check;
 use crate::nodes::NodeBinaries;
+use crate::restart::{checkpoint_dir, write_manifest, RestartPoint};
 use crate::supervise::{supervise, NodeSpec};
 use std::io::IsTerminal;
 use std::path::Path;
@@ -21,6 +22,10 @@ pub struct RunScene {
     pub quiet: bool,
     /// Record the exchange to `out/protocol.mcap` (the DEM node's `--record`).
     pub record: bool,
+    /// Have both nodes write checkpoints every this many seconds of simulated time.
+    pub checkpoint_every: Option<f64>,
+    /// Resume the run in `out` from this checkpoint ([`crate::restart::plan_restart`]).
+    pub restart: Option<RestartPoint>,
 }
 
 /// A flag set by Ctrl-C (installed once per process; later calls share it).
@@ -59,6 +64,44 @@ pub fn run_scene(
         eprintln!("warning: {w}");
     }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let every = match &opts.restart {
+        Some(r) => {
+            eprintln!(
+                "plunge: resuming {} at step {} from {}",
+                out.display(),
+                r.step,
+                r.dem.parent().unwrap_or(out).display()
+            );
+            Some(r.every)
+        }
+        None => {
+            // A fresh run: the log and checkpoints of an earlier run here are not its own.
+            let _ = std::fs::remove_file(out.join("launch.log"));
+            let _ = std::fs::remove_dir_all(checkpoint_dir(out));
+            if let Some(t) = opts.checkpoint_every {
+                if !(t.is_finite() && t > 0.0) {
+                    return Err(format!(
+                        "--checkpoint-every {t}: a simulated time in seconds, finite and > 0"
+                    ));
+                }
+                write_manifest(out, scene, t, report.coupled)?;
+            }
+            opts.checkpoint_every
+        }
+    };
+    // The nodes' checkpoint flags: the period and folder, and the file to resume from.
+    let checkpoint_args = |cmd: &mut Command, resume: Option<&Path>| {
+        if let Some(t) = every {
+            cmd.arg("--checkpoint-every")
+                .arg(format!("{t:e}"))
+                .arg("--checkpoint-dir")
+                .arg(checkpoint_dir(out));
+        }
+        if let Some(r) = resume {
+            cmd.arg("--restart").arg(r);
+        }
+    };
+    let restart = opts.restart.as_ref();
     std::fs::copy(scene, out.join("scene.toml")).map_err(|e| {
         format!(
             "cannot copy {} into {}: {e}",
@@ -94,6 +137,7 @@ pub fn run_scene(
             .arg(out.join("fluid"))
             .args(["--run-id", &id, "--listen", &endpoint])
             .env(plunge_proto::auth::KEY_ENV, &key);
+        checkpoint_args(&mut fluid, restart.and_then(|r| r.fluid.as_deref()));
         let mut dem = Command::new(&bins.dem);
         dem.arg("couple")
             .arg(scene)
@@ -101,6 +145,7 @@ pub fn run_scene(
             .arg(out.join("dem"))
             .args(["--run-id", &id, "--connect", &endpoint, "--progress-lines"]);
         dem.env(plunge_proto::auth::KEY_ENV, &key);
+        checkpoint_args(&mut dem, restart.map(|r| r.dem.as_path()));
         if opts.record {
             dem.arg("--record").arg(out.join("protocol.mcap"));
         }
@@ -124,6 +169,7 @@ pub fn run_scene(
             .arg("--out")
             .arg(out.join("dem"))
             .arg("--quiet");
+        checkpoint_args(&mut dem, restart.map(|r| r.dem.as_path()));
         nodes.push(NodeSpec {
             label: "dem",
             command: dem,

@@ -63,7 +63,12 @@ pub fn supervise(
     show_bar: bool,
 ) -> Result<Vec<Outcome>, String> {
     let log = Arc::new(Mutex::new(
-        std::fs::File::create(log_path)
+        // Appended: a restarted run keeps the log of the run it continues (a fresh run
+        // removes the old one first).
+        std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(log_path)
             .map_err(|e| format!("cannot create {}: {e}", log_path.display()))?,
     ));
     let bar = if show_bar {

@@ -8,6 +8,41 @@ use std::time::Duration;
 /// Default loopback endpoint: the fluid node listens, the DEM node connects.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
+/// Checkpoint options of a node binary (docs/reliability.md), spelt alike by both nodes.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct CheckpointArgs {
+    /// Write a checkpoint every T seconds of simulated time (rounded to whole coupling
+    /// steps; a dry run: DEM steps), as step-N/<node>.ckpt under --checkpoint-dir.
+    #[arg(long, value_name = "T")]
+    pub checkpoint_every: Option<f64>,
+    /// Folder of the checkpoints (default: OUT/checkpoints).
+    #[arg(long, value_name = "DIR")]
+    pub checkpoint_dir: Option<std::path::PathBuf>,
+    /// Resume from this checkpoint file of this node (with the same scene), continuing
+    /// the outputs in --out; in a coupled run the peer resumes from the same step.
+    #[arg(long, value_name = "FILE")]
+    pub restart: Option<std::path::PathBuf>,
+}
+
+impl CheckpointArgs {
+    /// The checkpoint folder and period (s), if checkpoints are asked for; a period that is
+    /// not a finite time > 0 is refused, naming the flag.
+    pub fn plan(&self, out: &std::path::Path) -> Result<Option<(std::path::PathBuf, f64)>, String> {
+        match self.checkpoint_every {
+            None => Ok(None),
+            Some(t) if t.is_finite() && t > 0.0 => Ok(Some((
+                self.checkpoint_dir
+                    .clone()
+                    .unwrap_or_else(|| out.join("checkpoints")),
+                t,
+            ))),
+            Some(t) => Err(format!(
+                "--checkpoint-every {t}: a simulated time in seconds, finite and > 0"
+            )),
+        }
+    }
+}
+
 /// Link options of a node binary.
 #[derive(Debug, Clone, clap::Args)]
 pub struct LinkArgs {

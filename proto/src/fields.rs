@@ -30,19 +30,13 @@ impl GridSpec {
 /// over 72 bytes, byte by byte: for x, then y, then z, the cell count as u64 little-endian,
 /// the origin and the spacing as f64 little-endian (docs/protocol.md, "Grid id").
 pub fn grid_hash(cells: [u64; 3], origin: [f64; 3], spacing: [f64; 3]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |bytes: &[u8]| {
-        for b in bytes {
-            h ^= u64::from(*b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    };
+    let mut h = crate::hash::Fnv1a::default();
     for a in 0..3 {
-        eat(&cells[a].to_le_bytes());
-        eat(&origin[a].to_le_bytes());
-        eat(&spacing[a].to_le_bytes());
+        h.eat(&cells[a].to_le_bytes());
+        h.eat(&origin[a].to_le_bytes());
+        h.eat(&spacing[a].to_le_bytes());
     }
-    h
+    h.value()
 }
 
 /// The boundary kinds a grid description may name, per face (docs/protocol.md).

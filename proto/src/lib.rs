@@ -12,6 +12,7 @@
 
 #[cfg(feature = "wire")]
 pub mod auth;
+pub mod checkpoint;
 #[cfg(feature = "transport")]
 pub mod cli;
 #[cfg(feature = "wire")]
@@ -19,6 +20,7 @@ pub mod codec;
 pub mod fields;
 #[cfg(feature = "wire")]
 pub mod frame;
+pub mod hash;
 pub mod keys;
 #[cfg(feature = "transport")]
 pub mod peer;
@@ -34,7 +36,7 @@ pub mod msg {
 }
 
 /// Version of the exchange protocol: a peer with another major version is refused.
-pub const PROTOCOL_VERSION: (u32, u32) = (0, 4);
+pub const PROTOCOL_VERSION: (u32, u32) = (0, 5);
 
 pub use fields::{
     grid_hash, FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields, BOUNDARY_KINDS,

@@ -953,6 +953,14 @@ impl Link {
     pub fn run_id(&self) -> &str {
         &self.cfg.run_id
     }
+
+    /// A run resumed from the checkpoint of coupling step `step` (both handshakes gave it
+    /// as `first_step`): the next frame either way is frame `step`, as if frames 0 … step − 1
+    /// had passed on this link (the WAITING heartbeat names steps of the whole run).
+    pub fn resume_at(&mut self, step: u64) {
+        self.stats.frames_sent = step;
+        self.stats.frames_received = step;
+    }
 }
 
 #[cfg(test)]

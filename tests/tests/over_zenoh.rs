@@ -304,8 +304,11 @@ fn a_peer_speaking_another_protocol_version_is_refused() {
     });
     let (ok, err) = wait_with_deadline(&mut dem, Duration::from_secs(20));
     assert!(!ok);
+    let (major, minor) = plunge_proto::PROTOCOL_VERSION;
     assert!(
-        err.contains("the fluid node speaks protocol 9.0, this node 0.4"),
+        err.contains(&format!(
+            "the fluid node speaks protocol 9.0, this node {major}.{minor}"
+        )),
         "{err}"
     );
     rt.block_on(async { raw.session.close().await.expect("close") });

@@ -47,7 +47,7 @@ pub struct ContactModels {
 
 /// History a contact carries from step to step; dropped when the contact opens
 /// (paper eqs. 13, 17, 24).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactHistory {
     /// Tangential elastic force on i, `e_t` (eq. 15), in global axes, in the tangent plane.
     pub spring_t: Vec3,

@@ -17,7 +17,7 @@ use crate::Vec3;
 use rayon::prelude::*;
 
 /// The fluid the particles see between two exchanges.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum FrozenFluid {
     /// Uniform velocity and void fraction everywhere (still water: zero velocity, ε = 1).
     Uniform {
@@ -75,7 +75,7 @@ impl FrozenFluid {
 }
 
 /// Which fluid forces are in the loop (only these are computed).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FluidForces {
     /// Fluid density and viscosity.
     pub fluid: FluidProps,

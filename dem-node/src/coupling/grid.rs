@@ -3,7 +3,7 @@
 use crate::Vec3;
 
 /// A uniform cell-centred grid.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FluidGrid {
     /// Lower corner (m).
     pub origin: Vec3,

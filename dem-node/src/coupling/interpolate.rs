@@ -6,7 +6,7 @@ use crate::Vec3;
 
 /// Face velocities of the three components in the fluid node's face order
 /// (`i + (n₀+δ₀)(j + (n₁+δ₁)k)`, δ = 1 along the component's axis).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct FaceVelocity {
     /// Normal velocity on the x, y and z faces (the MAC layout of docs/protocol.md).
     pub u: [Vec<f64>; 3],

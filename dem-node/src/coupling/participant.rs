@@ -24,7 +24,7 @@
 //! The fluid side decides the serial or parallel order (which frame its step reads); from
 //! here both schemes are the same exchange.
 use super::plan::CouplingPlan;
-use super::port::{FluidPort, FluidSetup, ParticleSide, PortError};
+use super::port::{FluidPort, FluidSetup, ParticleSide, PortError, SideState};
 use super::spec::CouplingSpec;
 use crate::error::DemError;
 use crate::world::DemWorld;
@@ -63,6 +63,15 @@ impl StepObserver for Unobserved {
     type Error = ParticipantError;
 }
 
+/// A [`DemParticipant`] between two coupling steps, for a checkpoint.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct ParticipantState {
+    /// Coupling steps completed: the run resumes at this step.
+    pub completed: u64,
+    since_fields: u64,
+    side: SideState,
+}
+
 /// The DEM side of a coupled run.
 #[derive(Debug, Clone)]
 pub struct DemParticipant {
@@ -87,6 +96,26 @@ impl DemParticipant {
             since_fields: 0,
             outgoing: None,
         }
+    }
+
+    /// The state to checkpoint between two coupling steps; `None` while the outgoing fields
+    /// of the next step are computed but not sent (they reset the particles' drag impulse,
+    /// so a checkpoint then could not be resumed exactly).
+    pub fn state(&self) -> Option<ParticipantState> {
+        self.outgoing.is_none().then(|| ParticipantState {
+            completed: self.completed,
+            since_fields: self.since_fields,
+            side: self.side.state(),
+        })
+    }
+
+    /// Take the state of a checkpoint back (the participant was initialized from the same
+    /// scene and the fluid's handshake).
+    pub fn restore(&mut self, s: ParticipantState) {
+        self.completed = s.completed;
+        self.since_fields = s.since_fields;
+        self.outgoing = None;
+        self.side.restore(s.side);
     }
 
     /// The plan this participant runs.

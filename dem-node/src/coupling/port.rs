@@ -72,7 +72,41 @@ pub struct ParticleSide {
     kernel: Option<Box<(Kernel, Filter)>>,
 }
 
+/// What a [`ParticleSide`] carries from one coupling step to the next, for a checkpoint
+/// (the rest follows from the scene and the fluid's handshake).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct SideState {
+    interval: f64,
+    eps: Vec<f64>,
+    eps_old: Option<Vec<f64>>,
+    clipped_max: f64,
+    ledger_max: f64,
+    last_velocity: Option<[Vec<f64>; 3]>,
+}
+
 impl ParticleSide {
+    /// The state to checkpoint.
+    pub fn state(&self) -> SideState {
+        SideState {
+            interval: self.interval,
+            eps: self.eps.clone(),
+            eps_old: self.eps_old.clone(),
+            clipped_max: self.clipped_max,
+            ledger_max: self.ledger_max,
+            last_velocity: self.last_velocity.clone(),
+        }
+    }
+
+    /// Take the state of a checkpoint back.
+    pub fn restore(&mut self, s: SideState) {
+        self.interval = s.interval;
+        self.eps = s.eps;
+        self.eps_old = s.eps_old;
+        self.clipped_max = s.clipped_max;
+        self.ledger_max = s.ledger_max;
+        self.last_velocity = s.last_velocity;
+    }
+
     /// `dem_dt` is the DEM step; the interval is `spec.substeps` of them.
     ///
     /// A `kernel` must carry σ in metres (`LoadedScene::load` resolves `sigma_diameters`).

@@ -14,7 +14,7 @@ pub mod standard_ergun;
 use serde::{Deserialize, Serialize};
 
 /// Fluid properties the drag laws need.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 pub struct FluidProps {
     /// Density ρ_f (kg/m³).
     pub density: f64,

@@ -9,6 +9,11 @@ use std::path::{Path, PathBuf};
 /// Remove `PREFIXnnnnn.EXT` files (the numbered frames of a series) from `dir`; best effort,
 /// returns how many were removed.
 pub fn remove_stale_frames(dir: &Path, prefix: &str, ext: &str) -> usize {
+    remove_frames_from(dir, prefix, ext, 0)
+}
+
+/// Remove the numbered frames `PREFIXnnnnn.EXT` of `dir` numbered `first` or more.
+pub fn remove_frames_from(dir: &Path, prefix: &str, ext: &str, first: usize) -> usize {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return 0;
     };
@@ -19,7 +24,9 @@ pub fn remove_stale_frames(dir: &Path, prefix: &str, ext: &str) -> usize {
         let is_frame = name
             .strip_prefix(prefix)
             .and_then(|r| r.strip_suffix(ext))
-            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+            .filter(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|n| n.parse::<usize>().ok())
+            .is_some_and(|n| n >= first);
         if is_frame && std::fs::remove_file(e.path()).is_ok() {
             removed += 1;
         }
@@ -44,6 +51,23 @@ impl VtuSeries {
             dir: dir.as_ref().to_path_buf(),
             entries: Vec::new(),
         }
+    }
+
+    /// The series of a run restarted from a checkpoint, whose PVD listed `entries`: later
+    /// frames are removed and the PVD lists these again.
+    pub fn resume(dir: impl AsRef<Path>, entries: Vec<(f64, String)>) -> Result<Self, DemError> {
+        remove_frames_from(dir.as_ref(), "particles_", ".vtu", entries.len());
+        let s = VtuSeries {
+            dir: dir.as_ref().to_path_buf(),
+            entries,
+        };
+        s.write_pvd()?;
+        Ok(s)
+    }
+
+    /// The frames written (time, file name), for a checkpoint.
+    pub fn entries(&self) -> &[(f64, String)] {
+        &self.entries
     }
 
     /// Number of frames written.

@@ -1,0 +1,137 @@
+//! The DEM node's checkpoint (issue 14): everything a run carries from one step to the
+//! next that the scene does not give again, so a run resumed from it ends in the same bits
+//! as the run that never stopped. The file layout (header, checksum, atomic write) is
+//! [`plunge_proto::checkpoint`]'s; the body is this struct in postcard (f64 stored bit for
+//! bit).
+//!
+//! What is saved: the particle store (positions, velocities, forces of the last evaluation,
+//! drag impulses…), the neighbour list with its pair order, contact histories and build
+//! positions, the wall contacts and loads, time, step and dissipated energy, the frozen
+//! fluid; the coupling side (steps completed, ε of the last frame for ∂ε/∂t, the last
+//! velocities, the ledger maxima); and where every output file stood. What is rebuilt from
+//! the scene: materials, contact models, pair coefficients, walls, the coupling plan and
+//! kernel. There is no random number generator in a running world (the release and pour
+//! draw theirs while the scene is built, the same every time).
+use crate::contact::ContactHistory;
+use crate::coupling::fluid_forces::FluidForces;
+use crate::coupling::participant::ParticipantState;
+use crate::neighbor::NeighborList;
+use crate::particles::Particles;
+use crate::world::DemWorld;
+use crate::Vec3;
+use plunge_proto::checkpoint::{self as ck, Info, Kind};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The dynamic state of a [`DemWorld`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct WorldState {
+    particles: Particles,
+    neighbors: NeighborList,
+    wall_history: Vec<ContactHistory>,
+    wall_load_sum: Vec<Vec3>,
+    wall_load_evaluations: u64,
+    time: f64,
+    step: u64,
+    dissipated: f64,
+    particle_dissipated: Vec<f64>,
+    fluid: Option<FluidForces>,
+}
+
+impl WorldState {
+    /// The state of `w` now.
+    pub fn of(w: &DemWorld) -> Self {
+        WorldState {
+            particles: w.particles.clone(),
+            neighbors: w.neighbors.clone(),
+            wall_history: w.walls.history.clone(),
+            wall_load_sum: w.walls.load_sum.clone(),
+            wall_load_evaluations: w.walls.load_evaluations,
+            time: w.time,
+            step: w.step,
+            dissipated: w.dissipated,
+            particle_dissipated: w.particle_dissipated.clone(),
+            fluid: w.fluid.clone(),
+        }
+    }
+
+    /// Put this state into `w`, a world built from the same scene; refused (naming the
+    /// numbers) when the particle or wall counts differ.
+    pub fn restore(self, w: &mut DemWorld) -> Result<(), String> {
+        if self.particles.len() != w.particles.len() {
+            return Err(format!(
+                "holds {} particles, the scene builds {}",
+                self.particles.len(),
+                w.particles.len()
+            ));
+        }
+        if self.wall_load_sum.len() != w.walls.load_sum.len() {
+            return Err(format!(
+                "holds {} walls, the scene has {}",
+                self.wall_load_sum.len(),
+                w.walls.load_sum.len()
+            ));
+        }
+        w.particles = self.particles;
+        w.neighbors = self.neighbors;
+        w.walls.history = self.wall_history;
+        w.walls.load_sum = self.wall_load_sum;
+        w.walls.load_evaluations = self.wall_load_evaluations;
+        w.time = self.time;
+        w.step = self.step;
+        w.dissipated = self.dissipated;
+        w.particle_dissipated = self.particle_dissipated;
+        w.fluid = self.fluid;
+        Ok(())
+    }
+}
+
+/// Where the run's output files stood at the checkpoint.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct OutputsState {
+    /// Each CSV series of the run folder and its length in bytes.
+    pub csv_lengths: Vec<(String, u64)>,
+    /// The frames the particle PVD listed (time, file), when the run writes VTU.
+    pub vtu: Option<Vec<(f64, String)>>,
+    /// The summed wall loads at the last `walls.csv` row (for the next row's mean).
+    pub wall_previous: Vec<Vec3>,
+    /// The number of load evaluations at the last `walls.csv` row.
+    pub wall_previous_evaluations: u64,
+}
+
+/// A DEM node's checkpoint.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DemCheckpoint {
+    /// The world.
+    pub world: WorldState,
+    /// The coupling side (a coupled run).
+    pub participant: Option<ParticipantState>,
+    /// The output files.
+    pub outputs: OutputsState,
+}
+
+impl DemCheckpoint {
+    /// Write to `path` (atomically) as the state at `step` of the scene with hash
+    /// `scene_hash`.
+    pub fn save(&self, path: &Path, step: u64, scene_hash: u64) -> Result<(), String> {
+        let body = postcard::to_allocvec(self)
+            .map_err(|e| format!("{}: cannot encode the checkpoint: {e}", path.display()))?;
+        ck::write(path, &Info::new(Kind::Dem, step, scene_hash), &body)
+            .map_err(|e| format!("{}: cannot write the checkpoint: {e}", path.display()))
+    }
+
+    /// Read `path`, refusing a file of another kind, protocol or scene (the message names
+    /// the file and what differs).
+    pub fn load(path: &Path, scene_hash: u64) -> Result<(Info, DemCheckpoint), String> {
+        let (info, body) = ck::read(path).map_err(|e| e.to_string())?;
+        info.check(Kind::Dem, scene_hash)
+            .map_err(|why| format!("checkpoint {}: {why}", path.display()))?;
+        let state = postcard::from_bytes(&body).map_err(|e| {
+            format!(
+                "checkpoint {}: the body does not decode as this build's DEM state: {e}",
+                path.display()
+            )
+        })?;
+        Ok((info, state))
+    }
+}

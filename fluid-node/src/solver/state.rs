@@ -1,0 +1,103 @@
+//! The solver's state for a checkpoint (issue 14): the fields and the time-stepping
+//! history (the Adams–Bashforth 2 advection terms of the last step and its length), so a
+//! run resumed from it takes the same steps as the one that never stopped. The pressure
+//! operator and the face void fractions are rebuilt from ε and the drag (they are functions
+//! of them); the pressure departure φ is kept, as the warm start of the next solve.
+use super::FluidSolver;
+use serde::{Deserialize, Serialize};
+
+/// What a [`FluidSolver`] carries from one step to the next beyond its configuration.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SolverState {
+    u: [Vec<f64>; 3],
+    phi: Vec<f64>,
+    eps: Vec<f64>,
+    deps_dt: Vec<f64>,
+    source: [Vec<f64>; 3],
+    drag: [Vec<f64>; 3],
+    time: f64,
+    steps: u64,
+    poisson_drag_dt: Option<f64>,
+    adv_prev: Option<[Vec<f64>; 3]>,
+    dt_prev: f64,
+}
+
+impl FluidSolver {
+    /// The state to checkpoint.
+    pub fn state(&self) -> SolverState {
+        SolverState {
+            u: self.u.clone(),
+            phi: self.phi.clone(),
+            eps: self.eps.clone(),
+            deps_dt: self.deps_dt.clone(),
+            source: self.source.clone(),
+            drag: self.drag.clone(),
+            time: self.time,
+            steps: self.steps,
+            poisson_drag_dt: self.poisson_drag_dt,
+            adv_prev: self.adv_prev.clone(),
+            dt_prev: self.dt_prev,
+        }
+    }
+
+    /// Take a checkpoint's state back into a solver built from the same scene; refused
+    /// (naming the sizes) when the grid differs.
+    pub fn restore(&mut self, s: SolverState) -> Result<(), String> {
+        let (cells, have) = (self.cfg.grid.cells(), s.eps.len());
+        let faces = [0, 1, 2].map(|a| self.u[a].len());
+        let theirs = [0, 1, 2].map(|a| s.u[a].len());
+        if have != cells || s.phi.len() != cells || faces != theirs {
+            return Err(format!(
+                "holds a grid of {have} cells and {theirs:?} faces, the scene's has {cells} and {faces:?}"
+            ));
+        }
+        self.u = s.u;
+        self.phi = s.phi;
+        self.eps = s.eps;
+        self.deps_dt = s.deps_dt;
+        self.source = s.source;
+        self.drag = s.drag;
+        self.time = s.time;
+        self.steps = s.steps;
+        self.adv_prev = s.adv_prev;
+        self.dt_prev = s.dt_prev;
+        self.rebuild_pressure_operator(s.poisson_drag_dt);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::FluidConfig;
+
+    /// A solver restored from the state of another after some steps takes the same next
+    /// steps, bit for bit (the AB2 history and the warm start come along).
+    #[test]
+    fn a_restored_solver_steps_on_in_the_same_bits() {
+        let mut cfg = FluidConfig::default();
+        cfg.grid.n = [8, 8, 8];
+        let mut a = FluidSolver::new(cfg.clone()).expect("solver");
+        // A cavity-like start: a shear in u_x, so advection and pressure both work.
+        for (f, u) in a.u[0].iter_mut().enumerate() {
+            *u = 0.01 * ((f % 9) as f64 - 4.0);
+        }
+        a.drag[2].iter_mut().for_each(|d| *d = 3.0);
+        for _ in 0..5 {
+            a.step().expect("step");
+        }
+        let mut b = FluidSolver::new(cfg).expect("solver");
+        b.restore(
+            postcard::from_bytes(&postcard::to_allocvec(&a.state()).expect("encode"))
+                .expect("decode"),
+        )
+        .expect("restore");
+        for _ in 0..5 {
+            a.step().expect("step");
+            b.step().expect("step");
+        }
+        assert_eq!(a.u, b.u);
+        assert_eq!(a.phi, b.phi);
+        assert_eq!((a.time, a.steps), (b.time, b.steps));
+    }
+}
