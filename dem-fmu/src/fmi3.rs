@@ -706,8 +706,11 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
         if size.is_null() {
             return i.fail("null size pointer");
         }
-        // SAFETY: output provided by the importer.
-        unsafe { *size = m.serialize().len() };
+        match m.serialize() {
+            // SAFETY: output provided by the importer.
+            Ok(data) => unsafe { *size = data.len() },
+            Err(e) => return i.fail(&e),
+        }
         OK
     })
 }
@@ -725,7 +728,10 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
         let Some(m) = (unsafe { (state as *const Model).as_ref() }) else {
             return i.fail("null FMU state");
         };
-        let data = m.serialize();
+        let data = match m.serialize() {
+            Ok(d) => d,
+            Err(e) => return i.fail(&e),
+        };
         if data.len() != size {
             return i.fail(&format!(
                 "buffer of {size} bytes for a state of {}",

@@ -1,10 +1,12 @@
 //! The simulation behind the FMU, free of the C API: parameters, the DEM world built from
 //! the scene, one communication step (fluid velocity in, void fraction and momentum source
 //! out, the particle side of `dem_node::coupling::port`), the scalar outputs, and the FMU
-//! state (a clone in memory; serialized as a replay log of the steps since t = 0, which the
-//! deterministic solver turns back into the same bits).
+//! state (a clone in memory; serialized self-contained: the world's and the participant's
+//! dynamic state as a checkpoint holds them, so its size does not grow with the run and a
+//! restore in a new process continues in the same bits without re-running from t = 0).
 use crate::variables::{self as v, Var};
-use dem_node::coupling::participant::{DemParticipant, Unobserved};
+use dem_node::checkpoint::WorldState;
+use dem_node::coupling::participant::{DemParticipant, ParticipantState, Unobserved};
 use dem_node::coupling::port::{FluidPort, FluidSetup, PortError};
 use dem_node::coupling::CouplingPlan;
 use dem_node::coupling::FluidGrid;
@@ -49,17 +51,6 @@ pub struct Sim {
     pub steps: u64,
 }
 
-/// One recorded communication step (for the replay log).
-#[derive(Debug, Clone, PartialEq)]
-pub struct StepRecord {
-    /// Communication point at the step's start (s).
-    pub t: f64,
-    /// Communication step size (s).
-    pub h: f64,
-    /// Fluid face velocities the master set for this step.
-    pub fluid_velocity: Vec<f64>,
-}
-
 /// Everything an instance holds besides its C-side bookkeeping.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -71,8 +62,6 @@ pub struct Model {
     pub fluid_velocity: Vec<f64>,
     /// The simulation, once built.
     pub sim: Option<Sim>,
-    /// Every communication step taken, for the replay log.
-    pub log: Vec<StepRecord>,
 }
 
 /// What went wrong, for the log and the status.
@@ -92,7 +81,6 @@ impl Model {
             resources,
             fluid_velocity: vec![0.0; n],
             sim: None,
-            log: Vec::new(),
         }
     }
 
@@ -184,7 +172,6 @@ impl Model {
             None => sim.update_void_fraction(),
         }
         self.sim = Some(sim);
-        self.log.clear();
         Ok(())
     }
 
@@ -228,11 +215,6 @@ impl Model {
             }
         }
         sim.steps += 1;
-        self.log.push(StepRecord {
-            t,
-            h,
-            fluid_velocity: input,
-        });
         Ok(())
     }
 
@@ -258,42 +240,41 @@ impl Model {
         })
     }
 
-    /// The replay log as bytes: a header, the parameters and every step's inputs.
-    pub fn serialize(&self) -> Vec<u8> {
-        let mut out = Vec::new();
-        out.extend_from_slice(MAGIC);
-        put_str(&mut out, &self.params.scene);
-        put_f64(&mut out, self.params.fluid_density);
-        put_f64(&mut out, self.params.fluid_viscosity);
-        for d in self.params.dims {
-            out.extend_from_slice(&d.to_le_bytes());
-        }
-        put_u64(&mut out, self.log.len() as u64);
-        for r in &self.log {
-            put_f64(&mut out, r.t);
-            put_f64(&mut out, r.h);
-            put_u64(&mut out, r.fluid_velocity.len() as u64);
-            for x in &r.fluid_velocity {
-                put_f64(&mut out, *x);
-            }
-        }
-        put_u64(&mut out, self.fluid_velocity.len() as u64);
-        for x in &self.fluid_velocity {
-            put_f64(&mut out, *x);
-        }
-        out
+    /// The state as bytes: a header, then the parameters, the scene's hash, the dynamic
+    /// state of the world and the participant, the outputs and the input (postcard).
+    pub fn serialize(&self) -> Result<Vec<u8>, ModelError> {
+        let scene_hash = self.scene_hash()?;
+        let saved = Saved {
+            params: (
+                self.params.scene.clone(),
+                self.params.fluid_density,
+                self.params.fluid_viscosity,
+                self.params.dims,
+            ),
+            scene_hash,
+            sim: self.sim.as_ref().map(|s| SavedSim {
+                world: WorldState::of(&s.world),
+                participant: s.participant.as_ref().map(|p| p.state()),
+                void_fraction: s.void_fraction.clone(),
+                momentum_source: s.momentum_source.clone(),
+                steps: s.steps,
+            }),
+            fluid_velocity: self.fluid_velocity.clone(),
+        };
+        let mut out = MAGIC.to_vec();
+        out.extend(postcard::to_allocvec(&saved).map_err(|e| e.to_string())?);
+        Ok(out)
     }
 
-    /// Rebuild a model from [`Model::serialize`]'s bytes by replaying its steps.
+    /// Rebuild a model from [`Model::serialize`]'s bytes: the world is built from the scene
+    /// (which must be the one the state was saved with), then its state is put back.
     pub fn deserialize(bytes: &[u8], resources: PathBuf) -> Result<Model, ModelError> {
-        let mut r = Reader { b: bytes, at: 0 };
-        if r.take(MAGIC.len())? != MAGIC {
-            return Err("not a Plunge DEM FMU state".into());
-        }
-        let scene = r.string()?;
-        let fluid_density = r.f64()?;
-        let fluid_viscosity = r.f64()?;
-        let dims = [r.u64()?, r.u64()?, r.u64()?];
+        let body = bytes
+            .strip_prefix(MAGIC)
+            .ok_or("not a Plunge DEM FMU state (of this version)")?;
+        let saved: Saved = postcard::from_bytes(body)
+            .map_err(|e| format!("the serialized state does not decode: {e}"))?;
+        let (scene, fluid_density, fluid_viscosity, dims) = saved.params;
         let mut m = Model::new(resources, dims);
         m.params = Params {
             scene,
@@ -301,16 +282,63 @@ impl Model {
             fluid_viscosity,
             dims,
         };
-        m.build()?;
-        for _ in 0..r.u64()? {
-            let t = r.f64()?;
-            let h = r.f64()?;
-            m.fluid_velocity = r.f64s()?;
-            m.do_step(t, h)?;
+        if m.scene_hash()? != saved.scene_hash {
+            return Err(format!(
+                "{} has changed since the state was saved",
+                m.scene_path().display()
+            ));
         }
-        m.fluid_velocity = r.f64s()?;
+        if let Some(s) = saved.sim {
+            m.build()?;
+            let sim = m.sim.as_mut().ok_or("the model did not build")?;
+            s.world.restore(&mut sim.world)?;
+            match (&mut sim.participant, s.participant) {
+                (Some(p), Some(state)) => p.restore(state),
+                (None, None) => {}
+                _ => return Err("the state and the scene disagree on [coupling]".into()),
+            }
+            if s.void_fraction.len() != sim.void_fraction.len()
+                || s.momentum_source.len() != sim.momentum_source.len()
+            {
+                return Err("the state's output arrays do not fit this FMU's grid".into());
+            }
+            sim.void_fraction = s.void_fraction;
+            sim.momentum_source = s.momentum_source;
+            sim.steps = s.steps;
+        }
+        if saved.fluid_velocity.len() != m.fluid_velocity.len() {
+            return Err("the state's fluid_velocity does not fit this FMU's grid".into());
+        }
+        m.fluid_velocity = saved.fluid_velocity;
         Ok(m)
     }
+
+    /// FNV-1a of the scene file's text (ties a saved state to its scene).
+    fn scene_hash(&self) -> Result<u64, ModelError> {
+        let path = self.scene_path();
+        std::fs::read_to_string(&path)
+            .map(|t| plunge_proto::checkpoint::scene_hash(&t))
+            .map_err(|e| format!("{}: {e}", path.display()))
+    }
+}
+
+/// A serialized FMU state.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Saved {
+    /// Scene, fluid density, viscosity, dims.
+    params: (String, f64, f64, [u64; 3]),
+    scene_hash: u64,
+    sim: Option<SavedSim>,
+    fluid_velocity: Vec<f64>,
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SavedSim {
+    world: WorldState,
+    participant: Option<ParticipantState>,
+    void_fraction: Vec<f64>,
+    momentum_source: Vec<f64>,
+    steps: u64,
 }
 
 /// The master's fluid input as the participant's port: the exchange hands back the frame
@@ -345,52 +373,8 @@ fn var_of(vr: u32) -> &'static Var {
     v::var(vr).unwrap_or(&v::VARIABLES[0])
 }
 
-const MAGIC: &[u8] = b"PLUNGE-DEM-FMU-STATE-1\n";
-
-fn put_f64(out: &mut Vec<u8>, x: f64) {
-    out.extend_from_slice(&x.to_le_bytes());
-}
-fn put_u64(out: &mut Vec<u8>, x: u64) {
-    out.extend_from_slice(&x.to_le_bytes());
-}
-fn put_str(out: &mut Vec<u8>, s: &str) {
-    put_u64(out, s.len() as u64);
-    out.extend_from_slice(s.as_bytes());
-}
-
-struct Reader<'a> {
-    b: &'a [u8],
-    at: usize,
-}
-
-impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], ModelError> {
-        let end = self.at.checked_add(n).filter(|&e| e <= self.b.len());
-        let end = end.ok_or("the serialized state is truncated")?;
-        let s = &self.b[self.at..end];
-        self.at = end;
-        Ok(s)
-    }
-    fn u64(&mut self) -> Result<u64, ModelError> {
-        let mut a = [0u8; 8];
-        a.copy_from_slice(self.take(8)?);
-        Ok(u64::from_le_bytes(a))
-    }
-    fn f64(&mut self) -> Result<f64, ModelError> {
-        Ok(f64::from_bits(self.u64()?))
-    }
-    fn string(&mut self) -> Result<String, ModelError> {
-        let n = self.u64()? as usize;
-        String::from_utf8(self.take(n)?.to_vec()).map_err(|e| e.to_string())
-    }
-    fn f64s(&mut self) -> Result<Vec<f64>, ModelError> {
-        let n = self.u64()? as usize;
-        if n > self.b.len() / 8 {
-            return Err("the serialized state is truncated".into());
-        }
-        (0..n).map(|_| self.f64()).collect()
-    }
-}
+/// Version 2: the state itself (version 1 was a replay log).
+const MAGIC: &[u8] = b"PLUNGE-DEM-FMU-STATE-2\n";
 
 /// Cell-centred velocities `[nz][ny][nx][3]` to MAC face values: the mean of the two cells
 /// of a face, the one cell's value on a boundary face.

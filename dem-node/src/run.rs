@@ -415,7 +415,7 @@ fn run_in_pool(
                         let k = p.completed();
                         if k % n == 0 && !p.done() {
                             r = observer
-                                .checkpoint(dir, k, scene_hash, &world, p.state())
+                                .checkpoint(dir, k, scene_hash, &world, Some(p.state()))
                                 .map(|line| log.line(&line));
                         }
                     }

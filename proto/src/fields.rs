@@ -66,6 +66,7 @@ impl GridDims {
 
 /// The conservation ledger of one frame (the `Ledger` message).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct LedgerValues {
     /// Total fluid force on the particles (N) that the momentum source answers.
     pub drag_on_particles: [f64; 3],
@@ -98,6 +99,7 @@ impl LedgerValues {
 
 /// Particle side → fluid side, once per coupling step: the state at `time`.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ParticleFields {
     /// Coupling step number.
     pub step: u64,

@@ -161,6 +161,36 @@ def state():
 run_check("save/restore and serialize/deserialize give identical outputs", state)
 
 
+# 6b. The serialized state is the state itself: its size does not grow with the steps
+# taken, and a new process restores it and continues in the same bits (issue 14; FMPy
+# issues #811/#812 show importers failing on exactly this).
+def state_in_new_process():
+    import json
+    s = slave()
+    steps(s, 0.0, 5)
+    early = len(s.serializeFMUState(s.getFMUState()))
+    steps(s, 0.05, 25)
+    saved = s.getFMUState()
+    blob = s.serializeFMUState(saved)
+    here = steps(s, 0.30, 10)
+    s.terminate()
+    s.freeInstance()
+    path = SCRATCH / "fmu_state.bin"
+    path.write_bytes(bytes(blob))
+    r = subprocess.run([sys.executable, str(Path(__file__).with_name("restore_in_new_process.py")),
+                        str(FMU), str(path), "0.30", "10", "0.01"], capture_output=True, text=True)
+    if r.returncode != 0:
+        return False, r.stderr.strip().splitlines()[-1:]
+    there = json.loads(r.stdout)
+    same = list(here) == there
+    # Equal but for the variable-length step counters (postcard varints).
+    return same and abs(len(blob) - early) <= 64, (f"state {early} bytes after 5 steps, {len(blob)} after 30; "
+                                         f"continued here {here[:3]}, in a new process {there[:3]}")
+
+
+run_check("a state serialized here continues in a new process in the same bits, and does not grow", state_in_new_process)
+
+
 # 7. Bad calls fail cleanly (an error status, never a crash).
 def wrong_token():
     s = FMU3Slave(guid="{not-this-fmu}", unzipDirectory=unzipped, modelIdentifier=cs.modelIdentifier)

@@ -2,7 +2,7 @@
 //! nodes pass every rule of their role; a fluid participant with two planted defects
 //! (`plunge-broken-fluid`: it re-stamps checksums and never checks the step) fails exactly
 //! the five rules those defects break (a flipped bit in the data, the header or the
-//! ledger; a skipped or a repeated step) and passes the other 31, so the suite is shown to
+//! ledger; a skipped or a repeated step) and passes the other 32, so the suite is shown to
 //! tell a defect from a conforming peer, one rule at a time.
 use plunge_launch::conform::cases::RULES;
 use plunge_proto::msg::Role;

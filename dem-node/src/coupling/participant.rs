@@ -70,6 +70,9 @@ pub struct ParticipantState {
     pub completed: u64,
     since_fields: u64,
     side: SideState,
+    /// The fields of the next step when computed but not sent (they reset the particles'
+    /// drag impulse, so they are part of the state).
+    outgoing: Option<ParticleFields>,
 }
 
 /// The DEM side of a coupled run.
@@ -98,15 +101,15 @@ impl DemParticipant {
         }
     }
 
-    /// The state to checkpoint between two coupling steps; `None` while the outgoing fields
-    /// of the next step are computed but not sent (they reset the particles' drag impulse,
-    /// so a checkpoint then could not be resumed exactly).
-    pub fn state(&self) -> Option<ParticipantState> {
-        self.outgoing.is_none().then(|| ParticipantState {
+    /// The state to checkpoint: between two coupling steps (the node), or with the
+    /// outgoing fields of the next step already computed (the FMU, whose outputs they are).
+    pub fn state(&self) -> ParticipantState {
+        ParticipantState {
             completed: self.completed,
             since_fields: self.since_fields,
             side: self.side.state(),
-        })
+            outgoing: self.outgoing.clone(),
+        }
     }
 
     /// Take the state of a checkpoint back (the participant was initialized from the same
@@ -114,7 +117,7 @@ impl DemParticipant {
     pub fn restore(&mut self, s: ParticipantState) {
         self.completed = s.completed;
         self.since_fields = s.since_fields;
-        self.outgoing = None;
+        self.outgoing = s.outgoing;
         self.side.restore(s.side);
     }
 

@@ -73,6 +73,7 @@ pub const RULES: &[Rule] = &[
     rule("refuse.properties", "Start-up", "fluid density -1: refuses it: an ERROR with the reason, no frame, exit 3", DEM),
     rule("refuse.interval", "Start-up", "a DEM handshake with interval 0 s: refuses it: an ERROR with the reason, no frame, exit 3", FLUID),
     rule("refuse.scheme", "Start-up", "a DEM handshake with scheme \"sideways\": refuses it: an ERROR with the reason, no frame, exit 3", FLUID),
+    rule("refuse.first-step", "Restart", "a handshake resuming at step 7 (first_step) while the participant starts at 0: refuses it: an ERROR with the reason, no frame, exit 3", BOTH),
     rule("step.frames", "One coupling step k", "every frame passes a receiver's checks: MAC, version, run id, grid id, field lengths, checksum, finite values in range, step k, dt = interval, the time of its state; DEM: the ledger balances", BOTH),
     rule("step.parallel", "One coupling step k", "in the parallel scheme sends its frame k before it receives the peer's", FLUID),
     rule("end.stop", "One coupling step k", "after the last step sends STOP \"finished\" and exits 0", BOTH),
@@ -428,6 +429,7 @@ fn bad_handshake(ctx: &mut Ctx, id: &str) -> Verdict {
         }
         "refuse.interval" => h.dt = 0.0,
         "refuse.scheme" => h.scheme = "sideways".into(),
+        "refuse.first-step" => h.first_step = 7,
         _ => return Verdict::Fail(format!("no case {id}")),
     }
     if let Err(e) = ctx.send_handshake(&h, &theirs, seal) {
