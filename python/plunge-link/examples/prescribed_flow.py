@@ -1,0 +1,36 @@
+#!/usr/bin/env python3
+"""A fluid participant in Python: a prescribed uniform flow (0, 0, W) on the grid the DEM
+scene expects (still water by default). It takes the DEM node's frames and answers with
+face velocities; the momentum source is read (and its ledger checked) but not acted on,
+as a prescribed flow does not feel the particles.
+
+Usage: prescribed_flow.py ENDPOINT RUN_ID NX NY NZ H RHO NU [W]
+(listens on ENDPOINT; `dem-node couple SCENE --run-id RUN_ID --connect ENDPOINT`)
+"""
+import sys
+
+import numpy as np
+from plunge_link import Grid, Link, version
+
+endpoint, run_id = sys.argv[1], sys.argv[2]
+nx, ny, nz = (int(x) for x in sys.argv[3:6])
+h, rho, nu = (float(x) for x in sys.argv[6:9])
+w = float(sys.argv[9]) if len(sys.argv) > 9 else 0.0
+grid = Grid((nx, ny, nz), (0.0, 0.0, 0.0), (h, h, h))
+u = {f"velocity_{c}": np.zeros(grid.faces(a)) for a, c in enumerate("xyz")}
+u["velocity_z"][:] = w
+with Link.open("fluid", run_id=run_id, listen=endpoint) as link:
+    run = link.handshake_fluid(grid, ["slip"] * 4 + ["inflow", "outflow"], rho, nu)
+    print(f"{version()}: {run.steps} steps of {run.interval} s, "
+          f"{'parallel' if run.parallel else 'serial'} scheme", flush=True)
+    volume = 0.0
+    for k in range(run.first_step, run.steps):
+        if run.parallel:
+            link.send(k, k * run.interval, run.interval, **u)
+        frame = link.recv()
+        assert frame.step == k and frame["void_fraction"].size == grid.n_cells
+        volume = frame.ledger.particle_volume
+        if not run.parallel:
+            link.send(k, k * run.interval, run.interval, **u)
+    print(f"particle volume {volume:.6e} m3", flush=True)
+    link.finish(run.steps)

@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Check the Python binding of the Plunge link (python/plunge-link) against our nodes over
+real Zenoh on loopback (issue 15 item 2):
+
+1. the example fluid participant (examples/prescribed_flow.py) with `dem-node couple` of
+   the bead scene: in still water the bead settles at the Schiller–Naumann terminal speed
+   of a 3 mm, 2420 kg/m3 glass bead in water (VALIDATION.md P1, 0.3564 m/s) within 0.2 %,
+   and a uniform 0.1 m/s upflow slows it by 0.1 m/s within 0.1 %;
+2. a DEM participant written here with no particles against `fluid-node couple`, both
+   schemes: the fluid stays at rest exactly and both ends finish cleanly.
+
+Usage: check_python_link.py BIN_DIR SCRATCH
+Prints one line per check and "python link: N passed, M failed"; exit status 1 on failure.
+"""
+import csv
+import math
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from plunge_link import Link, Ledger, version
+
+BIN, SCRATCH = Path(sys.argv[1]), Path(sys.argv[2])
+REPO = Path(__file__).resolve().parents[2]
+SCENE = REPO / "launch" / "scenes" / "bead_settling.toml"
+EXAMPLE = REPO / "python" / "plunge-link" / "examples" / "prescribed_flow.py"
+results = []
+
+
+def check(name, ok, detail):
+    results.append(ok)
+    print(f"{'ok  ' if ok else 'FAIL'} {name}: {detail}", flush=True)
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def settling_speed(out):
+    with open(out / "metrics.csv") as f:
+        rows = [r for r in csv.DictReader(f) if float(r["t"]) >= 0.4]
+    return sum(float(r["settling_speed"]) for r in rows) / len(rows)
+
+
+def bead(w):
+    ep, rid = f"tcp/127.0.0.1:{free_port()}", f"py-flow-{int(w * 1000)}"
+    fluid = subprocess.Popen([sys.executable, str(EXAMPLE), ep, rid, "8", "8", "40", "0.01",
+                              "998.2", "1.0034e-6", str(w)], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    out = SCRATCH / rid
+    dem = subprocess.run([str(BIN / "dem-node"), "couple", str(SCENE), "--out", str(out),
+                          "--run-id", rid, "--connect", ep], capture_output=True, text=True,
+                         timeout=120)
+    fo, fe = fluid.communicate(timeout=60)
+    if dem.returncode != 0 or fluid.returncode != 0:
+        raise RuntimeError(f"dem: {dem.stderr[-400:]}\nfluid: {fe[-400:]}")
+    return settling_speed(out), fo
+
+
+def terminal_speed():
+    rho, mu, d, rp, g = 998.2, 1.0034e-6 * 998.2, 0.003, 2420.0, 9.81
+    cd = lambda re: 24 / re * (1 + 0.15 * re ** 0.687) if re < 1000 else 0.44
+    lo, hi = 1e-9, 10.0
+    for _ in range(200):
+        v = 0.5 * (lo + hi)
+        drag = 0.5 * rho * cd(rho * v * d / mu) * math.pi / 4 * d * d * v * v
+        lo, hi = (lo, v) if drag > (rp - rho) * math.pi / 6 * d ** 3 * g else (v, hi)
+    return lo
+
+
+try:
+    theory = terminal_speed()
+    still, said = bead(0.0)
+    check("a Python fluid settles the bead at its Schiller–Naumann terminal speed",
+          abs(still - theory) < 2e-3 * theory,
+          f"{still:.6f} m/s against {theory:.6f} m/s ({said.splitlines()[0]})")
+    up, _ = bead(0.1)
+    check("a 0.1 m/s upflow shifts the settling speed by 0.1 m/s", abs(still - up - 0.1) < 1e-4,
+          f"{still:.6f} -> {up:.6f} m/s")
+except Exception as e:  # a failed run is a failed check, with its reason
+    check("a Python fluid pairs with dem-node couple", False, str(e))
+
+
+def empty_dem(scheme):
+    ep, rid = f"tcp/127.0.0.1:{free_port()}", f"py-dem-{scheme}"
+    fluid = subprocess.Popen([str(BIN / "fluid-node"), "couple", str(SCENE), "--out",
+                              str(SCRATCH / rid), "--run-id", rid, "--listen", ep],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    umax, steps, dt = 0.0, 50, 0.002
+    with Link.open("dem", run_id=rid, connect=ep) as link:
+        info = link.handshake_dem(dt, steps, scheme)
+        g = info.grid
+        zero = {f"momentum_source_{c}": np.zeros(g.faces(a)) for a, c in enumerate("xyz")}
+        for k in range(steps):
+            link.send(k, k * dt, dt, ledger=Ledger((0, 0, 0), (0, 0, 0), 0.0, 0.0),
+                      void_fraction=np.ones(g.n_cells), void_fraction_rate=np.zeros(g.n_cells),
+                      **zero)
+            f = link.recv()
+            umax = max(umax, max(float(np.abs(f[f"velocity_{c}"]).max()) for c in "xyz"))
+        link.finish(steps)
+    _, err = fluid.communicate(timeout=30)
+    return umax, fluid.returncode, err
+
+
+for scheme in ["serial", "parallel"]:
+    try:
+        umax, code, err = empty_dem(scheme)
+        check(f"a Python DEM without particles leaves the fluid at rest ({scheme})",
+              umax == 0.0 and code == 0 and "50 coupling steps" in err,
+              f"largest speed {umax:.3e} m/s, fluid-node exit {code}")
+    except Exception as e:
+        check(f"a Python DEM pairs with fluid-node couple ({scheme})", False, str(e))
+
+print(f"{version()}")
+passed = sum(results)
+print(f"python link: {passed} passed, {len(results) - passed} failed")
+sys.exit(0 if passed == len(results) else 1)
