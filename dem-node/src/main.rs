@@ -273,14 +273,10 @@ fn couple(
     // checked against the scene here, before anything connects.
     let first_step = match &checkpoints.restart {
         None => 0,
-        Some(path) => match std::fs::read_to_string(scene)
-            .map_err(|e| format!("{}: {e}", scene.display()))
-            .and_then(|t| {
-                dem_node::checkpoint::DemCheckpoint::load(
-                    path,
-                    plunge_proto::checkpoint::scene_hash(&t),
-                )
-            }) {
+        Some(path) => match dem_node::checkpoint::DemCheckpoint::load(
+            path,
+            plunge_proto::checkpoint::scene_hash(&loaded.source),
+        ) {
             Ok((info, _)) => info.step,
             Err(e) => {
                 eprintln!("error: {e}");

@@ -253,9 +253,8 @@ fn run_in_pool(
 ) -> Result<RunSummary, RunError> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| DemError::io(out, e))?;
-    let scene_hash = std::fs::read_to_string(&scene.path)
-        .map(|t| plunge_proto::checkpoint::scene_hash(&t))
-        .map_err(|e| DemError::io(&scene.path, e))?;
+    // The scene's text as read (a scene built from text has no file to read again).
+    let scene_hash = plunge_proto::checkpoint::scene_hash(&scene.source);
     let restart = match &opts.restart {
         Some(path) => Some((
             path,
