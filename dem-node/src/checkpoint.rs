@@ -114,24 +114,12 @@ impl DemCheckpoint {
     /// Write to `path` (atomically) as the state at `step` of the scene with hash
     /// `scene_hash`.
     pub fn save(&self, path: &Path, step: u64, scene_hash: u64) -> Result<(), String> {
-        let body = postcard::to_allocvec(self)
-            .map_err(|e| format!("{}: cannot encode the checkpoint: {e}", path.display()))?;
-        ck::write(path, &Info::new(Kind::Dem, step, scene_hash), &body)
-            .map_err(|e| format!("{}: cannot write the checkpoint: {e}", path.display()))
+        ck::save(path, Kind::Dem, step, scene_hash, self)
     }
 
     /// Read `path`, refusing a file of another kind, protocol or scene (the message names
     /// the file and what differs).
     pub fn load(path: &Path, scene_hash: u64) -> Result<(Info, DemCheckpoint), String> {
-        let (info, body) = ck::read(path).map_err(|e| e.to_string())?;
-        info.check(Kind::Dem, scene_hash)
-            .map_err(|why| format!("checkpoint {}: {why}", path.display()))?;
-        let state = postcard::from_bytes(&body).map_err(|e| {
-            format!(
-                "checkpoint {}: the body does not decode as this build's DEM state: {e}",
-                path.display()
-            )
-        })?;
-        Ok((info, state))
+        ck::load(path, Kind::Dem, scene_hash)
     }
 }

@@ -232,6 +232,42 @@ pub fn read(path: &Path) -> Result<(Info, Vec<u8>), CheckpointError> {
     Ok((info, body.to_vec()))
 }
 
+/// Write `state` (in postcard: compact, f64 bit for bit) to `path` as the checkpoint of
+/// `kind` at `step` of the scene with hash `scene_hash` (atomically, [`write`]).
+#[cfg(feature = "serde")]
+pub fn save<T: serde::Serialize>(
+    path: &Path,
+    kind: Kind,
+    step: u64,
+    scene_hash: u64,
+    state: &T,
+) -> Result<(), String> {
+    let body = postcard::to_allocvec(state)
+        .map_err(|e| format!("{}: cannot encode the checkpoint: {e}", path.display()))?;
+    write(path, &Info::new(kind, step, scene_hash), &body)
+        .map_err(|e| format!("{}: cannot write the checkpoint: {e}", path.display()))
+}
+
+/// Read the checkpoint of `kind` at `path`, refusing a file of another kind, protocol or
+/// scene, or whose body does not decode as `T` (the message names the file and why).
+#[cfg(feature = "serde")]
+pub fn load<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    kind: Kind,
+    scene_hash: u64,
+) -> Result<(Info, T), String> {
+    let (info, body) = read(path).map_err(|e| e.to_string())?;
+    info.check(kind, scene_hash)
+        .map_err(|why| format!("checkpoint {}: {why}", path.display()))?;
+    let state = postcard::from_bytes(&body).map_err(|e| {
+        format!(
+            "checkpoint {}: the body does not decode as this build's {kind} state: {e}",
+            path.display()
+        )
+    })?;
+    Ok((info, state))
+}
+
 /// The latest step folder under `root` whose files of `kinds` are all there, valid and of
 /// that step (an incomplete or damaged one is passed over for the one before). `None`
 /// when there is none.

@@ -43,6 +43,23 @@ fn step_folders(out: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// Run `scene` into `dir/a` plainly and into `dir/b` with a checkpoint every `every` s;
+/// returns both folders and b's step folders.
+fn reference_and_checkpointed(
+    dir: &Path,
+    scene: &Path,
+    every: &str,
+) -> (PathBuf, PathBuf, Vec<PathBuf>) {
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    assert_ok(&plunge_run(scene, &a));
+    assert_ok(&plunge(
+        &["run", "--checkpoint-every", every, "--out"],
+        &[&b, scene],
+    ));
+    let steps = step_folders(&b);
+    (a, b, steps)
+}
+
 /// The wet dump (the README's main job) cut to `duration` s, with `edits`.
 fn wet_dump(dir: &Path, duration: &str, edits: &[(&str, &str)]) -> PathBuf {
     let mut all = vec![("duration = 1.0", duration)];
@@ -60,13 +77,7 @@ fn a_coupled_run_restarted_from_an_early_checkpoint_ends_in_the_same_bits() {
             "duration = 0.3",
             &[("scheme = \"serial\"", to.as_str())],
         );
-        let (a, b) = (dir.join("a"), dir.join("b"));
-        assert_ok(&plunge_run(&scene, &a));
-        assert_ok(&plunge(
-            &["run", "--checkpoint-every", "0.1", "--out"],
-            &[&b, &scene],
-        ));
-        let steps = step_folders(&b);
+        let (a, b, steps) = reference_and_checkpointed(&dir, &scene, "0.1");
         assert_eq!(
             steps.len(),
             3,
@@ -194,13 +205,7 @@ fn dem_node_of(out: &Path) -> Option<i32> {
 fn a_dry_run_restarted_ends_in_the_same_bits() {
     let dir = scratch_dir("restart-dry");
     let scene = write_scene(&dir, "dry.toml", &shipped_scene("dry_dump.toml", &[]));
-    let (a, b) = (dir.join("a"), dir.join("b"));
-    assert_ok(&plunge_run(&scene, &a));
-    assert_ok(&plunge(
-        &["run", "--checkpoint-every", "0.1", "--out"],
-        &[&b, &scene],
-    ));
-    let steps = step_folders(&b);
+    let (a, b, steps) = reference_and_checkpointed(&dir, &scene, "0.1");
     assert!(steps.len() >= 5, "{steps:?}");
     for s in &steps[1..] {
         std::fs::remove_dir_all(s).expect("remove");
