@@ -4,7 +4,9 @@
  * largest speed it was sent. Pairs with `fluid-node couple` (docs/external-codes.md).
  *
  * Build:  cc link-c/examples/empty_dem.c -I link-c/include -L target/release -lplunge_link -o empty_dem
- * Run:    ./empty_dem ENDPOINT RUN_ID STEPS INTERVAL SCHEME   (connects to ENDPOINT)
+ * Run:    ./empty_dem ENDPOINT RUN_ID STEPS INTERVAL SCHEME [NX NY NZ H]
+ *         (connects to ENDPOINT; with NX NY NZ H, a fluid grid other than NX x NY x NZ
+ *         cubic cells of H m from the origin is refused)
  */
 #include <math.h>
 #include <stdio.h>
@@ -30,9 +32,20 @@ int main(int argc, char **argv) {
     PlungeLink *link = NULL;
     PlungeStatus s = plunge_link_open(&opt, &link);
     if (s != PLUNGE_STATUS_OK) return fail("open", s);
+    PlungeGrid expected = {{0, 0, 0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}};
+    if (argc >= 10) {
+        for (int a = 0; a < 3; a++) {
+            expected.cells[a] = (uint32_t)atoi(argv[6 + a]);
+            expected.spacing[a] = atof(argv[9]);
+        }
+    }
     PlungeFluidInfo fluid;
-    s = plunge_link_handshake_dem(link, interval, steps, argv[5], 1, 0, &fluid);
-    if (s != PLUNGE_STATUS_OK) { plunge_link_close(link); return fail("handshake", s); }
+    s = plunge_link_handshake_dem(link, interval, steps, argv[5], 1, 0, argc >= 10 ? &expected : NULL, &fluid);
+    if (s != PLUNGE_STATUS_OK) {
+        plunge_link_close(link);
+        fail("handshake", s);
+        return 3; /* docs/protocol.md: a participant refused at the handshake exits 3 */
+    }
     size_t n[3] = {fluid.grid.cells[0], fluid.grid.cells[1], fluid.grid.cells[2]};
     size_t cells = n[0] * n[1] * n[2];
     size_t faces[3] = {(n[0] + 1) * n[1] * n[2], n[0] * (n[1] + 1) * n[2], n[0] * n[1] * (n[2] + 1)};

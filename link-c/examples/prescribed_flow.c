@@ -5,13 +5,14 @@
  * prescribed flow does not feel the particles. Pairs with `dem-node couple` (docs/external-codes.md).
  *
  * Build:  cc link-c/examples/prescribed_flow.c -I link-c/include -L target/release -lplunge_link -o prescribed_flow
- * Run:    ./prescribed_flow ENDPOINT RUN_ID NX NY NZ H OX OY OZ RHO NU [W]
+ * Run:    ./prescribed_flow listen|connect ENDPOINT RUN_ID NX NY NZ H OX OY OZ RHO NU [W]
  *         cubic cells of H m from (OX, OY, OZ), fluid density RHO (kg/m3) and kinematic
- *         viscosity NU (m2/s), upward speed W (m/s, default 0); it listens on ENDPOINT, the
- *         DEM node connects there with the same run id.
+ *         viscosity NU (m2/s), upward speed W (m/s, default 0); it listens on (or connects
+ *         to) ENDPOINT, the DEM node takes the other end with the same run id.
  */
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include "plunge_link.h"
 
 static int fail(const char *what, PlungeStatus s) {
@@ -20,10 +21,13 @@ static int fail(const char *what, PlungeStatus s) {
 }
 
 int main(int argc, char **argv) {
-    if (argc < 12) {
-        fprintf(stderr, "usage: %s ENDPOINT RUN_ID NX NY NZ H OX OY OZ RHO NU [W]\n", argv[0]);
+    if (argc < 13 || (strcmp(argv[1], "listen") != 0 && strcmp(argv[1], "connect") != 0)) {
+        fprintf(stderr, "usage: %s listen|connect ENDPOINT RUN_ID NX NY NZ H OX OY OZ RHO NU [W]\n", argv[0]);
         return 2;
     }
+    int listen = strcmp(argv[1], "listen") == 0;
+    argv++; /* the rest as before: ENDPOINT is argv[1] */
+    argc--;
     PlungeGrid grid = {
         .cells = {(uint32_t)atoi(argv[3]), (uint32_t)atoi(argv[4]), (uint32_t)atoi(argv[5])},
         .origin = {atof(argv[7]), atof(argv[8]), atof(argv[9])},
@@ -37,14 +41,21 @@ int main(int argc, char **argv) {
     PlungeOptions opt = {0};
     opt.role = PLUNGE_ROLE_FLUID;
     opt.run_id = argv[2];
-    opt.listen = argv[1];
+    if (listen)
+        opt.listen = argv[1];
+    else
+        opt.connect = argv[1];
     PlungeLink *link = NULL;
     PlungeStatus s = plunge_link_open(&opt, &link);
     if (s != PLUNGE_STATUS_OK) return fail("open", s);
 
     PlungeRunInfo run;
     s = plunge_link_handshake_fluid(link, &grid, boundaries, rho, nu, 0, &run);
-    if (s != PLUNGE_STATUS_OK) { plunge_link_close(link); return fail("handshake", s); }
+    if (s != PLUNGE_STATUS_OK) {
+        plunge_link_close(link);
+        fail("handshake", s);
+        return 3; /* docs/protocol.md: a participant refused at the handshake exits 3 */
+    }
     printf("%s: %llu steps of %g s, %s scheme\n", plunge_version(),
            (unsigned long long)run.steps, run.interval, run.parallel ? "parallel" : "serial");
 
@@ -60,7 +71,10 @@ int main(int argc, char **argv) {
     PlungeLedger last = {0};
     int code = 0;
     for (uint64_t k = run.first_step; k < run.steps && code == 0; k++) {
-        PlungeFrame *in = NULL, *out = plunge_frame_new(k, run.interval * (double)k, run.interval);
+        /* The time of the frame's state: parallel, the fluid sends before it advances
+         * (t_k); serial, after it advanced the interval (t_k+1). */
+        double t = run.interval * (double)(run.parallel ? k : k + 1);
+        PlungeFrame *in = NULL, *out = plunge_frame_new(k, t, run.interval);
         for (int a = 0; a < 3; a++)
             if ((s = plunge_frame_set(out, names[a], u[a], faces[a])) != PLUNGE_STATUS_OK) code = fail("set", s);
         /* Parallel: frame k goes out before the DEM's frame k is read; serial: after. */

@@ -237,8 +237,9 @@ enum PlungeStatus plunge_link_handshake_fluid(struct PlungeLink *link,
 /**
  * DEM role: ask for `steps` coupling steps of `interval` s in `scheme` ("serial" or
  * "parallel"), starting at `first_step`; receive the fluid's grid and properties into
- * `*fluid`. A fluid handshake without a valid grid (whose id is its hash) or with
- * non-positive properties is refused.
+ * `*fluid`. A fluid handshake without a valid grid (whose id is its hash), with
+ * non-positive properties, or (when `expected` is not NULL) with a grid other than
+ * `*expected` (cells equal, origin and spacing within 1e-9 of the spacing) is refused.
  */
 enum PlungeStatus plunge_link_handshake_dem(struct PlungeLink *link,
                                             double interval,
@@ -246,6 +247,7 @@ enum PlungeStatus plunge_link_handshake_dem(struct PlungeLink *link,
                                             const char *scheme,
                                             uint32_t substeps,
                                             uint64_t first_step,
+                                            const struct PlungeGrid *expected,
                                             struct PlungeFluidInfo *fluid);
 
 /**

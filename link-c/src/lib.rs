@@ -148,6 +148,8 @@ pub struct PlungeLink {
     grid: Option<(u64, GridDims)>,
     /// After the handshake: the coupling interval.
     interval: f64,
+    /// After the handshake: the coupling steps of the run.
+    steps: u64,
 }
 
 /// One frame: step, time, interval, named arrays and (DEM frames) the ledger (opaque).
@@ -299,6 +301,7 @@ pub unsafe extern "C" fn plunge_link_open(
                     run_id,
                     grid: None,
                     interval: 0.0,
+                    steps: 0,
                 });
                 // SAFETY: checked non-NULL above.
                 unsafe { *out = Box::into_raw(l) };
@@ -436,6 +439,7 @@ pub unsafe extern "C" fn plunge_link_handshake_fluid(
         l.link.resume_at(first_step);
         l.grid = Some((grid_id, dims));
         l.interval = theirs.dt;
+        l.steps = theirs.steps;
         // SAFETY: checked non-NULL above.
         unsafe {
             *run = PlungeRunInfo {
@@ -452,8 +456,9 @@ pub unsafe extern "C" fn plunge_link_handshake_fluid(
 
 /// DEM role: ask for `steps` coupling steps of `interval` s in `scheme` ("serial" or
 /// "parallel"), starting at `first_step`; receive the fluid's grid and properties into
-/// `*fluid`. A fluid handshake without a valid grid (whose id is its hash) or with
-/// non-positive properties is refused.
+/// `*fluid`. A fluid handshake without a valid grid (whose id is its hash), with
+/// non-positive properties, or (when `expected` is not NULL) with a grid other than
+/// `*expected` (cells equal, origin and spacing within 1e-9 of the spacing) is refused.
 #[no_mangle]
 pub unsafe extern "C" fn plunge_link_handshake_dem(
     link: *mut PlungeLink,
@@ -462,6 +467,7 @@ pub unsafe extern "C" fn plunge_link_handshake_dem(
     scheme: *const c_char,
     substeps: u32,
     first_step: u64,
+    expected: *const PlungeGrid,
     fluid: *mut PlungeFluidInfo,
 ) -> PlungeStatus {
     guarded("plunge_link_handshake_dem", || {
@@ -513,6 +519,26 @@ pub unsafe extern "C" fn plunge_link_handshake_dem(
             Ok(d) => d,
             Err(e) => return refuse(l, e),
         };
+        // SAFETY: the caller's grid or NULL.
+        if let Some(e) = unsafe { expected.as_ref() } {
+            let scale = e
+                .spacing
+                .iter()
+                .fold(0.0f64, |a, h| a.max(h.abs()))
+                .max(1e-30);
+            let near = |a: &[f64], b: &[f64; 3]| {
+                a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-9 * scale)
+            };
+            if g.cells[..] != e.cells[..]
+                || !near(&g.origin, &e.origin)
+                || !near(&g.spacing, &e.spacing)
+            {
+                return refuse(l, format!(
+                    "the fluid node's grid ({:?} cells of {:?} m from {:?} m) is not the one expected ({:?} cells of {:?} m from {:?} m)",
+                    g.cells, g.spacing, g.origin, e.cells, e.spacing, e.origin
+                ));
+            }
+        }
         let Some(p) = theirs.fluid.as_ref() else {
             return refuse(l, "the fluid node sent no fluid properties".into());
         };
@@ -542,6 +568,7 @@ pub unsafe extern "C" fn plunge_link_handshake_dem(
         l.link.resume_at(first_step);
         l.grid = Some((g.grid_id, dims));
         l.interval = interval;
+        l.steps = steps;
         let three = |v: &[f64]| [v[0], v[1], v[2]];
         // SAFETY: checked non-NULL above.
         unsafe {
@@ -897,6 +924,19 @@ pub unsafe extern "C" fn plunge_link_recv(
                 "step {} has dt {} s, the handshake's interval is {} s",
                 f.step, f.dt, l.interval
             )),
+            // The time of a frame's state lies within the run and one interval
+            // (docs/protocol.md, "Fields").
+            Ok(f)
+                if !(f.time >= 0.0
+                    && f.time <= l.interval * (l.steps as f64 + 1.0) * (1.0 + 1e-9)) =>
+            {
+                Some(format!(
+                    "step {} has time {} s, outside [0, {} s] (the run and one interval)",
+                    f.step,
+                    f.time,
+                    l.interval * (l.steps as f64 + 1.0)
+                ))
+            }
             Ok(_) => None,
         };
         if let Some(why) = why {

@@ -341,3 +341,44 @@ pub fn wait_with_deadline(
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
 }
+
+/// The target directory holding the binaries and `libplunge_link.so`.
+fn target_dir() -> PathBuf {
+    workspace_binary("dem-node")
+        .parent()
+        .expect("target dir")
+        .to_path_buf()
+}
+
+/// Compile `link-c/examples/NAME.c` into `dir` with the system C compiler (warnings are
+/// errors), against the generated header and the built library (built first if missing).
+pub fn compile_c_example(name: &str, dir: &std::path::Path) -> PathBuf {
+    let lib = target_dir().join("libplunge_link.so");
+    if !lib.exists() {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let st = std::process::Command::new(cargo)
+            .args(["build", "--release", "-p", "plunge-link-c"])
+            .status()
+            .expect("cargo runs");
+        assert!(st.success(), "building plunge-link-c failed");
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let exe = dir.join(name);
+    let out = std::process::Command::new("cc")
+        .arg(root.join("link-c/examples").join(format!("{name}.c")))
+        .args(["-Wall", "-Wextra", "-Werror", "-std=c99", "-I"])
+        .arg(root.join("link-c/include"))
+        .arg("-L")
+        .arg(target_dir())
+        .arg(format!("-Wl,-rpath,{}", target_dir().display()))
+        .args(["-lplunge_link", "-lm", "-o"])
+        .arg(&exe)
+        .output()
+        .expect("cc runs");
+    assert!(
+        out.status.success(),
+        "cc {name}.c failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    exe
+}

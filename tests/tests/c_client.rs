@@ -8,52 +8,12 @@
 //! - `empty_dem.c` takes the DEM role against `fluid-node couple`, sending no particles in
 //!   both schemes: the fluid stays at rest exactly and both sides end cleanly.
 use plunge_tests::{
-    couple_node, csv_table, free_port, scratch_dir, shipped_scene, wait_with_deadline,
-    workspace_binary, write_scene,
+    compile_c_example, couple_node, csv_table, free_port, scratch_dir, shipped_scene,
+    wait_with_deadline, write_scene,
 };
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
-
-/// The target directory holding the binaries and `libplunge_link.so`.
-fn target_dir() -> PathBuf {
-    workspace_binary("dem-node")
-        .parent()
-        .expect("target dir")
-        .to_path_buf()
-}
-
-/// Compile `link-c/examples/NAME.c` into `dir`, after making sure the library is built.
-fn compile(name: &str, dir: &Path) -> PathBuf {
-    let lib = target_dir().join("libplunge_link.so");
-    if !lib.exists() {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let st = Command::new(cargo)
-            .args(["build", "--release", "-p", "plunge-link-c"])
-            .status()
-            .expect("cargo runs");
-        assert!(st.success(), "building plunge-link-c failed");
-    }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let exe = dir.join(name);
-    let out = Command::new("cc")
-        .arg(root.join("link-c/examples").join(format!("{name}.c")))
-        .args(["-Wall", "-Wextra", "-Werror", "-std=c99", "-I"])
-        .arg(root.join("link-c/include"))
-        .arg("-L")
-        .arg(target_dir())
-        .arg(format!("-Wl,-rpath,{}", target_dir().display()))
-        .args(["-lplunge_link", "-lm", "-o"])
-        .arg(&exe)
-        .output()
-        .expect("cc runs");
-    assert!(
-        out.status.success(),
-        "cc {name}.c failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    exe
-}
 
 /// The mean settling speed of the bead over t ≥ 0.4 s of a run in `out`.
 fn settling_speed(out: &Path) -> f64 {
@@ -76,6 +36,7 @@ fn bead_in_prescribed_flow(exe: &Path, dir: &Path, w: f64) -> f64 {
     let id = format!("c-flow-{}", (w * 1000.0) as i64);
     let mut fluid = Command::new(exe)
         .args([
+            "listen",
             &ep,
             &id,
             "8",
@@ -110,7 +71,7 @@ fn bead_in_prescribed_flow(exe: &Path, dir: &Path, w: f64) -> f64 {
 #[test]
 fn a_c_fluid_participant_settles_the_bead_at_its_terminal_speed() {
     let dir = scratch_dir("c-fluid");
-    let exe = compile("prescribed_flow", &dir);
+    let exe = compile_c_example("prescribed_flow", &dir);
     // The scene's bead and fluid (bead_settling.toml): 3 mm, 2420 kg/m³ in water of
     // 998.2 kg/m³ and 1.0034e-6 m²/s; Schiller–Naumann: C_D = 24/Re (1 + 0.15 Re^0.687)
     // below Re = 1000, 0.44 above (this bead settles at Re ≈ 1070: the Newton branch;
@@ -143,7 +104,7 @@ fn a_c_fluid_participant_settles_the_bead_at_its_terminal_speed() {
 #[test]
 fn a_c_dem_participant_without_particles_leaves_the_fluid_at_rest() {
     let dir = scratch_dir("c-dem");
-    let exe = compile("empty_dem", &dir);
+    let exe = compile_c_example("empty_dem", &dir);
     let scene = write_scene(&dir, "bead.toml", &shipped_scene("bead_settling.toml", &[]));
     for scheme in ["serial", "parallel"] {
         let ep = format!("tcp/127.0.0.1:{}", free_port());

@@ -10,7 +10,7 @@ Usage: prescribed_flow.py ENDPOINT RUN_ID NX NY NZ H RHO NU [W]
 import sys
 
 import numpy as np
-from plunge_link import Grid, Link, version
+from plunge_link import Grid, Link, LinkError, version
 
 endpoint, run_id = sys.argv[1], sys.argv[2]
 nx, ny, nz = (int(x) for x in sys.argv[3:6])
@@ -20,17 +20,24 @@ grid = Grid((nx, ny, nz), (0.0, 0.0, 0.0), (h, h, h))
 u = {f"velocity_{c}": np.zeros(grid.faces(a)) for a, c in enumerate("xyz")}
 u["velocity_z"][:] = w
 with Link.open("fluid", run_id=run_id, listen=endpoint) as link:
-    run = link.handshake_fluid(grid, ["slip"] * 4 + ["inflow", "outflow"], rho, nu)
+    try:
+        run = link.handshake_fluid(grid, ["slip"] * 4 + ["inflow", "outflow"], rho, nu)
+    except LinkError as e:
+        print(f"handshake: {e}", file=sys.stderr)
+        link.close()
+        sys.exit(3)  # docs/protocol.md: a participant refused at the handshake exits 3
     print(f"{version()}: {run.steps} steps of {run.interval} s, "
           f"{'parallel' if run.parallel else 'serial'} scheme", flush=True)
     volume = 0.0
     for k in range(run.first_step, run.steps):
+        # The time of the frame's state: parallel, sent before the interval (t_k); serial,
+        # after it (t_k+1).
         if run.parallel:
             link.send(k, k * run.interval, run.interval, **u)
         frame = link.recv()
         assert frame.step == k and frame["void_fraction"].size == grid.n_cells
         volume = frame.ledger.particle_volume
         if not run.parallel:
-            link.send(k, k * run.interval, run.interval, **u)
+            link.send(k, (k + 1) * run.interval, run.interval, **u)
     print(f"particle volume {volume:.6e} m3", flush=True)
     link.finish(run.steps)

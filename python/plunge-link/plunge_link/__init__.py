@@ -106,8 +106,8 @@ for name, args, res in [
                                      ctypes.c_double, ctypes.c_double, ctypes.c_uint64,
                                      ctypes.POINTER(_RunInfo)], ctypes.c_int),
     ("plunge_link_handshake_dem", [_P, ctypes.c_double, ctypes.c_uint64, ctypes.c_char_p,
-                                   ctypes.c_uint32, ctypes.c_uint64, ctypes.POINTER(_FluidInfo)],
-     ctypes.c_int),
+                                   ctypes.c_uint32, ctypes.c_uint64, ctypes.POINTER(_Grid),
+                                   ctypes.POINTER(_FluidInfo)], ctypes.c_int),
     ("plunge_frame_new", [ctypes.c_uint64, ctypes.c_double, ctypes.c_double], _P),
     ("plunge_frame_free", [_P], None),
     ("plunge_frame_set", [_P, ctypes.c_char_p, _D, ctypes.c_size_t], ctypes.c_int),
@@ -260,11 +260,18 @@ class Link:
         self.grid = grid
         return RunInfo(r.interval, r.steps, r.first_step, bool(r.parallel), r.substeps)
 
-    def handshake_dem(self, interval, steps, scheme="serial", substeps=1, first_step=0):
-        """DEM role: ask for ``steps`` coupling steps of ``interval`` s; returns FluidInfo."""
+    def handshake_dem(self, interval, steps, scheme="serial", substeps=1, first_step=0,
+                      expected=None):
+        """DEM role: ask for ``steps`` coupling steps of ``interval`` s; returns FluidInfo. With
+        ``expected`` (a Grid), a fluid grid other than it is refused."""
         f = _FluidInfo()
+        e = None
+        if expected is not None:
+            e = ctypes.byref(_Grid((ctypes.c_uint32 * 3)(*expected.cells),
+                                   (ctypes.c_double * 3)(*expected.origin),
+                                   (ctypes.c_double * 3)(*expected.spacing)))
         _check(_lib.plunge_link_handshake_dem(self._handle(), interval, steps, scheme.encode(),
-                                              substeps, first_step, ctypes.byref(f)))
+                                              substeps, first_step, e, ctypes.byref(f)))
         self.grid = Grid(tuple(f.grid.cells), tuple(f.grid.origin), tuple(f.grid.spacing))
         return FluidInfo(self.grid, f.density, f.kinematic_viscosity)
 
