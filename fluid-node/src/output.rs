@@ -2,83 +2,47 @@
 //! cell data (velocity at cell centres, pressure departure, ε) and a `.pvd` collection
 //! rewritten after each snapshot, plus a centreline probe CSV.
 use crate::solver::FluidSolver;
+use plunge_proto::series::PvdSeries;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// Snapshot series in one directory.
+/// Snapshot series in one directory: `fluid_NNNNN.vtr` listed in `fluid.pvd`
+/// ([`plunge_proto::series::PvdSeries`]).
 #[derive(Debug)]
 pub struct VtrSeries {
-    dir: PathBuf,
-    entries: Vec<(f64, String)>,
+    series: PvdSeries,
 }
+
+const PREFIX: &str = "fluid_";
+const EXT: &str = ".vtr";
+const PVD: &str = "fluid.pvd";
 
 impl VtrSeries {
     /// A series in `dir`; the numbered snapshots of an earlier run there are removed first,
     /// so the folder never holds snapshots its PVD does not list (issue 14).
     pub fn new(dir: impl AsRef<Path>) -> Self {
-        remove_snapshots_from(dir.as_ref(), 0);
         VtrSeries {
-            dir: dir.as_ref().to_path_buf(),
-            entries: Vec::new(),
+            series: PvdSeries::new(dir.as_ref(), PREFIX, EXT, PVD),
         }
     }
 
     /// The series of a run restarted from a checkpoint, whose PVD listed `entries`: later
     /// snapshots are removed and the PVD lists these again.
     pub fn resume(dir: impl AsRef<Path>, entries: Vec<(f64, String)>) -> std::io::Result<Self> {
-        remove_snapshots_from(dir.as_ref(), entries.len());
-        let s = VtrSeries {
-            dir: dir.as_ref().to_path_buf(),
-            entries,
-        };
-        s.write_pvd()?;
-        Ok(s)
+        PvdSeries::resume(dir.as_ref(), PREFIX, EXT, PVD, entries)
+            .map(|series| VtrSeries { series })
     }
 
     /// The snapshots written (time, file name), for a checkpoint.
     pub fn entries(&self) -> &[(f64, String)] {
-        &self.entries
+        self.series.entries()
     }
 
     /// Write a snapshot of `s` and update `fluid.pvd`.
     pub fn write(&mut self, s: &FluidSolver) -> std::io::Result<()> {
-        let name = format!("fluid_{:05}.vtr", self.entries.len());
-        std::fs::write(self.dir.join(&name), snapshot_xml(s))?;
-        self.entries.push((s.time, name));
-        self.write_pvd()
-    }
-
-    fn write_pvd(&self) -> std::io::Result<()> {
-        let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
-        for (t, n) in &self.entries {
-            let _ = writeln!(
-                pvd,
-                "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{n}\"/>"
-            );
-        }
-        pvd.push_str("  </Collection>\n</VTKFile>\n");
-        let tmp = self.dir.join("fluid.pvd.tmp");
-        std::fs::write(&tmp, pvd)?;
-        std::fs::rename(tmp, self.dir.join("fluid.pvd"))
-    }
-}
-
-/// Remove the numbered snapshots `fluid_nnnnn.vtr` of `dir` numbered `first` or more
-/// (best effort).
-fn remove_snapshots_from(dir: &Path, first: usize) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let number = name
-            .strip_prefix("fluid_")
-            .and_then(|r| r.strip_suffix(".vtr"))
-            .filter(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
-            .and_then(|n| n.parse::<usize>().ok());
-        if number.is_some_and(|n| n >= first) {
-            let _ = std::fs::remove_file(e.path());
-        }
+        let name = self.series.next_name();
+        std::fs::write(self.series.dir().join(&name), snapshot_xml(s))?;
+        self.series.push(s.time, name)
     }
 }
 

@@ -26,6 +26,7 @@ pub mod keys;
 pub mod peer;
 #[cfg(feature = "transport")]
 pub mod record;
+pub mod series;
 #[cfg(feature = "transport")]
 pub mod transport;
 

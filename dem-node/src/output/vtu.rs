@@ -2,110 +2,63 @@
 //! per particle) per output time and a `.pvd` collection that lists them with their times.
 use crate::error::DemError;
 use crate::particles::Particles;
+use plunge_proto::series::PvdSeries;
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
-
-/// Remove `PREFIXnnnnn.EXT` files (the numbered frames of a series) from `dir`; best effort,
-/// returns how many were removed.
-pub fn remove_stale_frames(dir: &Path, prefix: &str, ext: &str) -> usize {
-    remove_frames_from(dir, prefix, ext, 0)
-}
-
-/// Remove the numbered frames `PREFIXnnnnn.EXT` of `dir` numbered `first` or more.
-pub fn remove_frames_from(dir: &Path, prefix: &str, ext: &str, first: usize) -> usize {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return 0;
-    };
-    let mut removed = 0;
-    for e in entries.flatten() {
-        let name = e.file_name();
-        let name = name.to_string_lossy();
-        let is_frame = name
-            .strip_prefix(prefix)
-            .and_then(|r| r.strip_suffix(ext))
-            .filter(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
-            .and_then(|n| n.parse::<usize>().ok())
-            .is_some_and(|n| n >= first);
-        if is_frame && std::fs::remove_file(e.path()).is_ok() {
-            removed += 1;
-        }
-    }
-    removed
-}
+use std::path::Path;
 
 /// Writes `particles_NNNNN.vtu` files and keeps `particles.pvd` current after each one,
-/// so a run that stops early still leaves a readable series.
+/// so a run that stops early still leaves a readable series
+/// ([`plunge_proto::series::PvdSeries`]).
 #[derive(Debug)]
 pub struct VtuSeries {
-    dir: PathBuf,
-    entries: Vec<(f64, String)>,
+    series: PvdSeries,
 }
+
+const PREFIX: &str = "particles_";
+const EXT: &str = ".vtu";
+const PVD: &str = "particles.pvd";
 
 impl VtuSeries {
     /// A series in `dir` (created by the caller). Frames of an earlier run in `dir` are
     /// removed first, so the folder never holds frames its PVD does not list (issue 14).
     pub fn new(dir: impl AsRef<Path>) -> Self {
-        remove_stale_frames(dir.as_ref(), "particles_", ".vtu");
         VtuSeries {
-            dir: dir.as_ref().to_path_buf(),
-            entries: Vec::new(),
+            series: PvdSeries::new(dir.as_ref(), PREFIX, EXT, PVD),
         }
     }
 
     /// The series of a run restarted from a checkpoint, whose PVD listed `entries`: later
     /// frames are removed and the PVD lists these again.
     pub fn resume(dir: impl AsRef<Path>, entries: Vec<(f64, String)>) -> Result<Self, DemError> {
-        remove_frames_from(dir.as_ref(), "particles_", ".vtu", entries.len());
-        let s = VtuSeries {
-            dir: dir.as_ref().to_path_buf(),
-            entries,
-        };
-        s.write_pvd()?;
-        Ok(s)
+        let dir = dir.as_ref();
+        PvdSeries::resume(dir, PREFIX, EXT, PVD, entries)
+            .map(|series| VtuSeries { series })
+            .map_err(|e| DemError::io(dir.join(PVD), e))
     }
 
     /// The frames written (time, file name), for a checkpoint.
     pub fn entries(&self) -> &[(f64, String)] {
-        &self.entries
+        self.series.entries()
     }
 
     /// Number of frames written.
     pub fn len(&self) -> usize {
-        self.entries.len()
+        self.series.entries().len()
     }
 
     /// True when no frame was written yet.
     pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
+        self.series.entries().is_empty()
     }
 
     /// Write one frame at time `t` and update the PVD.
     pub fn write(&mut self, p: &Particles, t: f64) -> Result<(), DemError> {
-        let name = format!("particles_{:05}.vtu", self.entries.len());
-        let path = self.dir.join(&name);
+        let name = self.series.next_name();
+        let path = self.series.dir().join(&name);
         std::fs::write(&path, frame_xml(p)).map_err(|e| DemError::io(&path, e))?;
-        self.entries.push((t, name));
-        self.write_pvd()
-    }
-
-    fn write_pvd(&self) -> Result<(), DemError> {
-        let path = self.dir.join("particles.pvd");
-        let mut s = String::from(
-            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
-        );
-        for (t, name) in &self.entries {
-            let _ = writeln!(
-                s,
-                "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{name}\"/>"
-            );
-        }
-        s.push_str("  </Collection>\n</VTKFile>\n");
-        let tmp = path.with_extension("pvd.tmp");
-        let mut f = std::fs::File::create(&tmp).map_err(|e| DemError::io(&tmp, e))?;
-        f.write_all(s.as_bytes())
-            .map_err(|e| DemError::io(&tmp, e))?;
-        std::fs::rename(&tmp, &path).map_err(|e| DemError::io(&path, e))
+        self.series
+            .push(t, name)
+            .map_err(|e| DemError::io(self.series.pvd_path(), e))
     }
 }
 
