@@ -296,6 +296,14 @@ impl Sub<'_> {
             Sub::Ring(s) => s.recv_async().await,
         }
     }
+
+    /// A sample already queued, if any.
+    fn try_recv(self) -> zenoh::Result<Option<Sample>> {
+        match self {
+            Sub::Fifo(s) => s.try_recv(),
+            Sub::Ring(s) => s.try_recv(),
+        }
+    }
 }
 
 /// A lock-step link to the one peer of a run.
@@ -683,6 +691,12 @@ impl Link {
             Wait::Frame => lease,
         };
         if matches!(wait, Wait::Frame) {
+            // A frame that came while we computed is taken first: the peer's last frame and
+            // then its STOP "finished" may both be queued, and the STOP must not hide the
+            // frame (the controls stay queued for the next wait or the final linger).
+            if let Some(s) = sub.try_recv().map_err(z)? {
+                return Ok(s);
+            }
             // What came while we computed: a STOP or ERROR still counts, a WAITING is stale
             // (sent before the peer had our last frame; a live one repeats within half a
             // lease) and is not judged.

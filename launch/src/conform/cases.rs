@@ -559,8 +559,15 @@ fn mid_run(ctx: &mut Ctx, id: &str) -> Verdict {
             ctx.send_control(ControlKind::ControlWaiting, last, "", Seal::Right)
         }
         "failure.lost" => {
+            // As a waiting peer does: the WAITING again every half lease (one that reaches
+            // the participant while it computes is stale by the rules and not judged).
             let next = if ctx.sends_first() { AT } else { AT + 1 };
-            ctx.send_control(ControlKind::ControlWaiting, next, "", Seal::Right)
+            (0..3).try_for_each(|k| {
+                if k > 0 {
+                    std::thread::sleep(Duration::from_millis(ctx.lease_ms / 2));
+                }
+                ctx.send_control(ControlKind::ControlWaiting, next, "", Seal::Right)
+            })
         }
         "failure.token" => ctx.withdraw_token(),
         "failure.frozen" => {
