@@ -89,17 +89,6 @@ impl ZenohFluidPort {
             let _ = link.send_control(ControlKind::ControlError, 0, &why);
             PortError(format!("handshake refused: {why}"))
         };
-        if theirs.first_step != me.first_step {
-            return Err(refuse(
-                &link,
-                plunge_proto::checkpoint::first_step_difference(
-                    "fluid",
-                    theirs.first_step,
-                    me.first_step,
-                ),
-            ));
-        }
-        link.resume_at(me.first_step);
         let Some(g) = theirs.grid.as_ref() else {
             return Err(refuse(&link, "the fluid node sent no grid".into()));
         };

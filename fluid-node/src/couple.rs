@@ -104,13 +104,6 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
         let _ = link.send_control(ControlKind::ControlError, 0, &why);
         (3, format!("handshake refused: {why}"))
     };
-    if theirs.first_step != first_step {
-        return Err(refuse(
-            &link,
-            plunge_proto::checkpoint::first_step_difference("DEM", theirs.first_step, first_step),
-        ));
-    }
-    link.resume_at(first_step);
     let interval = theirs.dt;
     if !(interval.is_finite() && interval > 0.0) || theirs.steps == 0 {
         return Err(refuse(
@@ -158,8 +151,13 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
                     .map_err(|e| (2, format!("checkpoint: {e}")))?;
                 (
                     VtrSeries::resume(out, state.snapshots).map_err(io)?,
-                    resume_file(&out.join("layers.csv"), state.layers_len).map_err(io)?,
-                    resume_file(&out.join("exchange.csv"), state.exchange_len).map_err(io)?,
+                    plunge_proto::checkpoint::reopen_at(&out.join("layers.csv"), state.layers_len)
+                        .map_err(io)?,
+                    plunge_proto::checkpoint::reopen_at(
+                        &out.join("exchange.csv"),
+                        state.exchange_len,
+                    )
+                    .map_err(io)?,
                     state.next_snapshot,
                     state.substeps_total,
                     state.most_substeps,
@@ -309,21 +307,6 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
             ))
         }
     }
-}
-
-/// Open `path` cut back to `len` bytes (its length at a checkpoint), to append from there.
-fn resume_file(path: &Path, len: u64) -> std::io::Result<std::fs::File> {
-    let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
-    let have = f.metadata()?.len();
-    if have < len {
-        return Err(std::io::Error::other(format!(
-            "{} has {have} bytes, fewer than the {len} it had at the checkpoint",
-            path.display()
-        )));
-    }
-    f.set_len(len)?;
-    f.seek(std::io::SeekFrom::End(0))?;
-    Ok(f)
 }
 
 /// Flush `f` and return its length.

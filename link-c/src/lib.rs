@@ -426,17 +426,6 @@ pub unsafe extern "C" fn plunge_link_handshake_fluid(
                 )
             }
         };
-        if theirs.first_step != first_step {
-            return refuse(
-                l,
-                plunge_proto::checkpoint::first_step_difference(
-                    "DEM",
-                    theirs.first_step,
-                    first_step,
-                ),
-            );
-        }
-        l.link.resume_at(first_step);
         l.grid = Some((grid_id, dims));
         l.interval = theirs.dt;
         l.steps = theirs.steps;
@@ -555,17 +544,6 @@ pub unsafe extern "C" fn plunge_link_handshake_dem(
                 ),
             );
         }
-        if theirs.first_step != first_step {
-            return refuse(
-                l,
-                plunge_proto::checkpoint::first_step_difference(
-                    "fluid",
-                    theirs.first_step,
-                    first_step,
-                ),
-            );
-        }
-        l.link.resume_at(first_step);
         l.grid = Some((g.grid_id, dims));
         l.interval = interval;
         l.steps = steps;

@@ -268,6 +268,24 @@ pub fn load<T: serde::de::DeserializeOwned>(
     Ok((info, state))
 }
 
+/// Open an output file of a restarted run cut back to the `len` bytes it had at the
+/// checkpoint (what came after is written again), positioned at its end to append; a file
+/// shorter than that is refused, naming both lengths.
+pub fn reopen_at(path: &Path, len: u64) -> std::io::Result<std::fs::File> {
+    use std::io::Seek;
+    let mut f = std::fs::OpenOptions::new().write(true).open(path)?;
+    let have = f.metadata()?.len();
+    if have < len {
+        return Err(std::io::Error::other(format!(
+            "{} has {have} bytes, fewer than the {len} it had at the checkpoint",
+            path.display()
+        )));
+    }
+    f.set_len(len)?;
+    f.seek(std::io::SeekFrom::End(0))?;
+    Ok(f)
+}
+
 /// The latest step folder under `root` whose files of `kinds` are all there, valid and of
 /// that step (an incomplete or damaged one is passed over for the one before). `None`
 /// when there is none.

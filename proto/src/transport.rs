@@ -546,7 +546,8 @@ impl Link {
     }
 
     /// Send our handshake and return the peer's, refused when the protocol major version,
-    /// the run id or the role differs, or (with a run key) when its MAC does not check.
+    /// the run id, the role or the first step differs, or (with a run key) when its MAC does
+    /// not check. A run that resumes at `mine.first_step` counts its frames from there.
     /// With a run key, the two handshakes' nonces make this session's key.
     pub fn handshake(&mut self, mut mine: Handshake) -> Result<Handshake, LinkError> {
         mine.protocol_major = PROTOCOL_VERSION.0;
@@ -556,6 +557,7 @@ impl Link {
         let nonce: [u8; 16] = auth::random_bytes().map_err(LinkError::Config)?;
         mine.nonce = nonce.to_vec().into();
         mine.mac = Default::default();
+        let first_step = mine.first_step;
         let mut bytes = mine.encode_to_vec();
         if let Some(k) = &self.cfg.key {
             bytes = k.seal(bytes);
@@ -576,9 +578,26 @@ impl Link {
             Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
         })?;
         self.tap(self.peer(), Topic::Handshake, &received)?;
-        match self.check_handshake(&received, &nonce) {
+        // Both must start from the same step (docs/protocol.md, Restart).
+        let checked = self
+            .check_handshake(&received, &nonce)
+            .and_then(|(theirs, key)| {
+                if theirs.first_step == first_step {
+                    Ok((theirs, key))
+                } else {
+                    Err(LinkError::Refused(
+                        crate::checkpoint::first_step_difference(
+                            self.peer(),
+                            theirs.first_step,
+                            first_step,
+                        ),
+                    ))
+                }
+            });
+        match checked {
             Ok((theirs, session_key)) => {
                 self.session_key = session_key;
+                self.resume_at(first_step);
                 Ok(theirs)
             }
             Err(e) => {
@@ -971,7 +990,7 @@ impl Link {
     /// A run resumed from the checkpoint of coupling step `step` (both handshakes gave it
     /// as `first_step`): the next frame either way is frame `step`, as if frames 0 … step − 1
     /// had passed on this link (the WAITING heartbeat names steps of the whole run).
-    pub fn resume_at(&mut self, step: u64) {
+    fn resume_at(&mut self, step: u64) {
         self.stats.frames_sent = step;
         self.stats.frames_received = step;
     }

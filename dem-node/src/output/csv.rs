@@ -3,7 +3,7 @@
 //! SIGKILL loses at most that much of the run (issue 14: the buffer was never flushed and a
 //! killed DEM node left headers only).
 use crate::error::DemError;
-use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -38,22 +38,8 @@ impl CsvSeries {
     /// written again) and rows append from there.
     pub fn resume(path: impl AsRef<Path>, len: u64) -> Result<Self, DemError> {
         let path = path.as_ref().to_path_buf();
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .open(&path)
-            .map_err(|e| DemError::io(&path, e))?;
-        let have = f.metadata().map_err(|e| DemError::io(&path, e))?.len();
-        if have < len {
-            return Err(DemError::io(
-                &path,
-                std::io::Error::other(format!(
-                    "has {have} bytes, fewer than the {len} it had at the checkpoint"
-                )),
-            ));
-        }
-        f.set_len(len).map_err(|e| DemError::io(&path, e))?;
-        f.seek(SeekFrom::End(0))
-            .map_err(|e| DemError::io(&path, e))?;
+        let f =
+            plunge_proto::checkpoint::reopen_at(&path, len).map_err(|e| DemError::io(&path, e))?;
         Ok(CsvSeries {
             path,
             out: BufWriter::new(f),

@@ -81,13 +81,6 @@ fn run(a: &Args) -> Result<(), (u8, String)> {
             theirs.steps, theirs.dt
         )));
     }
-    if theirs.first_step != 0 {
-        return Err(refuse(plunge_proto::checkpoint::first_step_difference(
-            "DEM",
-            theirs.first_step,
-            0,
-        )));
-    }
     let parallel = match theirs.scheme.as_str() {
         "serial" | "" => false,
         "parallel" => true,
