@@ -92,8 +92,9 @@ fn a_recorded_wet_dump_has_the_same_outputs_checks_clean_and_replays_to_the_same
     // Recording changes no output byte.
     assert_same_outputs(&dir.join("plain"), &dir.join("recorded"), TIMINGS);
 
-    // The recording: both handshakes, a frame a side per exchange (a ledger.csv row), two
-    // STOPs.
+    // The recording: both handshakes, a frame a side per exchange (a ledger.csv row), one
+    // STOP a side, and any WAITING heartbeats (a side that waits a lease for the other's
+    // frame repeats one every half lease; the DEM's poured fill can take that long).
     let steps = csv_rows(&dir.join("plain/dem/ledger.csv")).len();
     assert!(steps > 100, "{steps} exchanges");
     let (msgs, complete) = record::read(&rec).expect("recording reads");
@@ -104,13 +105,36 @@ fn a_recorded_wet_dump_has_the_same_outputs_checks_clean_and_replays_to_the_same
             .count()
     };
     for side in ["dem", "fluid"] {
-        assert_eq!(count(side, "handshake"), 1, "{side} handshakes");
+        // A side repeats its handshake byte for byte every half lease until it has the
+        // other's (docs/protocol.md, Start-up): one handshake, perhaps sent more than once.
+        let hs: Vec<&[u8]> = msgs
+            .iter()
+            .filter(|m| m.sender == side && m.topic == "handshake")
+            .map(|m| &m.data[..])
+            .collect();
+        assert!(!hs.is_empty(), "{side} handshakes");
+        assert!(
+            hs.iter().all(|h| *h == hs[0]),
+            "{side}: different handshakes"
+        );
         assert_eq!(count(side, "frame"), steps, "{side} frames");
-        assert_eq!(count(side, "control"), 1, "{side} STOP");
     }
     let show = plunge(&["protocol", "show"], &rec);
     assert_ok(&show);
     let shown = String::from_utf8_lossy(&show.stdout);
+    for side in ["dem", "fluid"] {
+        let sent = |kind: &str| {
+            shown
+                .matches(&format!("{side} sent CONTROL_{kind}"))
+                .count()
+        };
+        assert_eq!(sent("STOP"), 1, "{side} STOP: {shown}");
+        assert_eq!(
+            count(side, "control"),
+            1 + sent("WAITING"),
+            "{side}: controls other than STOP and WAITING: {shown}"
+        );
+    }
     assert!(
         shown.contains(&format!("plunge/{id}/fluid/frame")),
         "{shown}"
@@ -126,7 +150,8 @@ fn a_recorded_wet_dump_has_the_same_outputs_checks_clean_and_replays_to_the_same
     let o = plunge(&["protocol", "check", "--key-file", kf], &rec);
     assert_ok(&o);
     let out = String::from_utf8_lossy(&o.stdout);
-    let all = 2 * steps + 4;
+    let all = msgs.len();
+    assert!(all >= 2 * steps + 4, "{all} messages");
     assert!(
         out.contains(&format!("ok: MACs: {all} messages checked")),
         "{out}"
