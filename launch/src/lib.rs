@@ -6,6 +6,7 @@ pub mod bench;
 pub mod bench_effects;
 pub mod check;
 pub mod conform;
+pub mod foam_case;
 pub mod in_process;
 pub mod nodes;
 pub mod protocol;

@@ -66,6 +66,15 @@ enum Cmd {
     },
     /// Validate a scene for both nodes and print the effects, steps and warnings.
     Check { scene: PathBuf },
+    /// Write an OpenFOAM case for plungeFoam, the OpenFOAM fluid participant, from a
+    /// coupled scene's [fluid] table (docs/openfoam.md); then `blockMesh -case OUT`.
+    FoamCase {
+        /// Coupled scene file.
+        scene: PathBuf,
+        /// Case folder (created).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Studies: runs of a scene set and a report (Markdown + PNG).
     Study {
         #[command(subcommand)]
@@ -525,6 +534,21 @@ fn conform(a: ConformArgs) -> ExitCode {
 fn main() -> ExitCode {
     match Cli::parse().command {
         Cmd::Protocol { what } => protocol(what),
+        Cmd::FoamCase { scene, out } => match plunge_launch::foam_case::write_case(&scene, &out) {
+            Ok(files) => {
+                println!(
+                    "plunge: OpenFOAM case in {} ({} files); next: blockMesh -case {}",
+                    out.display(),
+                    files.len(),
+                    out.display()
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
         Cmd::Check { scene } => match check(&scene) {
             Ok(r) => {
                 for l in &r.lines {
