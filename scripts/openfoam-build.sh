@@ -19,7 +19,8 @@ log="$work/build.log"
 
 if ! command -v blockMesh >/dev/null || [ ! -e /usr/lib/libfiniteVolume.so ]; then
     if [ "${OPENFOAM_INSTALL:-0}" = 1 ]; then
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -q openfoam >> "$log" 2>&1
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -q openfoam >> "$log" 2>&1 \
+            || { apt-get update >> "$log" 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -q openfoam >> "$log" 2>&1; }
     else
         echo "openfoam-build: Debian's OpenFOAM is not installed: apt-get install openfoam (or OPENFOAM_INSTALL=1)" >&2
         exit 2
@@ -66,8 +67,10 @@ fi
 for d in OpenFOAM OSspecific/POSIX finiteVolume meshTools; do
     [ -d "$FOAM_SRC/$d/lnInclude" ] || wmakeLnInclude -u "$FOAM_SRC/$d" >> "$log" 2>&1
 done
-rm -rf "$work/plungeFoam"
-cp -r "$root/openfoam/plungeFoam" "$work/plungeFoam"
+# A copy outside the repository (wmake writes its objects next to the sources); files
+# only replaced when the repository's are newer, so wmake rebuilds only what changed.
+mkdir -p "$work/plungeFoam"
+cp -ru "$root/openfoam/plungeFoam/." "$work/plungeFoam/"
 if ! ( cd "$work/plungeFoam" && wmake ) >> "$log" 2>&1; then
     grep -E "error|Error" "$log" | head -40 >&2
     echo "openfoam-build: wmake failed; the whole log is $log" >&2

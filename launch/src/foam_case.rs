@@ -5,6 +5,7 @@
 //! `constant/plungeDict` with the grid the solver announces on the link.
 use fluid_node::bc::Bc;
 use fluid_node::scene::{face_index, CoupledFluidScene, FluidSpec};
+use fluid_node::solver::Advection;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -87,6 +88,17 @@ pub fn write_case(scene_file: &Path, dir: &Path) -> Result<Vec<String>, String> 
             "{name}: `fluid.void_fraction`, `fluid.porous_layer`, `fluid.drag`: a prescribed porous medium is not supported by plungeFoam (the DEM node's void fraction is)"
         ));
     }
+    // The momentum advection: fluid-node's central scheme is OpenFOAM's Gauss linear on
+    // this uniform hex grid, its upwind scheme Gauss upwind.
+    let advection = match f.advection {
+        Advection::Central => "Gauss linear",
+        Advection::Upwind => "Gauss upwind",
+        Advection::CentralAdvective => {
+            return Err(format!(
+                "{name}: `fluid.advection`: \"central_advective\" (kept in fluid-node to compare against) has no plungeFoam counterpart; use \"central\" or \"upwind\""
+            ))
+        }
+    };
     let ramp = match &f.inflow_ramp {
         Some(r) => {
             let Some((a, side)) = face_index(&r.face) else {
@@ -201,14 +213,17 @@ pub fn write_case(scene_file: &Path, dir: &Path) -> Result<Vec<String>, String> 
     let mut c = header("dictionary", "controlDict");
     let _ = write!(
         c,
-        "application     plungeFoam;\nstartFrom       startTime;\nstartTime       0;\nstopAt          endTime;\nendTime         1e9;\ndeltaT          1e-3;\nwriteControl    adjustableRunTime;\nwriteInterval   {write_interval:e};\npurgeWrite      0;\nwriteFormat     ascii;\nwritePrecision  10;\nwriteCompression off;\ntimeFormat      general;\ntimePrecision   10;\nrunTimeModifiable false;\n"
+        "application     plungeFoam;\nstartFrom       startTime;\nstartTime       0;\nstopAt          endTime;\nendTime         1e9;\ndeltaT          1e-3;\nwriteControl    runTime;\nwriteInterval   {write_interval:e};\npurgeWrite      0;\nwriteFormat     ascii;\nwritePrecision  10;\nwriteCompression off;\ntimeFormat      general;\ntimePrecision   10;\nrunTimeModifiable false;\n"
     );
     put("system/controlDict", c)?;
 
     let mut s = header("dictionary", "fvSchemes");
-    s += "ddtSchemes { default Euler; }\ngradSchemes { default Gauss linear; }\n\
-divSchemes\n{\n    default Gauss linear;\n    div(alphaPhi,U) Gauss limitedLinearV 1;\n}\n\
-laplacianSchemes { default Gauss linear corrected; }\ninterpolationSchemes { default linear; }\n\
+    let _ = write!(
+        s,
+        "ddtSchemes {{ default Euler; }}\ngradSchemes {{ default Gauss linear; }}\n\
+divSchemes\n{{\n    default Gauss linear;\n    div(alphaPhi,U) {advection};\n}}\n"
+    );
+    s += "laplacianSchemes { default Gauss linear corrected; }\ninterpolationSchemes { default linear; }\n\
 snGradSchemes { default corrected; }\n";
     put("system/fvSchemes", s)?;
 
@@ -219,4 +234,107 @@ PIMPLE\n{\n    momentumPredictor yes;\n    nOuterCorrectors 1;\n    nCorrectors 
     put("system/fvSolution", v)?;
     put("case.foam", String::new())?;
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn case_of(text: &str, tag: &str) -> Result<std::path::PathBuf, String> {
+        let dir =
+            std::env::temp_dir().join(format!("plunge-foam-case-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+        let scene = dir.join("scene.toml");
+        std::fs::write(&scene, text).map_err(|e| e.to_string())?;
+        write_case(&scene, &dir.join("case")).map(|_| dir.join("case"))
+    }
+
+    fn read(dir: &Path, rel: &str) -> String {
+        std::fs::read_to_string(dir.join(rel)).expect("a file of the case")
+    }
+
+    fn shipped(name: &str) -> String {
+        std::fs::read_to_string(crate::scenes_dir().join(name)).expect("shipped scene")
+    }
+
+    /// The wet dump's case: the grid of its [fluid] table in the mesh and in plungeDict,
+    /// walls where it has walls, the slip lid, and the central scheme of fluid-node.
+    #[test]
+    fn the_wet_dump_case_is_its_fluid_table() {
+        let c = case_of(&shipped("wet_dump.toml"), "wet").expect("case");
+        let mesh = read(&c, "system/blockMeshDict");
+        assert!(mesh.contains("(10 10 34) simpleGrading (1 1 1)"), "{mesh}");
+        assert!(mesh.contains("(1.2e-1 1.2e-1 4.08e-1)"), "{mesh}");
+        assert_eq!(mesh.matches("type wall;").count(), 6, "{mesh}");
+        let d = read(&c, "constant/plungeDict");
+        assert!(d.contains("cells       (10 10 34);"), "{d}");
+        assert!(
+            d.contains("boundaries  (no_slip no_slip no_slip no_slip no_slip slip);"),
+            "{d}"
+        );
+        assert!(d.contains("density     9.982e2;"), "{d}");
+        let spacing = d
+            .lines()
+            .find(|l| l.starts_with("spacing"))
+            .expect("spacing");
+        let h: Vec<f64> = spacing
+            .trim_start_matches("spacing")
+            .trim_matches(|c: char| c == ' ' || c == '(' || c == ')' || c == ';')
+            .split(' ')
+            .map(|x| x.parse().expect("a number"))
+            .collect();
+        for (a, n) in [10.0, 10.0, 34.0].iter().enumerate() {
+            let size = [0.12, 0.12, 0.408][a];
+            assert!((h[a] * n - size).abs() < 1e-15, "spacing {h:?}");
+        }
+        let u = read(&c, "0/U");
+        assert_eq!(u.matches("type noSlip;").count(), 5, "{u}");
+        assert!(u.contains("zhi { type slip; }"), "{u}");
+        assert_eq!(read(&c, "0/p").matches("fixedFluxPressure").count(), 6);
+        assert!(read(&c, "system/fvSchemes").contains("div(alphaPhi,U) Gauss linear;"));
+    }
+
+    /// The fluidised bed: the ramped inflow as a table of the ramp's two ends (held
+    /// outside), the outflow at fixed pressure.
+    #[test]
+    fn the_bed_case_ramps_its_inflow_and_fixes_the_outflow_pressure() {
+        let c = case_of(&shipped("fluidised_bed.toml"), "bed").expect("case");
+        let u = read(&c, "0/U");
+        assert!(
+            u.contains("zlo { type uniformFixedValue; uniformValue table ( (2.5e-1 (0e0 0e0 0e0)) (1.25e0 (0e0 0e0 3e-2)) ); }"),
+            "{u}"
+        );
+        assert!(u.contains("zhi { type zeroGradient; }"), "{u}");
+        let p = read(&c, "0/p");
+        assert!(
+            p.contains("zhi { type fixedValue; value uniform 0; }"),
+            "{p}"
+        );
+        // Two clear layers below the floor: the mesh starts at the scene's origin.
+        let mesh = read(&c, "system/blockMeshDict");
+        assert!(mesh.contains("(0e0 0e0 -4e-3)"), "{mesh}");
+    }
+
+    /// What plungeFoam cannot take is refused, naming the key.
+    #[test]
+    fn periodic_faces_and_the_comparison_scheme_are_refused_by_key() {
+        let bead = shipped("bead_settling.toml");
+        let periodic = bead
+            .replace(
+                "\"x-\" = { kind = \"no_slip\" }",
+                "\"x-\" = { kind = \"periodic\" }",
+            )
+            .replace(
+                "\"x+\" = { kind = \"no_slip\" }",
+                "\"x+\" = { kind = \"periodic\" }",
+            );
+        assert_ne!(periodic, bead);
+        let e = case_of(&periodic, "periodic").expect_err("refused");
+        assert!(e.contains("`fluid.boundaries.\"x-\"`: periodic"), "{e}");
+        let old = bead.replace("[fluid]\n", "[fluid]\nadvection = \"central_advective\"\n");
+        assert_ne!(old, bead);
+        let e = case_of(&old, "advective").expect_err("refused");
+        assert!(e.contains("`fluid.advection`"), "{e}");
+    }
 }

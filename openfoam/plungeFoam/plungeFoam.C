@@ -17,8 +17,12 @@ Description
     with alpha the void fraction of the DEM frame (cells), d(alpha)/dt its
     void_fraction_rate, S its momentum_source (N/m3 on the MAC faces, entering the face
     fluxes as DPMFoam's phicForces do) and K its drag_coefficient when the DEM node sends
-    the semi-implicit exchange (a cell value, the mean of the cell's six faces, taken
-    implicitly as DPMFoam's cloud Sp). p is the kinematic pressure departure p'/rho.
+    the semi-implicit exchange (a cell value, the mean over the cell's interior faces, taken
+    implicitly as DPMFoam's cloud Sp). p is the kinematic pressure departure p'/rho, and
+    it acts as -alpha grad p: the "set II" form (CFDEMcoupling's model A, Zhou et al.
+    2010) that the DEM node's force -V grad p' on the particles assumes. DPMFoam itself
+    writes -grad p, which with that particle force would count the pressure on the
+    solid volume twice (docs/openfoam.md).
     The time derivative is written alpha dU/dt (DPMFoam: ddt(alpha, U) - U ddt(alpha)),
     equal to it with continuity, so the DEM's rate is the only time change of alpha.
 
@@ -40,6 +44,8 @@ Usage
 #include "plunge_link.h"
 
 #include <chrono>
+#include <cstdlib>
+#include <iostream>
 #include <cmath>
 #include <vector>
 
@@ -50,9 +56,20 @@ namespace
 
 int linkFailure(const char* what, PlungeStatus s)
 {
-    Info<< "plungeFoam: " << what << ": status " << int(s) << ": "
-        << plunge_last_error() << endl;
+    std::cerr << "plungeFoam: " << what << ": status " << int(s) << ": "
+        << plunge_last_error() << std::endl;
     return 1;
+}
+
+//- End the process with `code` (docs/protocol.md: 3 refused at the handshake, 1 another
+//  failure). Returning it from main is not enough: the exit status of an OpenFOAM
+//  application that returns non-zero after its link closed was measured 0 (the
+//  conformance suite's refusal cases), so the status is given to _Exit, after the logs.
+[[noreturn]] void exitWith(int code)
+{
+    std::cout.flush();
+    std::cerr.flush();
+    std::_Exit(code);
 }
 
 //- A face array of the frame (one value per Plunge face normal to `a`), or nullptr.
@@ -150,7 +167,7 @@ int main(int argc, char *argv[])
 
     PlungeLink* link = nullptr;
     PlungeStatus s = plunge_link_open(&opt, &link);
-    if (s != PLUNGE_STATUS_OK) return linkFailure("open", s);
+    if (s != PLUNGE_STATUS_OK) exitWith(linkFailure("open", s));
     PlungeRunInfo run;
     s = plunge_link_handshake_fluid
     (
@@ -160,7 +177,7 @@ int main(int argc, char *argv[])
     {
         linkFailure("handshake", s);
         plunge_link_close(link);
-        return 3;  // docs/protocol.md: refused at the handshake
+        exitWith(3);  // docs/protocol.md: refused at the handshake
     }
     Info<< "plungeFoam: " << plunge_version() << ", run " << runId << ": "
         << label(run.steps) << " coupling steps of " << run.interval << " s, "
@@ -268,24 +285,24 @@ int main(int argc, char *argv[])
         Kc = dimensionedScalar(Kc.dimensions(), Zero);
         if (implicitDrag)
         {
-            // The cell's value: the mean over its six faces (two per axis, three axes).
+            // The cell's value: the mean over its interior faces. A wall face is left
+            // out: the DEM spreads K on the faces with the trilinear weights of the
+            // velocity, and a face on a wall collects from one side only (about half
+            // an interior face's K), which would thin the drag of every wall cell.
+            scalarField faces(mesh.nCells(), 0.0);
             const labelUList& own = mesh.owner();
             const labelUList& nei = mesh.neighbour();
             for (label f = 0; f < mesh.nInternalFaces(); f++)
             {
-                const scalar k =
-                    K[map.faceAxis_[f]][map.faceIndex_[f]]/rho.value()/6.0;
+                const scalar k = K[map.faceAxis_[f]][map.faceIndex_[f]]/rho.value();
                 Kc[own[f]] += k;
                 Kc[nei[f]] += k;
+                faces[own[f]] += 1;
+                faces[nei[f]] += 1;
             }
-            forAll(mesh.boundary(), pi)
+            forAll(Kc, c)
             {
-                const labelUList& fc = mesh.boundary()[pi].faceCells();
-                forAll(fc, j)
-                {
-                    Kc[fc[j]] +=
-                        K[map.patchAxis_[pi][j]][map.patchIndex_[pi][j]]/rho.value()/6.0;
-                }
+                Kc[c] /= max(faces[c], 1.0);
             }
         }
     };
@@ -293,7 +310,7 @@ int main(int argc, char *argv[])
     // One fluid step of dt: DPMFoam's PIMPLE loop (UcEqn.H, pEqn.H) with our sources.
     auto fluidStep = [&](scalar dt)
     {
-        runTime.setDeltaT(dt);
+        runTime.setDeltaT(dt, false);  // not shortened to meet write times
         ++runTime;
         alphaf = fvc::interpolate(alpha);
         alphaPhi = alphaf*phi;
@@ -318,7 +335,10 @@ int main(int argc, char *argv[])
                 (
                     UEqn
                  ==
-                    fvc::reconstruct(phiForces/rAUf - fvc::snGrad(p)*mesh.magSf())
+                    fvc::reconstruct
+                    (
+                        phiForces/rAUf - alphaf*fvc::snGrad(p)*mesh.magSf()
+                    )
                 );
             }
             while (pimple.correct())
@@ -334,12 +354,15 @@ int main(int argc, char *argv[])
                     adjustPhi(phiHbyA, U, p);
                 }
                 phiHbyA += phiForces;
-                constrainPressure(p, U, phiHbyA, rAUf);
+                // The pressure acts as -alpha grad p (set II): its flux coefficient is
+                // alphaf rAUf, and alphaf^2 rAUf in the continuity of alpha U.
+                const surfaceScalarField alphaRAUf("alphaRAUf", alphaf*rAUf);
+                constrainPressure(p, U, phiHbyA, alphaRAUf);
                 while (pimple.correctNonOrthogonal())
                 {
                     fvScalarMatrix pEqn
                     (
-                        fvm::laplacian(alphaf*rAUf, p)
+                        fvm::laplacian(alphaf*alphaRAUf, p)
                      ==
                         dAlphadt + fvc::div(alphaf*phiHbyA)
                     );
@@ -426,9 +449,10 @@ int main(int argc, char *argv[])
     if (code != 0)
     {
         plunge_link_abort(link, "the OpenFOAM participant stopped");
-        return code;
+        exitWith(code);
     }
     runTime.writeNow();
     s = plunge_link_finish(link, run.steps);
-    return s == PLUNGE_STATUS_OK ? 0 : linkFailure("finish", s);
+    if (s != PLUNGE_STATUS_OK) exitWith(linkFailure("finish", s));
+    return 0;
 }
