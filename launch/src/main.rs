@@ -58,6 +58,11 @@ enum Cmd {
         /// (`plunge protocol show|check|replay` and Foxglove read it).
         #[arg(long)]
         record: bool,
+        /// A passive observer's endpoint (repeatable): both nodes also connect to it, so an
+        /// observer listening there (the link library's plunge_observer_open, the Python
+        /// package's Observer) sees both sides from the first message (docs/protocol.md).
+        #[arg(long, value_name = "ENDPOINT")]
+        observer: Vec<String>,
     },
     /// Protocol recordings: show, check offline, or replay one side against a live node.
     Protocol {
@@ -688,6 +693,7 @@ fn main() -> ExitCode {
             fluid_bin,
             quiet,
             record,
+            observer,
         } => match locate(dem_bin, fluid_bin).and_then(|bins| {
             let (scene, out, restart) = match restart {
                 Some(dir) => {
@@ -710,6 +716,7 @@ fn main() -> ExitCode {
                 port,
                 quiet,
                 record,
+                observers: observer,
                 checkpoint_every,
                 restart,
             };

@@ -22,6 +22,9 @@ pub struct RunScene {
     pub quiet: bool,
     /// Record the exchange to `out/protocol.mcap` (the DEM node's `--record`).
     pub record: bool,
+    /// Observers' endpoints: both nodes also connect to each (`--connect`), so a passive
+    /// observer listening there sees both sides (`plunge_proto::observe`).
+    pub observers: Vec<String>,
     /// Have both nodes write checkpoints every this many seconds of simulated time.
     pub checkpoint_every: Option<f64>,
     /// Resume the run in `out` from this checkpoint ([`crate::restart::plan_restart`]).
@@ -149,6 +152,10 @@ pub fn run_scene(
         if opts.record {
             dem.arg("--record").arg(out.join("protocol.mcap"));
         }
+        for o in &opts.observers {
+            fluid.args(["--connect", o]);
+            dem.args(["--connect", o]);
+        }
         nodes.push(NodeSpec {
             label: "fluid",
             command: fluid,
@@ -162,6 +169,9 @@ pub fn run_scene(
     } else {
         if opts.record {
             eprintln!("warning: --record: a dry scene exchanges nothing; no recording is made");
+        }
+        if !opts.observers.is_empty() {
+            eprintln!("warning: --observer: a dry scene exchanges nothing to observe");
         }
         let mut dem = Command::new(&bins.dem);
         dem.arg("run")

@@ -65,6 +65,24 @@ typedef enum PlungeStatus {
 } PlungeStatus;
 
 /**
+ * What an observed message was.
+ */
+typedef enum PlungeTopic {
+  /**
+   * A handshake.
+   */
+  PLUNGE_TOPIC_HANDSHAKE = 0,
+  /**
+   * A field frame.
+   */
+  PLUNGE_TOPIC_FRAME = 1,
+  /**
+   * A control message (STOP, ERROR, WAITING, …).
+   */
+  PLUNGE_TOPIC_CONTROL = 2,
+} PlungeTopic;
+
+/**
  * One frame: step, time, interval, named arrays and (DEM frames) the ledger (opaque).
  */
 typedef struct PlungeFrame PlungeFrame;
@@ -73,6 +91,11 @@ typedef struct PlungeFrame PlungeFrame;
  * An open link (opaque).
  */
 typedef struct PlungeLink PlungeLink;
+
+/**
+ * An open observer (opaque).
+ */
+typedef struct PlungeObserver PlungeObserver;
 
 /**
  * How to open a link. Strings are NUL-terminated UTF-8; NULL or 0 takes the default.
@@ -198,6 +221,69 @@ typedef struct PlungeLedger {
    */
   double solid_volume_from_eps;
 } PlungeLedger;
+
+/**
+ * How to open an observer. Strings are NUL-terminated UTF-8; NULL takes the default.
+ */
+typedef struct PlungeObserverOptions {
+  /**
+   * The run id to watch.
+   */
+  const char *run_id;
+  /**
+   * Zenoh locator to listen on, e.g. "tcp/127.0.0.1:7450" (give it to `plunge run
+   * --observer`, or to each node's `--connect`).
+   */
+  const char *listen;
+  /**
+   * Zenoh locator of a node to connect to (NULL: none); a node's own endpoint shows
+   * only that node's messages.
+   */
+  const char *connect;
+  /**
+   * The run key as 64 hex digits (NULL: PLUNGE_RUN_KEY, or none).
+   */
+  const char *key_hex;
+  /**
+   * Write every message to this MCAP file (NULL: no recording).
+   */
+  const char *record_path;
+} PlungeObserverOptions;
+
+/**
+ * One observed message. `control` and `reason` belong to the observer and stay valid
+ * until its next call.
+ */
+typedef struct PlungeObserved {
+  /**
+   * Who sent it.
+   */
+  enum PlungeRole sender;
+  /**
+   * What it was.
+   */
+  enum PlungeTopic topic;
+  /**
+   * A frame's or control message's step.
+   */
+  uint64_t step;
+  /**
+   * A frame's time (s).
+   */
+  double time;
+  /**
+   * Its size on the wire (bytes).
+   */
+  uint64_t bytes;
+  /**
+   * A control message's kind ("CONTROL_STOP", …), else "".
+   */
+  const char *control;
+  /**
+   * A control message's reason, else "".
+   */
+  const char *reason;
+} PlungeObserved;
 
 #ifdef __cplusplus
 extern "C" {
@@ -334,6 +420,42 @@ enum PlungeStatus plunge_link_abort(struct PlungeLink *link, const char *reason)
  * handle is given back; NULL is ignored.
  */
 void plunge_link_close(struct PlungeLink *link);
+
+/**
+ * Open an observer of run `run_id`; `*out` receives the handle.
+ *
+ * # Safety
+ * `options` and `out` must be valid pointers; the strings NUL-terminated or NULL.
+ */
+enum PlungeStatus plunge_observer_open(const struct PlungeObserverOptions *options,
+                                       struct PlungeObserver **out);
+
+/**
+ * The next message into `*out`, waiting up to `timeout_s` seconds: OK, or TIMEOUT when
+ * none came.
+ *
+ * # Safety
+ * `observer` from `plunge_observer_open`, `out` a valid pointer.
+ */
+enum PlungeStatus plunge_observer_next(struct PlungeObserver *observer,
+                                       double timeout_s,
+                                       struct PlungeObserved *out);
+
+/**
+ * How many STOP or ERROR messages the observer has seen (a finished run: 2).
+ *
+ * # Safety
+ * `observer` from `plunge_observer_open` or NULL (0).
+ */
+uint32_t plunge_observer_ends(const struct PlungeObserver *observer);
+
+/**
+ * Close the observer and finish its recording; frees the handle.
+ *
+ * # Safety
+ * `observer` from `plunge_observer_open` (or NULL), not used afterwards.
+ */
+enum PlungeStatus plunge_observer_close(struct PlungeObserver *observer);
 
 #ifdef __cplusplus
 }  // extern "C"

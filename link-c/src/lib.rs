@@ -27,6 +27,9 @@ use std::collections::BTreeMap;
 use std::ffi::{c_char, CStr, CString};
 use std::time::Duration;
 
+pub mod observer;
+pub use observer::*;
+
 /// What a call did.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -166,18 +169,18 @@ thread_local! {
     static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
 }
 
-fn set_error(msg: &str) {
+pub(crate) fn set_error(msg: &str) {
     let c = CString::new(msg.replace('\0', " ")).unwrap_or_default();
     LAST_ERROR.with(|e| *e.borrow_mut() = c);
 }
 
-fn fail(status: PlungeStatus, msg: &str) -> PlungeStatus {
+pub(crate) fn fail(status: PlungeStatus, msg: &str) -> PlungeStatus {
     set_error(msg);
     status
 }
 
 /// Run `f`, turning a panic into an error status.
-fn guarded(name: &str, f: impl FnOnce() -> PlungeStatus) -> PlungeStatus {
+pub(crate) fn guarded(name: &str, f: impl FnOnce() -> PlungeStatus) -> PlungeStatus {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
         Ok(s) => s,
         Err(_) => fail(
@@ -187,7 +190,7 @@ fn guarded(name: &str, f: impl FnOnce() -> PlungeStatus) -> PlungeStatus {
     }
 }
 
-fn link_status(e: &LinkError) -> PlungeStatus {
+pub(crate) fn link_status(e: &LinkError) -> PlungeStatus {
     match e {
         LinkError::PeerGone { .. } => PlungeStatus::PeerGone,
         LinkError::PeerStopped { reason, .. } if reason == "finished" => PlungeStatus::PeerStopped,
@@ -200,7 +203,7 @@ fn link_status(e: &LinkError) -> PlungeStatus {
 }
 
 /// A C string argument, or `None` for NULL.
-unsafe fn opt_str(p: *const c_char, what: &str) -> Result<Option<String>, String> {
+pub(crate) unsafe fn opt_str(p: *const c_char, what: &str) -> Result<Option<String>, String> {
     if p.is_null() {
         return Ok(None);
     }

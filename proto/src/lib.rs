@@ -23,6 +23,8 @@ pub mod frame;
 pub mod hash;
 pub mod keys;
 #[cfg(feature = "transport")]
+pub mod observe;
+#[cfg(feature = "transport")]
 pub mod peer;
 #[cfg(feature = "transport")]
 pub mod record;

@@ -7,7 +7,11 @@ real Zenoh on loopback (issue 15 item 2):
    of a 3 mm, 2420 kg/m3 glass bead in water (VALIDATION.md P1, 0.3564 m/s) within 0.2 %,
    and a uniform 0.1 m/s upflow slows it by 0.1 m/s within 0.1 %;
 2. a DEM participant written here with no particles against `fluid-node couple`, both
-   schemes: the fluid stays at rest exactly and both ends finish cleanly.
+   schemes: the fluid stays at rest exactly and both ends finish cleanly;
+3. the passive observer (examples/observer.py) listening while `plunge run --observer`
+   runs the bead scene keyed: its recording has every channel with as many messages as
+   the DEM node's own `--record`, checks clean with every MAC, and the run's outputs are
+   the bytes of the same run without it.
 
 Usage: check_python_link.py BIN_DIR SCRATCH
 Prints one line per check and "python link: N passed, M failed"; exit status 1 on failure.
@@ -114,6 +118,55 @@ for scheme in ["serial", "parallel"]:
               f"largest speed {umax:.3e} m/s, fluid-node exit {code}")
     except Exception as e:
         check(f"a Python DEM pairs with fluid-node couple ({scheme})", False, str(e))
+
+def observed_run():
+    """examples/observer.py listening, `plunge run --observer` with both nodes connecting to
+    it (keyed, recorded by the DEM node too), and the same run without an observer."""
+    import os
+    import secrets
+    ep, rid = f"tcp/127.0.0.1:{free_port()}", "py-observe"
+    env = dict(os.environ, PLUNGE_RUN_KEY=secrets.token_hex(32))
+    rec = SCRATCH / "observed.mcap"
+    obs = subprocess.Popen([sys.executable, str(OBSERVER), ep, rid, str(rec), "30"], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = obs.stdout.readline()
+    if not first.startswith("observer: run"):
+        raise RuntimeError(f"the observer did not start: {first} {obs.stderr.read()[-400:]}")
+    runs = {}
+    for name, extra in [("observed", ["--observer", ep, "--record"]), ("plain", [])]:
+        r = subprocess.run([str(BIN / "plunge"), "run", str(SCENE), "--out", str(SCRATCH / name),
+                            "--run-id", rid, "--quiet", *extra], env=env, capture_output=True,
+                           text=True, timeout=120)
+        if r.returncode != 0:
+            raise RuntimeError(f"plunge run ({name}): {r.stderr[-400:]}")
+        runs[name] = (SCRATCH / name / "dem" / "metrics.csv").read_bytes()
+    out, err = obs.communicate(timeout=60)
+    if obs.returncode != 0:
+        raise RuntimeError(f"observer: {out[-400:]} {err[-400:]}")
+    key = SCRATCH / "run.key"
+    key.write_text(env["PLUNGE_RUN_KEY"])
+    checked = subprocess.run([str(BIN / "plunge"), "protocol", "check", str(rec), "--key-file",
+                              str(key)], capture_output=True, text=True)
+    show = lambda f: [l for l in subprocess.run([str(BIN / "plunge"), "protocol", "show", str(f)],
+                                                capture_output=True, text=True).stdout.splitlines()
+                      if l.startswith("plunge/")]
+    return runs, checked, show(rec), show(SCRATCH / "observed" / "protocol.mcap")
+
+
+OBSERVER = REPO / "python" / "plunge-link" / "examples" / "observer.py"
+try:
+    runs, checked, seen, recorded = observed_run()
+    channels = lambda rows: {r.split()[0]: int(r.split()[1]) for r in rows}
+    check("a passive observer records both sides of a keyed run as the DEM node's own recording has them",
+          channels(seen) == channels(recorded) and len(channels(seen)) == 6,
+          f"observer {channels(seen)}; DEM node {channels(recorded)}")
+    check("its recording checks clean, every MAC with the run key",
+          checked.returncode == 0 and "FAIL" not in checked.stdout and "ok: MACs" in checked.stdout,
+          next((l for l in checked.stdout.splitlines() if "MACs" in l), checked.stdout[-300:]))
+    check("the observer changes no output", runs["observed"] == runs["plain"],
+          "metrics.csv identical with and without it")
+except Exception as e:
+    check("a passive observer records a run", False, str(e))
 
 print(f"{version()}")
 passed = sum(results)

@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Link", "Frame", "Grid", "RunInfo", "FluidInfo", "Ledger", "LinkError", "version"]
+__all__ = ["Link", "Frame", "Grid", "RunInfo", "FluidInfo", "Ledger", "LinkError", "Observer",
+           "Observed", "version"]
 
 _STATUS = {
     0: "OK",
@@ -95,6 +96,17 @@ class _Ledger(ctypes.Structure):
                 ("particle_volume", ctypes.c_double), ("solid_volume_from_eps", ctypes.c_double)]
 
 
+class _ObserverOptions(ctypes.Structure):
+    _fields_ = [("run_id", ctypes.c_char_p), ("listen", ctypes.c_char_p), ("connect", ctypes.c_char_p),
+                ("key_hex", ctypes.c_char_p), ("record_path", ctypes.c_char_p)]
+
+
+class _Observed(ctypes.Structure):
+    _fields_ = [("sender", ctypes.c_int), ("topic", ctypes.c_int), ("step", ctypes.c_uint64),
+                ("time", ctypes.c_double), ("bytes", ctypes.c_uint64),
+                ("control", ctypes.c_char_p), ("reason", ctypes.c_char_p)]
+
+
 _lib = ctypes.CDLL(_find_library())
 _P = ctypes.c_void_p
 _D = ctypes.POINTER(ctypes.c_double)
@@ -122,6 +134,10 @@ for name, args, res in [
     ("plunge_link_finish", [_P, ctypes.c_uint64], ctypes.c_int),
     ("plunge_link_abort", [_P, ctypes.c_char_p], ctypes.c_int),
     ("plunge_link_close", [_P], None),
+    ("plunge_observer_open", [ctypes.POINTER(_ObserverOptions), ctypes.POINTER(_P)], ctypes.c_int),
+    ("plunge_observer_next", [_P, ctypes.c_double, ctypes.POINTER(_Observed)], ctypes.c_int),
+    ("plunge_observer_ends", [_P], ctypes.c_uint32),
+    ("plunge_observer_close", [_P], ctypes.c_int),
 ]:
     f = getattr(_lib, name)
     f.argtypes, f.restype = args, res
@@ -326,5 +342,72 @@ class Link:
     def __exit__(self, kind, value, tb):
         if self._h and kind is not None:
             self.abort(f"the participant stopped: {value}")
+        self.close()
+        return False
+
+
+@dataclass
+class Observed:
+    """One message a passive observer saw: ``sender`` "dem" or "fluid", ``topic``
+    "handshake", "frame" or "control", a frame's step and time, a control message's kind
+    ("CONTROL_STOP", …) and reason, its size on the wire."""
+    sender: str
+    topic: str
+    step: int
+    time: float
+    bytes: int
+    control: str = ""
+    reason: str = ""
+
+
+class Observer:
+    """A passive observer of one run (``plunge_proto::observe``): it publishes nothing and
+    declares no liveliness token, so the run goes as it would without it. Zenoh peers do
+    not forward each other's messages, so to see both sides it listens and both nodes
+    connect to it: start it first, then ``plunge run SCENE --observer ENDPOINT``. With
+    ``record``, every message goes to that MCAP file (``plunge protocol show|check``)."""
+
+    def __init__(self, handle):
+        self._h = handle
+
+    @classmethod
+    def open(cls, run_id, listen=None, connect=None, key_hex=None, record=None):
+        o = _ObserverOptions(_enc(run_id), _enc(listen), _enc(connect), _enc(key_hex),
+                             _enc(str(record) if record is not None else None))
+        h = _P()
+        _check(_lib.plunge_observer_open(ctypes.byref(o), ctypes.byref(h)))
+        return cls(h)
+
+    def next(self, timeout=1.0):
+        """The next message, or None when none came within ``timeout`` seconds."""
+        m = _Observed()
+        status = _lib.plunge_observer_next(self._handle(), timeout, ctypes.byref(m))
+        if status == 7:
+            return None
+        _check(status)
+        return Observed("dem" if m.sender == 1 else "fluid",
+                        ("handshake", "frame", "control")[m.topic], int(m.step), float(m.time),
+                        int(m.bytes), (m.control or b"").decode(), (m.reason or b"").decode())
+
+    @property
+    def ends(self):
+        """STOP and ERROR messages seen so far (a finished run: 2)."""
+        return int(_lib.plunge_observer_ends(self._handle()))
+
+    def _handle(self):
+        if not self._h:
+            raise LinkError(1, "the observer is closed")
+        return self._h
+
+    def close(self):
+        """Close the session and finish the recording."""
+        if self._h:
+            h, self._h = self._h, None
+            _check(_lib.plunge_observer_close(h))
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, value, tb):
         self.close()
         return False
