@@ -88,14 +88,23 @@ pub fn settle(
     let limit = fall + 1.0;
     let chunk = ((0.01 / world.dt).round() as u64).max(1);
     let max_speed = |w: &DemWorld| w.particles.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    loop {
+    // A small pour on one thread, as a small run (`run::SMALL_SCENE`): on rayon's global
+    // pool the workers of 734 beads spent most of the pour yielding to each other between
+    // steps (box30_v16.2: 3.8 s wall of which 2.9 s system time; issue 17). The same bits
+    // on any thread count (fixed chunks).
+    let threads = if world.particles.len() < crate::run::SMALL_SCENE {
+        1
+    } else {
+        0
+    };
+    crate::parallel::with_threads(threads, || loop {
         world
             .run_steps(chunk)
             .map_err(|e| format!("the pour: {e}"))?;
         if (world.time > fall && max_speed(&world) < AT_REST) || world.time > limit {
-            break;
+            return Ok::<(), String>(());
         }
-    }
+    })?;
     let p = &world.particles;
     let line = container.hi.z;
     let mut kept_x = Vec::new();
