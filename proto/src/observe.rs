@@ -15,7 +15,7 @@ use crate::auth::RunKey;
 use crate::keys::{run_wildcard, validate_run_id, Topic};
 use crate::msg::{Control, ControlKind, FieldFrame, Handshake};
 use crate::record::Recorder;
-use crate::transport::{authenticate, session_config, z, Endpoints, LinkError};
+use crate::transport::{authenticate, link_runtime, session_config, z, Endpoints, LinkError};
 use prost::Message;
 use std::path::Path;
 use std::time::Duration;
@@ -67,11 +67,7 @@ impl Observer {
             Some(p) => Some(Recorder::create(p).map_err(|e| LinkError::Config(e.to_string()))?),
             None => None,
         };
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(1)
-            .enable_all()
-            .build()
-            .map_err(|e| LinkError::Zenoh(format!("tokio runtime: {e}")))?;
+        let rt = link_runtime()?;
         let mut cfg = session_config(endpoints, 2000)?;
         let dictionary = match key {
             Some(k) => Some(authenticate(&mut cfg, k)?),

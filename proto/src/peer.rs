@@ -8,7 +8,9 @@
 use crate::auth::RunKey;
 use crate::keys::{key, validate_run_id, Topic};
 use crate::msg::Role;
-use crate::transport::{authenticate, role_name, session_config, z, Endpoints, LinkError};
+use crate::transport::{
+    authenticate, link_runtime, role_name, session_config, z, Endpoints, LinkError,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
@@ -101,11 +103,7 @@ impl RawPeer {
             key: key_for_zenoh,
         } = *spec;
         validate_run_id(run_id).map_err(LinkError::Config)?;
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(1)
-            .enable_all()
-            .build()
-            .map_err(|e| LinkError::Zenoh(format!("tokio runtime: {e}")))?;
+        let rt = link_runtime()?;
         let mut cfg = session_config(endpoints, lease_ms)?;
         let dictionary = match key_for_zenoh {
             Some(k) => Some(authenticate(&mut cfg, k)?),

@@ -214,6 +214,16 @@ pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Con
     Ok(c)
 }
 
+/// The runtime a link's session runs on (a link, a raw peer, an observer): one worker, as
+/// the link's waits are event driven.
+pub(crate) fn link_runtime() -> Result<tokio::runtime::Runtime, LinkError> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .map_err(|e| LinkError::Zenoh(format!("tokio runtime: {e}")))
+}
+
 /// A user-password dictionary for Zenoh, in a file only this user can read, removed when
 /// dropped (Zenoh reads it while the session opens).
 pub struct Dictionary(std::path::PathBuf);
@@ -355,11 +365,7 @@ impl Link {
             )),
             None => None,
         };
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(1)
-            .enable_all()
-            .build()
-            .map_err(|e| LinkError::Zenoh(format!("tokio runtime: {e}")))?;
+        let rt = link_runtime()?;
         let mut zcfg = session_config(&cfg.endpoints, cfg.lease_ms)?;
         let dictionary = match &cfg.key {
             Some(k) => Some(authenticate(&mut zcfg, k)?),
