@@ -34,6 +34,10 @@ esac
 
 tree="$src_parent/openfoam-OpenFOAM-v$version"
 if [ ! -d "$tree/src/finiteVolume" ]; then
+    # apt-get source wants dpkg-dev's tools at hand on some setups; a fresh CI machine gets them.
+    if ! command -v dpkg-source >/dev/null && [ "${OPENFOAM_INSTALL:-0}" = 1 ]; then
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends dpkg-dev >> "$log" 2>&1 || true
+    fi
     apt_dir="$work/apt"
     mkdir -p "$apt_dir/etc" "$apt_dir/lists/partial"
     cat > "$apt_dir/etc/src.sources" <<SRC
