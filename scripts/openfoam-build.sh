@@ -57,7 +57,8 @@ SRC
 fi
 
 # The link library the solver calls (C ABI, link-c).
-( cd "$root" && cargo build --release -q -p plunge-link-c >> "$log" 2>&1 )
+# The whole workspace, as CI builds it (a subset would unify features anew and rebuild).
+( cd "$root" && cargo build --release -q --workspace >> "$log" 2>&1 )
 
 set +eu
 . "$tree/etc/bashrc" WM_COMPILER_TYPE=system WM_MPLIB=SYSTEMOPENMPI >> "$log" 2>&1
