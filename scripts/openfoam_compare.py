@@ -87,12 +87,12 @@ def p2(case, dem):
     n = int(re.search(r"(\d+) particles", open(os.path.join(dem, "run.log")).read()).group(1))
     weight = n * math.pi / 6 * d ** 3 * (rho_p - rho) * 9.81 / area
 
-    def ergun(eps, u):
-        return sum((150 * mu * u * (1 - e) ** 2 / (e ** 3 * d * d) + 1.75 * rho * u * u * (1 - e) / (e ** 3 * d)) * h[2]
-                   for e in eps if e < 0.999)
-
     def resistance(e, u):
+        # Ergun (1952): dp/L = 150 mu u (1-e)^2 / (e^3 d^2) + 1.75 rho u^2 (1-e) / (e^3 d), per u
         return 150 * mu * (1 - e) ** 2 / (e ** 3 * d * d) + 1.75 * rho * u * (1 - e) / (e ** 3 * d)
+
+    def ergun(eps, u):
+        return sum(resistance(e, u) * u * h[2] for e in eps if e < 0.999)
 
     inflow = lambda t: 0.03 * min(max((t - 0.25) / 1.0, 0.0), 1.0)
     times = sorted((float(x), x) for x in os.listdir(case) if re.fullmatch(r"[0-9.eE+-]+", x) and x != "0")

@@ -25,6 +25,19 @@ pub enum Bc {
     Outflow,
 }
 
+impl Bc {
+    /// The kind's name on the link (docs/protocol.md, `GridDescription.boundaries`).
+    pub fn link_name(&self) -> &'static str {
+        match self {
+            Bc::NoSlip { .. } => "no_slip",
+            Bc::Slip => "slip",
+            Bc::Periodic => "periodic",
+            Bc::Inflow { .. } => "inflow",
+            Bc::Outflow => "outflow",
+        }
+    }
+}
+
 /// Conditions of the six faces, `[axis][0 = low, 1 = high]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Boundaries(pub [[Bc; 2]; 3]);

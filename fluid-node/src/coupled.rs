@@ -5,17 +5,6 @@
 use crate::solver::{FluidError, FluidSolver};
 use plunge_proto::{FluidFields, GridSpec, ParticleFields};
 
-/// Names of the boundary kinds in the handshake.
-fn bc_name(b: &crate::Bc) -> &'static str {
-    match b {
-        crate::Bc::NoSlip { .. } => "no_slip",
-        crate::Bc::Slip => "slip",
-        crate::Bc::Periodic => "periodic",
-        crate::Bc::Inflow { .. } => "inflow",
-        crate::Bc::Outflow => "outflow",
-    }
-}
-
 /// The grid as the handshake announces it (its id: [`GridSpec::grid_id`]).
 pub fn grid_spec(s: &FluidSolver) -> GridSpec {
     let g = s.cfg.grid;
@@ -24,7 +13,7 @@ pub fn grid_spec(s: &FluidSolver) -> GridSpec {
         cells: g.n,
         origin: g.origin,
         spacing: g.h,
-        boundaries: [0, 1, 2, 3, 4, 5].map(|k| bc_name(&b[k / 2][k % 2])),
+        boundaries: [0, 1, 2, 3, 4, 5].map(|k| crate::Bc::link_name(&b[k / 2][k % 2])),
     }
 }
 

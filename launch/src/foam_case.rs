@@ -35,17 +35,6 @@ fn boundaries(f: &FluidSpec) -> [Bc; 6] {
     [b.x_lo, b.x_hi, b.y_lo, b.y_hi, b.z_lo, b.z_hi]
 }
 
-/// The link's name of a boundary kind.
-fn kind(bc: &Bc) -> &'static str {
-    match bc {
-        Bc::NoSlip { .. } => "no_slip",
-        Bc::Slip => "slip",
-        Bc::Periodic => "periodic",
-        Bc::Inflow { .. } => "inflow",
-        Bc::Outflow => "outflow",
-    }
-}
-
 fn vec3(v: [f64; 3]) -> String {
     format!("({:e} {:e} {:e})", v[0], v[1], v[2])
 }
@@ -201,7 +190,7 @@ pub fn write_case(scene_file: &Path, dir: &Path) -> Result<Vec<String>, String> 
         g.n[2],
         vec3(g.origin),
         vec3(g.h),
-        bcs.iter().map(kind).collect::<Vec<_>>().join(" "),
+        bcs.iter().map(Bc::link_name).collect::<Vec<_>>().join(" "),
         f.density,
         f.viscosity,
         f.cfl

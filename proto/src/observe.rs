@@ -13,7 +13,7 @@
 //! --key-file` checks them afterwards.
 use crate::auth::RunKey;
 use crate::keys::{run_wildcard, validate_run_id, Topic};
-use crate::msg::{Control, ControlKind, FieldFrame, Handshake};
+use crate::msg::{Control, ControlKind, FieldFrame};
 use crate::record::Recorder;
 use crate::transport::{authenticate, link_runtime, session_config, z, Endpoints, LinkError};
 use prost::Message;
@@ -155,9 +155,7 @@ impl Observer {
                         }
                     }
                 }
-                _ => {
-                    let _ = Handshake::decode(&*bytes);
-                }
+                _ => {}
             }
             return Ok(Some(seen));
         }
