@@ -567,10 +567,13 @@ impl StepObserver for RunObserver<'_> {
         if self.outputs.trajectory.is_some() || frame {
             self.outputs.write(world, self.info, frame)?;
         }
-        if world.step.is_multiple_of(256) {
+        let last = world.step == steps;
+        if world.step.is_multiple_of(256) || last {
             self.bar.set_position(world.step);
             self.bar.set_message(format!("t = {:.4} s", world.time));
-            if self.opts.progress_lines && self.last_line.elapsed().as_secs_f64() > 0.5 {
+            // At most two lines a second, and always the last step's (a launcher or the
+            // service then shows the run complete).
+            if self.opts.progress_lines && (last || self.last_line.elapsed().as_secs_f64() > 0.5) {
                 self.last_line = Instant::now();
                 // A launcher that died closed this pipe: the line is lost, the run goes on
                 // (println! would panic on the broken pipe and lose run.log's last lines;

@@ -14,6 +14,7 @@ pub mod proxy;
 pub mod relay;
 pub mod restart;
 pub mod run;
+pub mod service;
 pub mod study;
 pub mod supervise;
 

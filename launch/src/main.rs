@@ -64,6 +64,28 @@ enum Cmd {
         #[arg(long, value_name = "ENDPOINT")]
         observer: Vec<String>,
     },
+    /// The coupling service: a long-running process that takes runs over Zenoh, queues
+    /// them within a core budget, runs and tracks them (docs/service.md).
+    Serve(plunge_launch::service::cli::ServeArgs),
+    /// Send a scene to a service; prints the run id.
+    Submit(plunge_launch::service::cli::SubmitArgs),
+    /// A service's runs: state, progress, wall time, reason or outputs.
+    Runs(plunge_launch::service::cli::ServiceAddr),
+    /// Follow one run of a service until it ends (exit status 0 when it is done).
+    Watch {
+        /// Run id (from `plunge submit` or `plunge runs`).
+        run: String,
+        #[command(flatten)]
+        addr: plunge_launch::service::cli::ServiceAddr,
+    },
+    /// Cancel a run: a queued one at once; a running one stops at its next step and keeps
+    /// its outputs.
+    Cancel {
+        /// Run id.
+        run: String,
+        #[command(flatten)]
+        addr: plunge_launch::service::cli::ServiceAddr,
+    },
     /// Protocol recordings: show, check offline, or replay one side against a live node.
     Protocol {
         #[command(subcommand)]
@@ -537,7 +559,13 @@ fn conform(a: ConformArgs) -> ExitCode {
 }
 
 fn main() -> ExitCode {
+    use plunge_launch::service::cli as service;
     match Cli::parse().command {
+        Cmd::Serve(a) => service::serve_cmd(a),
+        Cmd::Submit(a) => service::submit_cmd(a),
+        Cmd::Runs(a) => service::runs_cmd(a),
+        Cmd::Watch { run, addr } => service::watch_cmd(&run, addr),
+        Cmd::Cancel { run, addr } => service::cancel_cmd(&run, addr),
         Cmd::Protocol { what } => protocol(what),
         Cmd::FoamCase { scene, out } => match plunge_launch::foam_case::write_case(&scene, &out) {
             Ok(files) => {
@@ -719,6 +747,7 @@ fn main() -> ExitCode {
                 observers: observer,
                 checkpoint_every,
                 restart,
+                ..RunScene::default()
             };
             run_scene(&scene, &out, &bins, &opts, &ctrl_c_flag())
         }) {

@@ -4,12 +4,12 @@
 use crate::check::check;
 use crate::nodes::NodeBinaries;
 use crate::restart::{checkpoint_dir, write_manifest, RestartPoint};
-use crate::supervise::{supervise, NodeSpec};
+use crate::supervise::{supervise, Live, NodeSpec, Supervision};
 use std::io::IsTerminal;
 use std::path::Path;
 use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// How to run one scene.
 #[derive(Debug, Clone, Default)]
@@ -29,6 +29,18 @@ pub struct RunScene {
     pub checkpoint_every: Option<f64>,
     /// Resume the run in `out` from this checkpoint ([`crate::restart::plan_restart`]).
     pub restart: Option<RestartPoint>,
+    /// The run key (hex); default PLUNGE_RUN_KEY or a fresh one.
+    pub key: Option<String>,
+    /// A role (`dem` or `fluid`) taken by an outside participant: that node is not
+    /// started, and ours listens on the run's endpoint for it to join with the run key.
+    pub external: Option<String>,
+    /// Seconds our node waits for its peer's handshake (the node's `--peer-timeout`;
+    /// default its own 30 s).
+    pub peer_timeout: Option<f64>,
+    /// Kept current while the run goes (the service's `plunge watch`).
+    pub live: Option<Arc<Mutex<Live>>>,
+    /// The nodes stop (SIGINT) if the process that started them dies.
+    pub stop_with_parent: bool,
 }
 
 /// A flag set by Ctrl-C (installed once per process; later calls share it).
@@ -126,11 +138,21 @@ pub fn run_scene(
         // A fresh secret per run (or the one in PLUNGE_RUN_KEY, to share it with an
         // observer), given to the nodes in their environment (not on the command line,
         // where `ps` shows it): no other process can join (docs/protocol.md §7).
-        let key = match plunge_proto::auth::RunKey::from_env()? {
-            Some(k) => k,
-            None => plunge_proto::auth::RunKey::generate()?,
+        let key = match &opts.key {
+            Some(k) => k.clone(),
+            None => match plunge_proto::auth::RunKey::from_env()? {
+                Some(k) => k,
+                None => plunge_proto::auth::RunKey::generate()?,
+            }
+            .to_hex(),
+        };
+        let external = opts.external.as_deref();
+        if let Some(role) = external {
+            if role != "dem" && role != "fluid" {
+                return Err(format!("external role `{role}`: dem or fluid"));
+            }
+            eprintln!("plunge: run {id} waits for an outside {role} participant on {endpoint}");
         }
-        .to_hex();
         eprintln!("plunge: run {id}, fluid node on {endpoint}");
         let mut fluid = Command::new(&bins.fluid);
         fluid
@@ -142,11 +164,22 @@ pub fn run_scene(
             .env(plunge_proto::auth::KEY_ENV, &key);
         checkpoint_args(&mut fluid, restart.and_then(|r| r.fluid.as_deref()));
         let mut dem = Command::new(&bins.dem);
+        // With an outside fluid participant the DEM node listens where it will connect.
+        let dem_link = if external == Some("fluid") {
+            "--listen"
+        } else {
+            "--connect"
+        };
         dem.arg("couple")
             .arg(scene)
             .arg("--out")
             .arg(out.join("dem"))
-            .args(["--run-id", &id, "--connect", &endpoint, "--progress-lines"]);
+            .args(["--run-id", &id, dem_link, &endpoint, "--progress-lines"]);
+        if let Some(t) = opts.peer_timeout {
+            for c in [&mut fluid, &mut dem] {
+                c.arg("--peer-timeout").arg(format!("{t}"));
+            }
+        }
         dem.env(plunge_proto::auth::KEY_ENV, &key);
         checkpoint_args(&mut dem, restart.map(|r| r.dem.as_path()));
         if opts.record {
@@ -156,17 +189,26 @@ pub fn run_scene(
             fluid.args(["--connect", o]);
             dem.args(["--connect", o]);
         }
-        nodes.push(NodeSpec {
-            label: "fluid",
-            command: fluid,
-            progress: false,
-        });
-        nodes.push(NodeSpec {
-            label: "dem",
-            command: dem,
-            progress: true,
-        });
+        if external != Some("fluid") {
+            nodes.push(NodeSpec {
+                label: "fluid",
+                command: fluid,
+                progress: false,
+            });
+        }
+        if external != Some("dem") {
+            nodes.push(NodeSpec {
+                label: "dem",
+                command: dem,
+                progress: true,
+            });
+        }
     } else {
+        if let Some(role) = &opts.external {
+            return Err(format!(
+                "external role `{role}`: a dry scene has no fluid and no exchange to join"
+            ));
+        }
         if opts.record {
             eprintln!("warning: --record: a dry scene exchanges nothing; no recording is made");
         }
@@ -186,7 +228,12 @@ pub fn run_scene(
             progress: false,
         });
     }
-    let outcomes = supervise(nodes, &out.join("launch.log"), stop.clone(), bar)?;
+    let how = Supervision {
+        show_bar: bar,
+        live: opts.live.clone(),
+        stop_with_parent: opts.stop_with_parent,
+    };
+    let outcomes = supervise(nodes, &out.join("launch.log"), stop.clone(), &how)?;
     let mut ok = true;
     for o in &outcomes {
         if !o.ok() {

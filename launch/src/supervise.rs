@@ -4,7 +4,9 @@
 //! keeps its outputs); when one node fails, the other is given a few seconds to notice
 //! (it does, through the peer's liveliness token) and is then killed.
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::{Deserialize, Serialize};
 use std::io::{BufRead, BufReader, Write};
+use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,6 +21,54 @@ pub struct NodeSpec {
     pub command: Command,
     /// Parse `progress STEP STEPS TIME` lines from its stdout.
     pub progress: bool,
+}
+
+/// A run as its supervisor sees it while it goes: what `plunge watch` shows (the service
+/// reads it; `plunge run` draws its bar from the same lines).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Live {
+    /// The DEM node's last `progress` line: step, steps in all, simulated time (s).
+    pub step: u64,
+    /// Steps in the run (0 until the first progress line).
+    pub steps: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Each node started: label, process id, and `running` or how it ended.
+    pub nodes: Vec<NodeLive>,
+    /// The last line a node wrote that says why it stopped or warns.
+    pub last_reason: String,
+}
+
+/// One node of a [`Live`] run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct NodeLive {
+    /// `dem` or `fluid`.
+    pub label: String,
+    /// Its process id.
+    pub pid: u32,
+    /// `running`, `exit status: N`, `killed`.
+    pub state: String,
+}
+
+/// How to supervise: a progress bar on stderr, a [`Live`] record to keep current, and
+/// whether the nodes stop (SIGINT, keeping their outputs) when the supervising thread
+/// ends without stopping them (a service killed outright leaves no orphans).
+#[derive(Debug, Clone, Default)]
+pub struct Supervision {
+    /// Draw a progress bar (and forward every node line to stderr).
+    pub show_bar: bool,
+    /// Kept current from the nodes' progress lines and ends.
+    pub live: Option<Arc<Mutex<Live>>>,
+    /// Linux PR_SET_PDEATHSIG: each node gets SIGINT when this thread's process dies.
+    pub stop_with_parent: bool,
+}
+
+fn update(live: &Option<Arc<Mutex<Live>>>, f: impl FnOnce(&mut Live)) {
+    if let Some(l) = live {
+        if let Ok(mut l) = l.lock() {
+            f(&mut l);
+        }
+    }
 }
 
 /// How each node ended.
@@ -60,8 +110,9 @@ pub fn supervise(
     nodes: Vec<NodeSpec>,
     log_path: &Path,
     stop: Arc<AtomicBool>,
-    show_bar: bool,
+    how: &Supervision,
 ) -> Result<Vec<Outcome>, String> {
+    let show_bar = how.show_bar;
     let log = Arc::new(Mutex::new(
         // Appended: a restarted run keeps the log of the run it continues (a fresh run
         // removes the old one first).
@@ -87,6 +138,17 @@ pub fn supervise(
     let mut readers = Vec::new();
     for mut n in nodes {
         n.command.stdout(Stdio::piped()).stderr(Stdio::piped());
+        if how.stop_with_parent {
+            // SAFETY: prctl(2) is async-signal-safe and touches no memory of ours; it runs
+            // in the child between fork and exec. The "parent" is this thread, which waits
+            // for the node below, so the signal comes only when the process dies.
+            unsafe {
+                n.command.pre_exec(|| {
+                    libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGINT);
+                    Ok(())
+                });
+            }
+        }
         let mut child = n.command.spawn().map_err(|e| {
             for (_, c) in children.iter_mut() {
                 let _ = c.kill();
@@ -94,11 +156,21 @@ pub fn supervise(
             format!("cannot start the {} node: {e}", n.label)
         })?;
         let label = n.label;
+        update(&how.live, |l| {
+            l.nodes.push(NodeLive {
+                label: label.into(),
+                pid: child.id(),
+                state: "running".into(),
+            })
+        });
         if let Some(err) = child.stderr.take() {
-            let (bar, log) = (bar.clone(), log.clone());
+            let (bar, log, live) = (bar.clone(), log.clone(), how.live.clone());
             readers.push(std::thread::spawn(move || {
                 for line in BufReader::new(err).lines().map_while(Result::ok) {
                     let line = format!("[{label}] {line}");
+                    if is_a_reason(&line) {
+                        update(&live, |l| l.last_reason = line.clone());
+                    }
                     if show_bar {
                         bar.println(&line);
                     } else if is_a_reason(&line) {
@@ -114,6 +186,7 @@ pub fn supervise(
         }
         if let Some(out) = child.stdout.take() {
             let (bar, log, progress) = (bar.clone(), log.clone(), n.progress);
+            let live = how.live.clone();
             readers.push(std::thread::spawn(move || {
                 for line in BufReader::new(out).lines().map_while(Result::ok) {
                     let mut it = line.split_whitespace();
@@ -125,6 +198,9 @@ pub fn supervise(
                             bar.set_length(total);
                             bar.set_position(step);
                             bar.set_message(format!("t = {t:.4} s"));
+                            update(&live, |l| {
+                                (l.step, l.steps, l.time) = (step, total, t);
+                            });
                         }
                         continue;
                     }
@@ -192,5 +268,15 @@ pub fn supervise(
         let _ = r.join();
     }
     bar.finish_and_clear();
-    Ok(outcomes.into_iter().flatten().collect())
+    let outcomes: Vec<Outcome> = outcomes.into_iter().flatten().collect();
+    update(&how.live, |l| {
+        for (n, o) in l.nodes.iter_mut().zip(&outcomes) {
+            n.state = match (o.killed, o.status) {
+                (true, _) => "killed".into(),
+                (false, Some(s)) => s.to_string(),
+                (false, None) => "unknown".into(),
+            };
+        }
+    });
+    Ok(outcomes)
 }

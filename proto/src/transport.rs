@@ -215,8 +215,8 @@ pub fn session_config(endpoints: &Endpoints, lease_ms: u64) -> Result<zenoh::Con
 }
 
 /// The runtime a link's session runs on (a link, a raw peer, an observer): one worker, as
-/// the link's waits are event driven.
-pub(crate) fn link_runtime() -> Result<tokio::runtime::Runtime, LinkError> {
+/// the link's waits are event driven. (Zenoh needs a multi-thread runtime.)
+pub fn link_runtime() -> Result<tokio::runtime::Runtime, LinkError> {
     tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()

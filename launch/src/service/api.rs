@@ -1,0 +1,91 @@
+//! The service's wire contract: one Zenoh queryable under `plunge/service/<name>/**`, asked
+//! with `get` on one of the keys below; requests and replies are JSON (serde), small and
+//! readable with `z_get` or any Zenoh client.
+//!
+//! | key                               | request body | reply                    |
+//! |-----------------------------------|--------------|--------------------------|
+//! | `plunge/service/<name>/submit`    | [`Submit`]   | [`Reply::Submitted`]     |
+//! | `plunge/service/<name>/runs`      | —            | [`Reply::Runs`]          |
+//! | `plunge/service/<name>/run/<id>`  | —            | [`Reply::Run`]           |
+//! | `plunge/service/<name>/cancel/<id>` | —          | [`Reply::Cancelled`]     |
+//!
+//! Any request may be answered with [`Reply::Error`] (a message naming what was wrong).
+use crate::service::store::RunRecord;
+use serde::{Deserialize, Serialize};
+
+/// Where `plunge serve` listens unless told otherwise (and where clients look for it).
+pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7450";
+/// The service name unless told otherwise.
+pub const DEFAULT_NAME: &str = "plunge";
+/// The largest scene text a submission may carry (bytes).
+pub const MAX_SCENE_BYTES: usize = 1 << 20;
+
+/// The key expression of request `what` (`submit`, `runs`, `run/<id>`, `cancel/<id>`).
+pub fn request_key(name: &str, what: &str) -> String {
+    format!("plunge/service/{name}/{what}")
+}
+
+/// The key expression the service answers on.
+pub fn service_wildcard(name: &str) -> String {
+    format!("plunge/service/{name}/**")
+}
+
+/// A run to queue.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Submit {
+    /// The scene file's name (for listings; the text below is what runs).
+    pub scene_name: String,
+    /// The scene file's text (TOML).
+    pub scene_toml: String,
+    /// A role (`dem` or `fluid`) an outside participant takes: that node is not started,
+    /// and ours waits for the participant to join with the run's key.
+    pub external: Option<String>,
+    /// Seconds our node waits for its peer to join (default 30; an outside participant
+    /// may need longer).
+    pub wait: Option<f64>,
+    /// Both nodes write checkpoints every this many seconds of simulated time.
+    pub checkpoint_every: Option<f64>,
+}
+
+/// What the service answers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "reply", rename_all = "snake_case")]
+pub enum Reply {
+    /// The run is queued.
+    Submitted {
+        /// Its run id.
+        id: String,
+        /// Where an outside participant joins (a run with an external role only).
+        endpoint: Option<String>,
+        /// The run key (hex) an outside participant presents (a run with an external
+        /// role only; no other reply carries it).
+        key: Option<String>,
+        /// The scene check's warnings.
+        warnings: Vec<String>,
+    },
+    /// Every run the service knows, oldest first.
+    Runs {
+        /// Their records.
+        runs: Vec<RunRecord>,
+    },
+    /// One run, with the last row of its DEM ledger (column, value) when it has one.
+    Run {
+        /// Its record.
+        run: Box<RunRecord>,
+        /// The last row of `dem/ledger.csv`.
+        ledger: Vec<(String, String)>,
+    },
+    /// A cancel request was taken.
+    Cancelled {
+        /// The run.
+        id: String,
+        /// Its state when asked (`queued`: cancelled at once; `running`: its nodes are
+        /// told to stop at their next step and keep their outputs).
+        was: String,
+    },
+    /// The request was refused.
+    Error {
+        /// Why.
+        message: String,
+    },
+}

@@ -1,0 +1,217 @@
+//! The service's commands: `plunge serve`, `plunge submit`, `plunge runs`, `plunge watch`,
+//! `plunge cancel` (their clap arguments and what each prints).
+use crate::nodes::locate;
+use crate::run::ctrl_c_flag;
+use crate::service::api::{Reply, DEFAULT_ENDPOINT, DEFAULT_NAME};
+use crate::service::client::{runs_table, Client};
+use crate::service::server::{serve, ServeOptions};
+use crate::service::store::State;
+use plunge_proto::auth::RunKey;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// Where the service is (every client command).
+#[derive(clap::Args, Debug, Clone)]
+pub struct ServiceAddr {
+    /// The service's Zenoh endpoint (default: PLUNGE_SERVICE, else tcp/127.0.0.1:7450).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub service: Option<String>,
+    /// The service's name.
+    #[arg(long, default_value = DEFAULT_NAME)]
+    pub name: String,
+    /// File holding the service key, when the service was started with one.
+    #[arg(long, value_name = "FILE")]
+    pub key_file: Option<PathBuf>,
+}
+
+/// `plunge serve`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ServeArgs {
+    /// Service name: its keys are plunge/service/NAME/…, its run ids NAME-0001, ….
+    #[arg(long, default_value = DEFAULT_NAME)]
+    pub name: String,
+    /// Data folder: one folder per run under DATA/runs (outputs and manifest.json).
+    #[arg(long, default_value = "runs/service")]
+    pub data: PathBuf,
+    /// Zenoh endpoint to listen on for clients (repeatable).
+    #[arg(long, value_name = "ENDPOINT", default_value = DEFAULT_ENDPOINT)]
+    pub listen: Vec<String>,
+    /// Cores the runs may hold at once, one per node started (default: this machine's).
+    #[arg(long)]
+    pub cores: Option<usize>,
+    /// Clients must present the key in this file (64 hex digits; `plunge serve --new-key
+    /// FILE` writes one).
+    #[arg(long, value_name = "FILE", conflicts_with = "new_key")]
+    pub key_file: Option<PathBuf>,
+    /// Write a fresh service key to FILE (owner-only) and require it.
+    #[arg(long, value_name = "FILE")]
+    pub new_key: Option<PathBuf>,
+    /// DEM node program (default: dem-node next to plunge).
+    #[arg(long)]
+    pub dem_bin: Option<PathBuf>,
+    /// Fluid node program (default: fluid-node next to plunge).
+    #[arg(long)]
+    pub fluid_bin: Option<PathBuf>,
+}
+
+/// `plunge submit`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SubmitArgs {
+    /// Scene file (its text is sent; the service checks it before queueing).
+    pub scene: PathBuf,
+    /// Where the service is.
+    #[command(flatten)]
+    pub addr: ServiceAddr,
+    /// Leave this role to an outside participant (dem or fluid): the service starts only
+    /// the other node, which waits for the participant to join with the run key.
+    #[arg(long, value_parser = ["dem", "fluid"])]
+    pub external: Option<String>,
+    /// With --external: where to write the run key for the participant (owner-only;
+    /// default RUN.key in this folder).
+    #[arg(long, value_name = "FILE")]
+    pub key_out: Option<PathBuf>,
+    /// Seconds our node waits for its peer to join (default 30).
+    #[arg(long, value_name = "SECONDS")]
+    pub wait: Option<f64>,
+    /// Both nodes write checkpoints every T seconds of simulated time.
+    #[arg(long, value_name = "T")]
+    pub checkpoint_every: Option<f64>,
+    /// Follow the run until it ends (as `plunge watch`).
+    #[arg(long)]
+    pub watch: bool,
+}
+
+fn key_of(file: &Option<PathBuf>) -> Result<Option<RunKey>, String> {
+    file.as_deref().map(RunKey::from_file).transpose()
+}
+
+fn connect(addr: &ServiceAddr) -> Result<Client, String> {
+    let endpoint = addr
+        .service
+        .clone()
+        .or_else(|| std::env::var("PLUNGE_SERVICE").ok())
+        .unwrap_or_else(|| DEFAULT_ENDPOINT.to_string());
+    Client::connect(&endpoint, &addr.name, key_of(&addr.key_file)?.as_ref())
+}
+
+fn exit(r: Result<ExitCode, String>) -> ExitCode {
+    r.unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(2)
+    })
+}
+
+/// Exit status of a watched run: 0 done, 1 failed or cancelled.
+fn ended(state: State) -> ExitCode {
+    if state == State::Done {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// `plunge serve`.
+pub fn serve_cmd(a: ServeArgs) -> ExitCode {
+    exit((|| {
+        let bins = locate(a.dem_bin.clone(), a.fluid_bin.clone())?;
+        let key = match (&a.key_file, &a.new_key) {
+            (Some(f), _) => Some(RunKey::from_file(f)?),
+            (None, Some(f)) => {
+                let k = RunKey::generate()?;
+                crate::service::server::write_private(f, &k.to_hex())?;
+                eprintln!("serve: clients need --key-file {}", f.display());
+                Some(k)
+            }
+            (None, None) => None,
+        };
+        let cores = a.cores.unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        });
+        serve(
+            ServeOptions {
+                name: a.name.clone(),
+                data: a.data.clone(),
+                listen: a.listen.clone(),
+                cores,
+                key,
+                bins,
+            },
+            ctrl_c_flag(),
+        )?;
+        Ok(ExitCode::SUCCESS)
+    })())
+}
+
+/// `plunge submit`.
+pub fn submit_cmd(a: SubmitArgs) -> ExitCode {
+    exit((|| {
+        let c = connect(&a.addr)?;
+        let reply = c.submit(&a.scene, a.external.as_deref(), a.wait, a.checkpoint_every)?;
+        let Reply::Submitted {
+            id,
+            endpoint,
+            key,
+            warnings,
+        } = reply
+        else {
+            return Err(format!("unexpected reply {reply:?}"));
+        };
+        for w in warnings {
+            eprintln!("warning: {w}");
+        }
+        println!("{id}");
+        if let (Some(role), Some(ep), Some(k)) = (&a.external, endpoint, key) {
+            let file = a
+                .key_out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(format!("{id}.key")));
+            crate::service::server::write_private(&file, &k)?;
+            eprintln!(
+                "plunge: the {role} participant joins with --run-id {id} --connect {ep} \
+                 --key-file {}",
+                file.display()
+            );
+        }
+        let code = if a.watch {
+            ended(c.watch(&id, Duration::from_millis(500))?.state)
+        } else {
+            ExitCode::SUCCESS
+        };
+        c.close();
+        Ok(code)
+    })())
+}
+
+/// `plunge runs`.
+pub fn runs_cmd(addr: ServiceAddr) -> ExitCode {
+    exit((|| {
+        let c = connect(&addr)?;
+        print!("{}", runs_table(&c.runs()?));
+        c.close();
+        Ok(ExitCode::SUCCESS)
+    })())
+}
+
+/// `plunge watch RUN`.
+pub fn watch_cmd(id: &str, addr: ServiceAddr) -> ExitCode {
+    exit((|| {
+        let c = connect(&addr)?;
+        let r = c.watch(id, Duration::from_millis(500))?;
+        c.close();
+        Ok(ended(r.state))
+    })())
+}
+
+/// `plunge cancel RUN`.
+pub fn cancel_cmd(id: &str, addr: ServiceAddr) -> ExitCode {
+    exit((|| {
+        let c = connect(&addr)?;
+        let was = c.cancel(id)?;
+        println!("{id}: cancel taken (it was {was})");
+        c.close();
+        Ok(ExitCode::SUCCESS)
+    })())
+}
