@@ -59,20 +59,27 @@ impl Client {
                 }
                 tokio::time::sleep(Duration::from_millis(20)).await;
             }
-            // Then the service's queryable, whose declaration follows the link: ask again
-            // until the deadline.
+            // Then the service's queryable, whose declaration follows the link: a query
+            // that no queryable matches ends at once with no reply, so ask again until the
+            // deadline. One that reaches the service waits for its answer (a submission's
+            // scene check takes a second or two; the time-out only guards a frozen service).
             while Instant::now() < deadline {
                 let replies = self
                     .session
                     .get(&key)
                     .payload(body.clone())
-                    .timeout(Duration::from_secs(1))
+                    .timeout(Duration::from_secs(60))
                     .await
                     .map_err(|e| format!("asking {key}: {e}"))?;
                 if let Ok(reply) = replies.recv_async().await {
-                    let sample = reply
-                        .result()
-                        .map_err(|e| format!("{key}: the service replied with an error: {e:?}"))?;
+                    let sample = reply.result().map_err(|e| {
+                        format!(
+                            "{key}: no answer: {}",
+                            e.payload()
+                                .try_to_string()
+                                .map_or_else(|_| "(not text)".into(), |s| s.into_owned())
+                        )
+                    })?;
                     return serde_json::from_slice::<Reply>(&sample.payload().to_bytes())
                         .map_err(|e| format!("{key}: a reply that is not the service's: {e}"));
                 }

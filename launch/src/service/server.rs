@@ -136,6 +136,10 @@ impl Service {
         if let Ok(l) = e.live.lock() {
             r.live = l.clone();
         }
+        // A step taken since the loop last looked: running already.
+        if r.state == State::Starting && r.live.step > 0 {
+            r.state = State::Running;
+        }
         r
     }
 
@@ -364,7 +368,10 @@ impl Service {
             if let Err(err) = self.store.save(&e.rec) {
                 eprintln!("warning: {err}");
             }
-            eprintln!("serve: {} {} {}", e.rec.id, state.name(), e.rec.reason);
+            match e.rec.reason.as_str() {
+                "" => eprintln!("serve: {} {}", e.rec.id, state.name()),
+                why => eprintln!("serve: {} {}: {why}", e.rec.id, state.name()),
+            }
         }
     }
 
