@@ -41,6 +41,10 @@ pub struct RunScene {
     pub live: Option<Arc<Mutex<Live>>>,
     /// The nodes stop (SIGINT) if the process that started them dies.
     pub stop_with_parent: bool,
+    /// The address the run's endpoint binds to (default 127.0.0.1); any other than a
+    /// loopback one lets a participant on another host join, and gives the nodes
+    /// `--allow-remote`.
+    pub host: Option<String>,
 }
 
 /// A flag set by Ctrl-C (installed once per process; later calls share it).
@@ -59,10 +63,18 @@ pub fn ctrl_c_flag() -> Arc<AtomicBool> {
 
 /// A free loopback TCP port.
 pub fn free_port() -> Result<u16, String> {
-    std::net::TcpListener::bind("127.0.0.1:0")
+    free_port_on("127.0.0.1")
+}
+
+/// A free TCP port on the address `host` (one of this machine's).
+pub fn free_port_on(host: &str) -> Result<u16, String> {
+    let ip: std::net::IpAddr = host
+        .parse()
+        .map_err(|e| format!("{host}: not an IP address of this host: {e}"))?;
+    std::net::TcpListener::bind((ip, 0))
         .and_then(|l| l.local_addr())
         .map(|a| a.port())
-        .map_err(|e| format!("no free loopback port: {e}"))
+        .map_err(|e| format!("no free port on {host}: {e}"))
 }
 
 /// Run `scene` with the nodes it needs, outputs in `out`; `Ok(false)` when a node failed
@@ -134,7 +146,13 @@ pub fn run_scene(
                 .unwrap_or(0);
             format!("run-{}-{ms}", std::process::id())
         });
-        let endpoint = format!("tcp/127.0.0.1:{}", opts.port.map_or_else(free_port, Ok)?);
+        let host = opts.host.as_deref().unwrap_or("127.0.0.1");
+        let port = match opts.port {
+            Some(p) => p,
+            None => free_port_on(host)?,
+        };
+        let endpoint = format!("tcp/{host}:{port}");
+        let remote = !plunge_proto::cli::is_local(&endpoint);
         // A fresh secret per run (or the one in PLUNGE_RUN_KEY, to share it with an
         // observer), given to the nodes in their environment (not on the command line,
         // where `ps` shows it): no other process can join (docs/protocol.md §7).
@@ -175,9 +193,12 @@ pub fn run_scene(
             .arg("--out")
             .arg(out.join("dem"))
             .args(["--run-id", &id, dem_link, &endpoint, "--progress-lines"]);
-        if let Some(t) = opts.peer_timeout {
-            for c in [&mut fluid, &mut dem] {
+        for c in [&mut fluid, &mut dem] {
+            if let Some(t) = opts.peer_timeout {
                 c.arg("--peer-timeout").arg(format!("{t}"));
+            }
+            if remote {
+                c.arg("--allow-remote");
             }
         }
         dem.env(plunge_proto::auth::KEY_ENV, &key);

@@ -47,6 +47,14 @@ pub struct ServeArgs {
     /// Write a fresh service key to FILE (owner-only) and require it.
     #[arg(long, value_name = "FILE")]
     pub new_key: Option<PathBuf>,
+    /// The address of this host the runs' endpoints bind to: 127.0.0.1, or one that
+    /// participants on other hosts reach (with --allow-remote).
+    #[arg(long, value_name = "ADDRESS", default_value = "127.0.0.1")]
+    pub run_host: String,
+    /// Allow --listen and --run-host off this machine (default: loopback only). Give the
+    /// service a key (--new-key) when its network is not yours alone.
+    #[arg(long)]
+    pub allow_remote: bool,
     /// DEM node program (default: dem-node next to plunge).
     #[arg(long)]
     pub dem_bin: Option<PathBuf>,
@@ -114,6 +122,21 @@ fn ended(state: State) -> ExitCode {
 /// `plunge serve`.
 pub fn serve_cmd(a: ServeArgs) -> ExitCode {
     exit((|| {
+        if !a.allow_remote {
+            let run_ep = format!("tcp/{}:1", a.run_host);
+            let off = |ep: &str| !plunge_proto::cli::is_local(ep);
+            if let Some(ep) = a.listen.iter().find(|ep| off(ep)) {
+                return Err(format!(
+                    "--listen {ep} is off this machine: pass --allow-remote to serve beyond it"
+                ));
+            }
+            if off(&run_ep) {
+                return Err(format!(
+                    "--run-host {} is off this machine: pass --allow-remote",
+                    a.run_host
+                ));
+            }
+        }
         let bins = locate(a.dem_bin.clone(), a.fluid_bin.clone())?;
         let key = match (&a.key_file, &a.new_key) {
             (Some(f), _) => Some(RunKey::from_file(f)?),
@@ -138,6 +161,7 @@ pub fn serve_cmd(a: ServeArgs) -> ExitCode {
                 cores,
                 key,
                 bins,
+                run_host: a.run_host.clone(),
             },
             ctrl_c_flag(),
         )?;

@@ -7,7 +7,7 @@
 //! instead of running on as orphans.
 use crate::check::check;
 use crate::nodes::NodeBinaries;
-use crate::run::{free_port, run_scene, RunScene};
+use crate::run::{free_port_on, run_scene, RunScene};
 use crate::service::api::{service_wildcard, Reply, Submit, MAX_SCENE_BYTES};
 use crate::service::queue::{fits_at_all, to_start};
 use crate::service::store::{host_name, last_csv_row, unix_now, RunRecord, State, Store};
@@ -36,6 +36,9 @@ pub struct ServeOptions {
     pub key: Option<RunKey>,
     /// Our node programs.
     pub bins: NodeBinaries,
+    /// The address the runs' endpoints bind to (127.0.0.1 unless participants on other
+    /// hosts must reach them).
+    pub run_host: String,
 }
 
 struct Entry {
@@ -200,8 +203,8 @@ impl Service {
             return refuse(e);
         }
         let endpoint = if report.coupled {
-            match free_port() {
-                Ok(p) => Some(format!("tcp/127.0.0.1:{p}")),
+            match free_port_on(&self.opts.run_host) {
+                Ok(p) => Some(format!("tcp/{}:{p}", self.opts.run_host)),
                 Err(e) => return refuse(e),
             }
         } else {
@@ -324,6 +327,7 @@ impl Service {
             checkpoint_every: e.rec.checkpoint_every,
             live: Some(e.live.clone()),
             stop_with_parent: true,
+            host: Some(self.opts.run_host.clone()),
             ..RunScene::default()
         };
         let (scene, out, stop) = (
