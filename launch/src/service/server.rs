@@ -169,9 +169,16 @@ impl Service {
         }
         let dir = self.store.run_dir(&id);
         let scene = dir.join("submitted.toml");
+        // Messages name the file as the user knows it, not the service's copy.
+        let shown = scene.display().to_string();
         let refuse = |e: String| {
             let _ = std::fs::remove_dir_all(&dir);
-            error(format!("{}: {e}", s.scene_name))
+            let e = e.replace(&shown, &s.scene_name);
+            if e.contains(&s.scene_name) {
+                error(e)
+            } else {
+                error(format!("{}: {e}", s.scene_name))
+            }
         };
         if let Err(e) =
             std::fs::create_dir_all(&dir).and_then(|_| std::fs::write(&scene, &s.scene_toml))
