@@ -86,6 +86,14 @@ enum Cmd {
         #[command(flatten)]
         addr: plunge_launch::service::cli::ServiceAddr,
     },
+    /// Queue a failed or cancelled run of a service again, from its last complete
+    /// checkpoint (it must have been submitted with --checkpoint-every).
+    Resume {
+        /// Run id.
+        run: String,
+        #[command(flatten)]
+        addr: plunge_launch::service::cli::ServiceAddr,
+    },
     /// Protocol recordings: show, check offline, or replay one side against a live node.
     Protocol {
         #[command(subcommand)]
@@ -566,6 +574,7 @@ fn main() -> ExitCode {
         Cmd::Runs(a) => service::runs_cmd(a),
         Cmd::Watch { run, addr } => service::watch_cmd(&run, addr),
         Cmd::Cancel { run, addr } => service::cancel_cmd(&run, addr),
+        Cmd::Resume { run, addr } => service::resume_cmd(&run, addr),
         Cmd::Protocol { what } => protocol(what),
         Cmd::FoamCase { scene, out } => match plunge_launch::foam_case::write_case(&scene, &out) {
             Ok(files) => {

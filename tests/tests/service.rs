@@ -381,3 +381,60 @@ fn outside_participant_needs_the_run_key_and_clients_the_service_key() {
     );
     assert_same_outputs(&solo.join("fluid"), &dir.join("keyed"), TIMINGS);
 }
+
+/// A service killed outright (SIGKILL) while a run with checkpoints goes loses nothing:
+/// the next service lists the run failed, `resume` queues it from its last complete
+/// checkpoint, and it ends done with `dem/` and `fluid/` in the same bits as the same scene
+/// run uninterrupted by `plunge run`. A run without checkpoints is refused a resume, and
+/// a done one too.
+#[test]
+fn a_run_killed_with_its_service_resumes_in_the_bits_of_an_uninterrupted_run() {
+    let dir = scratch_dir("service-resume");
+    let scene = write_scene(
+        &dir,
+        "bead.toml",
+        &bead_scene(&[("duration = 0.6", "duration = 2.0")]),
+    );
+    let data = dir.join("data");
+    let mut svc = Service::start(&data, &["--cores", "2"]);
+    let c = svc.client(None);
+    let (id, _, _) = submitted_id(c.submit(&scene, None, None, Some(0.2)).expect("submit"));
+    let r = wait_for(&c, &id, Duration::from_secs(60), |r| r.live.time > 0.7);
+    let pids: Vec<u32> = r.live.nodes.iter().map(|n| n.pid).collect();
+    c.close();
+    svc.signal_and_wait("KILL");
+    let t = Instant::now();
+    while pids.iter().any(|&p| alive(p)) {
+        assert!(t.elapsed() < Duration::from_secs(15), "nodes left running");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let svc = Service::start(&data, &["--cores", "2"]);
+    let c = svc.client(None);
+    assert_eq!(c.run(&id).expect("run").0.state, State::Failed);
+    let step = c.resume(&id).expect("resume");
+    assert!(
+        step > 0,
+        "resumes from a checkpoint past the start: step {step}"
+    );
+    let r = wait_for(&c, &id, Duration::from_secs(120), |r| r.state.is_final());
+    assert_eq!((r.state, r.resumes), (State::Done, 1), "{r:?}");
+    let e = c.resume(&id).expect_err("a done run does not resume");
+    assert!(e.contains("only a failed or cancelled run"), "{e}");
+    // A run without checkpoints: cancelled, then refused a resume, naming the flag.
+    let (plain, _, _) = submitted_id(c.submit(&scene, None, None, None).expect("submit"));
+    c.cancel(&plain).expect("cancel");
+    wait_for(&c, &plain, Duration::from_secs(60), |r| r.state.is_final());
+    let e = c.resume(&plain).expect_err("no checkpoints");
+    assert!(e.contains("--checkpoint-every"), "{e}");
+    c.close();
+    let solo = dir.join("solo");
+    let o = plunge_run(&scene, &solo);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for side in ["dem", "fluid"] {
+        assert_same_outputs(
+            &solo.join(side),
+            &data.join("runs").join(&id).join(side),
+            TIMINGS,
+        );
+    }
+}

@@ -8,6 +8,7 @@
 //! | `plunge/service/<name>/runs`      | —            | [`Reply::Runs`]          |
 //! | `plunge/service/<name>/run/<id>`  | —            | [`Reply::Run`]           |
 //! | `plunge/service/<name>/cancel/<id>` | —          | [`Reply::Cancelled`]     |
+//! | `plunge/service/<name>/resume/<id>` | —          | [`Reply::Resumed`]       |
 //!
 //! Any request may be answered with [`Reply::Error`] (a message naming what was wrong).
 use crate::service::store::RunRecord;
@@ -82,6 +83,14 @@ pub enum Reply {
         /// Its state when asked (`queued`: cancelled at once; `running`: its nodes are
         /// told to stop at their next step and keep their outputs).
         was: String,
+    },
+    /// A failed or cancelled run with checkpoints is queued again, to go on from its
+    /// last complete checkpoint.
+    Resumed {
+        /// The run.
+        id: String,
+        /// The coupling step of the checkpoint it will resume from.
+        step: u64,
     },
     /// The request was refused.
     Error {

@@ -239,3 +239,14 @@ pub fn cancel_cmd(id: &str, addr: ServiceAddr) -> ExitCode {
         Ok(ExitCode::SUCCESS)
     })())
 }
+
+/// `plunge resume RUN`.
+pub fn resume_cmd(id: &str, addr: ServiceAddr) -> ExitCode {
+    exit((|| {
+        let c = connect(&addr)?;
+        let step = c.resume(id)?;
+        println!("{id}: queued to resume from its checkpoint at coupling step {step}");
+        c.close();
+        Ok(ExitCode::SUCCESS)
+    })())
+}

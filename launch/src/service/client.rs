@@ -140,6 +140,15 @@ impl Client {
         }
     }
 
+    /// Queue a failed or cancelled run again from its last complete checkpoint; the
+    /// coupling step it resumes at.
+    pub fn resume(&self, id: &str) -> Result<u64, String> {
+        match refused(self.request(&format!("resume/{id}"), Vec::new())?)? {
+            Reply::Resumed { step, .. } => Ok(step),
+            r => Err(format!("unexpected reply {r:?}")),
+        }
+    }
+
     /// Follow a run until it ends, printing a line each time what is shown changes
     /// (`every` apart at most); its final record.
     pub fn watch(&self, id: &str, every: Duration) -> Result<RunRecord, String> {

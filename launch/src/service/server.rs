@@ -7,6 +7,7 @@
 //! instead of running on as orphans.
 use crate::check::check;
 use crate::nodes::NodeBinaries;
+use crate::restart::plan_restart;
 use crate::run::{free_port_on, run_scene, RunScene};
 use crate::service::api::{service_wildcard, Reply, Submit, MAX_SCENE_BYTES};
 use crate::service::queue::{fits_at_all, to_start};
@@ -127,8 +128,9 @@ impl Service {
                 None => error(format!("no run `{id}` (see `plunge runs`)")),
             },
             (Some("cancel"), Some(id)) => self.cancel(id),
+            (Some("resume"), Some(id)) => self.resume(id),
             _ => error(format!(
-                "unknown request `{what}`: submit, runs, run/<id>, cancel/<id>"
+                "unknown request `{what}`: submit, runs, run/<id>, cancel/<id>, resume/<id>"
             )),
         }
     }
@@ -234,6 +236,8 @@ impl Service {
             version: env!("CARGO_PKG_VERSION").into(),
             out: dir.clone(),
             live: Live::default(),
+            resumes: 0,
+            resume_from: None,
         };
         if let Err(e) = self.store.save(&rec) {
             return refuse(e);
@@ -282,6 +286,49 @@ impl Service {
         }
         eprintln!("serve: {id} cancel asked ({was})");
         Reply::Cancelled { id: id.into(), was }
+    }
+
+    /// Queue a failed or cancelled run again from its last complete checkpoint (the
+    /// scene it was submitted with; its outputs continue where the checkpoint left them).
+    fn resume(&mut self, id: &str) -> Reply {
+        let Some(e) = self.runs.get_mut(id) else {
+            return error(format!("no run `{id}` (see `plunge runs`)"));
+        };
+        if !matches!(e.rec.state, State::Failed | State::Cancelled) {
+            return error(format!(
+                "run `{id}` is {}: only a failed or cancelled run resumes",
+                e.rec.state.name()
+            ));
+        }
+        if e.rec.external.is_some() {
+            return error(format!(
+                "run `{id}` has an outside participant: it resumes with `plunge run --restart` \
+                 and the participant's own restart (docs/reliability.md)"
+            ));
+        }
+        let point = match plan_restart(&e.rec.out, Some(&e.rec.out.join("submitted.toml"))) {
+            Ok(p) => p,
+            Err(err) => {
+                return error(format!(
+                    "run `{id}` cannot resume: {err} (submit it with --checkpoint-every)"
+                ))
+            }
+        };
+        e.rec.state = State::Queued;
+        e.rec.reason = String::new();
+        e.rec.ended = None;
+        e.rec.resumes += 1;
+        e.rec.resume_from = Some(point.step);
+        e.cancelled_by = None;
+        e.stop.store(false, Ordering::Relaxed);
+        if let Err(err) = self.store.save(&e.rec) {
+            eprintln!("warning: {err}");
+        }
+        eprintln!("serve: {id} queued to resume at step {}", point.step);
+        Reply::Resumed {
+            id: id.into(),
+            step: point.step,
+        }
     }
 
     fn in_use(&self) -> usize {
@@ -342,6 +389,28 @@ impl Service {
             e.rec.out.clone(),
             e.stop.clone(),
         );
+        let mut opts = opts;
+        if e.rec.resume_from.take().is_some() {
+            // The latest complete checkpoint now (a later one may have been completed
+            // since the resume was asked for, never an earlier one).
+            match plan_restart(&out, Some(&scene)) {
+                Ok(point) => {
+                    opts.restart = Some(point);
+                    opts.checkpoint_every = None;
+                }
+                Err(err) => {
+                    e.rec.state = State::Failed;
+                    e.rec.reason = format!("cannot resume: {err}");
+                    e.rec.ended = Some(unix_now());
+                    if let Err(err) = self.store.save(&e.rec) {
+                        eprintln!("warning: {err}");
+                    }
+                    return;
+                }
+            }
+            e.live = Arc::new(Mutex::new(Live::default()));
+            opts.live = Some(e.live.clone());
+        }
         e.rec.state = State::Starting;
         e.rec.started = Some(unix_now());
         if let Err(err) = self.store.save(&e.rec) {

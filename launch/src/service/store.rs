@@ -81,6 +81,12 @@ pub struct RunRecord {
     pub out: PathBuf,
     /// Progress and nodes as last seen.
     pub live: Live,
+    /// Times it was resumed from a checkpoint (`plunge resume`).
+    #[serde(default)]
+    pub resumes: u32,
+    /// While queued to resume: the coupling step of the checkpoint it goes on from.
+    #[serde(default)]
+    pub resume_from: Option<u64>,
 }
 
 impl RunRecord {
@@ -220,6 +226,8 @@ mod tests {
             version: "0".into(),
             out: PathBuf::from("x"),
             live: Live::default(),
+            resumes: 0,
+            resume_from: None,
         }
     }
 

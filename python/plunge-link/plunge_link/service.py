@@ -113,6 +113,11 @@ class ServiceClient:
         """Cancel a run; its state when asked."""
         return self.request(f"cancel/{run_id}")["was"]
 
+    def resume(self, run_id):
+        """Queue a failed or cancelled run again from its last complete checkpoint; the
+        coupling step it resumes at."""
+        return self.request(f"resume/{run_id}")["step"]
+
     def watch(self, run_id, every=0.5, on_change=print):
         """Follow a run until it ends, calling ``on_change(record)`` whenever its state or
         step changes; the final record."""
