@@ -63,6 +63,15 @@ enum Cmd {
         /// package's Observer) sees both sides from the first message (docs/protocol.md).
         #[arg(long, value_name = "ENDPOINT")]
         observer: Vec<String>,
+        /// The DEM node's worker threads (default: the scene's run.threads; 0 = all cores).
+        #[arg(long, value_name = "N")]
+        dem_threads: Option<usize>,
+        /// The fluid node's worker threads (default 0: automatic, one below 32 768 cells).
+        #[arg(long, value_name = "N")]
+        fluid_threads: Option<usize>,
+        /// Both nodes' Zenoh lease in ms (default 2000): a peer silent this long is gone.
+        #[arg(long, value_name = "MS")]
+        lease_ms: Option<u64>,
     },
     /// The coupling service: a long-running process that takes runs over Zenoh, queues
     /// them within a core budget, runs and tracks them (docs/service.md).
@@ -731,6 +740,9 @@ fn main() -> ExitCode {
             quiet,
             record,
             observer,
+            dem_threads,
+            fluid_threads,
+            lease_ms,
         } => match locate(dem_bin, fluid_bin).and_then(|bins| {
             let (scene, out, restart) = match restart {
                 Some(dir) => {
@@ -756,6 +768,9 @@ fn main() -> ExitCode {
                 observers: observer,
                 checkpoint_every,
                 restart,
+                dem_threads,
+                fluid_threads,
+                lease_ms,
                 ..RunScene::default()
             };
             run_scene(&scene, &out, &bins, &opts, &ctrl_c_flag())

@@ -45,6 +45,12 @@ pub struct RunScene {
     /// loopback one lets a participant on another host join, and gives the nodes
     /// `--allow-remote`.
     pub host: Option<String>,
+    /// The DEM node's `--threads` (default: the scene's `run.threads`).
+    pub dem_threads: Option<usize>,
+    /// The fluid node's `--threads` (default: its automatic choice).
+    pub fluid_threads: Option<usize>,
+    /// Both nodes' Zenoh lease (ms; default their 2000): raise it on links with pauses.
+    pub lease_ms: Option<u64>,
 }
 
 /// A flag set by Ctrl-C (installed once per process; later calls share it).
@@ -200,6 +206,15 @@ pub fn run_scene(
             if remote {
                 c.arg("--allow-remote");
             }
+            if let Some(ms) = opts.lease_ms {
+                c.arg("--lease-ms").arg(ms.to_string());
+            }
+        }
+        if let Some(n) = opts.fluid_threads {
+            fluid.arg("--threads").arg(n.to_string());
+        }
+        if let Some(n) = opts.dem_threads {
+            dem.arg("--threads").arg(n.to_string());
         }
         dem.env(plunge_proto::auth::KEY_ENV, &key);
         checkpoint_args(&mut dem, restart.map(|r| r.dem.as_path()));
@@ -242,6 +257,9 @@ pub fn run_scene(
             .arg("--out")
             .arg(out.join("dem"))
             .arg("--quiet");
+        if let Some(n) = opts.dem_threads {
+            dem.arg("--threads").arg(n.to_string());
+        }
         checkpoint_args(&mut dem, restart.map(|r| r.dem.as_path()));
         nodes.push(NodeSpec {
             label: "dem",

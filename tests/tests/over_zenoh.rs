@@ -115,6 +115,45 @@ fn the_same_scene_over_zenoh_and_in_process_gives_the_same_bits() {
     assert!(a == b, "the trajectories differ");
 }
 
+/// `plunge run --dem-threads 1 --fluid-threads 2 --lease-ms 3000` reaches the nodes (the DEM
+/// node's run.log says one thread) and changes no bit of either node's outputs.
+#[test]
+fn plunge_run_passes_threads_and_lease_to_the_nodes_and_changes_no_bits() {
+    let dir = scratch_dir("run-threads");
+    let scene = write_scene(
+        &dir,
+        "bead.toml",
+        &bead_scene(&[("duration = 0.6", "duration = 0.2")]),
+    );
+    assert_ok(&plunge_run(&scene, &dir.join("default")));
+    let o = Command::new(workspace_binary("plunge"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("set"))
+        .args([
+            "--quiet",
+            "--dem-threads",
+            "1",
+            "--fluid-threads",
+            "2",
+            "--lease-ms",
+            "3000",
+        ])
+        .output()
+        .expect("plunge run");
+    assert_ok(&o);
+    let log = std::fs::read_to_string(dir.join("set/dem/run.log")).expect("run.log");
+    assert!(log.contains("threads: 1"), "{log}");
+    for side in ["dem", "fluid"] {
+        plunge_tests::assert_same_outputs(
+            &dir.join("default").join(side),
+            &dir.join("set").join(side),
+            &["counters.txt", "run.log"],
+        );
+    }
+}
+
 fn spawn(bin: &str, args: &[&str], scene: &Path, out: &Path) -> std::process::Child {
     plunge_tests::couple_node(bin, scene, out, args, None)
 }

@@ -225,8 +225,8 @@ fn killed_participant_fails_its_run_and_a_restarted_service_keeps_its_runs() {
     let data = dir.join("data");
     let mut svc = Service::start(&data, &["--cores", "2"]);
     let c = svc.client(None);
-    let (victim, _, _) = submitted_id(c.submit(&long, None, None, None).expect("submit"));
-    let (behind, _, _) = submitted_id(c.submit(&short, None, None, None).expect("submit"));
+    let (victim, _, _) = submitted_id(c.submit(&long, None, None, None, None).expect("submit"));
+    let (behind, _, _) = submitted_id(c.submit(&short, None, None, None, None).expect("submit"));
     let r = wait_for(&c, &victim, Duration::from_secs(60), |r| {
         r.state == State::Running
     });
@@ -273,7 +273,7 @@ fn killed_participant_fails_its_run_and_a_restarted_service_keeps_its_runs() {
     };
     assert_eq!(brief(&after), brief(&before));
     // Run ids go on from the last one.
-    let (third, _, _) = submitted_id(c.submit(&long, None, None, None).expect("submit"));
+    let (third, _, _) = submitted_id(c.submit(&long, None, None, None, None).expect("submit"));
     assert_eq!(third, "plunge-0003");
     let r = wait_for(&c, &third, Duration::from_secs(60), |r| {
         r.state == State::Running
@@ -336,7 +336,7 @@ fn outside_participant_needs_the_run_key_and_clients_the_service_key() {
 
     let c = svc.client(Some(&key));
     let reply = c
-        .submit(&scene, Some("fluid"), Some(60.0), None)
+        .submit(&scene, Some("fluid"), Some(60.0), None, None)
         .expect("submit");
     let (id, endpoint, run_key) = submitted_id(reply);
     let (endpoint, run_key) = (
@@ -398,7 +398,10 @@ fn a_run_killed_with_its_service_resumes_in_the_bits_of_an_uninterrupted_run() {
     let data = dir.join("data");
     let mut svc = Service::start(&data, &["--cores", "2"]);
     let c = svc.client(None);
-    let (id, _, _) = submitted_id(c.submit(&scene, None, None, Some(0.2)).expect("submit"));
+    let (id, _, _) = submitted_id(
+        c.submit(&scene, None, None, Some(0.2), None)
+            .expect("submit"),
+    );
     let r = wait_for(&c, &id, Duration::from_secs(60), |r| r.live.time > 0.7);
     let pids: Vec<u32> = r.live.nodes.iter().map(|n| n.pid).collect();
     c.close();
@@ -421,7 +424,7 @@ fn a_run_killed_with_its_service_resumes_in_the_bits_of_an_uninterrupted_run() {
     let e = c.resume(&id).expect_err("a done run does not resume");
     assert!(e.contains("only a failed or cancelled run"), "{e}");
     // A run without checkpoints: cancelled, then refused a resume, naming the flag.
-    let (plain, _, _) = submitted_id(c.submit(&scene, None, None, None).expect("submit"));
+    let (plain, _, _) = submitted_id(c.submit(&scene, None, None, None, None).expect("submit"));
     c.cancel(&plain).expect("cancel");
     wait_for(&c, &plain, Duration::from_secs(60), |r| r.state.is_final());
     let e = c.resume(&plain).expect_err("no checkpoints");

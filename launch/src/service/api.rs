@@ -46,6 +46,10 @@ pub struct Submit {
     pub wait: Option<f64>,
     /// Both nodes write checkpoints every this many seconds of simulated time.
     pub checkpoint_every: Option<f64>,
+    /// Our node's Zenoh lease (ms; default 2000), for a participant across a network with
+    /// pauses; the participant must use the same.
+    #[serde(default)]
+    pub lease_ms: Option<u64>,
 }
 
 /// What the service answers.

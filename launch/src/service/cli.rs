@@ -85,6 +85,10 @@ pub struct SubmitArgs {
     /// Both nodes write checkpoints every T seconds of simulated time.
     #[arg(long, value_name = "T")]
     pub checkpoint_every: Option<f64>,
+    /// Our node's Zenoh lease in ms (default 2000; the outside participant must use the
+    /// same `--lease-ms`): raise it across a network with pauses.
+    #[arg(long, value_name = "MS")]
+    pub lease_ms: Option<u64>,
     /// Follow the run until it ends (as `plunge watch`).
     #[arg(long)]
     pub watch: bool,
@@ -173,7 +177,13 @@ pub fn serve_cmd(a: ServeArgs) -> ExitCode {
 pub fn submit_cmd(a: SubmitArgs) -> ExitCode {
     exit((|| {
         let c = connect(&a.addr)?;
-        let reply = c.submit(&a.scene, a.external.as_deref(), a.wait, a.checkpoint_every)?;
+        let reply = c.submit(
+            &a.scene,
+            a.external.as_deref(),
+            a.wait,
+            a.checkpoint_every,
+            a.lease_ms,
+        )?;
         let Reply::Submitted {
             id,
             endpoint,

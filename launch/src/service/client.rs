@@ -99,6 +99,7 @@ impl Client {
         external: Option<&str>,
         wait: Option<f64>,
         checkpoint_every: Option<f64>,
+        lease_ms: Option<u64>,
     ) -> Result<Reply, String> {
         let text =
             std::fs::read_to_string(scene).map_err(|e| format!("{}: {e}", scene.display()))?;
@@ -111,6 +112,7 @@ impl Client {
             external: external.map(str::to_string),
             wait,
             checkpoint_every,
+            lease_ms,
         };
         let body = serde_json::to_vec(&s).map_err(|e| e.to_string())?;
         refused(self.request("submit", body)?)

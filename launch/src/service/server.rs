@@ -160,6 +160,9 @@ impl Service {
                 return error(format!("submit: external role `{role}`: dem or fluid"));
             }
         }
+        if s.lease_ms.is_some_and(|ms| !(200..=600_000).contains(&ms)) {
+            return error("submit: lease_ms must be 200 … 600000 (ms)");
+        }
         for (what, v) in [("wait", s.wait), ("checkpoint_every", s.checkpoint_every)] {
             if v.is_some_and(|t| !(t.is_finite() && t > 0.0)) {
                 return error(format!("submit: {what} must be finite and > 0 (seconds)"));
@@ -232,6 +235,7 @@ impl Service {
             endpoint: endpoint.clone(),
             wait: s.wait,
             checkpoint_every: s.checkpoint_every,
+            lease_ms: s.lease_ms,
             host: host_name(),
             version: env!("CARGO_PKG_VERSION").into(),
             out: dir.clone(),
@@ -382,6 +386,7 @@ impl Service {
             live: Some(e.live.clone()),
             stop_with_parent: true,
             host: Some(self.opts.run_host.clone()),
+            lease_ms: e.rec.lease_ms,
             ..RunScene::default()
         };
         let (scene, out, stop) = (

@@ -73,6 +73,9 @@ pub struct RunRecord {
     pub wait: Option<f64>,
     /// Checkpoint period (s of simulated time).
     pub checkpoint_every: Option<f64>,
+    /// Our nodes' Zenoh lease (ms), when not the default.
+    #[serde(default)]
+    pub lease_ms: Option<u64>,
     /// The host the service runs on.
     pub host: String,
     /// The plunge version that ran it.
@@ -222,6 +225,7 @@ mod tests {
             endpoint: None,
             wait: None,
             checkpoint_every: None,
+            lease_ms: None,
             host: host_name(),
             version: "0".into(),
             out: PathBuf::from("x"),

@@ -88,7 +88,7 @@ class ServiceClient:
             time.sleep(0.05)
         raise ServiceError(f"no Plunge service `{self.name}` answered at {self.endpoint}")
 
-    def submit(self, scene, external=None, wait=None, checkpoint_every=None):
+    def submit(self, scene, external=None, wait=None, checkpoint_every=None, lease_ms=None):
         """Queue the scene file ``scene``; the reply: ``id``, ``warnings`` and, with
         ``external`` (``"dem"`` or ``"fluid"``), the ``endpoint`` and run ``key``."""
         scene = Path(scene)
@@ -98,6 +98,7 @@ class ServiceClient:
             "external": external,
             "wait": wait,
             "checkpoint_every": checkpoint_every,
+            "lease_ms": lease_ms,
         })
 
     def runs(self):
