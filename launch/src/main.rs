@@ -79,7 +79,7 @@ enum Cmd {
     /// Send a scene to a service; prints the run id.
     Submit(plunge_launch::service::cli::SubmitArgs),
     /// A service's runs: state, progress, wall time, reason or outputs.
-    Runs(plunge_launch::service::cli::ServiceAddr),
+    Runs(plunge_launch::service::cli::RunsArgs),
     /// Follow one run of a service until it ends (exit status 0 when it is done).
     Watch {
         /// Run id (from `plunge submit` or `plunge runs`).

@@ -15,6 +15,7 @@ Usage: check_service_client.py BIN_DIR SCRATCH
 Prints one line per check and "service client: N passed, M failed"; exit status 1 on failure.
 """
 import csv
+import json
 import socket
 import subprocess
 import sys
@@ -89,6 +90,10 @@ try:
         states = {l.split()[0]: l.split()[1] for l in listed.splitlines()[1:] if l.strip()}
         check("the Rust client lists the same runs and states",
               states == {r["id"]: r["state"] for r in svc.runs()}, str(states))
+        as_json = subprocess.run([str(BIN / "plunge"), "runs", "--json", "--service", endpoint,
+                                  "--key-file", str(key)], capture_output=True, text=True).stdout
+        check("`plunge runs --json` gives the records the Python client gets",
+              json.loads(as_json) == svc.runs(), f"{len(json.loads(as_json))} records")
 finally:
     serve.terminate()
     serve.wait(timeout=30)

@@ -220,10 +220,29 @@ pub fn submit_cmd(a: SubmitArgs) -> ExitCode {
 }
 
 /// `plunge runs`.
-pub fn runs_cmd(addr: ServiceAddr) -> ExitCode {
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunsArgs {
+    /// Where the service is.
+    #[command(flatten)]
+    pub addr: ServiceAddr,
+    /// The records as JSON (one array of manifest.json objects) instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `plunge runs`.
+pub fn runs_cmd(a: RunsArgs) -> ExitCode {
     exit((|| {
-        let c = connect(&addr)?;
-        print!("{}", runs_table(&c.runs()?));
+        let c = connect(&a.addr)?;
+        let runs = c.runs()?;
+        if a.json {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&runs).map_err(|e| e.to_string())?
+            );
+        } else {
+            print!("{}", runs_table(&runs));
+        }
         c.close();
         Ok(ExitCode::SUCCESS)
     })())
