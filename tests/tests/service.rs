@@ -126,6 +126,30 @@ fn submitted_id(
     }
 }
 
+/// `plunge run` of `scene` alone into `dir/solo`; then each (solo side, other folder) pair
+/// holds the same bits.
+fn assert_solo_bits(scene: &Path, dir: &Path, pairs: &[(&str, PathBuf)]) {
+    let solo = dir.join("solo");
+    let o = plunge_run(scene, &solo);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (side, other) in pairs {
+        assert_same_outputs(&solo.join(side), other, TIMINGS);
+    }
+}
+
+/// Kill the service outright and wait (15 s at most) until none of `pids` runs.
+fn kill_service_and_wait_for_nodes(svc: &mut Service, pids: &[u32]) {
+    svc.signal_and_wait("KILL");
+    let t = Instant::now();
+    while pids.iter().any(|&p| alive(p)) {
+        assert!(
+            t.elapsed() < Duration::from_secs(15),
+            "nodes left running after the service died"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 fn alive(pid: u32) -> bool {
     // A zombie counts as ended.
     std::fs::read_to_string(format!("/proc/{pid}/stat"))
@@ -189,18 +213,12 @@ fn two_runs_submitted_at_once_match_solo_runs() {
         && r2.started.expect("started") < r1.ended.expect("ended");
     assert!(overlap, "the two runs did not run together: {r1:?} {r2:?}");
     c.close();
-    let solo = dir.join("solo");
-    let o = plunge_run(&scene, &solo);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for id in &ids {
-        for side in ["dem", "fluid"] {
-            assert_same_outputs(
-                &solo.join(side),
-                &svc.data.join("runs").join(id).join(side),
-                TIMINGS,
-            );
-        }
-    }
+    let runs = svc.data.join("runs");
+    let pairs: Vec<(&str, PathBuf)> = ids
+        .iter()
+        .flat_map(|id| ["dem", "fluid"].map(|side| (side, runs.join(id).join(side))))
+        .collect();
+    assert_solo_bits(&scene, &dir, &pairs);
 }
 
 /// A run whose fluid node is killed (SIGKILL) is marked failed, the reason names the fluid
@@ -281,15 +299,7 @@ fn killed_participant_fails_its_run_and_a_restarted_service_keeps_its_runs() {
     let pids: Vec<u32> = r.live.nodes.iter().map(|n| n.pid).collect();
     assert_eq!(pids.len(), 2);
     c.close();
-    svc.signal_and_wait("KILL");
-    let t = Instant::now();
-    while pids.iter().any(|&p| alive(p)) {
-        assert!(
-            t.elapsed() < Duration::from_secs(15),
-            "nodes left running after the service died"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    kill_service_and_wait_for_nodes(&mut svc, &pids);
     let svc = Service::start(&data, &["--cores", "2"]);
     let c = svc.client(None);
     let (r, _) = c.run(&third).expect("run");
@@ -371,15 +381,8 @@ fn outside_participant_needs_the_run_key_and_clients_the_service_key() {
     let r = wait_for(&c, &id, Duration::from_secs(30), |r| r.state.is_final());
     assert_eq!(r.state, State::Done, "{r:?}");
     c.close();
-    let solo = dir.join("solo");
-    let o = plunge_run(&scene, &solo);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_same_outputs(
-        &solo.join("dem"),
-        &svc.data.join("runs").join(&id).join("dem"),
-        TIMINGS,
-    );
-    assert_same_outputs(&solo.join("fluid"), &dir.join("keyed"), TIMINGS);
+    let dem = svc.data.join("runs").join(&id).join("dem");
+    assert_solo_bits(&scene, &dir, &[("dem", dem), ("fluid", dir.join("keyed"))]);
 }
 
 /// A service killed outright (SIGKILL) while a run with checkpoints goes loses nothing:
@@ -405,12 +408,7 @@ fn a_run_killed_with_its_service_resumes_in_the_bits_of_an_uninterrupted_run() {
     let r = wait_for(&c, &id, Duration::from_secs(60), |r| r.live.time > 0.7);
     let pids: Vec<u32> = r.live.nodes.iter().map(|n| n.pid).collect();
     c.close();
-    svc.signal_and_wait("KILL");
-    let t = Instant::now();
-    while pids.iter().any(|&p| alive(p)) {
-        assert!(t.elapsed() < Duration::from_secs(15), "nodes left running");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    kill_service_and_wait_for_nodes(&mut svc, &pids);
     let svc = Service::start(&data, &["--cores", "2"]);
     let c = svc.client(None);
     assert_eq!(c.run(&id).expect("run").0.state, State::Failed);
@@ -430,14 +428,10 @@ fn a_run_killed_with_its_service_resumes_in_the_bits_of_an_uninterrupted_run() {
     let e = c.resume(&plain).expect_err("no checkpoints");
     assert!(e.contains("--checkpoint-every"), "{e}");
     c.close();
-    let solo = dir.join("solo");
-    let o = plunge_run(&scene, &solo);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for side in ["dem", "fluid"] {
-        assert_same_outputs(
-            &solo.join(side),
-            &data.join("runs").join(&id).join(side),
-            TIMINGS,
-        );
-    }
+    let run = data.join("runs").join(&id);
+    assert_solo_bits(
+        &scene,
+        &dir,
+        &[("dem", run.join("dem")), ("fluid", run.join("fluid"))],
+    );
 }
