@@ -213,6 +213,17 @@ fn two_runs_submitted_at_once_match_solo_runs() {
         && r2.started.expect("started") < r1.ended.expect("ended");
     assert!(overlap, "the two runs did not run together: {r1:?} {r2:?}");
     c.close();
+    // The service's log has each run's queueing, start and end, with times.
+    let log = std::fs::read_to_string(svc.data.join("service.log")).expect("service.log");
+    for id in &ids {
+        for event in ["queued", "starting", "done"] {
+            assert!(
+                log.lines()
+                    .any(|l| l.contains(&format!("serve: {id} {event}"))),
+                "no `{id} {event}` in service.log:\n{log}"
+            );
+        }
+    }
     let runs = svc.data.join("runs");
     let pairs: Vec<(&str, PathBuf)> = ids
         .iter()

@@ -23,6 +23,28 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+/// The service's log: `DATA/service.log`, appended, one line per event with its Unix time
+/// (also on stderr). Set once by [`serve`].
+static LOG: std::sync::OnceLock<Mutex<std::fs::File>> = std::sync::OnceLock::new();
+
+fn log_line(line: &str) {
+    use std::io::Write;
+    if let Some(f) = LOG.get() {
+        if let Ok(mut f) = f.lock() {
+            let _ = writeln!(f, "{:.3} {line}", unix_now());
+        }
+    }
+}
+
+/// `eprintln!` that also goes to the service's log.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        let line = format!($($t)*);
+        eprintln!("{line}");
+        log_line(&line);
+    }};
+}
+
 /// How to serve.
 pub struct ServeOptions {
     /// Service name (its keys are `plunge/service/<name>/…`).
@@ -247,7 +269,7 @@ impl Service {
             return refuse(e);
         }
         self.next += 1;
-        eprintln!("serve: {id} queued ({}, {cost} core(s))", s.scene_name);
+        say!("serve: {id} queued ({}, {cost} core(s))", s.scene_name);
         let external = s.external.is_some();
         self.runs.insert(
             id.clone(),
@@ -279,7 +301,7 @@ impl Service {
                 e.rec.reason = "cancelled by a client before it started".into();
                 e.rec.ended = Some(unix_now());
                 if let Err(err) = self.store.save(&e.rec) {
-                    eprintln!("warning: {err}");
+                    say!("warning: {err}");
                 }
             }
             State::Starting | State::Running => {
@@ -288,7 +310,7 @@ impl Service {
             }
             _ => return error(format!("run `{id}` has already ended ({was})")),
         }
-        eprintln!("serve: {id} cancel asked ({was})");
+        say!("serve: {id} cancel asked ({was})");
         Reply::Cancelled { id: id.into(), was }
     }
 
@@ -326,9 +348,9 @@ impl Service {
         e.cancelled_by = None;
         e.stop.store(false, Ordering::Relaxed);
         if let Err(err) = self.store.save(&e.rec) {
-            eprintln!("warning: {err}");
+            say!("warning: {err}");
         }
-        eprintln!("serve: {id} queued to resume at step {}", point.step);
+        say!("serve: {id} queued to resume at step {}", point.step);
         Reply::Resumed {
             id: id.into(),
             step: point.step,
@@ -359,7 +381,7 @@ impl Service {
             if e.rec.state == State::Starting && stepped {
                 e.rec.state = State::Running;
                 if let Err(err) = self.store.save(&e.rec) {
-                    eprintln!("warning: {err}");
+                    say!("warning: {err}");
                 }
             }
         }
@@ -408,7 +430,7 @@ impl Service {
                     e.rec.reason = format!("cannot resume: {err}");
                     e.rec.ended = Some(unix_now());
                     if let Err(err) = self.store.save(&e.rec) {
-                        eprintln!("warning: {err}");
+                        say!("warning: {err}");
                     }
                     return;
                 }
@@ -419,9 +441,9 @@ impl Service {
         e.rec.state = State::Starting;
         e.rec.started = Some(unix_now());
         if let Err(err) = self.store.save(&e.rec) {
-            eprintln!("warning: {err}");
+            say!("warning: {err}");
         }
-        eprintln!("serve: {id} starting");
+        say!("serve: {id} starting");
         e.worker = Some(std::thread::spawn(move || {
             run_scene(&scene, &out, &bins, &opts, &stop)
         }));
@@ -451,11 +473,11 @@ impl Service {
             e.rec.ended = Some(unix_now());
             e.rec.live = live;
             if let Err(err) = self.store.save(&e.rec) {
-                eprintln!("warning: {err}");
+                say!("warning: {err}");
             }
             match e.rec.reason.as_str() {
-                "" => eprintln!("serve: {} {}", e.rec.id, state.name()),
-                why => eprintln!("serve: {} {}: {why}", e.rec.id, state.name()),
+                "" => say!("serve: {} {}", e.rec.id, state.name()),
+                why => say!("serve: {} {}: {why}", e.rec.id, state.name()),
             }
         }
     }
@@ -525,6 +547,14 @@ pub fn serve(opts: ServeOptions, stop: Arc<AtomicBool>) -> Result<(), String> {
     };
     let (name, listen, cores) = (opts.name.clone(), opts.listen.join(", "), opts.cores);
     let data = opts.data.clone();
+    std::fs::create_dir_all(&data).map_err(|e| format!("{}: {e}", data.display()))?;
+    let log_path = data.join("service.log");
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .map_err(|e| format!("{}: {e}", log_path.display()))?;
+    let _ = LOG.set(Mutex::new(log));
     let mut service = Service::open(opts)?;
     let rt = link_runtime().map_err(|e| e.to_string())?;
     rt.block_on(async {
@@ -535,7 +565,7 @@ pub fn serve(opts: ServeOptions, stop: Arc<AtomicBool>) -> Result<(), String> {
             .declare_queryable(service_wildcard(&name))
             .await
             .map_err(|e| format!("cannot declare the service's queryable: {e}"))?;
-        eprintln!(
+        say!(
             "serve: service `{name}` on {listen}, {cores} core(s), data in {}; {} run(s) on record",
             data.display(),
             service.runs.len()
@@ -558,13 +588,13 @@ pub fn serve(opts: ServeOptions, stop: Arc<AtomicBool>) -> Result<(), String> {
                 let reply = service.answer(&what, &body);
                 let text = serde_json::to_vec(&reply).map_err(|e| e.to_string())?;
                 if let Err(e) = q.reply(q.key_expr().clone(), text).await {
-                    eprintln!("warning: reply to {what}: {e}");
+                    say!("warning: reply to {what}: {e}");
                 }
             }
             service.reap();
             service.schedule();
         }
-        eprintln!("serve: stopping; running runs are told to stop and keep their outputs");
+        say!("serve: stopping; running runs are told to stop and keep their outputs");
         service.shut_down();
         drop(queryable);
         session
