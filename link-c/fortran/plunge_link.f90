@@ -30,6 +30,25 @@ module plunge_link
      integer(c_int32_t) :: parallel, substeps
   end type plunge_run_info
 
+  integer(c_int), parameter :: PLUNGE_TOPIC_HANDSHAKE = 0, PLUNGE_TOPIC_FRAME = 1, &
+       PLUNGE_TOPIC_CONTROL = 2
+
+  !> How to open a passive observer (plunge_observer_open); NULL strings take the default.
+  type, bind(c) :: plunge_observer_options
+     type(c_ptr) :: run_id = c_null_ptr, listen = c_null_ptr, connect = c_null_ptr, &
+          key_hex = c_null_ptr, record_path = c_null_ptr
+  end type plunge_observer_options
+
+  !> One observed message; control and reason point into the observer (valid until its
+  !> next call).
+  type, bind(c) :: plunge_observed
+     integer(c_int) :: sender, topic
+     integer(c_int64_t) :: step
+     real(c_double) :: time
+     integer(c_int64_t) :: bytes
+     type(c_ptr) :: control, reason
+  end type plunge_observed
+
   type, bind(c) :: plunge_ledger
      real(c_double) :: drag_on_particles(3), source_to_fluid(3)
      real(c_double) :: particle_volume, solid_volume_from_eps
@@ -127,6 +146,33 @@ module plunge_link
        import :: c_ptr
        type(c_ptr), value :: link
      end subroutine plunge_link_close
+
+     function plunge_observer_open(options, observer) bind(c, name="plunge_observer_open") result(s)
+       import :: c_ptr, c_int, plunge_observer_options
+       type(plunge_observer_options), intent(in) :: options
+       type(c_ptr), intent(out) :: observer
+       integer(c_int) :: s
+     end function plunge_observer_open
+
+     function plunge_observer_next(observer, timeout_s, out) bind(c, name="plunge_observer_next") result(s)
+       import :: c_ptr, c_int, c_double, plunge_observed
+       type(c_ptr), value :: observer
+       real(c_double), value :: timeout_s
+       type(plunge_observed), intent(out) :: out
+       integer(c_int) :: s
+     end function plunge_observer_next
+
+     function plunge_observer_ends(observer) bind(c, name="plunge_observer_ends") result(n)
+       import :: c_ptr, c_int32_t
+       type(c_ptr), value :: observer
+       integer(c_int32_t) :: n
+     end function plunge_observer_ends
+
+     function plunge_observer_close(observer) bind(c, name="plunge_observer_close") result(s)
+       import :: c_ptr, c_int
+       type(c_ptr), value :: observer
+       integer(c_int) :: s
+     end function plunge_observer_close
   end interface
 
 contains
