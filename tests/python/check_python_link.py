@@ -18,10 +18,12 @@ Prints one line per check and "python link: N passed, M failed"; exit status 1 o
 """
 import csv
 import math
-import socket
 import subprocess
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from checks import check, finish, free_port  # noqa: E402
 
 import numpy as np
 from plunge_link import Link, Ledger, version
@@ -30,20 +32,6 @@ BIN, SCRATCH = Path(sys.argv[1]), Path(sys.argv[2])
 REPO = Path(__file__).resolve().parents[2]
 SCENE = REPO / "launch" / "scenes" / "bead_settling.toml"
 EXAMPLE = REPO / "python" / "plunge-link" / "examples" / "prescribed_flow.py"
-results = []
-
-
-def check(name, ok, detail):
-    results.append(ok)
-    print(f"{'ok  ' if ok else 'FAIL'} {name}: {detail}", flush=True)
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def settling_speed(out):
     with open(out / "metrics.csv") as f:
         rows = [r for r in csv.DictReader(f) if float(r["t"]) >= 0.4]
@@ -169,6 +157,4 @@ except Exception as e:
     check("a passive observer records a run", False, str(e))
 
 print(f"{version()}")
-passed = sum(results)
-print(f"python link: {passed} passed, {len(results) - passed} failed")
-sys.exit(0 if passed == len(results) else 1)
+finish("python link")

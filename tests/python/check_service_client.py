@@ -16,31 +16,19 @@ Prints one line per check and "service client: N passed, M failed"; exit status 
 """
 import csv
 import json
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from checks import check, finish, free_port  # noqa: E402
 
 from plunge_link.service import ServiceClient, ServiceError
 
 BIN, SCRATCH = Path(sys.argv[1]), Path(sys.argv[2])
 REPO = Path(__file__).resolve().parents[2]
 SCENE = REPO / "launch" / "scenes" / "bead_settling.toml"
-results = []
-
-
-def check(name, ok, detail):
-    results.append(ok)
-    print(f"{'ok  ' if ok else 'FAIL'} {name}: {detail}", flush=True)
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 SCRATCH.mkdir(parents=True, exist_ok=True)
 short = SCRATCH / "bead.toml"
 short.write_text(SCENE.read_text().replace("duration = 0.6", "duration = 0.3"))
@@ -92,12 +80,12 @@ try:
               states == {r["id"]: r["state"] for r in svc.runs()}, str(states))
         as_json = subprocess.run([str(BIN / "plunge"), "runs", "--json", "--service", endpoint,
                                   "--key-file", str(key)], capture_output=True, text=True).stdout
+        theirs, ours = json.loads(as_json), svc.runs()
+        diff = [(r["id"], k, r[k], o.get(k)) for r, o in zip(theirs, ours) for k in r if r[k] != o.get(k)]
         check("`plunge runs --json` gives the records the Python client gets",
-              json.loads(as_json) == svc.runs(), f"{len(json.loads(as_json))} records")
+              len(theirs) == len(ours) and not diff, f"{len(theirs)} records; differences: {diff}")
 finally:
     serve.terminate()
     serve.wait(timeout=30)
 
-passed = sum(results)
-print(f"service client: {passed} passed, {len(results) - passed} failed")
-sys.exit(0 if passed == len(results) else 1)
+finish("service client")
