@@ -72,6 +72,15 @@ pub fn free_port() -> Result<u16, String> {
     free_port_on("127.0.0.1")
 }
 
+/// The Zenoh TCP locator of `host:port` (an IPv6 address bracketed: tcp/[::1]:7447).
+pub fn tcp_locator(host: &str, port: u16) -> String {
+    if host.contains(':') {
+        format!("tcp/[{host}]:{port}")
+    } else {
+        format!("tcp/{host}:{port}")
+    }
+}
+
 /// A free TCP port on the address `host` (one of this machine's).
 pub fn free_port_on(host: &str) -> Result<u16, String> {
     let ip: std::net::IpAddr = host
@@ -157,7 +166,7 @@ pub fn run_scene(
             Some(p) => p,
             None => free_port_on(host)?,
         };
-        let endpoint = format!("tcp/{host}:{port}");
+        let endpoint = tcp_locator(host, port);
         let remote = !plunge_proto::cli::is_local(&endpoint);
         // A fresh secret per run (or the one in PLUNGE_RUN_KEY, to share it with an
         // observer), given to the nodes in their environment (not on the command line,
@@ -175,9 +184,13 @@ pub fn run_scene(
             if role != "dem" && role != "fluid" {
                 return Err(format!("external role `{role}`: dem or fluid"));
             }
-            eprintln!("plunge: run {id} waits for an outside {role} participant on {endpoint}");
         }
-        eprintln!("plunge: run {id}, fluid node on {endpoint}");
+        match external {
+            Some(role) => {
+                eprintln!("plunge: run {id} waits for an outside {role} participant on {endpoint}")
+            }
+            None => eprintln!("plunge: run {id}, fluid node on {endpoint}"),
+        }
         let mut fluid = Command::new(&bins.fluid);
         fluid
             .arg("couple")

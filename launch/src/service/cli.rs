@@ -127,7 +127,7 @@ fn ended(state: State) -> ExitCode {
 pub fn serve_cmd(a: ServeArgs) -> ExitCode {
     exit((|| {
         if !a.allow_remote {
-            let run_ep = format!("tcp/{}:1", a.run_host);
+            let run_ep = crate::run::tcp_locator(&a.run_host, 1);
             let off = |ep: &str| !plunge_proto::cli::is_local(ep);
             if let Some(ep) = a.listen.iter().find(|ep| off(ep)) {
                 return Err(format!(

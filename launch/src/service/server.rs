@@ -8,7 +8,7 @@
 use crate::check::check;
 use crate::nodes::NodeBinaries;
 use crate::restart::plan_restart;
-use crate::run::{free_port_on, run_scene, RunScene};
+use crate::run::{free_port_on, run_scene, tcp_locator, RunScene};
 use crate::service::api::{service_wildcard, Reply, Submit, MAX_SCENE_BYTES};
 use crate::service::queue::{fits_at_all, to_start};
 use crate::service::store::{host_name, last_csv_row, unix_now, RunRecord, State, Store};
@@ -238,7 +238,7 @@ impl Service {
         }
         let endpoint = if report.coupled {
             match free_port_on(&self.opts.run_host) {
-                Ok(p) => Some(format!("tcp/{}:{p}", self.opts.run_host)),
+                Ok(p) => Some(tcp_locator(&self.opts.run_host, p)),
                 Err(e) => return refuse(e),
             }
         } else {
@@ -392,6 +392,15 @@ impl Service {
         let Some(e) = self.runs.get_mut(id) else {
             return;
         };
+        // A run our own nodes take whole gets its port now, not at submission: a queued
+        // run's port may have been taken meanwhile. An outside participant was given its
+        // endpoint at submission, so that one stays.
+        if e.rec.external.is_none() && e.rec.endpoint.is_some() {
+            match free_port_on(&self.opts.run_host) {
+                Ok(p) => e.rec.endpoint = Some(tcp_locator(&self.opts.run_host, p)),
+                Err(err) => say!("warning: {err}; keeping {:?}", e.rec.endpoint),
+            }
+        }
         let opts = RunScene {
             run_id: Some(e.rec.id.clone()),
             port: e

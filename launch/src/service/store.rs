@@ -253,7 +253,9 @@ mod tests {
         assert_eq!(all[0].id, "p-0001");
         assert_eq!(all[1], b);
         assert!(!store.run_dir("p-0002").join("manifest.json.tmp").exists());
-        std::fs::write(store.run_dir("p-0003").join("x"), "").ok();
+        // A folder without a record (a run being created, or a stray one) is left alone.
+        std::fs::create_dir_all(store.run_dir("p-0003")).expect("stray folder");
+        assert_eq!(store.load_all().expect("load").len(), 2);
         let _ = std::fs::remove_dir_all(&dir);
     }
 
