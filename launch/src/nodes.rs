@@ -20,7 +20,7 @@ pub fn locate(dem: Option<PathBuf>, fluid: Option<PathBuf>) -> Result<NodeBinari
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    if dem.is_none() || fluid.is_none() {
+    if (dem.is_none() || fluid.is_none()) && under_cargo_run() {
         if let Ok(cargo) = std::env::var("CARGO") {
             build_with_cargo(&cargo, &dir)?;
         }
@@ -42,6 +42,15 @@ pub fn locate(dem: Option<PathBuf>, fluid: Option<PathBuf>) -> Result<NodeBinari
         dem: pick(dem, "dem-node")?,
         fluid: pick(fluid, "fluid-node")?,
     })
+}
+
+/// Whether this process is `plunge` started by `cargo run -p plunge-launch` (cargo then
+/// sets `CARGO` and this package's `CARGO_PKG_NAME`). A test of another package that
+/// starts `plunge` passes its own `CARGO` on too: building the nodes from there would
+/// rebuild them with that one package's features (minutes, and the binaries the other
+/// tests run replaced under them), so only `cargo run` builds.
+fn under_cargo_run() -> bool {
+    std::env::var("CARGO_PKG_NAME").is_ok_and(|p| p == env!("CARGO_PKG_NAME"))
 }
 
 fn build_with_cargo(cargo: &str, dir: &Path) -> Result<(), String> {

@@ -293,13 +293,14 @@ pub struct Replay {
     pub key: Option<RunKey>,
 }
 
-/// A recorded frame without its MAC trailer (the MAC of another session; the player seals
-/// the frame again for the live one).
+/// A recorded frame without its session trailer and MAC trailer (those of the recorded
+/// session; the player's link adds the live session's).
 fn frame_body(data: &[u8]) -> &[u8] {
-    match plunge_proto::msg::FieldFrame::decode(data) {
+    let data = match plunge_proto::msg::FieldFrame::decode(data) {
         Ok(f) if f.mac.len() == 32 => &data[..data.len() - plunge_proto::auth::TRAILER_LEN],
         _ => data,
-    }
+    };
+    plunge_proto::session::split(data).map_or(data, |(body, _)| body)
 }
 
 /// A handshake without what changes from session to session (nonce, MAC).

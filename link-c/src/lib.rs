@@ -196,7 +196,7 @@ pub(crate) fn link_status(e: &LinkError) -> PlungeStatus {
         LinkError::PeerStopped { reason, .. } if reason == "finished" => PlungeStatus::PeerStopped,
         LinkError::PeerStopped { .. } => PlungeStatus::PeerError,
         LinkError::Timeout { .. } | LinkError::NoPeer { .. } => PlungeStatus::Timeout,
-        LinkError::Refused(_) => PlungeStatus::Refused,
+        LinkError::Refused(_) | LinkError::Twice(_) => PlungeStatus::Refused,
         LinkError::BadFrame { .. } | LinkError::Lost(_) => PlungeStatus::BadFrame,
         _ => PlungeStatus::Transport,
     }
@@ -214,7 +214,7 @@ pub(crate) unsafe fn opt_str(p: *const c_char, what: &str) -> Result<Option<Stri
         .map_err(|_| format!("{what} is not UTF-8"))
 }
 
-/// The library's version and the protocol it speaks, e.g. "plunge-link 0.1.0, protocol 0.5".
+/// The library's version and the protocol it speaks, e.g. "plunge-link 0.1.0, protocol 0.6".
 #[no_mangle]
 pub extern "C" fn plunge_version() -> *const c_char {
     static VERSION: std::sync::OnceLock<CString> = std::sync::OnceLock::new();

@@ -29,6 +29,7 @@ pub mod peer;
 #[cfg(feature = "transport")]
 pub mod record;
 pub mod series;
+pub mod session;
 #[cfg(feature = "transport")]
 pub mod transport;
 
@@ -39,7 +40,7 @@ pub mod msg {
 }
 
 /// Version of the exchange protocol: a peer with another major version is refused.
-pub const PROTOCOL_VERSION: (u32, u32) = (0, 5);
+pub const PROTOCOL_VERSION: (u32, u32) = (0, 6);
 
 pub use fields::{
     grid_hash, FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields, BOUNDARY_KINDS,

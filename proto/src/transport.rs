@@ -93,6 +93,10 @@ pub enum LinkError {
     #[error("handshake refused: {0}")]
     /// The peer refused the handshake.
     Refused(String),
+    #[error("{0}")]
+    /// Frames of another session: a second pair uses this run id (docs/protocol.md,
+    /// Sessions).
+    Twice(String),
     #[error("a frame was lost: {0}")]
     /// Both peers alive and waiting, and a frame one of them sent never arrived (found by
     /// the WAITING heartbeat, docs/protocol.md "Failures"); the peer was told.
@@ -316,6 +320,14 @@ impl Sub<'_> {
     }
 }
 
+/// Why a received frame is not taken.
+enum FrameOf {
+    /// It belongs to another session (its id).
+    Another(u64),
+    /// It is broken: the error to report.
+    Bad(LinkError),
+}
+
 /// A lock-step link to the one peer of a run.
 pub struct Link {
     rt: tokio::runtime::Runtime,
@@ -332,6 +344,12 @@ pub struct Link {
     recorder: Option<std::sync::Mutex<Recorder>>,
     /// The key of this session's frames and control (from the run key and both nonces).
     session_key: Option<RunKey>,
+    /// This pairing's id (crate::session), from both nonces; 0 until the handshake.
+    session_id: u64,
+    /// Frames of another session (a second pair with this run id) ignored so far.
+    foreign_frames: u64,
+    /// When we last answered a repeated handshake of the peer's.
+    last_answer: std::sync::Mutex<Option<Instant>>,
     /// Control messages dropped because their MAC did not check.
     pub refused_control: std::sync::atomic::AtomicU64,
     /// Counters of the link.
@@ -463,6 +481,9 @@ impl Link {
             _token: token,
             recorder,
             session_key: None,
+            session_id: crate::session::NONE,
+            foreign_frames: 0,
+            last_answer: std::sync::Mutex::new(None),
             refused_control: Default::default(),
             stats: LinkStats::default(),
             last_sent_at: None,
@@ -505,6 +526,21 @@ impl Link {
                 .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         }
         body
+    }
+
+    /// A control message of this session, decoded; `None` for one whose MAC does not
+    /// check, that has no session trailer, or (once the handshake made this link's
+    /// session) that belongs to another session. Before that, any is taken: a refusal of
+    /// our handshake carries a session id we cannot know yet.
+    fn control_msg(&self, sealed: &[u8]) -> Option<Control> {
+        let (body, id) = crate::session::split(self.control_body(sealed)?)?;
+        let ours = !self.paired() || id == self.session_id;
+        ours.then(|| Control::decode(body).ok()).flatten()
+    }
+
+    /// Whether the handshake has made this link's session.
+    fn paired(&self) -> bool {
+        self.session_id != crate::session::NONE
     }
 
     fn me(&self) -> &'static str {
@@ -603,15 +639,37 @@ impl Link {
         match checked {
             Ok((theirs, session_key)) => {
                 self.session_key = session_key;
+                let (dem, fluid) = if self.cfg.role == Role::Dem {
+                    (&nonce[..], &theirs.nonce[..])
+                } else {
+                    (&theirs.nonce[..], &nonce[..])
+                };
+                self.session_id = crate::session::session_id(dem, fluid);
                 self.resume_at(first_step);
                 Ok(theirs)
             }
             Err(e) => {
                 // Every refusal tells the peer why (docs/protocol.md, Start-up), sealed with
-                // the run key: the session key does not exist yet.
+                // the run key: the session key does not exist yet. It carries the session id
+                // when the peer's handshake decoded (the peer may have taken ours and be
+                // paired), else none.
+                self.session_id = self.refused_session(&received, &nonce);
                 let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
                 Err(e)
             }
+        }
+    }
+
+    /// The session id of a handshake this node refuses: that of both nonces when it
+    /// decodes (its MAC aside) with a 16-byte nonce, else none.
+    fn refused_session(&self, received: &[u8], nonce: &[u8; 16]) -> u64 {
+        let body = auth::unsealed(received).unwrap_or(received);
+        match Handshake::decode(body) {
+            Ok(h) if h.nonce.len() == 16 => match self.cfg.role {
+                Role::Dem => crate::session::session_id(nonce, &h.nonce),
+                _ => crate::session::session_id(&h.nonce, nonce),
+            },
+            _ => crate::session::NONE,
         }
     }
 
@@ -680,14 +738,14 @@ impl Link {
                 crate::CAPABILITIES
             )));
         }
+        if theirs.nonce.len() != 16 {
+            return Err(LinkError::Refused(format!(
+                "the {} node's handshake has a nonce of {} bytes; 16 are needed (they make the session)",
+                self.peer(),
+                theirs.nonce.len()
+            )));
+        }
         if let Some(k) = &self.cfg.key {
-            if theirs.nonce.len() != 16 {
-                return Err(LinkError::Refused(format!(
-                    "the {} node's handshake has a nonce of {} bytes; 16 are needed with a run key",
-                    self.peer(),
-                    theirs.nonce.len()
-                )));
-            }
             let (dem, fluid) = if self.cfg.role == Role::Dem {
                 (&nonce[..], &theirs.nonce[..])
             } else {
@@ -741,10 +799,25 @@ impl Link {
                     self.on_control(c.map_err(z)?, wait, true).await?;
                 }
                 h = self.handshake_sub.recv_async(), if matches!(wait, Wait::Frame) => {
-                    // The peer repeats its handshake: ours did not reach it. Again.
+                    // The peer repeats its handshake: ours did not reach it. Again, at most
+                    // once per half lease: a peer that itself answers our repeat (or a
+                    // second DEM node of this run id that repeats its own) would otherwise
+                    // keep the two answering each other.
                     let h = h.map_err(z)?;
                     self.tap(self.peer(), Topic::Handshake, &h.payload().to_bytes())?;
-                    self.repeat_handshake().await?;
+                    let due = {
+                        let mut last = self.last_answer.lock().map_err(|_| {
+                            LinkError::Config("the link's answer clock is poisoned".into())
+                        })?;
+                        let due = last.is_none_or(|t| t.elapsed() >= lease / 2);
+                        if due {
+                            *last = Some(Instant::now());
+                        }
+                        due
+                    };
+                    if due {
+                        self.repeat_handshake().await?;
+                    }
                 }
                 _ = beat.tick() => {
                     match wait {
@@ -771,7 +844,7 @@ impl Link {
     async fn on_control(&self, c: Sample, wait: Wait, judge: bool) -> Result<(), LinkError> {
         let b = c.payload().to_bytes();
         self.tap(self.peer(), Topic::Control, &b)?;
-        let Some(msg) = self.control_body(&b).and_then(|m| Control::decode(m).ok()) else {
+        let Some(msg) = self.control_msg(&b) else {
             return Ok(());
         };
         let stop = msg.kind == ControlKind::ControlStop as i32;
@@ -841,6 +914,8 @@ impl Link {
     /// Publish one encoded frame (blocking congestion control: never dropped).
     pub fn send_frame(&mut self, bytes: Vec<u8>) -> Result<(), LinkError> {
         let t = Instant::now();
+        let mut bytes = bytes;
+        crate::session::append(&mut bytes, self.session_id);
         let bytes = match &self.session_key {
             Some(k) => k.seal(bytes),
             None => bytes,
@@ -856,40 +931,95 @@ impl Link {
         Ok(())
     }
 
-    /// The next frame from the peer (one contiguous copy of the reassembled payload).
+    /// The next frame from the peer (one contiguous copy of the reassembled payload),
+    /// without its session trailer and MAC. Frames of another session (a second pair in
+    /// this run id) are skipped by the fluid side and end the DEM side
+    /// ([`LinkError::Twice`]; docs/protocol.md, Sessions).
     pub fn recv_frame(&mut self) -> Result<Vec<u8>, LinkError> {
         let t = Instant::now();
         let timeout = self.cfg.step_timeout;
-        let bytes = self.rt.block_on(async {
-            let s = self
-                .next(Sub::Fifo(&self.frame_sub), timeout, "a frame", Wait::Frame)
-                .await?;
-            Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
-        })?;
-        self.tap(self.peer(), Topic::Frame, &bytes)?;
-        let mut bytes = bytes;
-        if let Some(k) = &self.session_key {
-            let body = match k.open(&bytes) {
-                Ok(b) => b,
-                Err(e) => {
-                    let e = LinkError::BadFrame {
-                        peer: self.peer(),
-                        reason: format!(
-                            "the frame on {}: {e}",
-                            key(&self.cfg.run_id, self.peer(), Topic::Frame)
-                        ),
-                    };
+        loop {
+            let bytes = self.rt.block_on(async {
+                let s = self
+                    .next(Sub::Fifo(&self.frame_sub), timeout, "a frame", Wait::Frame)
+                    .await?;
+                Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
+            })?;
+            self.tap(self.peer(), Topic::Frame, &bytes)?;
+            match self.frame_body(&bytes) {
+                Ok(n) => {
+                    let mut bytes = bytes;
+                    bytes.truncate(n);
+                    self.stats.wait += t.elapsed();
+                    self.stats.frames_received += 1;
+                    self.stats.bytes_received += bytes.len() as u64;
+                    return Ok(bytes);
+                }
+                Err(FrameOf::Another(id)) if self.cfg.role == Role::Fluid => {
+                    self.foreign_frames += 1;
+                    if self.foreign_frames == 1 {
+                        eprintln!(
+                            "warning: a frame of another session ({id:016x}; this one is {:016x}) \
+                             on {}: a second DEM node uses run id {:?}; its frames are ignored",
+                            self.session_id,
+                            key(&self.cfg.run_id, self.peer(), Topic::Frame),
+                            self.cfg.run_id
+                        );
+                    }
+                }
+                Err(FrameOf::Another(id)) => {
+                    let e = LinkError::Twice(format!(
+                        "run id {:?} is in use twice: the fluid node on this endpoint is paired \
+                         with another DEM node (its frames carry session {id:016x}, this node's \
+                         is {:016x}); give each run its own run id, endpoint or run key",
+                        self.cfg.run_id, self.session_id
+                    ));
+                    // Told to our own session's peer (if it is there); the other pair's
+                    // fluid node ignores it.
                     let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
                     return Err(e);
                 }
-            };
-            let n = body.len();
-            bytes.truncate(n);
+                Err(FrameOf::Bad(e)) => {
+                    let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
+                    return Err(e);
+                }
+            }
         }
-        self.stats.wait += t.elapsed();
-        self.stats.frames_received += 1;
-        self.stats.bytes_received += bytes.len() as u64;
-        Ok(bytes)
+    }
+
+    /// The length of a received frame's body (before its session trailer and MAC), or why
+    /// it is not a frame of this session.
+    fn frame_body(&self, bytes: &[u8]) -> Result<usize, FrameOf> {
+        let bad = |why: String| {
+            FrameOf::Bad(LinkError::BadFrame {
+                peer: self.peer(),
+                reason: format!(
+                    "the frame on {}: {why}",
+                    key(&self.cfg.run_id, self.peer(), Topic::Frame)
+                ),
+            })
+        };
+        let inner = match &self.session_key {
+            Some(k) => match k.open(bytes) {
+                Ok(b) => b,
+                Err(e) => {
+                    // Another keyed session's frame fails our MAC: told apart by its
+                    // session id (unauthenticated, so it only ever makes us ignore or leave).
+                    return match auth::unsealed(bytes).and_then(crate::session::split) {
+                        Some((_, id)) if id != self.session_id => Err(FrameOf::Another(id)),
+                        _ => Err(bad(e.to_string())),
+                    };
+                }
+            },
+            None => bytes,
+        };
+        match crate::session::split(inner) {
+            Some((body, id)) if id == self.session_id => Ok(body.len()),
+            Some((_, id)) => Err(FrameOf::Another(id)),
+            None => Err(bad(
+                "it does not end with a session trailer (field 14; protocol 0.6)".into(),
+            )),
+        }
     }
 
     /// Send a control message (STOP or ERROR carry a reason).
@@ -929,6 +1059,7 @@ impl Link {
             ..Default::default()
         };
         let mut bytes = msg.encode_to_vec();
+        crate::session::append(&mut bytes, self.session_id);
         if let Some(k) = self.session_key.as_ref().or(self.cfg.key.as_ref()) {
             bytes = k.seal(bytes);
         }
@@ -955,8 +1086,7 @@ impl Link {
                         if let Ok(c) = c {
                             let b = c.payload().to_bytes();
                             let _ = self.tap(self.peer(), Topic::Control, &b);
-                            let Some(body) = self.control_body(&b) else { continue };
-                            if let Ok(m) = Control::decode(body) {
+                            if let Some(m) = self.control_msg(&b) {
                                 if m.kind == ControlKind::ControlStop as i32 || m.kind == ControlKind::ControlError as i32 { break; }
                             }
                         } else { break; }

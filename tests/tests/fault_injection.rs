@@ -350,7 +350,8 @@ fn a_corrupt_or_cut_frame_is_refused_by_its_mac_in_a_keyed_run() {
 fn a_corrupt_or_cut_frame_sealed_again_is_refused_by_the_checksum_or_the_decoder() {
     // The proxy holds the key and seals the altered frame again: the MAC checks, and the
     // frame's own checks must find the flipped bit (protocol 0.4: the checksum covers the
-    // header and the ledger) or the cut.
+    // header and the ledger) or the cut (protocol 0.6: a cut frame has lost its session
+    // trailer, which the link finds before the decoder would).
     for (tag, fault, says) in [
         (
             "reseal-fields",
@@ -370,7 +371,7 @@ fn a_corrupt_or_cut_frame_sealed_again_is_refused_by_the_checksum_or_the_decoder
         (
             "reseal-truncate",
             "truncate:dem-frame@2",
-            "bad frame from the DEM node",
+            "plunge/fault-reseal-truncate/dem/frame: it does not end with a session trailer",
         ),
     ] {
         let o = refused(tag, fault, &["--reseal"], Some(KEY));

@@ -91,6 +91,9 @@ pub const RULES: &[Rule] = &[
     rule("frame.version", "One coupling step k", "a frame of protocol major + 1: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
     rule("frame.dt", "One coupling step k", "a fluid frame whose dt is twice the interval: refuses it: an ERROR with the reason, no further frame, exit 1", DEM),
     rule("frame.time", "One coupling step k", "a fluid frame at time -1 s: refuses it: an ERROR with the reason, no further frame, exit 1", DEM),
+    rule("frame.session", "Sessions", "a frame without its session trailer (field 14): refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
+    rule("session.foreign", "Sessions", "a frame of another session (a second DEM node in this run id) before the suite's frame: ignores it and finishes the run (STOP \"finished\", exit 0)", FLUID),
+    rule("session.twice", "Sessions", "a frame of another session (the fluid node answers another DEM node): leaves: an ERROR with the reason, no further frame, exit 1", DEM),
     keyed(rule("frame.mac", "7 Access", "a frame sealed with the run key, not the session key: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH)),
     keyed(rule("frame.bare", "7 Access", "a frame without a MAC in a keyed run: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH)),
     rule("control.stop", "Failures", "a STOP mid-run: sends no further frame, ends, exit 1 (the run did not finish)", BOTH),
@@ -219,8 +222,11 @@ fn check_their_handshake(ctx: &Ctx, h: &Handshake) -> Result<(), String> {
             return Err(format!("scheme {:?}", h.scheme));
         }
     }
-    if ctx.key.is_some() && h.nonce.len() != 16 {
-        return Err(format!("a nonce of {} bytes", h.nonce.len()));
+    if h.nonce.len() != 16 {
+        return Err(format!(
+            "a nonce of {} bytes (protocol 0.6 needs 16)",
+            h.nonce.len()
+        ));
     }
     Ok(())
 }
@@ -303,7 +309,7 @@ pub fn run(case: &str, ctx: &mut Ctx) -> Vec<(&'static str, Verdict)> {
                 .map_or("refuse.?", |r| r.id);
             vec![(id, bad_handshake(ctx, id))]
         }
-        id if id.starts_with("frame.") => {
+        id if id.starts_with("frame.") || id == "session.twice" => {
             let id = RULES
                 .iter()
                 .find(|r| r.id == id)
@@ -522,6 +528,13 @@ fn bad_frame(ctx: &mut Ctx, id: &str) -> Verdict {
                 l.particle_volume = f64::from_bits(l.particle_volume.to_bits() ^ 1);
             }
         }
+        "frame.session" => {
+            if let Err(e) = ctx.send_frame_untrailed(&f, seal) {
+                return Verdict::Fail(e);
+            }
+            return refused(&ctx.observe(), 1, true);
+        }
+        "session.twice" => f.session = ctx.session_id ^ 0x5a5a,
         "frame.mac" => seal = Seal::RunKey,
         "frame.bare" => seal = Seal::Bare,
         _ => return Verdict::Fail(format!("no case {id}")),
@@ -550,6 +563,18 @@ fn mid_run(ctx: &mut Ctx, id: &str) -> Verdict {
             Seal::Right,
         ),
         "control.forged" => ctx.send_control(ControlKind::ControlStop, AT, "forged", Seal::Foreign),
+        // A second DEM node's frame of this step: another session, its MAC (keyed) made
+        // with a key the participant does not hold.
+        "session.foreign" => {
+            let mut f = ctx.frame(AT);
+            f.session = ctx.session_id ^ 0x5a5a;
+            let seal = if ctx.key.is_some() {
+                Seal::Foreign
+            } else {
+                Seal::Right
+            };
+            ctx.send_frame(&f, seal)
+        }
         "control.reserved" => ctx
             .send_control(ControlKind::ControlReady, AT, "", Seal::Right)
             .and_then(|()| ctx.send_control(ControlKind::ControlAdvance, AT, "", Seal::Right)),
@@ -585,7 +610,7 @@ fn mid_run(ctx: &mut Ctx, id: &str) -> Verdict {
         return Verdict::Fail(e);
     }
     match id {
-        "control.forged" | "control.reserved" | "control.waiting" => {
+        "control.forged" | "control.reserved" | "control.waiting" | "session.foreign" => {
             // Then the suite's frame of this step, as if nothing had come.
             let f = ctx.frame(AT);
             if let Err(e) = ctx.send_frame(&f, Seal::Right) {

@@ -79,6 +79,8 @@ pub struct Ctx {
     pub key: Option<RunKey>,
     /// The session key, once both handshakes are out.
     pub session: Option<RunKey>,
+    /// The session id (protocol 0.6), once both handshakes are out; 0 before.
+    pub session_id: u64,
     /// The nonce of the suite's handshake.
     pub nonce: [u8; 16],
     /// The run as far as known.
@@ -112,6 +114,7 @@ impl Ctx {
             me,
             key: opts.key.clone(),
             session: None,
+            session_id: plunge_proto::session::NONE,
             nonce: plunge_proto::auth::random_bytes()?,
             plan,
             limit: opts.limit,
@@ -234,12 +237,13 @@ impl Ctx {
         self.peer()?
             .put(Topic::Handshake, bytes)
             .map_err(|e| e.to_string())?;
+        let (dem, fluid) = if self.me == Role::Dem {
+            (&self.nonce[..], &theirs.nonce[..])
+        } else {
+            (&theirs.nonce[..], &self.nonce[..])
+        };
+        self.session_id = plunge_proto::session::session_id(dem, fluid);
         if let Some(k) = &self.key {
-            let (dem, fluid) = if self.me == Role::Dem {
-                (&self.nonce[..], &theirs.nonce[..])
-            } else {
-                (&theirs.nonce[..], &self.nonce[..])
-            };
             self.session = Some(k.session(dem, fluid));
         }
         Ok(())
@@ -275,8 +279,21 @@ impl Ctx {
         FieldFrame::decode(&*bytes).unwrap_or_default()
     }
 
-    /// Send a frame message as it is (its checksum is the caller's).
+    /// Send a frame message as it is (its checksum is the caller's), ending with this
+    /// session's trailer unless `f.session` names another.
     pub fn send_frame(&mut self, f: &FieldFrame, seal: Seal) -> Result<(), String> {
+        let mut bytes = f.encode_to_vec();
+        if f.session == plunge_proto::session::NONE {
+            plunge_proto::session::append(&mut bytes, self.session_id);
+        }
+        let bytes = self.seal(bytes, seal, true)?;
+        self.peer()?
+            .put(Topic::Frame, bytes)
+            .map_err(|e| e.to_string())
+    }
+
+    /// Send a frame message without the session trailer protocol 0.6 needs.
+    pub fn send_frame_untrailed(&mut self, f: &FieldFrame, seal: Seal) -> Result<(), String> {
         let bytes = self.seal(f.encode_to_vec(), seal, true)?;
         self.peer()?
             .put(Topic::Frame, bytes)
@@ -298,7 +315,9 @@ impl Ctx {
             reason: reason.to_string(),
             ..Default::default()
         };
-        let bytes = self.seal(c.encode_to_vec(), seal, true)?;
+        let mut bytes = c.encode_to_vec();
+        plunge_proto::session::append(&mut bytes, self.session_id);
+        let bytes = self.seal(bytes, seal, true)?;
         self.peer()?
             .put(Topic::Control, bytes)
             .map_err(|e| e.to_string())
@@ -328,6 +347,16 @@ impl Ctx {
         let body = self
             .open(bytes, true)
             .map_err(|e| format!("frame {k}: its MAC does not check with the session key: {e}"))?;
+        let body = match plunge_proto::session::split(body) {
+            Some((b, id)) if id == self.session_id => b,
+            Some((_, id)) => {
+                return Err(format!(
+                    "frame {k}: session {id:016x}, the handshakes make {:016x}",
+                    self.session_id
+                ))
+            }
+            None => return Err(format!("frame {k}: no session trailer (field 14)")),
+        };
         let (run, id, dims) = (&self.run_id, self.plan.grid.grid_id, self.plan.dims);
         let (step, time, dt) = if self.them() == Role::Dem {
             let p = ParticleFields::decode(body.to_vec(), run, id, dims)

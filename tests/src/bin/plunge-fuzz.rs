@@ -139,6 +139,8 @@ fn run_one(target: &str, input: &[u8]) -> usize {
     match target {
         "frame" => {
             let body = key().open(input).unwrap_or(input);
+            // The link strips the session trailer (protocol 0.6) before the codec sees it.
+            let body = plunge_proto::session::split(body).map_or(body, |(b, _)| b);
             let _ = ParticleFields::decode(body.to_vec(), RUN, id, DIMS);
             let _ = FluidFields::decode(body.to_vec(), RUN, id, DIMS);
             let _ = plunge_proto::decode_frame(body, RUN);
@@ -153,7 +155,7 @@ fn run_one(target: &str, input: &[u8]) -> usize {
                     let _ = GridDims::checked(g);
                 }
             }
-            let _ = Control::decode(body);
+            let _ = Control::decode(plunge_proto::session::split(body).map_or(body, |(b, _)| b));
             4 * input.len() + (1 << 20)
         }
         _ => {
