@@ -78,6 +78,7 @@ impl WorldState {
         w.walls.load_sum = self.wall_load_sum;
         w.walls.load_evaluations = self.wall_load_evaluations;
         w.time = self.time;
+        w.walls.place(w.time);
         w.step = self.step;
         w.dissipated = self.dissipated;
         w.particle_dissipated = self.particle_dissipated;

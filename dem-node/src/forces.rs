@@ -135,8 +135,17 @@ fn wall_forces(
     let body = p.body(i);
     let ri = p.radius[i];
     for ((w, h), l) in walls.iter().zip(hist.iter_mut()).zip(load.iter_mut()) {
-        match ContactGeometry::sphere_plane(&body, w.point, w.normal) {
-            Some(geom) => {
+        let touching = if w.covers(body.x) {
+            ContactGeometry::sphere_plane(&body, w.point, w.normal)
+        } else {
+            None
+        };
+        match touching {
+            Some(mut geom) => {
+                if w.velocity != Vec3::zeros() {
+                    // A sliding plate (the gate): the contact sees the relative velocity.
+                    geom.v_rel -= w.velocity;
+                }
                 let params = table.get(p.material[i], w.material);
                 let c = contact::evaluate(models, params, &geom, h, dt);
                 *l += c.force;
@@ -348,6 +357,9 @@ impl DemWorld {
                 .iter()
                 .enumerate()
                 .filter_map(|(w, wall)| {
+                    if !wall.covers(body.x) {
+                        return None;
+                    }
                     ContactGeometry::sphere_plane(&body, wall.point, wall.normal).map(|g| {
                         let params = self.pairs.get(p.material[i], wall.material);
                         contact::stored_energy(

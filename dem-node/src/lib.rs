@@ -13,6 +13,7 @@
 pub mod bench;
 pub mod checkpoint;
 pub mod contact;
+pub mod container;
 pub mod coupling;
 pub mod drag;
 pub mod effects;

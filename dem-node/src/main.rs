@@ -155,7 +155,7 @@ fn main() -> ExitCode {
                     .walls
                     .walls
                     .iter()
-                    .map(|w| w.face.name())
+                    .map(|w| w.name)
                     .collect::<Vec<_>>()
                     .join(" ")
             );

@@ -80,6 +80,7 @@ pub fn settle(
         domain_lo: container.lo,
         domain_hi: Vec3::new(container.hi.x, container.hi.y, top + 1e-9),
         walls: Face::ALL.iter().map(|f| (*f, wall_material)).collect(),
+        plates: Vec::new(),
         ..template.clone()
     };
     let mut world = DemWorld::new(config, particles).map_err(|e| format!("the pour: {e}"))?;

@@ -32,6 +32,10 @@ pub enum Release {
         /// Gap between lattice neighbours as a fraction of the diameter (default 0.01).
         #[serde(default = "default_gap")]
         gap: f64,
+        /// Open as a gate, the floor sliding out at a set speed (`container.rs`), rather
+        /// than at once (the default: the box is not simulated).
+        #[serde(default)]
+        gate: Option<crate::container::Gate>,
     },
     /// Simple-cubic block: first centre at `origin`, `counts` sites per axis, `spacing`,
     /// ± `jitter` per coordinate; `count` < all sites leaves the top layer partly filled
@@ -92,6 +96,21 @@ pub const RANDOM_CLOSE_PACKING: f64 = 0.64;
 pub const POUR_COLUMN_FRACTION: f64 = 0.25;
 
 impl Release {
+    /// The container of a box that opens as a gate, and its gate.
+    pub fn gate(&self) -> Option<(crate::pour::Container, crate::container::Gate)> {
+        match self {
+            Release::Box {
+                center,
+                size,
+                bottom,
+                bulk_volume,
+                gate: Some(g),
+                ..
+            } => Some((box_container(*center, *size, *bottom, *bulk_volume), *g)),
+            _ => None,
+        }
+    }
+
     /// The container of a `packing = "poured"` box: plan and floor, with the fill line at
     /// the bulk-volume height.
     pub fn poured_container(&self) -> Option<crate::pour::Container> {
@@ -103,20 +122,27 @@ impl Release {
                 bulk_volume,
                 packing: Packing::Poured,
                 ..
-            } => Some(crate::pour::Container {
-                lo: Vec3::new(
-                    center[0] - size[0] / 2.0,
-                    center[1] - size[1] / 2.0,
-                    *bottom,
-                ),
-                hi: Vec3::new(
-                    center[0] + size[0] / 2.0,
-                    center[1] + size[1] / 2.0,
-                    bottom + bulk_volume / (size[0] * size[1]),
-                ),
-            }),
+            } => Some(box_container(*center, *size, *bottom, *bulk_volume)),
             _ => None,
         }
+    }
+}
+
+/// A box of plan `size` centred at `center`, floor at `bottom`, filled to the height of
+/// `bulk_volume`.
+fn box_container(
+    center: [f64; 2],
+    size: [f64; 2],
+    bottom: f64,
+    bulk_volume: f64,
+) -> crate::pour::Container {
+    crate::pour::Container {
+        lo: Vec3::new(center[0] - size[0] / 2.0, center[1] - size[1] / 2.0, bottom),
+        hi: Vec3::new(
+            center[0] + size[0] / 2.0,
+            center[1] + size[1] / 2.0,
+            bottom + bulk_volume / (size[0] * size[1]),
+        ),
     }
 }
 
@@ -151,6 +177,7 @@ pub fn place(
             packing,
             packing_fraction,
             gap,
+            ..
         } => {
             let height = bulk_volume / (size[0] * size[1]);
             let lo = Vec3::new(
@@ -420,6 +447,7 @@ mod tests {
             packing: Packing::Cubic,
             packing_fraction: None,
             gap: 0.01,
+            gate: None,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let placed = place(&release, 1.5e-3, |_| 1.5e-3, &mut rng).expect("fits");
@@ -441,6 +469,7 @@ mod tests {
             packing: Packing::Random,
             packing_fraction: Some(0.3),
             gap: 0.0,
+            gate: None,
         };
         let run = |seed| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -658,10 +658,7 @@ impl WallLoadSeries {
             let mean = (l.force - *prev) / n as f64;
             self.csv.row(&format!(
                 "{t:.9e},{},{:.9e},{:.9e},{:.9e}",
-                l.face.name(),
-                mean.x,
-                mean.y,
-                mean.z
+                l.name, mean.x, mean.y, mean.z
             ))?;
             *prev = l.force;
         }

@@ -1,6 +1,10 @@
-//! Plane walls bounding the box (floor and sides). A wall is a sphere of infinite mass and
-//! radius for the contact law; each wall has its own material and each (particle, wall)
-//! contact its own history.
+//! Plane walls bounding the box (floor and sides), and the plates of a container that
+//! opens as a gate (issue 13, item 3: `release.gate`). A wall is a sphere of infinite mass
+//! and radius for the contact law; each wall has its own material and each (particle, wall)
+//! contact its own history. A domain wall is a whole plane. A container plate is bounded:
+//! it acts on a particle whose centre lies on its inner side and, along the plate, within
+//! its rectangle; it may slide in its own plane (the gate), which the contact sees as the
+//! wall's velocity in the relative velocity (so friction drags the beads it carries).
 use crate::contact::ContactHistory;
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
@@ -64,17 +68,69 @@ impl Face {
     }
 }
 
+/// The rectangle of a bounded wall at t = 0: the box `lo..hi` a particle centre must lie
+/// in along the wall's two tangential axes (the normal axis is not checked).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extent {
+    /// Lower corner (m).
+    pub lo: Vec3,
+    /// Upper corner (m).
+    pub hi: Vec3,
+}
+
 /// One plane wall.
 #[derive(Debug, Clone, Copy)]
 pub struct Wall {
-    /// Which face of the box.
+    /// Which face of the box (for a container plate: the face of the container it is).
     pub face: Face,
+    /// Its name in outputs: `x-` … `z+` for a domain wall, `box x-` … for a container's
+    /// side, `gate` for a container's sliding floor.
+    pub name: &'static str,
     /// A point on the wall plane (m).
     pub point: Vec3,
     /// Inward unit normal (towards the particles).
     pub normal: Vec3,
     /// Material index of the wall.
     pub material: u16,
+    /// `None`: the whole plane. `Some`: a plate of this rectangle (at t = 0).
+    pub extent: Option<Extent>,
+    /// The wall's velocity (m/s), in its plane; zero but for a gate.
+    pub velocity: Vec3,
+    /// How far it has moved: `velocity × t` at the time of the positions (m).
+    pub shift: Vec3,
+}
+
+impl Wall {
+    /// A whole-plane wall on `face` of box `[lo, hi]`.
+    pub fn domain(face: Face, material: u16, lo: Vec3, hi: Vec3) -> Wall {
+        let (point, normal) = face.plane(lo, hi);
+        Wall {
+            face,
+            name: face.name(),
+            point,
+            normal,
+            material,
+            extent: None,
+            velocity: Vec3::zeros(),
+            shift: Vec3::zeros(),
+        }
+    }
+
+    /// Whether a particle centred at `x` is one this wall can touch: any for a whole
+    /// plane; for a plate, one on its inner side within its (moved) rectangle.
+    #[inline(always)]
+    pub fn covers(&self, x: Vec3) -> bool {
+        let Some(e) = &self.extent else {
+            return true;
+        };
+        if (x - self.point).dot(&self.normal) <= 0.0 {
+            return false;
+        }
+        (0..3).all(|a| {
+            self.normal[a] != 0.0
+                || (x[a] >= e.lo[a] + self.shift[a] && x[a] <= e.hi[a] + self.shift[a])
+        })
+    }
 }
 
 /// The walls and the contact history of every (particle, wall) pair,
@@ -99,6 +155,8 @@ pub struct Walls {
 pub struct WallLoad {
     /// Which wall.
     pub face: Face,
+    /// Its name in outputs ([`Wall::name`]).
+    pub name: &'static str,
     /// Force on the wall (N); its component along the inward normal is negative when the
     /// particles push on the wall.
     pub force: Vec3,
@@ -109,21 +167,23 @@ impl Walls {
     pub fn for_box(faces: &[(Face, u16)], lo: Vec3, hi: Vec3) -> Self {
         let walls = faces
             .iter()
-            .map(|&(face, material)| {
-                let (point, normal) = face.plane(lo, hi);
-                Wall {
-                    face,
-                    point,
-                    normal,
-                    material,
-                }
-            })
+            .map(|&(face, material)| Wall::domain(face, material, lo, hi))
             .collect();
         Walls {
             walls,
             history: Vec::new(),
             load_sum: Vec::new(),
             load_evaluations: 0,
+        }
+    }
+
+    /// Move the sliding walls to where they are at time `t` (the time of the positions the
+    /// next force evaluation sees).
+    pub fn place(&mut self, t: f64) {
+        for w in &mut self.walls {
+            if w.velocity != Vec3::zeros() {
+                w.shift = w.velocity * t;
+            }
         }
     }
 
@@ -154,6 +214,7 @@ impl Walls {
             .zip(sums)
             .map(|(w, force)| WallLoad {
                 face: w.face,
+                name: w.name,
                 force,
             })
             .collect();

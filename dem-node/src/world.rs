@@ -39,6 +39,9 @@ pub struct WorldConfig {
     pub skin: f64,
     /// Largest initial overlap allowed, as a fraction of the smaller radius.
     pub max_initial_overlap: f64,
+    /// Bounded walls besides the domain's: the plates of a container that opens as a gate
+    /// (`container::plates`); empty for a release at once.
+    pub plates: Vec<crate::walls::Wall>,
 }
 
 /// Wall-clock time per stage, summed over the run.
@@ -101,6 +104,7 @@ impl DemWorld {
     pub fn new(config: WorldConfig, particles: Particles) -> Result<Self, DemError> {
         let pairs = PairTable::new(&config.materials, &config.models);
         let mut walls = Walls::for_box(&config.walls, config.domain_lo, config.domain_hi);
+        walls.walls.extend(config.plates.iter().copied());
         walls.resize(particles.len());
         let n = particles.len();
         let mut world = DemWorld {
@@ -153,13 +157,13 @@ impl DemWorld {
                     )));
                 }
             }
-            for w in &self.walls.walls {
+            for w in self.walls.walls.iter().filter(|w| w.covers(x)) {
                 let gap = (x - w.point).dot(&w.normal);
                 if p.radius[i] - gap > max_overlap * p.radius[i] {
                     return Err(DemError::InitialState(format!(
                         "particle {i} overlaps wall {} by {:.1} % of its radius at t = 0 \
                          (allowed: {:.1} %, key `run.max_initial_overlap`)",
-                        w.face.name(),
+                        w.name,
                         100.0 * (p.radius[i] - gap) / p.radius[i],
                         100.0 * max_overlap
                     )));
@@ -242,6 +246,7 @@ impl DemWorld {
             self.neighbors.build(&self.particles);
         }
         let t1f = Instant::now();
+        self.walls.place(self.time + self.dt);
         if let Some(fluid) = &self.fluid {
             fluid.apply(&mut self.particles, self.gravity);
         }

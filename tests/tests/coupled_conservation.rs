@@ -90,6 +90,7 @@ fn run(momentum: MomentumExchange, pg: bool, substeps: u32) -> (Vec3, Vec3, Vec3
             dt,
             skin: 5e-4,
             max_initial_overlap: 0.05,
+            plates: Vec::new(),
         },
         p,
     )

@@ -89,6 +89,7 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
             dt: dt_fluid / substeps as f64,
             skin: 5e-4,
             max_initial_overlap: 0.05,
+            plates: Vec::new(),
         },
         p,
     )

@@ -288,6 +288,7 @@ mod tests {
                 dt: DT,
                 skin: 3e-4,
                 max_initial_overlap: 0.05,
+                plates: Vec::new(),
             },
             p,
         )

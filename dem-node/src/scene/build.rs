@@ -15,7 +15,13 @@ use rand_chacha::ChaCha8Rng;
 impl LoadedScene {
     /// The world's configuration from the scene, with these walls, step and skin (the
     /// main world, and the poured fill's, which replaces domain and walls).
-    fn world_config(&self, walls: Vec<(Face, u16)>, dt: f64, skin: f64) -> WorldConfig {
+    fn world_config(
+        &self,
+        walls: Vec<(Face, u16)>,
+        plates: Vec<crate::walls::Wall>,
+        dt: f64,
+        skin: f64,
+    ) -> WorldConfig {
         let s = &self.scene;
         WorldConfig {
             materials: s.materials.clone(),
@@ -27,6 +33,7 @@ impl LoadedScene {
             dt,
             skin,
             max_initial_overlap: s.run.max_initial_overlap,
+            plates,
         }
     }
 
@@ -89,7 +96,7 @@ impl LoadedScene {
             // The pour runs with the step of the column (a higher fall than after it).
             let column = Particles::from_new(sets.iter().flatten().copied());
             let step = self.choose_step(&column)?;
-            let template = self.world_config(Vec::new(), step.dt, self.skin(&column));
+            let template = self.world_config(Vec::new(), Vec::new(), step.dt, self.skin(&column));
             for (k, container) in poured_sets {
                 let set = &mut sets[k];
                 let Some(first) = set.first().copied() else {
@@ -149,7 +156,30 @@ impl LoadedScene {
             .iter()
             .map(|x| x.z)
             .fold(f64::NEG_INFINITY, f64::max);
-        let config = self.world_config(walls, step.dt, skin);
+        // A box that opens as a gate stays in the run (`container.rs`): its sides reach a
+        // diameter above the fill line.
+        let mut plates = Vec::new();
+        let mut gates = Vec::new();
+        for (k, set) in s.particles.iter().enumerate() {
+            if let Some((container, gate)) = set.release.gate() {
+                gates.push((
+                    k,
+                    format!(
+                        "opens as a slide gate: its floor slides out through {} at {} m/s, \
+                         the box is open after {:.3} s",
+                        gate.direction.name(),
+                        gate.speed,
+                        gate.opening_time(&container)
+                    ),
+                ));
+                let top = container.hi.z + set.diameter * (1.0 + set.diameter_spread);
+                plates.extend(
+                    crate::container::plates(&container, top, &gate, wall_mat)
+                        .map_err(|m| self.err(&format!("particles[{k}].release.gate"), m))?,
+                );
+            }
+        }
+        let config = self.world_config(walls, plates, step.dt, skin);
         let world =
             DemWorld::new(config, particles).map_err(|e| self.err("particles", e.to_string()))?;
         let output_interval = s.output.interval.unwrap_or(s.run.duration / 100.0);
@@ -185,6 +215,7 @@ impl LoadedScene {
                         final_speed: p.final_speed,
                     })
                     .collect(),
+                gates,
             },
         ))
     }

@@ -49,6 +49,8 @@ pub struct SceneInfo {
     pub scales: crate::metrics::CloudScales,
     /// The poured fills (`packing = "poured"`), one per such set.
     pub fills: Vec<Fill>,
+    /// Sets whose box opens as a gate, with a line saying how (`container.rs`).
+    pub gates: Vec<(usize, String)>,
 }
 
 impl SceneInfo {
@@ -59,6 +61,9 @@ impl SceneInfo {
             out.push(format!("particle set {name}: {n} particles"));
             for f in self.fills.iter().filter(|f| f.set == k) {
                 out.push(f.describe(name));
+            }
+            for (_, line) in self.gates.iter().filter(|(s, _)| *s == k) {
+                out.push(format!("container of {name}: {line}"));
             }
         }
         out

@@ -232,7 +232,12 @@ impl LoadedScene {
                     packing,
                     packing_fraction,
                     gap,
+                    gate,
                 } => {
+                    if let Some(g) = gate {
+                        g.validate()
+                            .map_err(|m| self.err(&key("release.gate"), m))?;
+                    }
                     finite(&key("release.center"), center)?;
                     finite(&key("release.bottom"), &[*bottom])?;
                     finite(&key("release.size"), size)?;

@@ -84,6 +84,7 @@ pub fn world(
             dt,
             skin: 0.3 * rmax,
             max_initial_overlap: 0.05,
+            plates: Vec::new(),
         },
         p,
     )
