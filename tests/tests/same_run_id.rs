@@ -19,7 +19,10 @@ fn two_dem_nodes_in_one_run_id_one_runs_in_solo_bits_the_other_is_told_it_is_twi
     let scene = write_scene(
         &dir,
         "bead.toml",
-        &bead_scene(&[("duration = 0.6", "duration = 0.3")]),
+        // Long enough (about 2 s of wall time) that the second DEM node, started at the
+        // same moment, is surely up while the first pair runs: at 0.3 s (0.4 s of wall
+        // time) it once came up after the run had ended and found no fluid node at all.
+        &bead_scene(&[("duration = 0.6", "duration = 1.5")]),
     );
     let id = "twice";
     let limit = Duration::from_secs(90);
