@@ -248,13 +248,14 @@ fn couple(
         );
         return ExitCode::from(2);
     };
-    let info = match loaded.build() {
-        Ok((_, info)) => info,
+    let built = match loaded.build() {
+        Ok(b) => b,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }
     };
+    let info = built.1.clone();
     let cfg = match link.config(Role::Dem, Role::Fluid) {
         Ok(c) => c,
         Err(e) => {
@@ -310,6 +311,7 @@ fn couple(
         stop: Some(stop_flag()),
         checkpoint,
         restart: checkpoints.restart.clone(),
+        built: Some(Box::new(built)),
         ..RunOptions::new(out)
     };
     let result = run_coupled(&loaded, &opts, &mut port, setup);

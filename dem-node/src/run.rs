@@ -43,6 +43,11 @@ pub struct RunOptions {
     pub checkpoint: Option<CheckpointPlan>,
     /// Resume from this checkpoint file (`dem.ckpt`), continuing the outputs in `out`.
     pub restart: Option<PathBuf>,
+    /// The scene's world as [`LoadedScene::build`] gave it, when the caller built it
+    /// already (`dem-node couple` needs the step before it connects): the run takes it
+    /// instead of building again, which with a poured fill is the pour again (1.6 s of the
+    /// wet dump; the same bits, the pour being deterministic).
+    pub built: Option<Box<(DemWorld, SceneInfo)>>,
 }
 
 /// Where and how often a run writes its checkpoints.
@@ -74,6 +79,7 @@ impl RunOptions {
             stop: None,
             checkpoint: None,
             restart: None,
+            built: None,
         }
     }
 }
@@ -277,7 +283,10 @@ fn run_in_pool(
     let resolved_path = out.join("scene.resolved.toml");
     std::fs::write(&resolved_path, resolved).map_err(|e| DemError::io(&resolved_path, e))?;
 
-    let (mut world, info) = scene.build()?;
+    let (mut world, info) = match &opts.built {
+        Some(b) => (b.0.clone(), b.1.clone()),
+        None => scene.build()?,
+    };
     log.line(&format!("scene: {}", scene.path.display()));
     for line in info.set_lines() {
         log.line(&line);
