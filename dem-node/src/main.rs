@@ -58,6 +58,10 @@ enum Command {
         /// Print `progress STEP STEPS TIME` lines on stdout (for a launcher).
         #[arg(long)]
         progress_lines: bool,
+        /// The scene's poured fills, as `plunge run` poured them when it checked the scene
+        /// (refused when poured for other scene text): the node does not pour again.
+        #[arg(long)]
+        fill: Option<PathBuf>,
         #[command(flatten)]
         checkpoints: CheckpointArgs,
         #[command(flatten)]
@@ -136,9 +140,18 @@ fn main() -> ExitCode {
             out,
             threads,
             progress_lines,
+            fill,
             checkpoints,
             link,
-        } => couple(&scene, &out, threads, progress_lines, &checkpoints, &link),
+        } => couple(
+            &scene,
+            &out,
+            threads,
+            progress_lines,
+            fill.as_deref(),
+            &checkpoints,
+            &link,
+        ),
         Command::Check { scene } => match LoadedScene::load(&scene).and_then(|s| {
             let (world, info) = s.build()?;
             println!("scene: {}", scene.display());
@@ -231,6 +244,7 @@ fn couple(
     out: &Path,
     threads: Option<usize>,
     progress_lines: bool,
+    fill: Option<&Path>,
     checkpoints: &CheckpointArgs,
     link: &plunge_proto::cli::LinkArgs,
 ) -> ExitCode {
@@ -248,7 +262,20 @@ fn couple(
         );
         return ExitCode::from(2);
     };
-    let built = match loaded.build() {
+    let saved = match fill {
+        Some(f) => match dem_node::pour::SavedFills::load(
+            f,
+            plunge_proto::checkpoint::scene_hash(&loaded.source),
+        ) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        },
+        None => None,
+    };
+    let built = match loaded.build_with_fills(saved.as_ref()) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("error: {e}");

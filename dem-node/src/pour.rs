@@ -129,3 +129,72 @@ pub fn settle(
         final_speed: max_speed(&world),
     })
 }
+
+/// Poured fills as a file (`dem-node couple --fill FILE`): the launcher pours when it
+/// checks the scene and hands the result to the DEM node, which then does not pour again
+/// (the same deterministic pour: the same bits). Tied to the scene's text by its hash.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SavedFills {
+    /// `plunge_proto::checkpoint::scene_hash` of the scene text it was poured for, in hex
+    /// (TOML's integers are signed 64-bit).
+    pub scene_hash: String,
+    /// One per poured set.
+    pub sets: Vec<SavedFill>,
+}
+
+/// One set's poured fill.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SavedFill {
+    /// Index of the particle set.
+    pub set: usize,
+    /// Settled centres (m).
+    pub x: Vec<[f64; 3]>,
+    /// Their radii (m).
+    pub radius: Vec<f64>,
+    /// Solid volume kept over the bulk volume.
+    pub packing: f64,
+    /// Beads poured.
+    pub poured: usize,
+    /// Beads struck off.
+    pub struck_off: usize,
+    /// Pour time (s).
+    pub time: f64,
+    /// Largest bead speed at the end (m/s).
+    pub final_speed: f64,
+}
+
+impl SavedFills {
+    /// Write as TOML (floats in their shortest exact form).
+    pub fn save(&self, path: &std::path::Path) -> Result<(), String> {
+        let text = toml::to_string(self).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Read one written by [`SavedFills::save`], refused unless poured for the scene text
+    /// whose hash is `scene_hash`.
+    pub fn load(path: &std::path::Path, scene_hash: u64) -> Result<SavedFills, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("--fill {}: cannot read: {e}", path.display()))?;
+        let f: SavedFills =
+            toml::from_str(&text).map_err(|e| format!("--fill {}: {e}", path.display()))?;
+        if f.scene_hash != format!("{scene_hash:016x}") {
+            return Err(format!(
+                "--fill {}: poured for another scene (scene hash {}, this scene's {scene_hash:016x})",
+                path.display(),
+                f.scene_hash,
+            ));
+        }
+        for s in &f.sets {
+            if s.x.len() != s.radius.len() || s.x.iter().flatten().any(|c| !c.is_finite()) {
+                return Err(format!(
+                    "--fill {}: set {}: {} centres, {} radii, all finite needed",
+                    path.display(),
+                    s.set,
+                    s.x.len(),
+                    s.radius.len()
+                ));
+            }
+        }
+        Ok(f)
+    }
+}

@@ -112,3 +112,42 @@ fn a_pour_reaches_random_packing_and_repeats_by_seed() {
     assert_eq!(narrow.x, again.x, "same seed, same fill");
     assert_ne!(narrow.x, pour(0.02, 0.3, 2).x);
 }
+
+/// A fill handed on (`dem-node couple --fill`, what `plunge run` does after its check)
+/// builds the world of pouring again, to the bit, and one poured for other scene text is
+/// refused by name.
+#[test]
+fn a_saved_fill_builds_the_same_world_and_is_tied_to_its_scene() {
+    let text = scene(0.02, 0.3, 1);
+    let loaded = LoadedScene::from_str(&text, "pour.toml").expect("valid scene");
+    let (w, info) = loaded.build().expect("builds");
+    let hash = plunge_proto::checkpoint::scene_hash(&loaded.source);
+    let saved = dem_node::pour::SavedFills {
+        scene_hash: format!("{hash:016x}"),
+        sets: info.poured.clone(),
+    };
+    let dir = std::env::temp_dir().join(format!("plunge-fill-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("poured.toml");
+    saved.save(&path).expect("saves");
+    let back = dem_node::pour::SavedFills::load(&path, hash).expect("loads");
+    assert_eq!(back, saved, "the file keeps every value exactly");
+    let (w2, info2) = loaded.build_with_fills(Some(&back)).expect("builds");
+    assert_eq!(w.particles.x, w2.particles.x);
+    assert_eq!(w.particles.radius, w2.particles.radius);
+    assert_eq!(info.fills, info2.fills);
+    assert_eq!(info.steps, info2.steps);
+    assert_eq!(w.dt, w2.dt);
+    // Another scene (another seed): refused, naming the file and both hashes.
+    let other = LoadedScene::from_str(&scene(0.02, 0.3, 2), "pour.toml").expect("valid");
+    let e = dem_node::pour::SavedFills::load(
+        &path,
+        plunge_proto::checkpoint::scene_hash(&other.source),
+    )
+    .expect_err("refused");
+    assert!(
+        e.contains("poured.toml") && e.contains("poured for another scene"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

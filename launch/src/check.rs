@@ -15,6 +15,9 @@ pub struct CheckReport {
     pub warnings: Vec<String>,
     /// The scene needs a fluid node.
     pub coupled: bool,
+    /// The poured fills the check poured, for the DEM node (`dem-node couple --fill`), so
+    /// that it does not pour them again.
+    pub poured: Option<dem_node::pour::SavedFills>,
 }
 
 /// Check `path`; an error names the file, the key and what is allowed.
@@ -22,6 +25,15 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
     let loaded = LoadedScene::load(path).map_err(|e| e.to_string())?;
     let (world, info) = loaded.build().map_err(|e| e.to_string())?;
     let mut r = CheckReport::default();
+    if !info.poured.is_empty() {
+        r.poured = Some(dem_node::pour::SavedFills {
+            scene_hash: format!(
+                "{:016x}",
+                plunge_proto::checkpoint::scene_hash(&loaded.source)
+            ),
+            sets: info.poured.clone(),
+        });
+    }
     let s = &loaded.scene;
     r.lines.push(format!("scene: {}", path.display()));
     r.lines.extend(info.set_lines());

@@ -230,6 +230,17 @@ pub fn run_scene(
             dem.arg("--threads").arg(n.to_string());
         }
         dem.env(plunge_proto::auth::KEY_ENV, &key);
+        // The fills the check poured: the DEM node takes them rather than pouring again.
+        let fill_file = out.join("poured.toml");
+        match &report.poured {
+            Some(f) => {
+                f.save(&fill_file)?;
+                dem.arg("--fill").arg(&fill_file);
+            }
+            None => {
+                let _ = std::fs::remove_file(&fill_file);
+            }
+        }
         checkpoint_args(&mut dem, restart.map(|r| r.dem.as_path()));
         if opts.record {
             dem.arg("--record").arg(out.join("protocol.mcap"));

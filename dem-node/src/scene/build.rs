@@ -47,6 +47,15 @@ impl LoadedScene {
 
     /// Build the world (particles placed, step chosen, walls set).
     pub fn build(&self) -> Result<(DemWorld, SceneInfo), SceneError> {
+        self.build_with_fills(None)
+    }
+
+    /// [`LoadedScene::build`], taking the poured fills from `saved` (already checked
+    /// against this scene's hash) instead of pouring them again.
+    pub fn build_with_fills(
+        &self,
+        saved: Option<&pour::SavedFills>,
+    ) -> Result<(DemWorld, SceneInfo), SceneError> {
         let s = &self.scene;
         let mut sets: Vec<Vec<NewParticle>> = Vec::new();
         let mut set_names = Vec::new();
@@ -104,16 +113,28 @@ impl LoadedScene {
                 };
                 let x: Vec<Vec3> = set.iter().map(|p| p.x).collect();
                 let r: Vec<f64> = set.iter().map(|p| p.radius).collect();
-                let poured = pour::settle(
-                    &template,
-                    container,
-                    wall_mat,
-                    first.material,
-                    first.density,
-                    &x,
-                    &r,
-                )
-                .map_err(|m| self.err(&format!("particles[{k}].release"), m))?;
+                let given = saved.and_then(|f| f.sets.iter().find(|s| s.set == k));
+                let poured = match given {
+                    Some(s) => pour::Poured {
+                        x: s.x.iter().map(|c| Vec3::from(*c)).collect(),
+                        radius: s.radius.clone(),
+                        packing: s.packing,
+                        poured: s.poured,
+                        struck_off: s.struck_off,
+                        time: s.time,
+                        final_speed: s.final_speed,
+                    },
+                    None => pour::settle(
+                        &template,
+                        container,
+                        wall_mat,
+                        first.material,
+                        first.density,
+                        &x,
+                        &r,
+                    )
+                    .map_err(|m| self.err(&format!("particles[{k}].release"), m))?,
+                };
                 *set = poured
                     .x
                     .iter()
@@ -204,6 +225,19 @@ impl LoadedScene {
                 output_interval,
                 steps,
                 scales: self.cloud_scales(),
+                poured: fills
+                    .iter()
+                    .map(|(k, p)| pour::SavedFill {
+                        set: *k,
+                        x: p.x.iter().map(|c| [c.x, c.y, c.z]).collect(),
+                        radius: p.radius.clone(),
+                        packing: p.packing,
+                        poured: p.poured,
+                        struck_off: p.struck_off,
+                        time: p.time,
+                        final_speed: p.final_speed,
+                    })
+                    .collect(),
                 fills: fills
                     .into_iter()
                     .map(|(k, p)| Fill {

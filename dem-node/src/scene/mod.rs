@@ -51,6 +51,9 @@ pub struct SceneInfo {
     pub fills: Vec<Fill>,
     /// Sets whose box opens as a gate, with a line saying how (`container.rs`).
     pub gates: Vec<(usize, String)>,
+    /// The poured fills themselves (positions and radii), to hand on
+    /// (`pour::SavedFills`, `dem-node couple --fill`).
+    pub poured: Vec<crate::pour::SavedFill>,
 }
 
 impl SceneInfo {
