@@ -22,7 +22,7 @@ pub struct Container {
 }
 
 /// What a pour gave.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Poured {
     /// Settled centre positions (m).
     pub x: Vec<Vec3>,
@@ -147,20 +147,9 @@ pub struct SavedFills {
 pub struct SavedFill {
     /// Index of the particle set.
     pub set: usize,
-    /// Settled centres (m).
-    pub x: Vec<[f64; 3]>,
-    /// Their radii (m).
-    pub radius: Vec<f64>,
-    /// Solid volume kept over the bulk volume.
-    pub packing: f64,
-    /// Beads poured.
-    pub poured: usize,
-    /// Beads struck off.
-    pub struck_off: usize,
-    /// Pour time (s).
-    pub time: f64,
-    /// Largest bead speed at the end (m/s).
-    pub final_speed: f64,
+    /// The pour's result.
+    #[serde(flatten)]
+    pub fill: Poured,
 }
 
 impl SavedFills {
@@ -185,13 +174,14 @@ impl SavedFills {
             ));
         }
         for s in &f.sets {
-            if s.x.len() != s.radius.len() || s.x.iter().flatten().any(|c| !c.is_finite()) {
+            let p = &s.fill;
+            if p.x.len() != p.radius.len() || p.x.iter().flatten().any(|c| !c.is_finite()) {
                 return Err(format!(
                     "--fill {}: set {}: {} centres, {} radii, all finite needed",
                     path.display(),
                     s.set,
-                    s.x.len(),
-                    s.radius.len()
+                    p.x.len(),
+                    p.radius.len()
                 ));
             }
         }

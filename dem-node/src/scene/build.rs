@@ -115,15 +115,7 @@ impl LoadedScene {
                 let r: Vec<f64> = set.iter().map(|p| p.radius).collect();
                 let given = saved.and_then(|f| f.sets.iter().find(|s| s.set == k));
                 let poured = match given {
-                    Some(s) => pour::Poured {
-                        x: s.x.iter().map(|c| Vec3::from(*c)).collect(),
-                        radius: s.radius.clone(),
-                        packing: s.packing,
-                        poured: s.poured,
-                        struck_off: s.struck_off,
-                        time: s.time,
-                        final_speed: s.final_speed,
-                    },
+                    Some(s) => s.fill.clone(),
                     None => pour::settle(
                         &template,
                         container,
@@ -229,13 +221,7 @@ impl LoadedScene {
                     .iter()
                     .map(|(k, p)| pour::SavedFill {
                         set: *k,
-                        x: p.x.iter().map(|c| [c.x, c.y, c.z]).collect(),
-                        radius: p.radius.clone(),
-                        packing: p.packing,
-                        poured: p.poured,
-                        struck_off: p.struck_off,
-                        time: p.time,
-                        final_speed: p.final_speed,
+                        fill: p.clone(),
                     })
                     .collect(),
                 fills: fills
