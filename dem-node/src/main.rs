@@ -41,6 +41,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// The scene's poured fills, as `plunge run` poured them (see `couple --fill`).
+        #[arg(long)]
+        fill: Option<PathBuf>,
         #[command(flatten)]
         checkpoints: CheckpointArgs,
     },
@@ -108,11 +111,20 @@ fn main() -> ExitCode {
             out,
             threads,
             quiet,
+            fill,
             checkpoints,
         } => {
             let loaded = match LoadedScene::load(&scene) {
                 Ok(s) => s,
                 Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let built = match fill.as_deref().map(|f| build_with_fill(&loaded, f)) {
+                None => None,
+                Some(Ok(b)) => Some(Box::new(b)),
+                Some(Err(e)) => {
                     eprintln!("error: {e}");
                     return ExitCode::from(2);
                 }
@@ -131,6 +143,7 @@ fn main() -> ExitCode {
                 stop: Some(stop_flag()),
                 checkpoint,
                 restart: checkpoints.restart.clone(),
+                built,
                 ..RunOptions::new(&out)
             };
             report(run_scene(&loaded, &opts), &out)
@@ -229,6 +242,20 @@ fn main() -> ExitCode {
     }
 }
 
+/// The scene's world with the poured fills of `fill` (checked against the scene text).
+fn build_with_fill(
+    loaded: &LoadedScene,
+    fill: &Path,
+) -> Result<(dem_node::world::DemWorld, dem_node::scene::SceneInfo), String> {
+    let saved = dem_node::pour::SavedFills::load(
+        fill,
+        plunge_proto::checkpoint::scene_hash(&loaded.source),
+    )?;
+    loaded
+        .build_with_fills(Some(&saved))
+        .map_err(|e| e.to_string())
+}
+
 /// A flag set by Ctrl-C or SIGTERM: the run stops at the next step and keeps its outputs.
 fn stop_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
@@ -262,20 +289,11 @@ fn couple(
         );
         return ExitCode::from(2);
     };
-    let saved = match fill {
-        Some(f) => match dem_node::pour::SavedFills::load(
-            f,
-            plunge_proto::checkpoint::scene_hash(&loaded.source),
-        ) {
-            Ok(s) => Some(s),
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        },
-        None => None,
+    let built = match fill {
+        Some(f) => build_with_fill(&loaded, f),
+        None => loaded.build().map_err(|e| e.to_string()),
     };
-    let built = match loaded.build_with_fills(saved.as_ref()) {
+    let built = match built {
         Ok(b) => b,
         Err(e) => {
             eprintln!("error: {e}");

@@ -1,7 +1,7 @@
 //! `plunge run`: start the nodes a scene needs as child processes (a dry scene: the DEM
 //! node alone; a coupled one: both, over Zenoh on loopback with a unique run id and a free
 //! port), watch them, and say how each ended.
-use crate::check::check;
+use crate::check::{check, CheckReport};
 use crate::nodes::NodeBinaries;
 use crate::restart::{checkpoint_dir, write_manifest, RestartPoint};
 use crate::supervise::{supervise, Live, NodeSpec, Supervision};
@@ -90,6 +90,22 @@ pub fn free_port_on(host: &str) -> Result<u16, String> {
         .and_then(|l| l.local_addr())
         .map(|a| a.port())
         .map_err(|e| format!("no free port on {host}: {e}"))
+}
+
+/// The fills the check poured, written to `OUT/poured.toml` and given to the DEM node
+/// (`--fill`), which then does not pour again (decision 61); a stale file is removed.
+fn hand_on_fill(dem: &mut Command, report: &CheckReport, out: &Path) -> Result<(), String> {
+    let fill_file = out.join("poured.toml");
+    match &report.poured {
+        Some(f) => {
+            f.save(&fill_file)?;
+            dem.arg("--fill").arg(&fill_file);
+        }
+        None => {
+            let _ = std::fs::remove_file(&fill_file);
+        }
+    }
+    Ok(())
 }
 
 /// Run `scene` with the nodes it needs, outputs in `out`; `Ok(false)` when a node failed
@@ -230,17 +246,7 @@ pub fn run_scene(
             dem.arg("--threads").arg(n.to_string());
         }
         dem.env(plunge_proto::auth::KEY_ENV, &key);
-        // The fills the check poured: the DEM node takes them rather than pouring again.
-        let fill_file = out.join("poured.toml");
-        match &report.poured {
-            Some(f) => {
-                f.save(&fill_file)?;
-                dem.arg("--fill").arg(&fill_file);
-            }
-            None => {
-                let _ = std::fs::remove_file(&fill_file);
-            }
-        }
+        hand_on_fill(&mut dem, &report, out)?;
         checkpoint_args(&mut dem, restart.map(|r| r.dem.as_path()));
         if opts.record {
             dem.arg("--record").arg(out.join("protocol.mcap"));
@@ -284,6 +290,7 @@ pub fn run_scene(
         if let Some(n) = opts.dem_threads {
             dem.arg("--threads").arg(n.to_string());
         }
+        hand_on_fill(&mut dem, &report, out)?;
         checkpoint_args(&mut dem, restart.map(|r| r.dem.as_path()));
         nodes.push(NodeSpec {
             label: "dem",

@@ -195,3 +195,58 @@ fn help_lists_the_subcommands() {
         );
     }
 }
+
+/// `plunge run` pours a poured fill when it checks the scene and hands it to the DEM node
+/// (`OUT/poured.toml`, `--fill`; decision 61): the node's outputs are those of `dem-node
+/// run` pouring by itself, byte for byte, and a fill poured for other scene text is
+/// refused, naming the file.
+#[test]
+fn plunge_run_hands_its_pour_to_the_dem_node_and_a_foreign_fill_is_refused() {
+    let dir = scratch_dir("fill-handed-on");
+    let text = SMALL
+        .replace("packing = \"fcc\"", "packing = \"poured\"")
+        .replace("trajectory = true", "trajectory = false");
+    let scene = dir.join("poured.toml");
+    std::fs::write(&scene, &text).expect("scene");
+    let o = Command::new(workspace_binary("plunge"))
+        .args(["run", scene.to_str().expect("utf-8"), "--out"])
+        .arg(dir.join("via-plunge"))
+        .arg("--quiet")
+        .output()
+        .expect("plunge runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fill = dir.join("via-plunge/poured.toml");
+    assert!(fill.is_file(), "the fill is handed on");
+    let o = dem_node()
+        .args(["run", scene.to_str().expect("utf-8"), "--quiet", "--out"])
+        .arg(dir.join("alone"))
+        .output()
+        .expect("dem-node runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    plunge_tests::assert_same_outputs(
+        &dir.join("alone"),
+        &dir.join("via-plunge/dem"),
+        &["counters.txt", "run.log"],
+    );
+    // The same fill for an edited scene: refused before anything runs.
+    let edited = dir.join("edited.toml");
+    std::fs::write(
+        &edited,
+        text.replace("seed", "# seed")
+            .replace("duration = 0.05", "duration = 0.04"),
+    )
+    .expect("scene");
+    let o = dem_node()
+        .args(["run", edited.to_str().expect("utf-8"), "--quiet", "--fill"])
+        .arg(&fill)
+        .arg("--out")
+        .arg(dir.join("edited"))
+        .output()
+        .expect("dem-node runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("poured.toml") && err.contains("poured for another scene"),
+        "{err}"
+    );
+}
