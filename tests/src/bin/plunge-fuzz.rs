@@ -104,7 +104,11 @@ fn seeds(target: &str) -> Vec<Vec<u8>> {
                 velocity: [0, 1, 2].map(|a| vec![0.1; DIMS.faces(a)]),
                 pressure_gradient: Some([0, 1, 2].map(|a| vec![-1.0; DIMS.faces(a)])),
             };
-            let (pe, fe) = (p.encode(RUN, id), f.encode(RUN, id));
+            // As on the wire since protocol 0.6: the session trailer, then (keyed) the MAC.
+            let (mut pe, mut fe) = (p.encode(RUN, id), f.encode(RUN, id));
+            let session = plunge_proto::session::session_id(&[1; 16], &[2; 16]);
+            plunge_proto::session::append(&mut pe, session);
+            plunge_proto::session::append(&mut fe, session);
             vec![pe.clone(), fe.clone(), key().seal(pe), key().seal(fe)]
         }
         "handshake" => {
@@ -126,6 +130,11 @@ fn seeds(target: &str) -> Vec<Vec<u8>> {
                 ..Default::default()
             }
             .encode_to_vec();
+            let mut c = c;
+            plunge_proto::session::append(
+                &mut c,
+                plunge_proto::session::session_id(&[1; 16], &[2; 16]),
+            );
             vec![h.clone(), key().seal(h), c]
         }
         _ => Vec::new(),
