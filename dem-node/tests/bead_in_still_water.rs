@@ -37,6 +37,7 @@ fn bead(rho: f64, d: f64, law: Option<DragLaw>, cm: Option<f64>, dt: f64) -> dem
         buoyancy: true,
         pressure_gradient: true,
         added_mass: cm,
+        coarse_grain: Vec::new(),
         state: FrozenFluid::Uniform {
             velocity: Vec3::zeros(),
             void_fraction: 1.0,
@@ -89,6 +90,55 @@ fn the_default_law_settles_glass_beads_at_the_standard_curve_speed() {
             d * 1e3
         );
     }
+}
+
+/// A coarse-grained parcel (`[[particles]].coarse_grain`): a 3 mm sphere standing for
+/// 12³ glass beads of 0.25 mm settles at the 0.25 mm bead's standard-curve speed (0.030
+/// m/s, a tenth of the 3 mm sphere's own), within the 3 % of the test above, and its
+/// initial acceleration is the bead's (buoyancy and added mass scale with the volume).
+#[test]
+fn a_parcel_settles_at_the_speed_of_its_beads() {
+    let (bead_d, grain) = (0.25e-3, 12.0);
+    let parcel = |dt| {
+        let mut w = bead(
+            2420.0,
+            grain * bead_d,
+            Some(DragLaw::StandardErgun),
+            Some(0.5),
+            dt,
+        );
+        w.fluid.as_mut().expect("fluid").coarse_grain = vec![grain];
+        w
+    };
+    let mut w = parcel(1e-6);
+    w.run_steps(10).expect("stable");
+    let a = -w.particles.v[0].z / w.time;
+    assert!(
+        (a / 4.778 - 1.0).abs() < 1e-3,
+        "initial acceleration {a} m/s²"
+    );
+    let mut w = parcel(1e-4);
+    w.run_steps(10_000).expect("stable"); // 1 s: ≫ the bead's relaxation time (~0.01 s)
+    let v = -w.particles.v[0].z;
+    let vt = table_terminal_speed(bead_d, 2420.0);
+    assert!(
+        (0.025..0.035).contains(&vt),
+        "the 0.25 mm bead's standard-curve speed {vt}"
+    );
+    assert!(
+        (v / vt - 1.0).abs() < 0.03,
+        "parcel of {grain} beads across: {v:.5} m/s, the bead's standard curve {vt:.5}"
+    );
+    // The same sphere without coarse graining is a 3 mm bead and falls ten times faster.
+    let mut plain = bead(
+        2420.0,
+        grain * bead_d,
+        Some(DragLaw::StandardErgun),
+        Some(0.5),
+        1e-4,
+    );
+    plain.run_steps(10_000).expect("stable");
+    assert!(-plain.particles.v[0].z > 8.0 * v);
 }
 
 #[test]

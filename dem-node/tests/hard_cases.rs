@@ -244,6 +244,24 @@ fn zero_or_negative_diameter_or_density_is_refused_naming_file_key_and_line() {
 }
 
 #[test]
+fn a_coarse_grain_below_one_or_not_finite_is_refused_naming_the_key() {
+    let ok = MINIMAL.replace("diameter = 0.003", "diameter = 0.003\ncoarse_grain = 4");
+    assert!(LoadedScene::from_str(&ok, "ok.toml").is_ok());
+    for bad in ["0.5", "nan", "1000"] {
+        let text = MINIMAL.replace(
+            "diameter = 0.003",
+            &format!("diameter = 0.003\ncoarse_grain = {bad}"),
+        );
+        let msg = scene_error(&text);
+        assert!(
+            msg.starts_with("bad.toml:15: `particles[0].coarse_grain`: is ")
+                && msg.contains("must be a number in [1, 100]"),
+            "{bad}: {msg}"
+        );
+    }
+}
+
+#[test]
 fn unknown_keys_and_model_names_are_refused_with_the_allowed_ones() {
     let msg = scene_error(&MINIMAL.replace("duration = 0.1", "duration = 0.1\nduraton = 2"));
     assert!(

@@ -149,6 +149,20 @@ enum StudyCmd {
         #[arg(long)]
         report_only: bool,
     },
+    /// Is a cloud of fine beads a turbulent thermal? The scene (default the shipped
+    /// thermal_fine_beads.toml: 0.25 mm beads as 3 mm parcels) on its grid and on 0.8 and
+    /// 1.2 times its cells per axis, and with its parcels made beads (the control):
+    /// entrainment coefficient α, w (z − z0)/√B against the integral thermal model (report.md,
+    /// thermal.csv, thermal.png; docs/cloud-physics.md §9). About 15 minutes here.
+    Thermal {
+        #[arg(long, default_value_os_t = plunge_launch::study::thermal::default_scene())]
+        scene: PathBuf,
+        #[arg(long, default_value = "runs/study-thermal")]
+        out: PathBuf,
+        /// Only rebuild the report from the runs already in --out.
+        #[arg(long)]
+        report_only: bool,
+    },
     /// What accuracy costs in time: the scene's accuracy knobs varied one at a time (DEM
     /// step fraction, Young's modulus, coupling interval, cell size, void-fraction method,
     /// quasi-2D), each a real run; cost.md, cost.csv and cost.png (error vs wall time).
@@ -647,6 +661,36 @@ fn main() -> ExitCode {
                     } else {
                         ExitCode::from(1)
                     }
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                }
+            }
+        }
+        Cmd::Study {
+            what:
+                StudyCmd::Thermal {
+                    scene,
+                    out,
+                    report_only,
+                },
+        } => {
+            use plunge_launch::study::thermal;
+            let result = if report_only {
+                thermal::run_thermal_study(&scene, &out, None)
+            } else {
+                locate(None, None).and_then(|bins| {
+                    thermal::run_thermal_study(&scene, &out, Some((&bins, &ctrl_c_flag())))
+                })
+            };
+            match result {
+                Ok(runs) => {
+                    for r in &runs {
+                        println!("{}", thermal::table_line(r));
+                    }
+                    println!("report: {}", out.join("report.md").display());
+                    ExitCode::SUCCESS
                 }
                 Err(e) => {
                     eprintln!("error: {e}");

@@ -59,7 +59,15 @@ pub fn ctrl_c_flag() -> Arc<AtomicBool> {
     FLAG.get_or_init(|| {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
-        if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+        // The first Ctrl-C or SIGTERM stops the run cleanly (the nodes finish their step
+        // and keep their outputs); a second one quits at once, for work that does not look
+        // at the flag (a long pour while a scene is checked).
+        if let Err(e) = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::Relaxed) {
+                eprintln!("plunge: stopped at once (second signal)");
+                std::process::exit(130);
+            }
+        }) {
             eprintln!("warning: cannot catch Ctrl-C: {e}");
         }
         stop

@@ -105,6 +105,7 @@ fn run(momentum: MomentumExchange, pg: bool, substeps: u32) -> (Vec3, Vec3, Vec3
         void_fraction: VoidFractionMethod::Divided { divisions: 5 },
         momentum,
         min_void_fraction: 0.05,
+        coarse_grain: Vec::new(),
         kernel: None,
     };
     let setup = FluidSetup {

@@ -179,6 +179,7 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
             buoyancy: true,
             pressure_gradient: false, // this frame carries no ∇p′
             added_mass: Some(0.5),
+            coarse_grain: Vec::new(),
             state: FrozenFluid::Grid {
                 grid,
                 velocity,

@@ -89,6 +89,13 @@ pub struct FluidForces {
     pub added_mass: Option<f64>,
     /// The fluid state the forces are computed from (frozen over a coupling step).
     pub state: FrozenFluid,
+    /// Beads across one parcel, per particle set (empty: beads). A parcel of `l` beads
+    /// across gets `l³` times the drag of one bead of its diameter over `l` at the
+    /// parcel's slip, so that it settles at the bead's speed (Sakai & Koshizuka 2009,
+    /// Chem. Eng. Sci. 64:533; Radl et al. 2011, Chem. Eng. Sci. 66:3183). Buoyancy, ∇p′
+    /// and added mass scale with its volume, which is the beads' own.
+    #[serde(default)]
+    pub coarse_grain: Vec<f64>,
 }
 
 impl FluidForces {
@@ -103,6 +110,7 @@ impl FluidForces {
             drag_coeff,
             fluid_velocity,
             added_mass,
+            set,
             ..
         } = p;
         ext_force
@@ -113,11 +121,19 @@ impl FluidForces {
             .for_each(|(i, ((f, beta), (uf, ma)))| {
                 let vol = 4.0 / 3.0 * std::f64::consts::PI * radius[i].powi(3);
                 let (u, eps, grad_p) = self.state.at(x[i]);
+                let grain = self
+                    .coarse_grain
+                    .get(set[i] as usize)
+                    .copied()
+                    .unwrap_or(1.0);
+                let beads = grain.powi(3);
+                // A parcel's drag is its beads' drag: each bead sees the others, the rest
+                // of its parcel included, so only one bead's volume is taken out.
                 let eps = match &self.state {
                     FrozenFluid::Grid {
                         own_solid: Some(own),
                         ..
-                    } => (eps + own[i]).min(1.0),
+                    } => (eps + own[i] / beads).min(1.0),
                     _ => eps,
                 };
                 *f = if self.buoyancy {
@@ -130,8 +146,12 @@ impl FluidForces {
                 }
                 *uf = u;
                 *beta = match self.drag {
-                    Some(law) => {
+                    Some(law) if grain == 1.0 => {
                         law.coefficient(&self.fluid, 2.0 * radius[i], eps, (u - v[i]).norm())
+                    }
+                    Some(law) => {
+                        let bead = 2.0 * radius[i] / grain;
+                        beads * law.coefficient(&self.fluid, bead, eps, (u - v[i]).norm())
                     }
                     None => 0.0,
                 };

@@ -303,6 +303,7 @@ mod tests {
             void_fraction: VoidFractionMethod::Analytic,
             momentum: MomentumExchange::Explicit,
             min_void_fraction: 0.05,
+            coarse_grain: Vec::new(),
             kernel: None,
         };
         let setup = FluidSetup {

@@ -233,6 +233,7 @@ impl ParticleSide {
             buoyancy: self.spec.buoyancy,
             pressure_gradient: self.spec.pressure_gradient,
             added_mass: (cm > 0.0).then_some(cm),
+            coarse_grain: self.spec.coarse_grain.clone(),
             state: FrozenFluid::Grid {
                 grid: self.setup.grid,
                 velocity: FaceVelocity { u: velocity },

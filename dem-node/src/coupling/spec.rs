@@ -79,6 +79,10 @@ pub struct CouplingSpec {
     /// volume is reported).
     #[serde(default = "default_eps_min")]
     pub min_void_fraction: f64,
+    /// Beads across one parcel, per particle set (`[[particles]].coarse_grain`; filled in
+    /// by `LoadedScene::load`, not a key of `[coupling]`). Empty: every set is beads.
+    #[serde(skip)]
+    pub coarse_grain: Vec<f64>,
 }
 
 fn default_drag() -> Option<DragLaw> {

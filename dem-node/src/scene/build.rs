@@ -64,7 +64,7 @@ impl LoadedScene {
         for (k, set) in s.particles.iter().enumerate() {
             let mat = self.material_index(&format!("particles[{k}].material"), &set.material)?;
             let density = s.scene_material(mat).density;
-            let r0 = set.diameter / 2.0;
+            let r0 = set.simulated_diameter() / 2.0;
             let spread = set.diameter_spread;
             let r_max = r0 * (1.0 + spread);
             let draw = |rng: &mut ChaCha8Rng| {
@@ -185,7 +185,7 @@ impl LoadedScene {
                         gate.opening_time(&container)
                     ),
                 ));
-                let top = container.hi.z + set.diameter * (1.0 + set.diameter_spread);
+                let top = container.hi.z + set.simulated_diameter() * (1.0 + set.diameter_spread);
                 plates.extend(
                     crate::container::plates(&container, top, &gate, wall_mat)
                         .map_err(|m| self.err(&format!("particles[{k}].release.gate"), m))?,
@@ -212,6 +212,12 @@ impl LoadedScene {
                 step,
                 set_counts,
                 set_names,
+                parcels: self
+                    .scene
+                    .particles
+                    .iter()
+                    .map(|s| (s.coarse_grain != 1.0).then_some((s.coarse_grain, s.diameter)))
+                    .collect(),
                 skin,
                 reference_z: s.output.reference_z.unwrap_or(top),
                 output_interval,
@@ -281,7 +287,7 @@ impl LoadedScene {
             let Some(m) = s.materials.iter().find(|m| m.name == set.material) else {
                 return Err(self.err(&format!("particles[{k}].material"), "unknown material"));
             };
-            let r = set.diameter / 2.0 * (1.0 - set.diameter_spread);
+            let r = set.simulated_diameter() / 2.0 * (1.0 - set.diameter_spread);
             tc = tc.min(s.contact.normal.contact_time(m, r, speed));
         }
         let (dt, fixed) = match s.timestep.dt {

@@ -37,6 +37,8 @@ pub struct SceneInfo {
     pub set_counts: Vec<usize>,
     /// Name of each set.
     pub set_names: Vec<String>,
+    /// Per set: beads across one parcel and the bead diameter (m), for coarse-grained sets.
+    pub parcels: Vec<Option<(f64, f64)>>,
     /// Neighbour skin (m).
     pub skin: f64,
     /// Height depths are measured from (m).
@@ -61,7 +63,15 @@ impl SceneInfo {
     pub fn set_lines(&self) -> Vec<String> {
         let mut out = Vec::new();
         for (k, (name, n)) in self.set_names.iter().zip(&self.set_counts).enumerate() {
-            out.push(format!("particle set {name}: {n} particles"));
+            match self.parcels.get(k).copied().flatten() {
+                Some((grain, bead)) => out.push(format!(
+                    "particle set {name}: {n} parcels of {grain} beads across, each standing for {:.0} beads of {:.3} mm ({:.3e} beads in all)",
+                    grain.powi(3),
+                    bead * 1e3,
+                    *n as f64 * grain.powi(3)
+                )),
+                None => out.push(format!("particle set {name}: {n} particles")),
+            }
             for f in self.fills.iter().filter(|f| f.set == k) {
                 out.push(f.describe(name));
             }
@@ -149,6 +159,7 @@ impl LoadedScene {
         };
         loaded.validate()?;
         loaded.resolve_kernel();
+        loaded.resolve_coarse_grain();
         Ok(loaded)
     }
 
@@ -216,12 +227,29 @@ impl LoadedScene {
         }
     }
 
+    /// Hand each set's `coarse_grain` to the coupling (its drag needs the bead's size).
+    fn resolve_coarse_grain(&mut self) {
+        let factors: Vec<f64> = self
+            .scene
+            .particles
+            .iter()
+            .map(|s| s.coarse_grain)
+            .collect();
+        if let Some(c) = self.scene.coupling.as_mut() {
+            c.coarse_grain = if factors.iter().all(|&l| l == 1.0) {
+                Vec::new()
+            } else {
+                factors
+            };
+        }
+    }
+
     /// The largest diameter any particle can have, spread included (m).
     pub fn largest_diameter(&self) -> f64 {
         self.scene
             .particles
             .iter()
-            .map(|s| s.diameter * (1.0 + s.diameter_spread))
+            .map(|s| s.simulated_diameter() * (1.0 + s.diameter_spread))
             .fold(0.0f64, f64::max)
     }
 
@@ -230,7 +258,7 @@ impl LoadedScene {
         self.scene
             .particles
             .iter()
-            .map(|s| s.diameter)
+            .map(|s| s.simulated_diameter())
             .fold(0.0f64, f64::max)
     }
 
@@ -273,7 +301,7 @@ impl LoadedScene {
                     count.map_or(all, |c| (c as f64).min(all))
                 }
                 Release::Box { bulk_volume, .. } => {
-                    let v = std::f64::consts::PI / 6.0 * set.diameter.powi(3);
+                    let v = std::f64::consts::PI / 6.0 * set.simulated_diameter().powi(3);
                     0.74 * bulk_volume / v
                 }
             })

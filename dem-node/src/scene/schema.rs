@@ -158,6 +158,13 @@ pub struct ParticleSet {
     /// Relative half-width of a uniform diameter distribution (0 = monodisperse).
     #[serde(default)]
     pub diameter_spread: f64,
+    /// Coarse graining: each simulated sphere is a parcel of `coarse_grain` beads across
+    /// (diameter `coarse_grain × diameter`, the beads' density, standing for
+    /// `coarse_grain³` beads), whose drag is that many times the drag of one bead of
+    /// `diameter` at the parcel's slip (Sakai & Koshizuka 2009; Radl et al. 2011). 1 = the
+    /// beads themselves.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub coarse_grain: f64,
     /// Where and how the particles start.
     pub release: Release,
     /// Initial velocity of the whole set (m/s).
@@ -166,6 +173,14 @@ pub struct ParticleSet {
     /// Initial angular velocity of the whole set (rad/s).
     #[serde(default)]
     pub angular_velocity: [f64; 3],
+}
+
+impl ParticleSet {
+    /// Diameter of the simulated spheres: the beads', or their parcels' when coarse
+    /// grained (m).
+    pub fn simulated_diameter(&self) -> f64 {
+        self.diameter * self.coarse_grain
+    }
 }
 
 /// `[output]`
@@ -195,6 +210,14 @@ impl Default for OutputSpec {
             reference_z: None,
         }
     }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
 }
 
 fn yes() -> bool {

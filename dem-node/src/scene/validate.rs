@@ -218,6 +218,15 @@ impl LoadedScene {
             let key = |f: &str| format!("particles[{k}].{f}");
             self.material_index(&key("material"), &set.material)?;
             positive(&key("diameter"), set.diameter)?;
+            if !(set.coarse_grain.is_finite() && (1.0..=100.0).contains(&set.coarse_grain)) {
+                return Err(self.err(
+                    &key("coarse_grain"),
+                    format!(
+                        "is {}; must be a number in [1, 100] (beads across one parcel; 1 = no coarse graining)",
+                        set.coarse_grain
+                    ),
+                ));
+            }
             finite(&key("velocity"), &set.velocity)?;
             finite(&key("angular_velocity"), &set.angular_velocity)?;
             if !(0.0..1.0).contains(&set.diameter_spread) {

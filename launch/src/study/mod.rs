@@ -3,6 +3,7 @@ pub mod cost;
 pub mod paper;
 pub mod plot;
 pub mod series;
+pub mod thermal;
 
 use crate::nodes::NodeBinaries;
 use crate::run::{run_scene, RunScene};
