@@ -153,10 +153,15 @@ enum StudyCmd {
     /// thermal_fine_beads.toml: 0.25 mm beads as 3 mm parcels) on its grid and on 0.8 and
     /// 1.2 times its cells per axis, and with its parcels made beads (the control):
     /// entrainment coefficient α, w (z − z0)/√B against the integral thermal model (report.md,
-    /// thermal.csv, thermal.png; docs/cloud-physics.md §9). About 15 minutes here.
+    /// thermal.csv, thermal.png; docs/cloud-physics.md §9), and the fall-out depth of 1 mm
+    /// beads in a deeper tank against Bush et al. (2003). About 20 minutes here.
     Thermal {
         #[arg(long, default_value_os_t = plunge_launch::study::thermal::default_scene())]
         scene: PathBuf,
+        /// The fall-out run: a deeper tank (default the shipped fallout_1mm.toml: 1 mm beads
+        /// as parcels in 60 cm of water), against Bush et al.'s fall-out law.
+        #[arg(long, default_value_os_t = plunge_launch::study::thermal::default_fallout_scene())]
+        fallout_scene: PathBuf,
         #[arg(long, default_value = "runs/study-thermal")]
         out: PathBuf,
         /// Only rebuild the report from the runs already in --out.
@@ -672,16 +677,22 @@ fn main() -> ExitCode {
             what:
                 StudyCmd::Thermal {
                     scene,
+                    fallout_scene,
                     out,
                     report_only,
                 },
         } => {
             use plunge_launch::study::thermal;
             let result = if report_only {
-                thermal::run_thermal_study(&scene, &out, None)
+                thermal::run_thermal_study(&scene, &fallout_scene, &out, None)
             } else {
                 locate(None, None).and_then(|bins| {
-                    thermal::run_thermal_study(&scene, &out, Some((&bins, &ctrl_c_flag())))
+                    thermal::run_thermal_study(
+                        &scene,
+                        &fallout_scene,
+                        &out,
+                        Some((&bins, &ctrl_c_flag())),
+                    )
                 })
             };
             match result {

@@ -173,6 +173,8 @@ pub struct CloudScene {
     pub w_s: f64,
     /// Fluid density (kg/m³).
     pub fluid_density: f64,
+    /// Fluid kinematic viscosity (m²/s).
+    pub viscosity: f64,
 }
 
 impl CloudScene {
@@ -207,8 +209,49 @@ impl CloudScene {
             density,
             w_s: terminal_speed(clift_grace_weber_1978, &water, set.diameter, density, g),
             fluid_density: rho,
+            viscosity: nu,
         })
     }
+}
+
+/// Fall-out of a cloud against Bush, Thurber & Blanchette (2003): the depth below its source
+/// at which the cloud has slowed to its beads' own speed.
+#[derive(Debug, Clone, Copy)]
+pub struct FallOut {
+    /// The beads' Reynolds number w_s a/ν (a the bead radius), Bush's Re_p.
+    pub re_p: f64,
+    /// Bush's general law (Re_p 0.1–300), `Z_f/a = (11 ± 2)(√B/(w_s a))^0.83`: the
+    /// central value and the band (m).
+    pub bush: (f64, f64, f64),
+    /// Depth below the source (m) where the cloud's mean speed, past its peak, is first
+    /// within 2 % and within 5 % of w_s (`None`: not within the run).
+    pub simulated: (Option<f64>, Option<f64>),
+    /// The cloud's speed at the end of the run over w_s.
+    pub end_over_ws: f64,
+}
+
+/// Bush's fall-out depth and the simulated one for a run's metrics.
+pub fn fall_out(metrics: &Table, scales: &CloudScene, sqrt_b: f64) -> Result<FallOut, String> {
+    let (z, w) = (
+        metrics.col("centroid_depth")?,
+        metrics.col("settling_speed")?,
+    );
+    let a = scales.bead / 2.0;
+    let x = (sqrt_b / (scales.w_s * a)).powf(0.83) * a;
+    let peak = (0..w.len())
+        .max_by(|&i, &j| w[i].total_cmp(&w[j]))
+        .ok_or("no frames")?;
+    let below = |f: f64| {
+        (peak..w.len())
+            .find(|&k| w[k] <= f * scales.w_s)
+            .map(|k| z[k] - z[0])
+    };
+    Ok(FallOut {
+        re_p: scales.w_s * a / scales.viscosity,
+        bush: (11.0 * x, 9.0 * x, 13.0 * x),
+        simulated: (below(1.02), below(1.05)),
+        end_over_ws: w.last().copied().unwrap_or(0.0) / scales.w_s,
+    })
 }
 
 /// The number of particles of the first set, from a run's `dem/run.log`.
@@ -244,6 +287,8 @@ pub struct ThermalRun {
     pub wall: f64,
     /// Its metrics, for the figure.
     pub metrics: Table,
+    /// Its fall-out (the run with the deep tank).
+    pub fall_out: Option<FallOut>,
 }
 
 fn edit(base: &toml::Table, cells: [i64; 3], beads: bool) -> Result<toml::Table, String> {
@@ -280,6 +325,7 @@ fn edit(base: &toml::Table, cells: [i64; 3], beads: bool) -> Result<toml::Table,
 /// Run (or, with `bins = None`, re-read) the study into `out` and write its report.
 pub fn run_thermal_study(
     scene: &Path,
+    fallout_scene: &Path,
     out: &Path,
     bins: Option<(&NodeBinaries, &Arc<AtomicBool>)>,
 ) -> Result<Vec<ThermalRun>, String> {
@@ -302,11 +348,36 @@ pub fn run_thermal_study(
         (format!("grid-{}", nx * 6 / 5), grid(6), false),
         (format!("beads-grid-{nx}"), grid(5), true),
     ];
+    let mut tables = Vec::new();
+    for (name, cells, beads) in variants {
+        tables.push((name, cells, edit(&base, cells, beads)?, false));
+    }
+    let ftext = std::fs::read_to_string(fallout_scene)
+        .map_err(|e| format!("{}: {e}", fallout_scene.display()))?;
+    let fbase: toml::Table =
+        toml::from_str(&ftext).map_err(|e| format!("{}: {e}", fallout_scene.display()))?;
+    let fcells = fbase
+        .get("fluid")
+        .and_then(|f| f.get("cells"))
+        .and_then(|c| c.as_array())
+        .map(|a| {
+            a.iter()
+                .filter_map(|v| v.as_integer())
+                .collect::<Vec<i64>>()
+        })
+        .and_then(|v| <[i64; 3]>::try_from(v).ok())
+        .ok_or_else(|| {
+            format!(
+                "{}: [fluid].cells must be three integers",
+                fallout_scene.display()
+            )
+        })?;
+    tables.push(("fallout".to_string(), fcells, fbase, true));
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut runs = Vec::new();
-    for (name, cells, beads) in variants {
+    for (name, cells, table, deep) in tables {
         let path = out.join(format!("{name}.toml"));
-        let body = toml::to_string(&edit(&base, cells, beads)?).map_err(|e| e.to_string())?;
+        let body = toml::to_string(&table).map_err(|e| e.to_string())?;
         std::fs::write(&path, format!("# plunge study thermal: {name}\n{body}"))
             .map_err(|e| format!("{}: {e}", path.display()))?;
         let dir = out.join(&name);
@@ -333,7 +404,13 @@ pub fn run_thermal_study(
         let sqrt_b = sqrt_buoyancy(count, scales.sphere, scales.density, scales.fluid_density);
         let metrics = Table::read(&dir.join("dem/metrics.csv"))?;
         let fit = fit(&metrics, WINDOW, sqrt_b, scales.w_s).map_err(|e| format!("{name}: {e}"))?;
+        let fall_out = if deep {
+            Some(fall_out(&metrics, &scales, sqrt_b)?)
+        } else {
+            None
+        };
         runs.push(ThermalRun {
+            fall_out,
             name,
             cells,
             scales,
@@ -453,6 +530,28 @@ fn write_report(scene: &Path, out: &Path, runs: &[ThermalRun]) -> Result<(), Str
         md.push_str(&table_line(r));
         md.push('\n');
     }
+    for r in runs {
+        if let Some(f) = &r.fall_out {
+            let show =
+                |d: Option<f64>| d.map_or("not reached".to_string(), |d| format!("{d:.3} m"));
+            md.push_str(&format!(
+                "\n**Fall-out** ({}: {:.2} mm beads, w_s = {:.4} m/s, Re_p = {:.0}): Bush, Thurber & \
+                 Blanchette (2003), Z_f/a = (11 ± 2)(√B/(w_s a))^0.83, put it {:.3} m below the source \
+                 ({:.3}–{:.3} m). Simulated: the cloud's speed is within 2 % of w_s {} below the \
+                 source, within 5 % {}; at the end of the run it moves at {:.3} w_s.\n",
+                r.name,
+                r.scales.bead * 1e3,
+                r.scales.w_s,
+                f.re_p,
+                f.bush.0,
+                f.bush.1,
+                f.bush.2,
+                show(f.simulated.0),
+                show(f.simulated.1),
+                f.end_over_ws
+            ));
+        }
+    }
     md.push_str("\n![R and C against depth](thermal.png)\n");
     let md_path = out.join("report.md");
     std::fs::write(&md_path, md).map_err(|e| format!("{}: {e}", md_path.display()))
@@ -461,6 +560,11 @@ fn write_report(scene: &Path, out: &Path, runs: &[ThermalRun]) -> Result<(), Str
 /// The shipped thermal scene.
 pub fn default_scene() -> PathBuf {
     crate::scenes_dir().join("thermal_fine_beads.toml")
+}
+
+/// The shipped fall-out scene (1 mm beads, a 60 cm tank).
+pub fn default_fallout_scene() -> PathBuf {
+    crate::scenes_dir().join("fallout_1mm.toml")
 }
 
 #[cfg(test)]
@@ -485,6 +589,44 @@ mod tests {
         assert!((set["diameter"].as_float().expect("d") - 0.003).abs() < 1e-15);
         assert!(set.get("coarse_grain").is_none());
         assert_eq!(t["fluid"]["cells"].as_array().map(|a| a.len()), Some(3));
+    }
+
+    #[test]
+    fn fall_out_is_where_the_speed_comes_down_to_the_beads() {
+        // w = w_s (1 + 0.5 e^{−z/0.1}) from a peak at z = 0.05: within 2 % of w_s at
+        // z = 0.1 ln 25 = 0.322 m, within 5 % at 0.230 m (from the first frame's depth 0).
+        let (w_s, dz) = (0.1, 0.001);
+        let rows = (0..600)
+            .map(|k| {
+                let z = k as f64 * dz;
+                let w = if z < 0.05 {
+                    w_s * 1.5 * z / 0.05
+                } else {
+                    w_s * (1.0 + 0.5 * (-(z - 0.05) / 0.1).exp())
+                };
+                vec![z, w]
+            })
+            .collect();
+        let t = Table {
+            header: ["centroid_depth", "settling_speed"]
+                .map(String::from)
+                .to_vec(),
+            rows,
+        };
+        let scales = CloudScene {
+            sphere: 1e-3,
+            bead: 1e-3,
+            density: 2420.0,
+            w_s,
+            fluid_density: 998.2,
+            viscosity: 1e-6,
+        };
+        let f = fall_out(&t, &scales, 0.01).expect("fall-out");
+        let (d2, d5) = (f.simulated.0.expect("2 %"), f.simulated.1.expect("5 %"));
+        assert!((d2 - (0.05 + 0.1 * 25f64.ln())).abs() < 2.0 * dz, "{d2}");
+        assert!((d5 - (0.05 + 0.1 * 10f64.ln())).abs() < 2.0 * dz, "{d5}");
+        assert!((f.re_p - 50.0).abs() < 1e-9);
+        assert!((f.bush.0 / f.bush.1 - 11.0 / 9.0).abs() < 1e-12);
     }
 
     #[test]
