@@ -39,5 +39,5 @@ variant dense_bed_no_pressure_gradient $hard/dense_bed.toml 5.0 's/^\[coupling\]
 variant dense_bed_upwind $hard/dense_bed.toml 5.0 's/^\[fluid\]$/[fluid]\nadvection = "upwind"/' 0 0.003 0.096
 variant full_cells $hard/full_cells.toml 5.0 "" 0 0.003 0.096
 variant stiff_glass $hard/stiff_glass.toml 5.0 "" 2.0 0.003 0.096
-variant box30_fine launch/scenes/paper/box30_v16.2.toml 0.8 's/^cells = \[20, 20, 33\]/cells = [40, 40, 66]/' 0 0.003 0.3
+variant box30_fine launch/scenes/paper/box30_v16.2.toml 0.8 's/^cells = \[24, 24, 40\]/cells = [40, 40, 66]/' 0 0.003 0.3
 exit $fail

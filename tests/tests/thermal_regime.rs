@@ -93,9 +93,13 @@ fn a_cloud_of_fine_beads_is_a_thermal_and_a_cloud_of_coarse_beads_is_a_swarm() {
         fine.c_mean(true)
     );
 
+    // The control in the thermal scene's serial scheme (the paper box runs parallel).
     let (coarse_scales, n3, coarse) = run(
         "paper/box30_v16.2.toml",
-        &[("vtu = true", "vtu = false")],
+        &[
+            ("vtu = true", "vtu = false"),
+            ("scheme = \"parallel\"", "scheme = \"serial\""),
+        ],
         "coarse",
     );
     assert_eq!(n3, n, "the same parcels: the same pour");
