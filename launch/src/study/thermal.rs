@@ -332,14 +332,7 @@ pub fn run_thermal_study(
     let text = std::fs::read_to_string(scene).map_err(|e| format!("{}: {e}", scene.display()))?;
     let base: toml::Table =
         toml::from_str(&text).map_err(|e| format!("{}: {e}", scene.display()))?;
-    let cells0: Vec<i64> = base
-        .get("fluid")
-        .and_then(|f| f.get("cells"))
-        .and_then(|c| c.as_array())
-        .map(|a| a.iter().filter_map(|v| v.as_integer()).collect())
-        .unwrap_or_default();
-    let [nx, ny, nz] = <[i64; 3]>::try_from(cells0)
-        .map_err(|_| format!("{}: [fluid].cells must be three integers", scene.display()))?;
+    let [nx, ny, nz] = cells_of(&base, scene)?;
     // 0.8, 1 and 1.2 times the scene's cells along each axis, and the control on its grid.
     let grid = |f: i64| [nx * f / 5, ny * f / 5, nz * f / 5];
     let variants = [
@@ -356,22 +349,7 @@ pub fn run_thermal_study(
         .map_err(|e| format!("{}: {e}", fallout_scene.display()))?;
     let fbase: toml::Table =
         toml::from_str(&ftext).map_err(|e| format!("{}: {e}", fallout_scene.display()))?;
-    let fcells = fbase
-        .get("fluid")
-        .and_then(|f| f.get("cells"))
-        .and_then(|c| c.as_array())
-        .map(|a| {
-            a.iter()
-                .filter_map(|v| v.as_integer())
-                .collect::<Vec<i64>>()
-        })
-        .and_then(|v| <[i64; 3]>::try_from(v).ok())
-        .ok_or_else(|| {
-            format!(
-                "{}: [fluid].cells must be three integers",
-                fallout_scene.display()
-            )
-        })?;
+    let fcells = cells_of(&fbase, fallout_scene)?;
     tables.push(("fallout".to_string(), fcells, fbase, true));
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut runs = Vec::new();
@@ -423,6 +401,20 @@ pub fn run_thermal_study(
     }
     write_report(scene, out, &runs)?;
     Ok(runs)
+}
+
+/// `[fluid].cells` of a scene table.
+fn cells_of(t: &toml::Table, path: &Path) -> Result<[i64; 3], String> {
+    t.get("fluid")
+        .and_then(|f| f.get("cells"))
+        .and_then(|c| c.as_array())
+        .map(|a| {
+            a.iter()
+                .filter_map(|v| v.as_integer())
+                .collect::<Vec<i64>>()
+        })
+        .and_then(|v| <[i64; 3]>::try_from(v).ok())
+        .ok_or_else(|| format!("{}: [fluid].cells must be three integers", path.display()))
 }
 
 fn read_number(path: &Path) -> Result<f64, String> {
