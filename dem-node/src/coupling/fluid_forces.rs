@@ -92,8 +92,9 @@ pub struct FluidForces {
     /// Beads across one parcel, per particle set (empty: beads). A parcel of `l` beads
     /// across gets `l³` times the drag of one bead of its diameter over `l` at the
     /// parcel's slip, so that it settles at the bead's speed (Sakai & Koshizuka 2009,
-    /// Chem. Eng. Sci. 64:533; Radl et al. 2011, Chem. Eng. Sci. 66:3183). Buoyancy, ∇p′
-    /// and added mass scale with its volume, which is the beads' own.
+    /// Chem. Eng. Sci. 64:533; Radl, Radeke, Khinast & Sundaresan 2011, "Parcel-based
+    /// approach for the simulation of gas–particle flows"). Buoyancy, ∇p′ and added mass
+    /// scale with its volume, which is the beads' own.
     #[serde(default)]
     pub coarse_grain: Vec<f64>,
 }
