@@ -99,14 +99,7 @@ impl Release {
     /// The container of a box that opens as a gate, and its gate.
     pub fn gate(&self) -> Option<(crate::pour::Container, crate::container::Gate)> {
         match self {
-            Release::Box {
-                center,
-                size,
-                bottom,
-                bulk_volume,
-                gate: Some(g),
-                ..
-            } => Some((box_container(*center, *size, *bottom, *bulk_volume), *g)),
+            Release::Box { gate: Some(g), .. } => self.container().map(|c| (c, *g)),
             _ => None,
         }
     }
@@ -116,11 +109,21 @@ impl Release {
     pub fn poured_container(&self) -> Option<crate::pour::Container> {
         match self {
             Release::Box {
+                packing: Packing::Poured,
+                ..
+            } => self.container(),
+            _ => None,
+        }
+    }
+
+    /// The container of a box release (none for the other kinds).
+    fn container(&self) -> Option<crate::pour::Container> {
+        match self {
+            Release::Box {
                 center,
                 size,
                 bottom,
                 bulk_volume,
-                packing: Packing::Poured,
                 ..
             } => Some(box_container(*center, *size, *bottom, *bulk_volume)),
             _ => None,

@@ -53,7 +53,7 @@ fn run(scene: &str, edits: &[(&str, &str)], tag: &str) -> (CloudScene, usize, Th
         f.alpha,
         f.r_squared,
         f.origin,
-        f.frames,
+        f.frames(),
         f.c_mean(false),
         100.0 * f.c_spread(false),
         f.c_mean(true),
@@ -75,7 +75,11 @@ fn a_cloud_of_fine_beads_is_a_thermal_and_a_cloud_of_coarse_beads_is_a_swarm() {
     );
     let w_s = fine_scales.w_s;
     assert!((0.025..0.035).contains(&w_s), "w_s of 0.25 mm glass {w_s}");
-    assert!(fine.frames >= 15, "{} frames in the window", fine.frames);
+    assert!(
+        fine.frames() >= 15,
+        "{} frames in the window",
+        fine.frames()
+    );
     assert!(fine.peak_speed > 5.0 * w_s, "peak {} m/s", fine.peak_speed);
     assert!(
         fine.end_speed > 3.0 * w_s,

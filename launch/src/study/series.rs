@@ -83,12 +83,19 @@ pub fn interpolate(x: &[f64], y: &[f64], x0: f64) -> Option<f64> {
 
 /// Least-squares slope of `y` against `x`.
 pub fn slope(x: &[f64], y: &[f64]) -> f64 {
+    linear_fit(x, y).0
+}
+
+/// Least-squares line `y = a x + b` through the points: `(a, b, R²)`.
+pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
     let n = x.len().min(y.len()) as f64;
     let mx = x.iter().sum::<f64>() / n;
     let my = y.iter().sum::<f64>() / n;
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
     let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
-    sxy / sxx
+    let syy: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
+    let a = sxy / sxx;
+    (a, my - a * mx, sxy * sxy / (sxx * syy))
 }
 
 #[cfg(test)]

@@ -19,7 +19,7 @@
 //! pour and contacts, only the drag differs) as the control; `report.md`, `thermal.csv`,
 //! `thermal.png`.
 use super::plot::{line_charts, Line};
-use super::series::Table;
+use super::series::{linear_fit, slope, Table};
 use crate::nodes::NodeBinaries;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -39,53 +39,68 @@ pub struct ThermalFit {
     pub origin: f64,
     /// Coefficient of determination of the linear fit.
     pub r_squared: f64,
-    /// Per frame in the window: centroid depth, `w (z − z₀)/√B`, `(w − w_s)(z − z₀)/√B`.
-    pub c: Vec<(f64, f64, f64)>,
     /// Largest mean settling speed of the run (m/s).
     pub peak_speed: f64,
     /// Mean settling speed at the last frame of the window (m/s).
     pub end_speed: f64,
-    /// Frames in the window.
-    pub frames: usize,
     /// Per frame in the window: centroid depth and mean settling speed (m, m/s).
     pub speeds: Vec<(f64, f64)>,
     /// The beads' own settling speed w_s (m/s).
     pub w_s: f64,
+    /// √B (m²/s).
+    pub sqrt_b: f64,
 }
 
 impl ThermalFit {
-    /// Mean of `w (z − z₀)/√B` (`slip = false`) or `(w − w_s)(z − z₀)/√B` over the window.
+    /// Frames in the window.
+    pub fn frames(&self) -> usize {
+        self.speeds.len()
+    }
+
+    /// The cloud's speed w (`slip = false`) or its water's, w − w_s, per frame in the window.
+    fn speed(&self, w: f64, slip: bool) -> f64 {
+        if slip {
+            w - self.w_s
+        } else {
+            w
+        }
+    }
+
+    /// `w (z − z₀)/√B` (`slip = false`) or `(w − w_s)(z − z₀)/√B` per frame in the window.
+    pub fn constants(&self, slip: bool) -> Vec<f64> {
+        self.speeds
+            .iter()
+            .map(|&(z, w)| self.speed(w, slip) * (z - self.origin) / self.sqrt_b)
+            .collect()
+    }
+
+    /// Mean of [`ThermalFit::constants`] over the window.
     pub fn c_mean(&self, slip: bool) -> f64 {
-        let pick = |c: &(f64, f64, f64)| if slip { c.2 } else { c.1 };
-        self.c.iter().map(pick).sum::<f64>() / self.c.len().max(1) as f64
+        let c = self.constants(slip);
+        c.iter().sum::<f64>() / c.len().max(1) as f64
+    }
+
+    /// Largest relative departure of the constant from its mean over the window.
+    pub fn c_spread(&self, slip: bool) -> f64 {
+        let m = self.c_mean(slip);
+        self.constants(slip)
+            .iter()
+            .map(|c| (c / m - 1.0).abs())
+            .fold(0.0, f64::max)
     }
 
     /// The exponent n of `w ∝ (z − z₀)ⁿ` over the window (least squares in logarithms), of
     /// the cloud's speed w (`slip = false`) or of its water's, w − w_s: −1 for a thermal,
     /// 0 for a swarm of beads falling at a constant speed.
     pub fn decay_exponent(&self, slip: bool) -> f64 {
-        let pts: Vec<(f64, f64)> = self
+        let (x, y): (Vec<f64>, Vec<f64>) = self
             .speeds
             .iter()
-            .map(|&(z, w)| (z - self.origin, if slip { w - self.w_s } else { w }))
+            .map(|&(z, w)| (z - self.origin, self.speed(w, slip)))
             .filter(|&(x, y)| x > 0.0 && y > 0.0)
             .map(|(x, y)| (x.ln(), y.ln()))
-            .collect();
-        let n = pts.len().max(1) as f64;
-        let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
-        let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-        let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-        let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-        sxy / sxx
-    }
-
-    /// Largest relative departure of the constant from its mean over the window.
-    pub fn c_spread(&self, slip: bool) -> f64 {
-        let m = self.c_mean(slip);
-        self.c
-            .iter()
-            .map(|c| ((if slip { c.2 } else { c.1 }) / m - 1.0).abs())
-            .fold(0.0, f64::max)
+            .unzip();
+        slope(&x, &y)
     }
 }
 
@@ -131,32 +146,18 @@ pub fn fit(
             window.1
         ));
     }
-    let n = rows.len() as f64;
     let r: Vec<f64> = rows.iter().map(|&k| radius(sx[k], sy[k])).collect();
     let zs: Vec<f64> = rows.iter().map(|&k| z[k]).collect();
-    let (mz, mr) = (zs.iter().sum::<f64>() / n, r.iter().sum::<f64>() / n);
-    let szz: f64 = zs.iter().map(|z| (z - mz).powi(2)).sum();
-    let szr: f64 = zs.iter().zip(&r).map(|(z, r)| (z - mz) * (r - mr)).sum();
-    let srr: f64 = r.iter().map(|r| (r - mr).powi(2)).sum();
-    let alpha = szr / szz;
-    let origin = -(mr - alpha * mz) / alpha;
-    let c = rows
-        .iter()
-        .map(|&k| {
-            let d = (z[k] - origin) / sqrt_b;
-            (z[k], w[k] * d, (w[k] - w_s) * d)
-        })
-        .collect();
+    let (alpha, intercept, r_squared) = linear_fit(&zs, &r);
     Ok(ThermalFit {
         alpha,
-        origin,
-        r_squared: szr * szr / (szz * srr),
-        c,
+        origin: -intercept / alpha,
+        r_squared,
         peak_speed: w.iter().copied().fold(0.0, f64::max),
         end_speed: rows.last().map_or(0.0, |&k| w[k]),
-        frames: rows.len(),
         speeds: rows.iter().map(|&k| (z[k], w[k])).collect(),
         w_s,
+        sqrt_b,
     })
 }
 
@@ -279,8 +280,6 @@ pub struct ThermalRun {
     pub scales: CloudScene,
     /// Particles simulated.
     pub count: usize,
-    /// √B (m²/s).
-    pub sqrt_b: f64,
     /// The fit over [`WINDOW`].
     pub fit: ThermalFit,
     /// Wall time of the run (s).
@@ -393,7 +392,6 @@ pub fn run_thermal_study(
             cells,
             scales,
             count,
-            sqrt_b,
             fit,
             wall,
             metrics,
@@ -463,7 +461,7 @@ fn write_report(scene: &Path, out: &Path, runs: &[ThermalRun]) -> Result<(), Str
         csv.push_str(&format!(
             "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4},{:.4},{:.1}\n",
             r.name, r.cells[0], r.cells[1], r.cells[2], r.scales.bead * 1e3, r.scales.sphere * 1e3,
-            r.count, r.sqrt_b, r.scales.w_s, f.alpha, f.r_squared, f.origin, f.c_mean(false),
+            r.count, r.fit.sqrt_b, r.scales.w_s, f.alpha, f.r_squared, f.origin, f.c_mean(false),
             f.c_spread(false), f.c_mean(true), f.c_spread(true), thermal_constant(f.alpha, 0.5),
             f.decay_exponent(false), f.decay_exponent(true), f.peak_speed / r.scales.w_s, f.end_speed / r.scales.w_s, r.wall
         ));
@@ -488,7 +486,7 @@ fn write_report(scene: &Path, out: &Path, runs: &[ThermalRun]) -> Result<(), Str
             r.metrics.col("settling_speed")?,
         );
         radius_lines.push(line(r, &|k| Some(radius(sx[k], sy[k])))?);
-        let (z0, sb) = (r.fit.origin, r.sqrt_b);
+        let (z0, sb) = (r.fit.origin, r.fit.sqrt_b);
         c_lines.push(line(r, &|k| {
             (z[k] > 0.03).then(|| w[k] * (z[k] - z0) / sb)
         })?);
