@@ -6,15 +6,16 @@
 //! - [`variables`]: the value-reference table (the XML and the getters both come from it);
 //! - [`model`]: the simulation behind the C API (the DEM world, one communication step,
 //!   FMU state and its serialization);
-//! - [`fmi3`]: the exported C functions, the state machine, no panic across the boundary;
+//! - [`fmi3`]: the model behind the C API (`fmu_kit` exports the functions, with the state
+//!   machine and no panic across the boundary);
 //! - [`description`]: writes `modelDescription.xml`;
-//! - [`zip`]: the stored-zip writer the packager (`package-fmu`) uses.
+//! - [`zip`]: the stored-zip writer the packager (`package-fmu`) uses (`fmu_kit::zip`).
 
 pub mod description;
 pub mod fmi3;
 pub mod model;
 pub mod variables;
-pub mod zip;
+pub use fmu_kit::zip;
 
 use std::path::Path;
 

@@ -16,7 +16,7 @@ use dem_node::metrics::CloudMetrics;
 use dem_node::scene::{LoadedScene, SceneInfo};
 use dem_node::world::DemWorld;
 use dem_node::Vec3;
-use plunge_proto::FluidFields;
+use plunge_proto::{FluidFields, ParticleFields};
 use std::path::{Path, PathBuf};
 
 /// Parameters (settable before initialization ends).
@@ -30,6 +30,40 @@ pub struct Params {
     pub fluid_viscosity: f64,
     /// [nx, ny, nz].
     pub dims: [u64; 3],
+    /// Which fields the FMU exchanges.
+    pub exchange: Exchange,
+}
+
+/// The fields an FMU exchanges with its master (the `exchange` parameter).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Exchange {
+    /// Cell-centred velocity in, cell-centred momentum source out (the default: the arrays
+    /// any master can fill).
+    Cells,
+    /// The protocol's MAC-face fields (`plunge_proto::FluidFields` in,
+    /// `ParticleFields` out), as the fluid FMU takes and gives them.
+    Faces,
+}
+
+impl Exchange {
+    /// The parameter's text.
+    pub fn name(self) -> &'static str {
+        match self {
+            Exchange::Cells => "cells",
+            Exchange::Faces => "faces",
+        }
+    }
+
+    /// Parse the parameter's text, naming the allowed values.
+    pub fn parse(s: &str) -> Result<Self, ModelError> {
+        match s {
+            "cells" => Ok(Exchange::Cells),
+            "faces" => Ok(Exchange::Faces),
+            other => Err(format!(
+                "exchange = {other:?}; allowed: \"cells\", \"faces\""
+            )),
+        }
+    }
 }
 
 /// The built simulation.
@@ -47,6 +81,9 @@ pub struct Sim {
     pub void_fraction: Vec<f64>,
     /// Momentum source per cell (x, y, z interleaved), the last output.
     pub momentum_source: Vec<f64>,
+    /// The particle fields on the faces (ε rate, source, drag coefficient), the last output
+    /// (a coupled scene).
+    pub faces_out: Option<ParticleFields>,
     /// Communication steps taken.
     pub steps: u64,
 }
@@ -60,12 +97,33 @@ pub struct Model {
     pub resources: PathBuf,
     /// The fluid velocity input, as last set.
     pub fluid_velocity: Vec<f64>,
+    /// The face velocity and pressure-gradient inputs (exchange = "faces"), as last set.
+    pub faces_in: FacesIn,
     /// The simulation, once built.
     pub sim: Option<Sim>,
 }
 
-/// What went wrong, for the log and the status.
-pub type ModelError = String;
+pub use fmu_kit::ModelError;
+
+/// The face inputs: velocity and pressure gradient, one array per axis.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FacesIn {
+    /// Interstitial velocity normal to the faces (m/s).
+    pub velocity: [Vec<f64>; 3],
+    /// Gradient of the pressure departure from hydrostatic (Pa/m).
+    pub pressure_gradient: [Vec<f64>; 3],
+}
+
+impl FacesIn {
+    /// Zeros for grid `dims`.
+    pub fn zeros(dims: [u64; 3]) -> Self {
+        let z = |a: usize| vec![0.0; v::size(var_of(v::FACE_VELOCITY[a]), dims)];
+        FacesIn {
+            velocity: [z(0), z(1), z(2)],
+            pressure_gradient: [z(0), z(1), z(2)],
+        }
+    }
+}
 
 impl Model {
     /// A model with the packaged defaults; `resources` is the FMU's resources folder.
@@ -77,9 +135,11 @@ impl Model {
                 fluid_density: 998.2,
                 fluid_viscosity: 1.0016e-3,
                 dims,
+                exchange: Exchange::Cells,
             },
             resources,
             fluid_velocity: vec![0.0; n],
+            faces_in: FacesIn::zeros(dims),
             sim: None,
         }
     }
@@ -164,11 +224,16 @@ impl Model {
             participant,
             void_fraction: vec![1.0; cells],
             momentum_source: vec![0.0; 3 * cells],
+            faces_out: None,
             steps: 0,
         };
         match &mut sim.participant {
             // The participant's first frame: ε at t = 0 (and no drag yet).
-            Some(p) => sim.void_fraction = p.outgoing(&mut sim.world).void_fraction.clone(),
+            Some(p) => {
+                let fields = p.outgoing(&mut sim.world).clone();
+                sim.void_fraction = fields.void_fraction.clone();
+                sim.faces_out = Some(fields);
+            }
             None => sim.update_void_fraction(),
         }
         self.sim = Some(sim);
@@ -181,7 +246,7 @@ impl Model {
         if !(h.is_finite() && h > 0.0) {
             return Err(format!("communication step size {h} must be > 0"));
         }
-        let input = self.fluid_velocity.clone();
+        let exchange = self.params.exchange;
         let sim = self.sim.as_mut().ok_or("the model is not initialized")?;
         let dt = sim.world.dt;
         if (t - sim.world.time).abs() > 0.5 * dt + 1e-12 * t.abs() {
@@ -196,18 +261,26 @@ impl Model {
             Some(p) => {
                 // The master's input is the fluid's frame of this step; the outputs are the
                 // fields at t + h (the drag impulse of these n steps over their duration).
+                let (velocity, pressure_gradient) = match exchange {
+                    Exchange::Cells => (faces_from_cells(&sim.grid, &self.fluid_velocity), None),
+                    Exchange::Faces => (
+                        self.faces_in.velocity.clone(),
+                        Some(self.faces_in.pressure_gradient.clone()),
+                    ),
+                };
                 let mut port = MasterInput(Some(FluidFields {
                     step: sim.steps,
                     time: t,
                     dt: h,
-                    velocity: faces_from_cells(&sim.grid, &input),
-                    pressure_gradient: None,
+                    velocity,
+                    pressure_gradient,
                 }));
                 p.advance(&mut sim.world, &mut port, n, &mut Unobserved)
                     .map_err(|e| e.to_string())?;
-                let fields = p.outgoing(&mut sim.world);
+                let fields = p.outgoing(&mut sim.world).clone();
                 sim.void_fraction = fields.void_fraction.clone();
                 sim.momentum_source = cells_from_faces(&sim.grid, &fields.momentum_source);
+                sim.faces_out = Some(fields);
             }
             None => {
                 sim.world.run_steps(n).map_err(|e| e.to_string())?;
@@ -236,6 +309,10 @@ impl Model {
             v::ANISOTROPY => m.anisotropy,
             v::KINETIC_ENERGY => Energies::of(&sim.world).kinetic(),
             v::MEAN_VELOCITY_Z => p.v.iter().map(|v| v.z).sum::<f64>() / p.len().max(1) as f64,
+            v::COUPLING_INTERVAL => sim
+                .participant
+                .as_ref()
+                .map_or(sim.world.dt, |c| c.plan().interval()),
             _ => return Err(format!("value reference {vr} is not a Float64 scalar")),
         })
     }
@@ -250,6 +327,7 @@ impl Model {
                 self.params.fluid_density,
                 self.params.fluid_viscosity,
                 self.params.dims,
+                self.params.exchange.name().to_string(),
             ),
             scene_hash,
             sim: self.sim.as_ref().map(|s| SavedSim {
@@ -257,9 +335,11 @@ impl Model {
                 participant: s.participant.as_ref().map(|p| p.state()),
                 void_fraction: s.void_fraction.clone(),
                 momentum_source: s.momentum_source.clone(),
+                faces_out: s.faces_out.clone(),
                 steps: s.steps,
             }),
             fluid_velocity: self.fluid_velocity.clone(),
+            faces_in: self.faces_in.clone(),
         };
         let mut out = MAGIC.to_vec();
         out.extend(postcard::to_allocvec(&saved).map_err(|e| e.to_string())?);
@@ -274,13 +354,14 @@ impl Model {
             .ok_or("not a Plunge DEM FMU state (of this version)")?;
         let saved: Saved = postcard::from_bytes(body)
             .map_err(|e| format!("the serialized state does not decode: {e}"))?;
-        let (scene, fluid_density, fluid_viscosity, dims) = saved.params;
+        let (scene, fluid_density, fluid_viscosity, dims, exchange) = saved.params;
         let mut m = Model::new(resources, dims);
         m.params = Params {
             scene,
             fluid_density,
             fluid_viscosity,
             dims,
+            exchange: Exchange::parse(&exchange)?,
         };
         if m.scene_hash()? != saved.scene_hash {
             return Err(format!(
@@ -304,12 +385,21 @@ impl Model {
             }
             sim.void_fraction = s.void_fraction;
             sim.momentum_source = s.momentum_source;
+            sim.faces_out = s.faces_out;
             sim.steps = s.steps;
         }
-        if saved.fluid_velocity.len() != m.fluid_velocity.len() {
-            return Err("the state's fluid_velocity does not fit this FMU's grid".into());
+        let fits = |a: &[Vec<f64>; 3], b: &[Vec<f64>; 3]| (0..3).all(|k| a[k].len() == b[k].len());
+        if saved.fluid_velocity.len() != m.fluid_velocity.len()
+            || !fits(&saved.faces_in.velocity, &m.faces_in.velocity)
+            || !fits(
+                &saved.faces_in.pressure_gradient,
+                &m.faces_in.pressure_gradient,
+            )
+        {
+            return Err("the state's inputs do not fit this FMU's grid".into());
         }
         m.fluid_velocity = saved.fluid_velocity;
+        m.faces_in = saved.faces_in;
         Ok(m)
     }
 
@@ -325,11 +415,12 @@ impl Model {
 /// A serialized FMU state.
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Saved {
-    /// Scene, fluid density, viscosity, dims.
-    params: (String, f64, f64, [u64; 3]),
+    /// Scene, fluid density, viscosity, dims, exchange.
+    params: (String, f64, f64, [u64; 3], String),
     scene_hash: u64,
     sim: Option<SavedSim>,
     fluid_velocity: Vec<f64>,
+    faces_in: FacesIn,
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -338,6 +429,7 @@ struct SavedSim {
     participant: Option<ParticipantState>,
     void_fraction: Vec<f64>,
     momentum_source: Vec<f64>,
+    faces_out: Option<ParticleFields>,
     steps: u64,
 }
 
@@ -374,7 +466,7 @@ fn var_of(vr: u32) -> &'static Var {
 }
 
 /// Version 2: the state itself (version 1 was a replay log).
-const MAGIC: &[u8] = b"PLUNGE-DEM-FMU-STATE-2\n";
+const MAGIC: &[u8] = b"PLUNGE-DEM-FMU-STATE-3\n";
 
 /// Cell-centred velocities `[nz][ny][nx][3]` to MAC face values: the mean of the two cells
 /// of a face, the one cell's value on a boundary face.
@@ -519,5 +611,36 @@ mod step_tests {
             (v / expected - 1.0).abs() < 0.02,
             "speed {v} m/s after 0.05 s, equation of motion {expected}"
         );
+    }
+
+    /// The face exchange (the protocol's fields, as the fluid FMU gives them) and the cell
+    /// exchange are one model: a uniform upward flow given either way moves the bead in the
+    /// same bits, and an unknown `exchange` is refused naming the allowed values.
+    #[test]
+    fn face_and_cell_inputs_of_one_uniform_flow_step_alike() {
+        let scene = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../launch/scenes/bead_settling.toml"
+        );
+        let run = |exchange: Exchange| {
+            let mut m = Model::new(PathBuf::from("/nonexistent"), [8, 8, 40]);
+            m.params.scene = scene.to_string();
+            m.params.exchange = exchange;
+            m.build().expect("build");
+            for c in m.fluid_velocity.chunks_mut(3) {
+                c[2] = 0.1;
+            }
+            m.faces_in.velocity[2].fill(0.1);
+            for k in 0..10 {
+                m.do_step(k as f64 * 0.002, 0.002).expect("step");
+            }
+            let sim = m.sim.as_ref().expect("built");
+            (sim.world.particles.v[0], sim.momentum_source.clone())
+        };
+        let (cells, faces) = (run(Exchange::Cells), run(Exchange::Faces));
+        assert!(cells.0.z < 0.0 && cells.0.z > -0.2, "{:?}", cells.0);
+        assert_eq!(cells, faces);
+        let e = Exchange::parse("edges").expect_err("refused");
+        assert!(e.contains("\"cells\", \"faces\""), "{e}");
     }
 }

@@ -1,62 +1,10 @@
-//! The value-reference table: one row per FMI variable. The getters and setters dispatch on
-//! it and `modelDescription.xml` is generated from it, so the two cannot drift apart.
-
-/// FMI 3 base type of a variable.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    /// A 64-bit float.
-    Float64,
-    /// A 64-bit unsigned integer.
-    UInt64,
-    /// A string.
-    String,
-}
-
-/// Causality (with the variability and initial it implies here).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Role {
-    /// `time`.
-    Independent,
-    /// A fixed parameter (settable before initialization ends).
-    Parameter,
-    /// A structural parameter fixing an array size (fixed: FMPy cannot enter
-    /// Configuration Mode, so sizes stay at the packaged scene's grid).
-    Structural,
-    /// A continuous input (start 0).
-    Input,
-    /// A calculated output.
-    Output,
-    /// A discrete calculated output.
-    DiscreteOutput,
-}
-
-/// One variable.
-#[derive(Debug, Clone, Copy)]
-pub struct Var {
-    /// Value reference.
-    pub vr: u32,
-    /// Name in modelDescription.xml.
-    pub name: &'static str,
-    /// Its type.
-    pub kind: Kind,
-    /// Its causality.
-    pub role: Role,
-    /// Array shape as value references of structural parameters (or 0 for a literal 3).
-    pub dims: &'static [Dim],
-    /// Description in modelDescription.xml.
-    pub description: &'static str,
-    /// Unit, if it has one.
-    pub unit: Option<&'static str>,
-}
-
-/// One array dimension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Dim {
-    /// The value of a structural parameter.
-    Of(u32),
-    /// A literal size.
-    Fixed(u64),
-}
+//! The DEM FMU's value-reference table: one row per FMI variable. The getters and setters
+//! dispatch on it and `modelDescription.xml` is generated from it, so the two cannot drift
+//! apart.
+pub use fmu_kit::grid::{
+    structural, CELLS, CELLS3, FACES, NX, NX_FACES, NY, NY_FACES, NZ, NZ_FACES,
+};
+pub use fmu_kit::variables::{Dim, Kind, Role, Var};
 
 /// Value reference of `time`.
 pub const TIME: u32 = 0;
@@ -66,18 +14,24 @@ pub const SCENE: u32 = 1;
 pub const FLUID_DENSITY: u32 = 2;
 /// Value reference of `fluid_viscosity`.
 pub const FLUID_VISCOSITY: u32 = 3;
-/// Value reference of `nx`.
-pub const NX: u32 = 10;
-/// Value reference of `ny`.
-pub const NY: u32 = 11;
-/// Value reference of `nz`.
-pub const NZ: u32 = 12;
+/// Value reference of `exchange`.
+pub const EXCHANGE: u32 = 4;
 /// Value reference of `fluid_velocity`.
 pub const FLUID_VELOCITY: u32 = 20;
+/// Value references of `face_velocity_x`, `_y`, `_z`.
+pub const FACE_VELOCITY: [u32; 3] = [21, 22, 23];
+/// Value references of `pressure_gradient_x`, `_y`, `_z`.
+pub const PRESSURE_GRADIENT: [u32; 3] = [24, 25, 26];
 /// Value reference of `void_fraction`.
 pub const VOID_FRACTION: u32 = 30;
 /// Value reference of `momentum_source`.
 pub const MOMENTUM_SOURCE: u32 = 31;
+/// Value reference of `void_fraction_rate`.
+pub const VOID_FRACTION_RATE: u32 = 32;
+/// Value references of `face_momentum_source_x`, `_y`, `_z`.
+pub const FACE_MOMENTUM_SOURCE: [u32; 3] = [33, 34, 35];
+/// Value references of `drag_coefficient_x`, `_y`, `_z`.
+pub const DRAG_COEFFICIENT: [u32; 3] = [36, 37, 38];
 /// Value reference of `particle_count`.
 pub const PARTICLE_COUNT: u32 = 40;
 /// Value reference of `front_depth`.
@@ -98,22 +52,39 @@ pub const ANISOTROPY: u32 = 47;
 pub const KINETIC_ENERGY: u32 = 48;
 /// Value reference of `mean_velocity_z`.
 pub const MEAN_VELOCITY_Z: u32 = 49;
-
-const CELLS: &[Dim] = &[Dim::Of(NZ), Dim::Of(NY), Dim::Of(NX)];
-const CELLS3: &[Dim] = &[Dim::Of(NZ), Dim::Of(NY), Dim::Of(NX), Dim::Fixed(3)];
+/// Value reference of `coupling_interval`.
+pub const COUPLING_INTERVAL: u32 = 50;
 
 /// Every variable, in value-reference order.
+#[rustfmt::skip]
 pub const VARIABLES: &[Var] = &[
     Var { vr: TIME, name: "time", kind: Kind::Float64, role: Role::Independent, dims: &[], description: "simulation time", unit: Some("s") },
     Var { vr: SCENE, name: "scene", kind: Kind::String, role: Role::Parameter, dims: &[], description: "scene file (TOML, docs/scene.md); empty: the packaged resources/scene.toml; relative paths are taken from the resources folder", unit: None },
     Var { vr: FLUID_DENSITY, name: "fluid_density", kind: Kind::Float64, role: Role::Parameter, dims: &[], description: "fluid density for the particle forces", unit: Some("kg/m3") },
     Var { vr: FLUID_VISCOSITY, name: "fluid_viscosity", kind: Kind::Float64, role: Role::Parameter, dims: &[], description: "fluid dynamic viscosity for the drag", unit: Some("Pa.s") },
+    Var { vr: EXCHANGE, name: "exchange", kind: Kind::String, role: Role::Parameter, dims: &[], description: "\"cells\": fluid_velocity in, momentum_source out, at the cell centres; \"faces\": the protocol's MAC-face fields (face_velocity_*, pressure_gradient_* in; void_fraction_rate, face_momentum_source_*, drag_coefficient_* out), as the fluid FMU takes them", unit: None },
     Var { vr: NX, name: "nx", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "fluid cells along x", unit: None },
     Var { vr: NY, name: "ny", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "fluid cells along y", unit: None },
     Var { vr: NZ, name: "nz", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "fluid cells along z", unit: None },
+    Var { vr: NX_FACES, name: "nx_faces", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "faces along x: nx + 1", unit: None },
+    Var { vr: NY_FACES, name: "ny_faces", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "faces along y: ny + 1", unit: None },
+    Var { vr: NZ_FACES, name: "nz_faces", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "faces along z: nz + 1", unit: None },
     Var { vr: FLUID_VELOCITY, name: "fluid_velocity", kind: Kind::Float64, role: Role::Input, dims: CELLS3, description: "fluid (interstitial) velocity at the cell centres [nz][ny][nx][x,y,z]", unit: Some("m/s") },
+    Var { vr: FACE_VELOCITY[0], name: "face_velocity_x", kind: Kind::Float64, role: Role::Input, dims: FACES[0], description: "exchange = \"faces\": fluid (interstitial) velocity normal to the x faces", unit: Some("m/s") },
+    Var { vr: FACE_VELOCITY[1], name: "face_velocity_y", kind: Kind::Float64, role: Role::Input, dims: FACES[1], description: "exchange = \"faces\": fluid (interstitial) velocity normal to the y faces", unit: Some("m/s") },
+    Var { vr: FACE_VELOCITY[2], name: "face_velocity_z", kind: Kind::Float64, role: Role::Input, dims: FACES[2], description: "exchange = \"faces\": fluid (interstitial) velocity normal to the z faces", unit: Some("m/s") },
+    Var { vr: PRESSURE_GRADIENT[0], name: "pressure_gradient_x", kind: Kind::Float64, role: Role::Input, dims: FACES[0], description: "exchange = \"faces\": gradient of the pressure departure from hydrostatic on the x faces", unit: Some("Pa/m") },
+    Var { vr: PRESSURE_GRADIENT[1], name: "pressure_gradient_y", kind: Kind::Float64, role: Role::Input, dims: FACES[1], description: "exchange = \"faces\": gradient of the pressure departure from hydrostatic on the y faces", unit: Some("Pa/m") },
+    Var { vr: PRESSURE_GRADIENT[2], name: "pressure_gradient_z", kind: Kind::Float64, role: Role::Input, dims: FACES[2], description: "exchange = \"faces\": gradient of the pressure departure from hydrostatic on the z faces", unit: Some("Pa/m") },
     Var { vr: VOID_FRACTION, name: "void_fraction", kind: Kind::Float64, role: Role::Output, dims: CELLS, description: "void fraction per cell [nz][ny][nx]", unit: None },
     Var { vr: MOMENTUM_SOURCE, name: "momentum_source", kind: Kind::Float64, role: Role::Output, dims: CELLS3, description: "force on the fluid per unit volume, mean of the last step [nz][ny][nx][x,y,z]", unit: Some("N/m3") },
+    Var { vr: VOID_FRACTION_RATE, name: "void_fraction_rate", kind: Kind::Float64, role: Role::Output, dims: CELLS, description: "rate of change of the void fraction over the last step [nz][ny][nx]", unit: Some("1/s") },
+    Var { vr: FACE_MOMENTUM_SOURCE[0], name: "face_momentum_source_x", kind: Kind::Float64, role: Role::Output, dims: FACES[0], description: "force on the fluid per unit volume on the x faces (with drag_coefficient: its explicit part)", unit: Some("N/m3") },
+    Var { vr: FACE_MOMENTUM_SOURCE[1], name: "face_momentum_source_y", kind: Kind::Float64, role: Role::Output, dims: FACES[1], description: "force on the fluid per unit volume on the y faces (with drag_coefficient: its explicit part)", unit: Some("N/m3") },
+    Var { vr: FACE_MOMENTUM_SOURCE[2], name: "face_momentum_source_z", kind: Kind::Float64, role: Role::Output, dims: FACES[2], description: "force on the fluid per unit volume on the z faces (with drag_coefficient: its explicit part)", unit: Some("N/m3") },
+    Var { vr: DRAG_COEFFICIENT[0], name: "drag_coefficient_x", kind: Kind::Float64, role: Role::Output, dims: FACES[0], description: "semi-implicit exchange: drag coefficient per unit volume on the x faces (0 with explicit drag)", unit: Some("kg/(m3.s)") },
+    Var { vr: DRAG_COEFFICIENT[1], name: "drag_coefficient_y", kind: Kind::Float64, role: Role::Output, dims: FACES[1], description: "semi-implicit exchange: drag coefficient per unit volume on the y faces (0 with explicit drag)", unit: Some("kg/(m3.s)") },
+    Var { vr: DRAG_COEFFICIENT[2], name: "drag_coefficient_z", kind: Kind::Float64, role: Role::Output, dims: FACES[2], description: "semi-implicit exchange: drag coefficient per unit volume on the z faces (0 with explicit drag)", unit: Some("kg/(m3.s)") },
     Var { vr: PARTICLE_COUNT, name: "particle_count", kind: Kind::UInt64, role: Role::DiscreteOutput, dims: &[], description: "number of particles", unit: None },
     Var { vr: FRONT_DEPTH, name: "front_depth", kind: Kind::Float64, role: Role::Output, dims: &[], description: "depth of the cloud front below the reference height (docs/metrics.md)", unit: Some("m") },
     Var { vr: CENTROID_DEPTH, name: "centroid_depth", kind: Kind::Float64, role: Role::Output, dims: &[], description: "depth of the cloud centroid", unit: Some("m") },
@@ -124,23 +95,15 @@ pub const VARIABLES: &[Var] = &[
     Var { vr: ANISOTROPY, name: "anisotropy", kind: Kind::Float64, role: Role::Output, dims: &[], description: "plan-view second-moment anisotropy", unit: None },
     Var { vr: KINETIC_ENERGY, name: "kinetic_energy", kind: Kind::Float64, role: Role::Output, dims: &[], description: "kinetic energy of the particles (translation and rotation)", unit: Some("J") },
     Var { vr: MEAN_VELOCITY_Z, name: "mean_velocity_z", kind: Kind::Float64, role: Role::Output, dims: &[], description: "mean vertical particle velocity", unit: Some("m/s") },
+    Var { vr: COUPLING_INTERVAL, name: "coupling_interval", kind: Kind::Float64, role: Role::Output, dims: &[], description: "the scene's coupling interval: substeps × DEM step (the communication step that reproduces plunge run)", unit: Some("s") },
 ];
 
 /// The variable with value reference `vr`.
 pub fn var(vr: u32) -> Option<&'static Var> {
-    VARIABLES.iter().find(|v| v.vr == vr)
+    fmu_kit::variables::find(VARIABLES, vr)
 }
 
 /// Number of values of `v` for grid `dims` = [nx, ny, nz].
 pub fn size(v: &Var, dims: [u64; 3]) -> usize {
-    v.dims
-        .iter()
-        .map(|d| match d {
-            Dim::Of(NX) => dims[0],
-            Dim::Of(NY) => dims[1],
-            Dim::Of(NZ) => dims[2],
-            Dim::Of(_) => 1,
-            Dim::Fixed(n) => *n,
-        })
-        .product::<u64>() as usize
+    fmu_kit::grid::size(v, dims)
 }

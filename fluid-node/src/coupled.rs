@@ -139,6 +139,7 @@ pub fn fields(s: &FluidSolver, step: u64, dt: f64, density: f64) -> FluidFields 
 /// The fluid side of every coupling step, as `fluid-node couple` and the in-process port
 /// both run it: load the particle fields, set a ramped inflow to its current velocity,
 /// advance one interval.
+#[derive(Debug, Clone)]
 pub struct FluidSide {
     /// The fluid solver.
     pub solver: FluidSolver,

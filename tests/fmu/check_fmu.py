@@ -6,7 +6,6 @@ FMU state save/restore and serialization, and bad calls that must fail cleanly.
 Usage: check_fmu.py FMU DEM_NODE_BINARY SCRATCH_DIR
 Prints one line per check and "fmu: N passed, M failed"; exit status 1 on any failure.
 """
-import ctypes
 import shutil
 import subprocess
 import sys
@@ -21,37 +20,7 @@ from fmpy.validation import validate_fmu
 
 FMU, DEM_NODE, SCRATCH = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
 REPO = Path(__file__).resolve().parents[2]
-results = []
-
-
-def check(name, ok, detail=""):
-    results.append(ok)
-    print(f"{'ok  ' if ok else 'FAIL'} {name}" + (f": {detail}" if detail else ""))
-
-
-def run_check(name, fn):
-    try:
-        ok, detail = fn()
-    except Exception as e:  # a check that raises has failed, with the reason shown
-        ok, detail = False, f"{type(e).__name__}: {e}"
-    check(name, ok, detail)
-
-
-FMI3_FUNCTIONS = """GetVersion SetDebugLogging InstantiateModelExchange InstantiateCoSimulation
-InstantiateScheduledExecution FreeInstance EnterInitializationMode ExitInitializationMode
-EnterEventMode Terminate Reset GetFloat32 GetFloat64 GetInt8 GetUInt8 GetInt16 GetUInt16
-GetInt32 GetUInt32 GetInt64 GetUInt64 GetBoolean GetString GetBinary GetClock SetFloat32
-SetFloat64 SetInt8 SetUInt8 SetInt16 SetUInt16 SetInt32 SetUInt32 SetInt64 SetUInt64
-SetBoolean SetString SetBinary SetClock GetNumberOfVariableDependencies
-GetVariableDependencies GetFMUState SetFMUState FreeFMUState SerializedFMUStateSize
-SerializeFMUState DeserializeFMUState GetDirectionalDerivative GetAdjointDerivative
-EnterConfigurationMode ExitConfigurationMode GetIntervalDecimal GetIntervalFraction
-GetShiftDecimal GetShiftFraction SetIntervalDecimal SetIntervalFraction SetShiftDecimal
-SetShiftFraction EvaluateDiscreteStates UpdateDiscreteStates EnterContinuousTimeMode
-CompletedIntegratorStep SetTime SetContinuousStates GetContinuousStateDerivatives
-GetEventIndicators GetContinuousStates GetNominalsOfContinuousStates
-GetNumberOfEventIndicators GetNumberOfContinuousStates EnterStepMode GetOutputDerivatives
-DoStep ActivateModelPartition""".split()
+from fmu_checks import FMI3_FUNCTIONS, check, exported_functions, run_check, tally  # noqa: E402
 
 md = read_model_description(str(FMU))
 vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -68,8 +37,7 @@ check("modelDescription.xml at the root, the .so under binaries/x86_64-linux",
       "modelDescription.xml" in names and so in names and "resources/scene.toml" in names, str(names))
 
 # 3. Every FMI 3.0 function is exported (FMI 3.0.1 §2.5).
-lib = ctypes.CDLL(str(Path(unzipped) / so))
-missing = [f for f in FMI3_FUNCTIONS if not hasattr(lib, "fmi3" + f)]
+missing = exported_functions(Path(unzipped) / so)
 check(f"all {len(FMI3_FUNCTIONS)} fmi3 functions exported", len(FMI3_FUNCTIONS) == 75 and not missing, str(missing))
 
 # 4. Capability flags as read back (a misspelled flag passes the XSD and reads as false).
@@ -239,6 +207,4 @@ run_check("a wrong instantiation token is refused", wrong_token)
 run_check("a wrong array size is an error", wrong_size)
 run_check("calls in the wrong state and a negative step are errors", wrong_state)
 
-passed = sum(results)
-print(f"fmu: {passed} passed, {len(results) - passed} failed")
-sys.exit(0 if passed == len(results) else 1)
+tally("fmu")
