@@ -72,6 +72,10 @@ enum Cmd {
         /// Both nodes' Zenoh lease in ms (default 2000): a peer silent this long is gone.
         #[arg(long, value_name = "MS")]
         lease_ms: Option<u64>,
+        /// Route the exchange through a Zenoh router on the run's endpoint, run by this
+        /// process for the run; both nodes connect to it (docs/service.md, Across hosts).
+        #[arg(long)]
+        router: bool,
     },
     /// The coupling service: a long-running process that takes runs over Zenoh, queues
     /// them within a core budget, runs and tracks them (docs/service.md).
@@ -798,6 +802,7 @@ fn main() -> ExitCode {
             dem_threads,
             fluid_threads,
             lease_ms,
+            router,
         } => match locate(dem_bin, fluid_bin).and_then(|bins| {
             let (scene, out, restart) = match restart {
                 Some(dir) => {
@@ -826,6 +831,7 @@ fn main() -> ExitCode {
                 dem_threads,
                 fluid_threads,
                 lease_ms,
+                router,
                 ..RunScene::default()
             };
             run_scene(&scene, &out, &bins, &opts, &ctrl_c_flag())

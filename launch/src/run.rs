@@ -51,6 +51,9 @@ pub struct RunScene {
     pub fluid_threads: Option<usize>,
     /// Both nodes' Zenoh lease (ms; default their 2000): raise it on links with pauses.
     pub lease_ms: Option<u64>,
+    /// Run a Zenoh router on the run's endpoint for the run ([`plunge_proto::router`]):
+    /// both our nodes (and an outside participant) connect to it, none listens.
+    pub router: bool,
 }
 
 /// A flag set by Ctrl-C (installed once per process; later calls share it).
@@ -177,6 +180,8 @@ pub fn run_scene(
     })?;
     let bar = !opts.quiet && std::io::stderr().is_terminal();
     let mut nodes = Vec::new();
+    // The run's router, if it has one: kept until the nodes have ended.
+    let mut router = None;
     if report.coupled {
         let id = opts.run_id.clone().unwrap_or_else(|| {
             let ms = std::time::SystemTime::now()
@@ -209,27 +214,57 @@ pub fn run_scene(
                 return Err(format!("external role `{role}`: dem or fluid"));
             }
         }
-        match external {
-            Some(role) => {
+        match (external, opts.router) {
+            (Some(role), false) => {
                 eprintln!("plunge: run {id} waits for an outside {role} participant on {endpoint}")
             }
-            None => eprintln!("plunge: run {id}, fluid node on {endpoint}"),
+            (Some(role), true) => eprintln!(
+                "plunge: run {id} waits for an outside {role} participant: it joins the run's router with --router {endpoint}"
+            ),
+            (None, false) => eprintln!("plunge: run {id}, fluid node on {endpoint}"),
+            (None, true) => {}
         }
+        if opts.router && !opts.observers.is_empty() {
+            return Err(
+                "--observer with --router: an observer joins the run's router as a client instead (its endpoint is printed)"
+                    .into(),
+            );
+        }
+        router = match opts.router {
+            true => {
+                let k = plunge_proto::auth::RunKey::from_hex(&key)?;
+                let r = plunge_proto::router::RunRouter::open(
+                    &endpoint,
+                    Some(&k),
+                    opts.lease_ms.unwrap_or(2000),
+                )
+                .map_err(|e| e.to_string())?;
+                eprintln!("plunge: run {id} routed through a Zenoh router on {endpoint}");
+                Some(r)
+            }
+            false => None,
+        };
+        let fluid_link = if router.is_some() {
+            "--router"
+        } else {
+            "--listen"
+        };
         let mut fluid = Command::new(&bins.fluid);
         fluid
             .arg("couple")
             .arg(scene)
             .arg("--out")
             .arg(out.join("fluid"))
-            .args(["--run-id", &id, "--listen", &endpoint])
+            .args(["--run-id", &id, fluid_link, &endpoint])
             .env(plunge_proto::auth::KEY_ENV, &key);
         checkpoint_args(&mut fluid, restart.and_then(|r| r.fluid.as_deref()));
         let mut dem = Command::new(&bins.dem);
-        // With an outside fluid participant the DEM node listens where it will connect.
-        let dem_link = if external == Some("fluid") {
-            "--listen"
-        } else {
-            "--connect"
+        // With an outside fluid participant the DEM node listens where it will connect;
+        // through a router both connect to it.
+        let dem_link = match (router.is_some(), external == Some("fluid")) {
+            (true, _) => "--router",
+            (false, true) => "--listen",
+            (false, false) => "--connect",
         };
         dem.arg("couple")
             .arg(scene)
@@ -312,6 +347,7 @@ pub fn run_scene(
         stop_with_parent: opts.stop_with_parent,
     };
     let outcomes = supervise(nodes, &out.join("launch.log"), stop.clone(), &how)?;
+    drop(router);
     let mut ok = true;
     for o in &outcomes {
         if !o.ok() {

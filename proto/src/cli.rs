@@ -55,6 +55,10 @@ pub struct LinkArgs {
     /// Zenoh locator of the peer to connect to (repeatable).
     #[arg(long)]
     pub connect: Vec<String>,
+    /// Zenoh locator of the run's router (`plunge run --router`, `plunge serve --router`):
+    /// join as its client instead of listening or connecting to the peer.
+    #[arg(long, value_name = "ENDPOINT", conflicts_with_all = ["listen", "connect"])]
+    pub router: Option<String>,
     /// Seconds to wait for the peer to appear and shake hands.
     #[arg(long, default_value_t = 30.0)]
     pub peer_timeout: f64,
@@ -105,6 +109,9 @@ impl LinkArgs {
             listen: self.listen.clone(),
             connect: self.connect.clone(),
         };
+        if let Some(r) = &self.router {
+            ep.connect.push(r.clone());
+        }
         if ep.listen.is_empty() && ep.connect.is_empty() {
             match role {
                 Role::Fluid => ep.listen.push(DEFAULT_ENDPOINT.into()),
@@ -147,6 +154,7 @@ impl LinkArgs {
         c.step_timeout = Duration::from_secs_f64(self.step_timeout);
         c.lease_ms = self.lease_ms.max(200);
         c.record.clone_from(&self.record);
+        c.client = self.router.is_some();
         Ok(c)
     }
 }

@@ -28,6 +28,8 @@ pub mod observe;
 pub mod peer;
 #[cfg(feature = "transport")]
 pub mod record;
+#[cfg(feature = "transport")]
+pub mod router;
 pub mod series;
 pub mod session;
 #[cfg(feature = "transport")]

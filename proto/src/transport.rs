@@ -148,6 +148,11 @@ pub struct LinkConfig {
     /// The run's secret key: Zenoh sessions without it are refused, and every message
     /// carries a MAC ([`crate::auth`]). `None`: anyone who reaches the endpoint can join.
     pub key: Option<RunKey>,
+    /// Join as a Zenoh client of the router on the connect endpoints (a run routed through
+    /// [`crate::router::RunRouter`]) instead of as a peer. A router forwards between its
+    /// clients; it does not broker between peers (Zenoh 1.10 takes peers of one region to
+    /// be connected to each other).
+    pub client: bool,
 }
 
 impl LinkConfig {
@@ -163,6 +168,7 @@ impl LinkConfig {
             lease_ms: 2000,
             record: None,
             key: None,
+            client: false,
         }
     }
 }
@@ -385,6 +391,15 @@ impl Link {
         };
         let rt = link_runtime()?;
         let mut zcfg = session_config(&cfg.endpoints, cfg.lease_ms)?;
+        if cfg.client {
+            if !cfg.endpoints.listen.is_empty() || cfg.endpoints.connect.is_empty() {
+                return Err(LinkError::Config(
+                    "a client of a router connects to it and listens on nothing".into(),
+                ));
+            }
+            zcfg.insert_json5("mode", "\"client\"")
+                .map_err(|e| LinkError::Config(format!("mode = client: {e}")))?;
+        }
         let dictionary = match &cfg.key {
             Some(k) => Some(authenticate(&mut zcfg, k)?),
             None => None,

@@ -2,7 +2,7 @@
 //! a bead at its terminal speed (VALIDATION.md P1) with and without added mass, a neutral
 //! bead at rest, the same numbers as the in-process port, a killed fluid node noticed
 //! within 3 s, another protocol version or grid refused, two runs at once apart, the
-//! small-particle case (P3) and the semi-implicit exchange.
+//! small-particle case (P3) and the semi-implicit exchange; a run through a router.
 use plunge_tests::{
     assert_ok, bead_scene, csv_rows, free_port, plunge_run, scratch_dir, wait_with_deadline,
     workspace_binary, write_scene,
@@ -149,6 +149,42 @@ fn plunge_run_passes_threads_and_lease_to_the_nodes_and_changes_no_bits() {
         plunge_tests::assert_same_outputs(
             &dir.join("default").join(side),
             &dir.join("set").join(side),
+            &["counters.txt", "run.log"],
+        );
+    }
+}
+
+/// `plunge run --router`: both nodes join a Zenoh router on the run's endpoint as its
+/// clients (neither listens), and the run ends in the bits of the direct one.
+#[test]
+fn a_run_through_a_router_has_the_bits_of_a_direct_one() {
+    let dir = scratch_dir("run-router");
+    let scene = write_scene(
+        &dir,
+        "bead.toml",
+        &bead_scene(&[("duration = 0.6", "duration = 0.2")]),
+    );
+    assert_ok(&plunge_run(&scene, &dir.join("direct")));
+    let o = Command::new(workspace_binary("plunge"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("routed"))
+        .args(["--quiet", "--router"])
+        .output()
+        .expect("plunge run");
+    assert_ok(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("routed through a Zenoh router"), "{err}");
+    let launch = std::fs::read_to_string(dir.join("routed/launch.log")).expect("launch.log");
+    assert!(
+        launch.contains("[dem]") && launch.contains("[fluid]"),
+        "{launch}"
+    );
+    for side in ["dem", "fluid"] {
+        plunge_tests::assert_same_outputs(
+            &dir.join("direct").join(side),
+            &dir.join("routed").join(side),
             &["counters.txt", "run.log"],
         );
     }

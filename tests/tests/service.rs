@@ -118,10 +118,22 @@ fn wait_for(
 fn submitted_id(
     reply: plunge_launch::service::api::Reply,
 ) -> (String, Option<String>, Option<String>) {
+    let (id, endpoint, key, _) = submitted(reply);
+    (id, endpoint, key)
+}
+
+/// The id, endpoint, key and whether the run is routed, of a submit reply.
+fn submitted(
+    reply: plunge_launch::service::api::Reply,
+) -> (String, Option<String>, Option<String>, bool) {
     match reply {
         plunge_launch::service::api::Reply::Submitted {
-            id, endpoint, key, ..
-        } => (id, endpoint, key),
+            id,
+            endpoint,
+            key,
+            routed,
+            ..
+        } => (id, endpoint, key, routed),
         r => panic!("not submitted: {r:?}"),
     }
 }
@@ -378,6 +390,67 @@ fn outside_participant_needs_the_run_key_and_clients_the_service_key() {
     let mut unkeyed = couple_node("fluid-node", &scene, &dir.join("unkeyed"), &args, None);
     let (ok, err) = wait_with_deadline(&mut unkeyed, Duration::from_secs(30));
     assert!(!ok, "a fluid node without the run key joined: {err}");
+    let (r, _) = c.run(&id).expect("run");
+    assert_eq!((r.state, r.live.step), (State::Starting, 0), "{r:?}");
+    let mut keyed = couple_node(
+        "fluid-node",
+        &scene,
+        &dir.join("keyed"),
+        &args[..4],
+        Some(&run_key),
+    );
+    let (ok, err) = wait_with_deadline(&mut keyed, Duration::from_secs(60));
+    assert!(ok, "the keyed fluid node failed: {err}");
+    let r = wait_for(&c, &id, Duration::from_secs(30), |r| r.state.is_final());
+    assert_eq!(r.state, State::Done, "{r:?}");
+    c.close();
+    let dem = svc.data.join("runs").join(&id).join("dem");
+    assert_solo_bits(&scene, &dir, &[("dem", dem), ("fluid", dir.join("keyed"))]);
+}
+
+/// `plunge serve --router`: the run's exchange goes through a Zenoh router the service runs
+/// on the run's endpoint, and every participant joins it as a client. An outside fluid
+/// participant without the run key gets no link through the router; with it, it completes
+/// the run with our DEM node (also the router's client), in the bits of a solo `plunge run`.
+#[test]
+fn a_routed_run_pairs_through_the_services_router_and_only_with_the_key() {
+    let dir = scratch_dir("service-router");
+    let scene = write_scene(
+        &dir,
+        "bead.toml",
+        &bead_scene(&[("duration = 0.6", "duration = 0.3")]),
+    );
+    let svc = Service::start(&dir.join("data"), &["--router"]);
+    let c = svc.client(None);
+    let reply = c
+        .submit(&scene, Some("fluid"), Some(60.0), None, None)
+        .expect("submit");
+    let (id, endpoint, run_key, routed) = submitted(reply);
+    assert!(routed, "the reply says the run is routed");
+    let (endpoint, run_key) = (
+        endpoint.expect("an endpoint"),
+        run_key.expect("the run key"),
+    );
+    let r = wait_for(&c, &id, Duration::from_secs(30), |r| {
+        r.state == State::Starting
+    });
+    assert!(r.routed, "{r:?}");
+    let args = [
+        "--run-id",
+        id.as_str(),
+        "--router",
+        endpoint.as_str(),
+        "--peer-timeout",
+        "4",
+    ];
+    let mut unkeyed = couple_node("fluid-node", &scene, &dir.join("unkeyed"), &args, None);
+    let (ok, err) = wait_with_deadline(&mut unkeyed, Duration::from_secs(30));
+    assert!(
+        !ok,
+        "a fluid node without the run key joined through the router: {err}"
+    );
+    // Refused by the router's authentication itself: a client session needs a link.
+    assert!(err.contains("Unable to connect"), "{err}");
     let (r, _) = c.run(&id).expect("run");
     assert_eq!((r.state, r.live.step), (State::Starting, 0), "{r:?}");
     let mut keyed = couple_node(

@@ -5,7 +5,7 @@
 //! participant with the run key, `--allow-remote`), and watches the run to its end. The
 //! run ends in the same bits as the same scene run by `plunge run` on one host. And the
 //! namespaces are really apart: the service cannot be reached from the second host at
-//! 127.0.0.1. Needs root (CAP_NET_ADMIN, CAP_SYS_ADMIN) and iproute2, so it is not part
+//! 127.0.0.1. Then the same through the router the service runs for the run (`--router`). Needs root (CAP_NET_ADMIN, CAP_SYS_ADMIN) and iproute2, so it is not part
 //! of a plain `cargo test`: `scripts/check-two-hosts.sh` runs it (in CI, as root).
 use plunge_tests::{
     assert_same_outputs, bead_scene, plunge_run, scratch_dir, workspace_binary, write_scene,
@@ -36,7 +36,10 @@ struct Hosts {
 
 impl Hosts {
     fn make() -> Hosts {
-        let n = std::process::id() % 250 + 1;
+        // Names and a /24 of their own per pair (two tests of one process run at once).
+        static MADE: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let k = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed) % 2;
+        let n = (std::process::id() % 120) * 2 + 1 + k;
         let names = [format!("plunge-a{n}"), format!("plunge-b{n}")];
         let addrs = [format!("10.231.{n}.1"), format!("10.231.{n}.2")];
         for name in &names {
@@ -108,7 +111,24 @@ fn text(o: &Output) -> String {
 #[test]
 #[ignore = "needs root and iproute2: scripts/check-two-hosts.sh runs it (CI does)"]
 fn a_run_across_two_hosts_has_the_bits_of_one_host() {
-    let dir = scratch_dir("two-hosts");
+    across_two_hosts(false);
+}
+
+/// The same through the Zenoh router the service runs for the run (`plunge serve
+/// --router`): our DEM node on host A and the fluid node on host B both dial out to it as
+/// its clients; neither listens.
+#[test]
+#[ignore = "needs root and iproute2: scripts/check-two-hosts.sh runs it (CI does)"]
+fn a_run_across_two_hosts_through_the_services_router_has_the_bits_of_one_host() {
+    across_two_hosts(true);
+}
+
+fn across_two_hosts(router: bool) {
+    let dir = scratch_dir(if router {
+        "two-hosts-router"
+    } else {
+        "two-hosts"
+    });
     let scene = write_scene(
         &dir,
         "bead.toml",
@@ -120,22 +140,23 @@ fn a_run_across_two_hosts_has_the_bits_of_one_host() {
     let service_key = s(&dir.join("service.key"));
 
     // The service on host A, reachable over the veth, runs bound to host A's address.
-    let mut serve = hosts.command(
-        0,
-        "plunge",
-        &[
-            "serve",
-            "--data",
-            &s(&dir.join("data")),
-            "--listen",
-            &service_ep,
-            "--run-host",
-            &hosts.addrs[0],
-            "--allow-remote",
-            "--new-key",
-            &service_key,
-        ],
-    );
+    let data = s(&dir.join("data"));
+    let mut args = vec![
+        "serve",
+        "--data",
+        &data,
+        "--listen",
+        &service_ep,
+        "--run-host",
+        &hosts.addrs[0],
+        "--allow-remote",
+        "--new-key",
+        &service_key,
+    ];
+    if router {
+        args.push("--router");
+    }
+    let mut serve = hosts.command(0, "plunge", &args);
     let mut serve = serve
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -197,11 +218,12 @@ fn a_run_across_two_hosts_has_the_bits_of_one_host() {
     assert!(o.status.success(), "{}", text(&o));
     let id = String::from_utf8_lossy(&o.stdout).trim().to_string();
     let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    let how = if router { "--router" } else { "--connect" };
     let endpoint = stderr
         .split_whitespace()
-        .skip_while(|w| *w != "--connect")
+        .skip_while(|w| *w != how)
         .nth(1)
-        .expect("the endpoint to join")
+        .unwrap_or_else(|| panic!("the endpoint to join with {how}: {stderr}"))
         .to_string();
     assert!(endpoint.contains(&hosts.addrs[0]), "{endpoint}");
     let fluid_out = dir.join("fluid-on-b");
@@ -215,7 +237,7 @@ fn a_run_across_two_hosts_has_the_bits_of_one_host() {
             &s(&fluid_out),
             "--run-id",
             &id,
-            "--connect",
+            how,
             &endpoint,
             "--key-file",
             &run_key,

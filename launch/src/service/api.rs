@@ -62,6 +62,10 @@ pub enum Reply {
         id: String,
         /// Where an outside participant joins (a run with an external role only).
         endpoint: Option<String>,
+        /// The endpoint is the run's router: join as its client (`--router`), not as a
+        /// peer (`--connect`).
+        #[serde(default)]
+        routed: bool,
         /// The run key (hex) an outside participant presents (a run with an external
         /// role only; no other reply carries it).
         key: Option<String>,

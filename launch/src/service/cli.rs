@@ -55,6 +55,11 @@ pub struct ServeArgs {
     /// service a key (--new-key) when its network is not yours alone.
     #[arg(long)]
     pub allow_remote: bool,
+    /// Run a Zenoh router for each coupled run on its endpoint: every participant (ours and
+    /// an outside one) joins it as a client with --router, so none has to accept
+    /// connections (docs/service.md, Across hosts).
+    #[arg(long)]
+    pub router: bool,
     /// DEM node program (default: dem-node next to plunge).
     #[arg(long)]
     pub dem_bin: Option<PathBuf>,
@@ -166,6 +171,7 @@ pub fn serve_cmd(a: ServeArgs) -> ExitCode {
                 key,
                 bins,
                 run_host: a.run_host.clone(),
+                router: a.router,
             },
             ctrl_c_flag(),
         )?;
@@ -187,6 +193,7 @@ pub fn submit_cmd(a: SubmitArgs) -> ExitCode {
         let Reply::Submitted {
             id,
             endpoint,
+            routed,
             key,
             warnings,
         } = reply
@@ -203,8 +210,9 @@ pub fn submit_cmd(a: SubmitArgs) -> ExitCode {
                 .clone()
                 .unwrap_or_else(|| PathBuf::from(format!("{id}.key")));
             crate::service::server::write_private(&file, &k)?;
+            let how = if routed { "--router" } else { "--connect" };
             eprintln!(
-                "plunge: the {role} participant joins with --run-id {id} --connect {ep} \
+                "plunge: the {role} participant joins with --run-id {id} {how} {ep} \
                  --key-file {}",
                 file.display()
             );

@@ -62,6 +62,9 @@ pub struct ServeOptions {
     /// The address the runs' endpoints bind to (127.0.0.1 unless participants on other
     /// hosts must reach them).
     pub run_host: String,
+    /// Route every coupled run through a Zenoh router of its own on its endpoint, which
+    /// every participant joins as a client (no participant listens).
+    pub router: bool,
 }
 
 struct Entry {
@@ -255,6 +258,7 @@ impl Service {
             cost,
             external: s.external.clone(),
             endpoint: endpoint.clone(),
+            routed: self.opts.router && endpoint.is_some(),
             wait: s.wait,
             checkpoint_every: s.checkpoint_every,
             lease_ms: s.lease_ms,
@@ -284,6 +288,7 @@ impl Service {
         );
         Reply::Submitted {
             id,
+            routed: self.opts.router && endpoint.is_some(),
             endpoint: if external { endpoint } else { None },
             key: external.then_some(run_key),
             warnings: report.warnings,
@@ -418,6 +423,7 @@ impl Service {
             stop_with_parent: true,
             host: Some(self.opts.run_host.clone()),
             lease_ms: e.rec.lease_ms,
+            router: e.rec.routed,
             ..RunScene::default()
         };
         let (scene, out, stop) = (

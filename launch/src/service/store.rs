@@ -67,8 +67,13 @@ pub struct RunRecord {
     pub cost: usize,
     /// A role left to an outside participant.
     pub external: Option<String>,
-    /// The run's Zenoh endpoint (where the fluid node, or ours for an outside peer, listens).
+    /// The run's Zenoh endpoint (where the fluid node, or ours for an outside peer, listens;
+    /// in a routed run, the run's router).
     pub endpoint: Option<String>,
+    /// Routed through a Zenoh router the service runs on the endpoint (`plunge serve
+    /// --router`): every participant joins it as a client (`--router ENDPOINT`).
+    #[serde(default)]
+    pub routed: bool,
     /// Seconds our node waits for its peer.
     pub wait: Option<f64>,
     /// Checkpoint period (s of simulated time).
@@ -223,6 +228,7 @@ mod tests {
             cost: 2,
             external: None,
             endpoint: None,
+            routed: false,
             wait: None,
             checkpoint_every: None,
             lease_ms: None,
