@@ -82,6 +82,9 @@ enum Cmd {
     Serve(plunge_launch::service::cli::ServeArgs),
     /// Send a scene to a service; prints the run id.
     Submit(plunge_launch::service::cli::SubmitArgs),
+    /// Take roles for a service on this host: starts our node for each run placed on this
+    /// agent (`plunge submit --external ROLE --agent NAME`) and keeps its outputs here.
+    Agent(plunge_launch::service::cli::AgentArgs),
     /// A service's runs: state, progress, wall time, reason or outputs.
     Runs(plunge_launch::service::cli::RunsArgs),
     /// Follow one run of a service until it ends (exit status 0 when it is done).
@@ -603,6 +606,7 @@ fn main() -> ExitCode {
     match Cli::parse().command {
         Cmd::Serve(a) => service::serve_cmd(a),
         Cmd::Submit(a) => service::submit_cmd(a),
+        Cmd::Agent(a) => service::agent_cmd(a),
         Cmd::Runs(a) => service::runs_cmd(a),
         Cmd::Watch { run, addr } => service::watch_cmd(&run, addr),
         Cmd::Cancel { run, addr } => service::cancel_cmd(&run, addr),

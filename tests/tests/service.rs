@@ -4,7 +4,8 @@
 //! outputs stay; a stopped and restarted service lists the same runs; a service killed
 //! outright leaves no node running; an outside participant without the run key cannot
 //! join the run it was left, and one with the key completes it; a client without the
-//! service key is not answered.
+//! service key is not answered; a run through the service's router; an agent that takes
+//! the role placed on it.
 use plunge_launch::service::client::Client;
 use plunge_launch::service::store::{RunRecord, State};
 use plunge_proto::auth::RunKey;
@@ -467,6 +468,70 @@ fn a_routed_run_pairs_through_the_services_router_and_only_with_the_key() {
     c.close();
     let dem = svc.data.join("runs").join(&id).join("dem");
     assert_solo_bits(&scene, &dir, &[("dem", dem), ("fluid", dir.join("keyed"))]);
+}
+
+/// `plunge agent`: our fluid node started for the service by an agent (as on another host).
+/// A run submitted with its fluid role placed on the agent is handed to it once our DEM
+/// node has started, the agent's node joins with the run key, the run ends done, and both
+/// sides hold the bits of a solo `plunge run`; the agent stops on SIGINT. A placement with
+/// no role, or an agent name that is not a name, is refused at submission.
+#[test]
+fn an_agent_takes_the_role_placed_on_it_and_the_run_has_solo_bits() {
+    let dir = scratch_dir("service-agent");
+    let scene = write_scene(
+        &dir,
+        "bead.toml",
+        &bead_scene(&[("duration = 0.6", "duration = 0.3")]),
+    );
+    let svc = Service::start(&dir.join("data"), &[]);
+    let agent_data = dir.join("agent");
+    let mut agent = Command::new(workspace_binary("plunge"))
+        .args(["agent", "hostb", "--service", &svc.endpoint, "--data"])
+        .arg(&agent_data)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("plunge agent starts");
+    let c = svc.client(None);
+    let text = std::fs::read_to_string(&scene).expect("scene");
+    let submission = |external: Option<&str>, agent: &str| plunge_launch::service::api::Submit {
+        scene_name: "bead.toml".into(),
+        scene_toml: text.clone(),
+        external: external.map(str::to_string),
+        wait: Some(60.0),
+        agent: Some(agent.into()),
+        ..Default::default()
+    };
+    let e = c
+        .submit_request(&submission(None, "hostb"))
+        .expect_err("no role to place");
+    assert!(e.contains("external"), "{e}");
+    let e = c
+        .submit_request(&submission(Some("fluid"), "host b"))
+        .expect_err("not a name");
+    assert!(e.contains("agent name"), "{e}");
+    let (id, _, _) = submitted_id(
+        c.submit_request(&submission(Some("fluid"), "hostb"))
+            .expect("submit"),
+    );
+    let r = wait_for(&c, &id, Duration::from_secs(90), |r| r.state.is_final());
+    assert_eq!(r.state, State::Done, "{r:?}");
+    assert_eq!(r.agent.as_deref(), Some("hostb"));
+    c.close();
+    let ok = Command::new("kill")
+        .args(["-s", "INT", &agent.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(ok.success());
+    let (stopped, err) = wait_with_deadline(&mut agent, Duration::from_secs(15));
+    assert!(stopped, "the agent did not stop cleanly: {err}");
+    assert!(
+        err.contains(&format!("{id}: our fluid node joins")),
+        "{err}"
+    );
+    let dem = svc.data.join("runs").join(&id).join("dem");
+    let fluid = agent_data.join(&id).join("fluid");
+    assert_solo_bits(&scene, &dir, &[("dem", dem), ("fluid", fluid)]);
 }
 
 /// A service killed outright (SIGKILL) while a run with checkpoints goes loses nothing:

@@ -5,7 +5,8 @@
 //! participant with the run key, `--allow-remote`), and watches the run to its end. The
 //! run ends in the same bits as the same scene run by `plunge run` on one host. And the
 //! namespaces are really apart: the service cannot be reached from the second host at
-//! 127.0.0.1. Then the same through the router the service runs for the run (`--router`). Needs root (CAP_NET_ADMIN, CAP_SYS_ADMIN) and iproute2, so it is not part
+//! 127.0.0.1. Then the same through the router the service runs for the run (`--router`),
+//! and with the fluid role placed on an agent on the second host (`plunge agent`). Needs root (CAP_NET_ADMIN, CAP_SYS_ADMIN) and iproute2, so it is not part
 //! of a plain `cargo test`: `scripts/check-two-hosts.sh` runs it (in CI, as root).
 use plunge_tests::{
     assert_same_outputs, bead_scene, plunge_run, scratch_dir, workspace_binary, write_scene,
@@ -38,8 +39,8 @@ impl Hosts {
     fn make() -> Hosts {
         // Names and a /24 of their own per pair (two tests of one process run at once).
         static MADE: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-        let k = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed) % 2;
-        let n = (std::process::id() % 120) * 2 + 1 + k;
+        let k = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed) % 3;
+        let n = (std::process::id() % 80) * 3 + 1 + k;
         let names = [format!("plunge-a{n}"), format!("plunge-b{n}")];
         let addrs = [format!("10.231.{n}.1"), format!("10.231.{n}.2")];
         for name in &names {
@@ -111,7 +112,7 @@ fn text(o: &Output) -> String {
 #[test]
 #[ignore = "needs root and iproute2: scripts/check-two-hosts.sh runs it (CI does)"]
 fn a_run_across_two_hosts_has_the_bits_of_one_host() {
-    across_two_hosts(false);
+    across_two_hosts(Mode::Direct);
 }
 
 /// The same through the Zenoh router the service runs for the run (`plunge serve
@@ -120,14 +121,34 @@ fn a_run_across_two_hosts_has_the_bits_of_one_host() {
 #[test]
 #[ignore = "needs root and iproute2: scripts/check-two-hosts.sh runs it (CI does)"]
 fn a_run_across_two_hosts_through_the_services_router_has_the_bits_of_one_host() {
-    across_two_hosts(true);
+    across_two_hosts(Mode::Router);
 }
 
-fn across_two_hosts(router: bool) {
-    let dir = scratch_dir(if router {
-        "two-hosts-router"
-    } else {
-        "two-hosts"
+/// The fluid role placed on an agent on host B (`plunge agent`): the agent dials the
+/// service, takes the role when the run starts and runs our fluid node for it; the user
+/// only submits with `--agent` and watches.
+#[test]
+#[ignore = "needs root and iproute2: scripts/check-two-hosts.sh runs it (CI does)"]
+fn a_role_placed_on_an_agent_on_the_other_host_has_the_bits_of_one_host() {
+    across_two_hosts(Mode::Agent);
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Mode {
+    /// The user starts the fluid node on host B, which connects to our DEM node.
+    Direct,
+    /// The same through the service's router.
+    Router,
+    /// An agent on host B starts the fluid node.
+    Agent,
+}
+
+fn across_two_hosts(mode: Mode) {
+    let router = mode == Mode::Router;
+    let dir = scratch_dir(match mode {
+        Mode::Direct => "two-hosts",
+        Mode::Router => "two-hosts-router",
+        Mode::Agent => "two-hosts-agent",
     });
     let scene = write_scene(
         &dir,
@@ -194,6 +215,76 @@ fn across_two_hosts(router: bool) {
         "{}",
         text(&o)
     );
+
+    if mode == Mode::Agent {
+        let agent_data = s(&dir.join("agent"));
+        let mut agent = hosts.command(
+            1,
+            "plunge",
+            &[
+                "agent",
+                "b",
+                "--service",
+                &service_ep,
+                "--key-file",
+                &service_key,
+                "--data",
+                &agent_data,
+                "--allow-remote",
+            ],
+        );
+        let agent = Killed(
+            agent
+                .stdout(Stdio::null())
+                .stderr(Stdio::inherit())
+                .spawn()
+                .expect("agent"),
+        );
+        // From host B: submit with the fluid role placed on the agent, and watch.
+        let o = hosts.output(
+            1,
+            "plunge",
+            &[
+                "submit",
+                &s(&scene),
+                "--service",
+                &service_ep,
+                "--key-file",
+                &service_key,
+                "--external",
+                "fluid",
+                "--agent",
+                "b",
+                "--wait",
+                "60",
+                "--watch",
+            ],
+        );
+        assert!(o.status.success(), "submit --watch: {}", text(&o));
+        assert!(text(&o).contains(" done "), "{}", text(&o));
+        let id = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .next()
+            .expect("the run id first")
+            .trim()
+            .to_string();
+        drop(agent);
+        drop(serve);
+        let solo = dir.join("solo");
+        let o = plunge_run(&scene, &solo);
+        assert!(o.status.success(), "{}", text(&o));
+        assert_same_outputs(
+            &solo.join("dem"),
+            &dir.join("data/runs").join(&id).join("dem"),
+            TIMINGS,
+        );
+        assert_same_outputs(
+            &solo.join("fluid"),
+            &dir.join("agent").join(&id).join("fluid"),
+            TIMINGS,
+        );
+        return;
+    }
 
     // From host B: submit with the fluid role left to us, take it with our fluid node.
     let run_key = s(&dir.join("run.key"));

@@ -9,6 +9,7 @@
 //! | `plunge/service/<name>/run/<id>`  | —            | [`Reply::Run`]           |
 //! | `plunge/service/<name>/cancel/<id>` | —          | [`Reply::Cancelled`]     |
 //! | `plunge/service/<name>/resume/<id>` | —          | [`Reply::Resumed`]       |
+//! | `plunge/service/<name>/agent/<agent>/take` | —   | [`Reply::Job`]           |
 //!
 //! Any request may be answered with [`Reply::Error`] (a message naming what was wrong).
 use crate::service::store::RunRecord;
@@ -49,6 +50,33 @@ pub struct Submit {
     /// Our node's Zenoh lease (ms; default 2000), for a participant across a network with
     /// pauses; the participant must use the same.
     #[serde(default)]
+    pub lease_ms: Option<u64>,
+    /// The agent (`plunge agent --name`) that takes the external role: it starts our node
+    /// for it on its own host when the run starts.
+    #[serde(default)]
+    pub agent: Option<String>,
+}
+
+/// A role handed to an agent: what it needs to start our node for it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Job {
+    /// The run id.
+    pub id: String,
+    /// The role to take (`dem` or `fluid`).
+    pub role: String,
+    /// The scene file's name.
+    pub scene_name: String,
+    /// The scene's text.
+    pub scene_toml: String,
+    /// The run's endpoint (our other node's, or the run's router).
+    pub endpoint: String,
+    /// Join the endpoint as a router's client (`--router`) rather than as a peer.
+    pub routed: bool,
+    /// The run key (hex).
+    pub key: String,
+    /// Seconds the node waits for its peer.
+    pub wait: Option<f64>,
+    /// The run's Zenoh lease (ms), when not the default.
     pub lease_ms: Option<u64>,
 }
 
@@ -99,6 +127,11 @@ pub enum Reply {
         id: String,
         /// The coupling step of the checkpoint it will resume from.
         step: u64,
+    },
+    /// An agent's role to take (`agent/<name>/take`), or none yet.
+    Job {
+        /// The role and how to join, when a run has one for this agent now.
+        job: Option<Box<Job>>,
     },
     /// The request was refused.
     Error {

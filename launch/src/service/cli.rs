@@ -1,5 +1,5 @@
 //! The service's commands: `plunge serve`, `plunge submit`, `plunge runs`, `plunge watch`,
-//! `plunge cancel` (their clap arguments and what each prints).
+//! `plunge cancel`, `plunge agent` (their clap arguments and what each prints).
 use crate::nodes::locate;
 use crate::run::ctrl_c_flag;
 use crate::service::api::{Reply, DEFAULT_ENDPOINT, DEFAULT_NAME};
@@ -94,9 +94,53 @@ pub struct SubmitArgs {
     /// same `--lease-ms`): raise it across a network with pauses.
     #[arg(long, value_name = "MS")]
     pub lease_ms: Option<u64>,
+    /// With --external: the agent (`plunge agent NAME`) that takes the role: it starts our
+    /// node for it on its host when the run starts.
+    #[arg(long, value_name = "NAME", requires = "external")]
+    pub agent: Option<String>,
     /// Follow the run until it ends (as `plunge watch`).
     #[arg(long)]
     pub watch: bool,
+}
+
+/// `plunge agent`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct AgentArgs {
+    /// This agent's name: runs are placed on it with `plunge submit --external ROLE
+    /// --agent NAME` (1–64 of A-Z a-z 0-9 _ -).
+    pub agent: String,
+    /// Where the service is.
+    #[command(flatten)]
+    pub addr: ServiceAddr,
+    /// Data folder: DATA/<run>/<role>/ holds the outputs of our node for each run.
+    #[arg(long, default_value = "runs/agent")]
+    pub data: PathBuf,
+    /// Let our nodes use endpoints off this machine (a service on another host).
+    #[arg(long)]
+    pub allow_remote: bool,
+    /// DEM node program (default: dem-node next to plunge).
+    #[arg(long)]
+    pub dem_bin: Option<PathBuf>,
+    /// Fluid node program (default: fluid-node next to plunge).
+    #[arg(long)]
+    pub fluid_bin: Option<PathBuf>,
+}
+
+/// `plunge agent`.
+pub fn agent_cmd(a: AgentArgs) -> ExitCode {
+    exit((|| {
+        let bins = locate(a.dem_bin.clone(), a.fluid_bin.clone())?;
+        let c = connect(&a.addr)?;
+        let opts = crate::service::agent::AgentOptions {
+            name: a.agent.clone(),
+            data: a.data.clone(),
+            bins,
+            allow_remote: a.allow_remote,
+        };
+        crate::service::agent::run_agent(&c, &opts, &ctrl_c_flag())?;
+        c.close();
+        Ok(ExitCode::SUCCESS)
+    })())
 }
 
 fn key_of(file: &Option<PathBuf>) -> Result<Option<RunKey>, String> {
@@ -183,13 +227,21 @@ pub fn serve_cmd(a: ServeArgs) -> ExitCode {
 pub fn submit_cmd(a: SubmitArgs) -> ExitCode {
     exit((|| {
         let c = connect(&a.addr)?;
-        let reply = c.submit(
-            &a.scene,
-            a.external.as_deref(),
-            a.wait,
-            a.checkpoint_every,
-            a.lease_ms,
-        )?;
+        let text =
+            std::fs::read_to_string(&a.scene).map_err(|e| format!("{}: {e}", a.scene.display()))?;
+        let reply = c.submit_request(&crate::service::api::Submit {
+            scene_name: a
+                .scene
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            scene_toml: text,
+            external: a.external.clone(),
+            wait: a.wait,
+            checkpoint_every: a.checkpoint_every,
+            lease_ms: a.lease_ms,
+            agent: a.agent.clone(),
+        })?;
         let Reply::Submitted {
             id,
             endpoint,
@@ -204,7 +256,9 @@ pub fn submit_cmd(a: SubmitArgs) -> ExitCode {
             eprintln!("warning: {w}");
         }
         println!("{id}");
-        if let (Some(role), Some(ep), Some(k)) = (&a.external, endpoint, key) {
+        if let (Some(role), Some(agent)) = (&a.external, &a.agent) {
+            eprintln!("plunge: agent {agent} takes the {role} role when the run starts");
+        } else if let (Some(role), Some(ep), Some(k)) = (&a.external, endpoint, key) {
             let file = a
                 .key_out
                 .clone()

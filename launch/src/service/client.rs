@@ -1,7 +1,7 @@
 //! The client side of the service: one Zenoh session connected to the service's endpoint
 //! (with the service key when it has one), requests as `get` on the keys of
 //! [`crate::service::api`], and the CLI's `plunge submit|runs|watch|cancel` on top.
-use crate::service::api::{request_key, Reply, Submit};
+use crate::service::api::{request_key, Job, Reply, Submit};
 use crate::service::store::{unix_now, RunRecord, State};
 use plunge_proto::auth::RunKey;
 use plunge_proto::transport::{authenticate, link_runtime, session_config, Endpoints};
@@ -103,7 +103,7 @@ impl Client {
     ) -> Result<Reply, String> {
         let text =
             std::fs::read_to_string(scene).map_err(|e| format!("{}: {e}", scene.display()))?;
-        let s = Submit {
+        self.submit_request(&Submit {
             scene_name: scene
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
@@ -113,9 +113,22 @@ impl Client {
             wait,
             checkpoint_every,
             lease_ms,
-        };
-        let body = serde_json::to_vec(&s).map_err(|e| e.to_string())?;
+            agent: None,
+        })
+    }
+
+    /// Submit a submission as it is (every field, e.g. the agent).
+    pub fn submit_request(&self, s: &Submit) -> Result<Reply, String> {
+        let body = serde_json::to_vec(s).map_err(|e| e.to_string())?;
         refused(self.request("submit", body)?)
+    }
+
+    /// As agent `agent`, ask for a role to take; none when no run has one for it now.
+    pub fn take(&self, agent: &str) -> Result<Option<Job>, String> {
+        match refused(self.request(&format!("agent/{agent}/take"), Vec::new())?)? {
+            Reply::Job { job } => Ok(job.map(|j| *j)),
+            r => Err(format!("unexpected reply {r:?}")),
+        }
     }
 
     /// Every run on record.

@@ -8,7 +8,9 @@
 //! - [`store`]: run records, one `manifest.json` per run folder, written atomically;
 //! - [`queue`]: which queued runs start now (first in, first out, within the budget);
 //! - [`server`]: the service itself;
-//! - [`client`]: the client side the CLI (and any program) uses.
+//! - [`client`]: the client side the CLI (and any program) uses;
+//! - [`agent`]: `plunge agent`, our nodes started for the service on another host.
+pub mod agent;
 pub mod api;
 pub mod cli;
 pub mod client;

@@ -9,7 +9,7 @@ use crate::check::check;
 use crate::nodes::NodeBinaries;
 use crate::restart::plan_restart;
 use crate::run::{free_port_on, run_scene, tcp_locator, RunScene};
-use crate::service::api::{service_wildcard, Reply, Submit, MAX_SCENE_BYTES};
+use crate::service::api::{service_wildcard, Job, Reply, Submit, MAX_SCENE_BYTES};
 use crate::service::queue::{fits_at_all, to_start};
 use crate::service::store::{host_name, last_csv_row, unix_now, RunRecord, State, Store};
 use crate::supervise::Live;
@@ -74,6 +74,8 @@ struct Entry {
     cancelled_by: Option<String>,
     key: String,
     worker: Option<JoinHandle<Result<bool, String>>>,
+    /// Its external role was handed to its agent (once per start).
+    handed: bool,
 }
 
 struct Service {
@@ -124,6 +126,7 @@ impl Service {
                     cancelled_by: None,
                     key: key.trim().to_string(),
                     worker: None,
+                    handed: false,
                 },
             );
         }
@@ -154,9 +157,46 @@ impl Service {
             },
             (Some("cancel"), Some(id)) => self.cancel(id),
             (Some("resume"), Some(id)) => self.resume(id),
+            (Some("agent"), Some(rest)) => match rest.split_once('/') {
+                Some((agent, "take")) => self.take(agent),
+                _ => error(format!("unknown agent request `{what}`: agent/<name>/take")),
+            },
             _ => error(format!(
-                "unknown request `{what}`: submit, runs, run/<id>, cancel/<id>, resume/<id>"
+                "unknown request `{what}`: submit, runs, run/<id>, cancel/<id>, resume/<id>, agent/<name>/take"
             )),
+        }
+    }
+
+    /// Agent `agent` asks for a role: the oldest run placed on it whose node of ours has
+    /// started (so it waits for the agent's) and whose role was not handed out yet.
+    fn take(&mut self, agent: &str) -> Reply {
+        let job = self.runs.values_mut().find(|e| {
+            e.rec.agent.as_deref() == Some(agent) && e.rec.state == State::Starting && !e.handed
+        });
+        let Some(e) = job else {
+            return Reply::Job { job: None };
+        };
+        let (Some(role), Some(endpoint)) = (e.rec.external.clone(), e.rec.endpoint.clone()) else {
+            return error(format!("run {} has no external role or endpoint", e.rec.id));
+        };
+        let scene_toml = match std::fs::read_to_string(e.rec.out.join("submitted.toml")) {
+            Ok(t) => t,
+            Err(err) => return error(format!("run {}: its scene: {err}", e.rec.id)),
+        };
+        e.handed = true;
+        say!("serve: {} hands the {role} role to agent {agent}", e.rec.id);
+        Reply::Job {
+            job: Some(Box::new(Job {
+                id: e.rec.id.clone(),
+                role,
+                scene_name: e.rec.scene.clone(),
+                scene_toml,
+                endpoint,
+                routed: e.rec.routed,
+                key: e.key.clone(),
+                wait: e.rec.wait,
+                lease_ms: e.rec.lease_ms,
+            })),
         }
     }
 
@@ -183,6 +223,14 @@ impl Service {
         if let Some(role) = &s.external {
             if role != "dem" && role != "fluid" {
                 return error(format!("submit: external role `{role}`: dem or fluid"));
+            }
+        }
+        if let Some(a) = &s.agent {
+            if s.external.is_none() {
+                return error("submit: agent: name the role it takes with external (dem or fluid)");
+            }
+            if let Err(e) = validate_run_id(a) {
+                return error(format!("submit: agent name `{a}`: {e}"));
             }
         }
         if s.lease_ms.is_some_and(|ms| !(200..=600_000).contains(&ms)) {
@@ -259,6 +307,7 @@ impl Service {
             external: s.external.clone(),
             endpoint: endpoint.clone(),
             routed: self.opts.router && endpoint.is_some(),
+            agent: s.agent.clone(),
             wait: s.wait,
             checkpoint_every: s.checkpoint_every,
             lease_ms: s.lease_ms,
@@ -284,6 +333,7 @@ impl Service {
                 cancelled_by: None,
                 key: run_key.clone(),
                 worker: None,
+                handed: false,
             },
         );
         Reply::Submitted {
@@ -459,6 +509,7 @@ impl Service {
             say!("warning: {err}");
         }
         say!("serve: {id} starting");
+        e.handed = false;
         e.worker = Some(std::thread::spawn(move || {
             run_scene(&scene, &out, &bins, &opts, &stop)
         }));

@@ -74,6 +74,9 @@ pub struct RunRecord {
     /// --router`): every participant joins it as a client (`--router ENDPOINT`).
     #[serde(default)]
     pub routed: bool,
+    /// The agent that takes the external role (`plunge submit --agent`).
+    #[serde(default)]
+    pub agent: Option<String>,
     /// Seconds our node waits for its peer.
     pub wait: Option<f64>,
     /// Checkpoint period (s of simulated time).
@@ -229,6 +232,7 @@ mod tests {
             external: None,
             endpoint: None,
             routed: false,
+            agent: None,
             wait: None,
             checkpoint_every: None,
             lease_ms: None,
