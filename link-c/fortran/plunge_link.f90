@@ -17,6 +17,7 @@ module plunge_link
      type(c_ptr) :: run_id = c_null_ptr, listen = c_null_ptr, connect = c_null_ptr, key_hex = c_null_ptr
      real(c_double) :: peer_timeout_s = 0, step_timeout_s = 0
      integer(c_int64_t) :: lease_ms = 0
+     type(c_ptr) :: router = c_null_ptr
   end type plunge_options
 
   type, bind(c) :: plunge_grid

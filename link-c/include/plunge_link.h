@@ -135,6 +135,12 @@ typedef struct PlungeOptions {
    * Zenoh lease in ms: a frozen peer is gone after about this long (0: 2000).
    */
   uint64_t lease_ms;
+  /**
+   * Zenoh locator of the run's router (`plunge run --router`, `plunge serve --router`;
+   * NULL: none): join it as a Zenoh client instead of listening or connecting to the peer
+   * (`listen` and `connect` must then be NULL).
+   */
+  const char *router;
 } PlungeOptions;
 
 /**

@@ -85,6 +85,10 @@ pub struct PlungeOptions {
     pub step_timeout_s: f64,
     /// Zenoh lease in ms: a frozen peer is gone after about this long (0: 2000).
     pub lease_ms: u64,
+    /// Zenoh locator of the run's router (`plunge run --router`, `plunge serve --router`;
+    /// NULL: none): join it as a Zenoh client instead of listening or connecting to the peer
+    /// (`listen` and `connect` must then be NULL).
+    pub router: *const c_char,
 }
 
 /// A uniform cell-centred grid as the fluid role announces it.
@@ -256,14 +260,19 @@ pub unsafe extern "C" fn plunge_link_open(
             let run_id = unsafe { opt_str(o.run_id, "run_id") }?.ok_or("run_id is NULL")?;
             let listen = unsafe { opt_str(o.listen, "listen") }?;
             let connect = unsafe { opt_str(o.connect, "connect") }?;
+            let router = unsafe { opt_str(o.router, "router") }?;
             let key = unsafe { opt_str(o.key_hex, "key_hex") }?;
+            if router.is_some() && (listen.is_some() || connect.is_some()) {
+                return Err("router: a client of the run's router neither listens nor connects to the peer (leave listen and connect NULL)".into());
+            }
             let (role, peer) = match o.role {
                 PlungeRole::Dem => (Role::Dem, Role::Fluid),
                 PlungeRole::Fluid => (Role::Fluid, Role::Dem),
             };
+            let client = router.is_some();
             let mut ep = Endpoints {
                 listen: listen.into_iter().collect(),
-                connect: connect.into_iter().collect(),
+                connect: connect.into_iter().chain(router).collect(),
             };
             if ep.listen.is_empty() && ep.connect.is_empty() {
                 let d = plunge_proto::cli::DEFAULT_ENDPOINT.to_string();
@@ -273,6 +282,7 @@ pub unsafe extern "C" fn plunge_link_open(
                 }
             }
             let mut cfg = LinkConfig::new(&run_id, role, peer, ep);
+            cfg.client = client;
             let secs = |v: f64, default: f64, name: &str| -> Result<Duration, String> {
                 match v {
                     0.0 => Ok(Duration::from_secs_f64(default)),

@@ -8,7 +8,9 @@ real Zenoh on loopback (issue 15 item 2):
    and a uniform 0.1 m/s upflow slows it by 0.1 m/s within 0.1 %;
 2. a DEM participant written here with no particles against `fluid-node couple`, both
    schemes: the fluid stays at rest exactly and both ends finish cleanly;
-3. the passive observer (examples/observer.py) listening while `plunge run --observer`
+3. the same Python fluid through the router of `plunge serve --router` (Link.open(router=…)):
+   the run is done and the bead settles exactly as in the direct run;
+4. the passive observer (examples/observer.py) listening while `plunge run --observer`
    runs the bead scene keyed: its recording has every channel with as many messages as
    the DEM node's own `--record`, checks clean with every MAC, and the run's outputs are
    the bytes of the same run without it.
@@ -20,6 +22,7 @@ import csv
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -75,6 +78,47 @@ try:
           f"{still:.6f} -> {up:.6f} m/s")
 except Exception as e:  # a failed run is a failed check, with its reason
     check("a Python fluid pairs with dem-node couple", False, str(e))
+
+
+def routed(still):
+    """The same Python fluid in a run of `plunge serve --router`: it joins the run's router
+    as a client (Link.open(router=…)) with the run key, and the run ends as the direct one."""
+    import os
+    from plunge_link.service import ServiceClient
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    data = SCRATCH / "routed-service"
+    serve = subprocess.Popen([str(BIN / "plunge"), "serve", "--data", str(data), "--listen",
+                              endpoint, "--router"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        for line in serve.stderr:
+            if line.startswith("serve: service "):
+                break
+        with ServiceClient(endpoint) as svc:
+            r = svc.submit(SCENE, external="fluid", wait=60)
+            if not r.get("routed"):
+                raise RuntimeError(f"the reply does not say routed: {r}")
+            env = dict(os.environ, PLUNGE_RUN_KEY=r["key"])
+            fluid = subprocess.run([sys.executable, str(EXAMPLE), "--router", r["endpoint"],
+                                    r["id"], "8", "8", "40", "0.01", "998.2", "1.0034e-6"],
+                                   capture_output=True, text=True, timeout=120, env=env)
+            if fluid.returncode != 0:
+                raise RuntimeError(f"the Python fluid: {fluid.stderr[-400:]}")
+            while (rec := svc.run(r["id"])[0])["state"] not in ("done", "failed", "cancelled"):
+                time.sleep(0.1)
+        speed = settling_speed(data / "runs" / r["id"] / "dem")
+        return rec["state"], speed
+    finally:
+        serve.terminate()
+        serve.wait(timeout=30)
+
+
+try:
+    state, speed = routed(still)
+    check("a Python fluid joins a run through the service's router and settles the bead as directly",
+          state == "done" and speed == still, f"{state}, {speed:.9f} m/s (direct {still:.9f})")
+except Exception as e:
+    check("a Python fluid joins a routed run", False, str(e))
 
 
 def empty_dem(scheme):

@@ -4,22 +4,26 @@ scene expects (still water by default). It takes the DEM node's frames and answe
 face velocities; the momentum source is read (and its ledger checked) but not acted on,
 as a prescribed flow does not feel the particles.
 
-Usage: prescribed_flow.py ENDPOINT RUN_ID NX NY NZ H RHO NU [W]
-(listens on ENDPOINT; `dem-node couple SCENE --run-id RUN_ID --connect ENDPOINT`)
+Usage: prescribed_flow.py [--router] ENDPOINT RUN_ID NX NY NZ H RHO NU [W]
+(listens on ENDPOINT; `dem-node couple SCENE --run-id RUN_ID --connect ENDPOINT`. With
+--router, ENDPOINT is the run's router, `plunge serve --router`, joined as its client.)
 """
 import sys
 
 import numpy as np
 from plunge_link import Grid, Link, LinkError, version
 
-endpoint, run_id = sys.argv[1], sys.argv[2]
-nx, ny, nz = (int(x) for x in sys.argv[3:6])
-h, rho, nu = (float(x) for x in sys.argv[6:9])
-w = float(sys.argv[9]) if len(sys.argv) > 9 else 0.0
+routed = sys.argv[1:2] == ["--router"]
+args = sys.argv[2:] if routed else sys.argv[1:]
+endpoint, run_id = args[0], args[1]
+nx, ny, nz = (int(x) for x in args[2:5])
+h, rho, nu = (float(x) for x in args[5:8])
+w = float(args[8]) if len(args) > 8 else 0.0
 grid = Grid((nx, ny, nz), (0.0, 0.0, 0.0), (h, h, h))
 u = {f"velocity_{c}": np.zeros(grid.faces(a)) for a, c in enumerate("xyz")}
 u["velocity_z"][:] = w
-with Link.open("fluid", run_id=run_id, listen=endpoint) as link:
+where = {"router": endpoint} if routed else {"listen": endpoint}
+with Link.open("fluid", run_id=run_id, **where) as link:
     try:
         run = link.handshake_fluid(grid, ["slip"] * 4 + ["inflow", "outflow"], rho, nu)
     except LinkError as e:

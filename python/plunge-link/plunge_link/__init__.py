@@ -72,7 +72,7 @@ class _Options(ctypes.Structure):
     _fields_ = [("role", ctypes.c_int), ("run_id", ctypes.c_char_p), ("listen", ctypes.c_char_p),
                 ("connect", ctypes.c_char_p), ("key_hex", ctypes.c_char_p),
                 ("peer_timeout_s", ctypes.c_double), ("step_timeout_s", ctypes.c_double),
-                ("lease_ms", ctypes.c_uint64)]
+                ("lease_ms", ctypes.c_uint64), ("router", ctypes.c_char_p)]
 
 
 class _Grid(ctypes.Structure):
@@ -244,15 +244,17 @@ class Link:
 
     @classmethod
     def open(cls, role, run_id, listen=None, connect=None, key_hex=None, peer_timeout=0.0,
-             step_timeout=0.0, lease_ms=0):
+             step_timeout=0.0, lease_ms=0, router=None):
         """Open the link as ``role`` ("dem" or "fluid"), waiting for the peer to appear.
         With neither ``listen`` nor ``connect`` the fluid listens on tcp/127.0.0.1:7447 and
-        the DEM connects there. ``key_hex`` (or PLUNGE_RUN_KEY) is the run key."""
+        the DEM connects there. ``key_hex`` (or PLUNGE_RUN_KEY) is the run key. ``router``
+        (a run routed with `plunge run --router` or `plunge serve --router`): the run's
+        router, joined as a Zenoh client instead of ``listen``/``connect``."""
         roles = {"dem": 1, "fluid": 2}
         if role not in roles:
             raise ValueError(f"role {role!r}: allowed 'dem', 'fluid'")
         o = _Options(roles[role], _enc(run_id), _enc(listen), _enc(connect), _enc(key_hex),
-                     peer_timeout, step_timeout, lease_ms)
+                     peer_timeout, step_timeout, lease_ms, _enc(router))
         h = _P()
         _check(_lib.plunge_link_open(ctypes.byref(o), ctypes.byref(h)))
         return cls(h)
