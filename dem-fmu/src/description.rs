@@ -37,7 +37,7 @@ pub fn model_description(p: &Packaged) -> String {
         fixed_internal_step: Some(p.dem_step),
         stop_time: p.stop_time,
     };
-    fmu_kit::description::model_description(&header, VARIABLES, |v| match (v.role, v.vr) {
+    fmu_kit::description::model_description(&header, &VARIABLES, |v| match (v.role, v.vr) {
         (Role::Parameter, variables::FLUID_DENSITY) => Some(p.fluid_density.to_string()),
         (Role::Parameter, variables::FLUID_VISCOSITY) => Some(format!("{:e}", p.fluid_viscosity)),
         (Role::Parameter, variables::EXCHANGE) => Some("cells".into()),

@@ -17,7 +17,7 @@ use dem_node::scene::{LoadedScene, SceneInfo};
 use dem_node::world::DemWorld;
 use dem_node::Vec3;
 use plunge_proto::{FluidFields, ParticleFields};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Parameters (settable before initialization ends).
 #[derive(Debug, Clone, PartialEq)]
@@ -145,15 +145,7 @@ impl Model {
     }
 
     fn scene_path(&self) -> PathBuf {
-        if self.params.scene.is_empty() {
-            return self.resources.join("scene.toml");
-        }
-        let p = Path::new(&self.params.scene);
-        if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            self.resources.join(p)
-        }
+        fmu_kit::scene_path(&self.resources, &self.params.scene)
     }
 
     /// Build (or rebuild) the simulation from the scene and the parameters.

@@ -2,7 +2,8 @@
 //! dispatch on it and `modelDescription.xml` is generated from it, so the two cannot drift
 //! apart.
 pub use fmu_kit::grid::{
-    structural, CELLS, CELLS3, FACES, NX, NX_FACES, NY, NY_FACES, NZ, NZ_FACES,
+    structural, CELLS, CELLS3, DRAG_COEFFICIENT, FACES, FACE_MOMENTUM_SOURCE, FACE_VELOCITY, NX,
+    NX_FACES, NY, NY_FACES, NZ, NZ_FACES, PRESSURE_GRADIENT, VOID_FRACTION, VOID_FRACTION_RATE,
 };
 pub use fmu_kit::variables::{Dim, Kind, Role, Var};
 
@@ -18,20 +19,8 @@ pub const FLUID_VISCOSITY: u32 = 3;
 pub const EXCHANGE: u32 = 4;
 /// Value reference of `fluid_velocity`.
 pub const FLUID_VELOCITY: u32 = 20;
-/// Value references of `face_velocity_x`, `_y`, `_z`.
-pub const FACE_VELOCITY: [u32; 3] = [21, 22, 23];
-/// Value references of `pressure_gradient_x`, `_y`, `_z`.
-pub const PRESSURE_GRADIENT: [u32; 3] = [24, 25, 26];
-/// Value reference of `void_fraction`.
-pub const VOID_FRACTION: u32 = 30;
 /// Value reference of `momentum_source`.
 pub const MOMENTUM_SOURCE: u32 = 31;
-/// Value reference of `void_fraction_rate`.
-pub const VOID_FRACTION_RATE: u32 = 32;
-/// Value references of `face_momentum_source_x`, `_y`, `_z`.
-pub const FACE_MOMENTUM_SOURCE: [u32; 3] = [33, 34, 35];
-/// Value references of `drag_coefficient_x`, `_y`, `_z`.
-pub const DRAG_COEFFICIENT: [u32; 3] = [36, 37, 38];
 /// Value reference of `particle_count`.
 pub const PARTICLE_COUNT: u32 = 40;
 /// Value reference of `front_depth`.
@@ -55,36 +44,16 @@ pub const MEAN_VELOCITY_Z: u32 = 49;
 /// Value reference of `coupling_interval`.
 pub const COUPLING_INTERVAL: u32 = 50;
 
-/// Every variable, in value-reference order.
+/// The DEM FMU's own variables (the grid and the exchanged fields come from `fmu_kit::grid`).
 #[rustfmt::skip]
-pub const VARIABLES: &[Var] = &[
+const OWN: &[Var] = &[
     Var { vr: TIME, name: "time", kind: Kind::Float64, role: Role::Independent, dims: &[], description: "simulation time", unit: Some("s") },
     Var { vr: SCENE, name: "scene", kind: Kind::String, role: Role::Parameter, dims: &[], description: "scene file (TOML, docs/scene.md); empty: the packaged resources/scene.toml; relative paths are taken from the resources folder", unit: None },
     Var { vr: FLUID_DENSITY, name: "fluid_density", kind: Kind::Float64, role: Role::Parameter, dims: &[], description: "fluid density for the particle forces", unit: Some("kg/m3") },
     Var { vr: FLUID_VISCOSITY, name: "fluid_viscosity", kind: Kind::Float64, role: Role::Parameter, dims: &[], description: "fluid dynamic viscosity for the drag", unit: Some("Pa.s") },
     Var { vr: EXCHANGE, name: "exchange", kind: Kind::String, role: Role::Parameter, dims: &[], description: "\"cells\": fluid_velocity in, momentum_source out, at the cell centres; \"faces\": the protocol's MAC-face fields (face_velocity_*, pressure_gradient_* in; void_fraction_rate, face_momentum_source_*, drag_coefficient_* out), as the fluid FMU takes them", unit: None },
-    Var { vr: NX, name: "nx", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "fluid cells along x", unit: None },
-    Var { vr: NY, name: "ny", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "fluid cells along y", unit: None },
-    Var { vr: NZ, name: "nz", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "fluid cells along z", unit: None },
-    Var { vr: NX_FACES, name: "nx_faces", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "faces along x: nx + 1", unit: None },
-    Var { vr: NY_FACES, name: "ny_faces", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "faces along y: ny + 1", unit: None },
-    Var { vr: NZ_FACES, name: "nz_faces", kind: Kind::UInt64, role: Role::Structural, dims: &[], description: "faces along z: nz + 1", unit: None },
     Var { vr: FLUID_VELOCITY, name: "fluid_velocity", kind: Kind::Float64, role: Role::Input, dims: CELLS3, description: "fluid (interstitial) velocity at the cell centres [nz][ny][nx][x,y,z]", unit: Some("m/s") },
-    Var { vr: FACE_VELOCITY[0], name: "face_velocity_x", kind: Kind::Float64, role: Role::Input, dims: FACES[0], description: "exchange = \"faces\": fluid (interstitial) velocity normal to the x faces", unit: Some("m/s") },
-    Var { vr: FACE_VELOCITY[1], name: "face_velocity_y", kind: Kind::Float64, role: Role::Input, dims: FACES[1], description: "exchange = \"faces\": fluid (interstitial) velocity normal to the y faces", unit: Some("m/s") },
-    Var { vr: FACE_VELOCITY[2], name: "face_velocity_z", kind: Kind::Float64, role: Role::Input, dims: FACES[2], description: "exchange = \"faces\": fluid (interstitial) velocity normal to the z faces", unit: Some("m/s") },
-    Var { vr: PRESSURE_GRADIENT[0], name: "pressure_gradient_x", kind: Kind::Float64, role: Role::Input, dims: FACES[0], description: "exchange = \"faces\": gradient of the pressure departure from hydrostatic on the x faces", unit: Some("Pa/m") },
-    Var { vr: PRESSURE_GRADIENT[1], name: "pressure_gradient_y", kind: Kind::Float64, role: Role::Input, dims: FACES[1], description: "exchange = \"faces\": gradient of the pressure departure from hydrostatic on the y faces", unit: Some("Pa/m") },
-    Var { vr: PRESSURE_GRADIENT[2], name: "pressure_gradient_z", kind: Kind::Float64, role: Role::Input, dims: FACES[2], description: "exchange = \"faces\": gradient of the pressure departure from hydrostatic on the z faces", unit: Some("Pa/m") },
-    Var { vr: VOID_FRACTION, name: "void_fraction", kind: Kind::Float64, role: Role::Output, dims: CELLS, description: "void fraction per cell [nz][ny][nx]", unit: None },
     Var { vr: MOMENTUM_SOURCE, name: "momentum_source", kind: Kind::Float64, role: Role::Output, dims: CELLS3, description: "force on the fluid per unit volume, mean of the last step [nz][ny][nx][x,y,z]", unit: Some("N/m3") },
-    Var { vr: VOID_FRACTION_RATE, name: "void_fraction_rate", kind: Kind::Float64, role: Role::Output, dims: CELLS, description: "rate of change of the void fraction over the last step [nz][ny][nx]", unit: Some("1/s") },
-    Var { vr: FACE_MOMENTUM_SOURCE[0], name: "face_momentum_source_x", kind: Kind::Float64, role: Role::Output, dims: FACES[0], description: "force on the fluid per unit volume on the x faces (with drag_coefficient: its explicit part)", unit: Some("N/m3") },
-    Var { vr: FACE_MOMENTUM_SOURCE[1], name: "face_momentum_source_y", kind: Kind::Float64, role: Role::Output, dims: FACES[1], description: "force on the fluid per unit volume on the y faces (with drag_coefficient: its explicit part)", unit: Some("N/m3") },
-    Var { vr: FACE_MOMENTUM_SOURCE[2], name: "face_momentum_source_z", kind: Kind::Float64, role: Role::Output, dims: FACES[2], description: "force on the fluid per unit volume on the z faces (with drag_coefficient: its explicit part)", unit: Some("N/m3") },
-    Var { vr: DRAG_COEFFICIENT[0], name: "drag_coefficient_x", kind: Kind::Float64, role: Role::Output, dims: FACES[0], description: "semi-implicit exchange: drag coefficient per unit volume on the x faces (0 with explicit drag)", unit: Some("kg/(m3.s)") },
-    Var { vr: DRAG_COEFFICIENT[1], name: "drag_coefficient_y", kind: Kind::Float64, role: Role::Output, dims: FACES[1], description: "semi-implicit exchange: drag coefficient per unit volume on the y faces (0 with explicit drag)", unit: Some("kg/(m3.s)") },
-    Var { vr: DRAG_COEFFICIENT[2], name: "drag_coefficient_z", kind: Kind::Float64, role: Role::Output, dims: FACES[2], description: "semi-implicit exchange: drag coefficient per unit volume on the z faces (0 with explicit drag)", unit: Some("kg/(m3.s)") },
     Var { vr: PARTICLE_COUNT, name: "particle_count", kind: Kind::UInt64, role: Role::DiscreteOutput, dims: &[], description: "number of particles", unit: None },
     Var { vr: FRONT_DEPTH, name: "front_depth", kind: Kind::Float64, role: Role::Output, dims: &[], description: "depth of the cloud front below the reference height (docs/metrics.md)", unit: Some("m") },
     Var { vr: CENTROID_DEPTH, name: "centroid_depth", kind: Kind::Float64, role: Role::Output, dims: &[], description: "depth of the cloud centroid", unit: Some("m") },
@@ -98,9 +67,19 @@ pub const VARIABLES: &[Var] = &[
     Var { vr: COUPLING_INTERVAL, name: "coupling_interval", kind: Kind::Float64, role: Role::Output, dims: &[], description: "the scene's coupling interval: substeps × DEM step (the communication step that reproduces plunge run)", unit: Some("s") },
 ];
 
+/// Every variable: its own, the grid's, the particle fields it gives the fluid and the
+/// fluid fields it takes (`exchange = "faces"`).
+pub static VARIABLES: std::sync::LazyLock<Vec<Var>> = std::sync::LazyLock::new(|| {
+    let mut v = OWN.to_vec();
+    v.extend(fmu_kit::grid::STRUCTURAL);
+    v.extend(fmu_kit::grid::to_fluid(Role::Output));
+    v.extend(fmu_kit::grid::to_particles(Role::Input));
+    v
+});
+
 /// The variable with value reference `vr`.
 pub fn var(vr: u32) -> Option<&'static Var> {
-    fmu_kit::variables::find(VARIABLES, vr)
+    fmu_kit::variables::find(&VARIABLES, vr)
 }
 
 /// Number of values of `v` for grid `dims` = [nx, ny, nz].

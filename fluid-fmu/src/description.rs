@@ -21,7 +21,7 @@ pub fn model_description(dims: [u64; 3], stop_time: f64) -> String {
         fixed_internal_step: None,
         stop_time,
     };
-    fmu_kit::description::model_description(&header, VARIABLES, |v| match (v.role, v.vr) {
+    fmu_kit::description::model_description(&header, &VARIABLES, |v| match (v.role, v.vr) {
         (Role::Structural, vr) => variables::structural(vr, dims).map(|n| n.to_string()),
         (Role::Input, variables::VOID_FRACTION) => Some("1".into()),
         _ => None,

@@ -12,7 +12,7 @@ impl FmuModel for Model {
     const TOKEN: &'static str = INSTANTIATION_TOKEN;
 
     fn variables() -> &'static [Var] {
-        v::VARIABLES
+        &v::VARIABLES
     }
 
     fn new(resources: PathBuf) -> Self {

@@ -10,7 +10,7 @@ use fluid_node::scene::CoupledFluidScene;
 use fluid_node::solver::SolverState;
 use fluid_node::FluidSolver;
 use plunge_proto::{LedgerValues, ParticleFields};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 pub use fmu_kit::ModelError;
 
@@ -79,15 +79,7 @@ impl Model {
     }
 
     fn scene_path(&self) -> PathBuf {
-        if self.scene.is_empty() {
-            return self.resources.join("scene.toml");
-        }
-        let p = Path::new(&self.scene);
-        if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            self.resources.join(p)
-        }
+        fmu_kit::scene_path(&self.resources, &self.scene)
     }
 
     fn scene_text(&self) -> Result<(PathBuf, String), ModelError> {

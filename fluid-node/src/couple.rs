@@ -286,13 +286,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
         st.send.as_secs_f64(),
         s.max_continuity_error()
     );
-    let t = s.timings;
-    say!(
-        "fluid-node: stages: momentum {:.2} s, pressure {:.2} s, projection {:.2} s",
-        t.momentum.as_secs_f64(),
-        t.pressure.as_secs_f64(),
-        t.projection.as_secs_f64()
-    );
+    say!("fluid-node: stages: {}", s.timings.summary());
     match result {
         Ok(()) => {
             let _ = link.finish(theirs.steps, Duration::from_secs(2));

@@ -243,13 +243,7 @@ fn bench(n: usize, steps: u64, advection: Advection) -> ExitCode {
         "pressure iterations per step: {:.1}",
         iters as f64 / steps as f64
     );
-    let t = s.timings;
-    println!(
-        "stages (incl. warm-up): momentum {:.2} s, pressure {:.2} s, projection {:.2} s",
-        t.momentum.as_secs_f64(),
-        t.pressure.as_secs_f64(),
-        t.projection.as_secs_f64()
-    );
+    println!("stages (incl. warm-up): {}", s.timings.summary());
     println!(
         "cell-steps/s: {:.0}",
         (n * n * n) as f64 * steps as f64 / wall

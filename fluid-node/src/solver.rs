@@ -76,6 +76,18 @@ pub struct StageTimes {
     pub projection: std::time::Duration,
 }
 
+impl StageTimes {
+    /// "momentum 1.23 s, pressure 4.56 s, projection 0.78 s".
+    pub fn summary(&self) -> String {
+        format!(
+            "momentum {:.2} s, pressure {:.2} s, projection {:.2} s",
+            self.momentum.as_secs_f64(),
+            self.pressure.as_secs_f64(),
+            self.projection.as_secs_f64()
+        )
+    }
+}
+
 impl FluidSolver {
     /// A fluid at rest with uniform ε = 1.
     pub fn new(cfg: FluidConfig) -> Result<Self, FluidError> {

@@ -1,7 +1,7 @@
 //! The fluid grid as both Plunge FMUs declare it: the structural parameters of the cell
 //! counts and of the face counts (n + 1 per axis), and the array shapes of cell and MAC-face
 //! fields, so the two FMUs' arrays connect one to one.
-use crate::variables::Dim;
+use crate::variables::{Dim, Kind, Role, Var};
 
 /// Value reference of `nx`.
 pub const NX: u32 = 10;
@@ -26,6 +26,81 @@ pub const FACES: [&[Dim]; 3] = [
     &[Dim::Of(NZ), Dim::Of(NY_FACES), Dim::Of(NX)],
     &[Dim::Of(NZ_FACES), Dim::Of(NY), Dim::Of(NX)],
 ];
+
+/// Value reference of `void_fraction`.
+pub const VOID_FRACTION: u32 = 30;
+/// Value reference of `void_fraction_rate`.
+pub const VOID_FRACTION_RATE: u32 = 32;
+/// Value references of `face_momentum_source_x`, `_y`, `_z`.
+pub const FACE_MOMENTUM_SOURCE: [u32; 3] = [33, 34, 35];
+/// Value references of `drag_coefficient_x`, `_y`, `_z`.
+pub const DRAG_COEFFICIENT: [u32; 3] = [36, 37, 38];
+/// Value references of `face_velocity_x`, `_y`, `_z`.
+pub const FACE_VELOCITY: [u32; 3] = [21, 22, 23];
+/// Value references of `pressure_gradient_x`, `_y`, `_z`.
+pub const PRESSURE_GRADIENT: [u32; 3] = [24, 25, 26];
+
+const fn var(
+    vr: u32,
+    name: &'static str,
+    kind: Kind,
+    role: Role,
+    dims: &'static [Dim],
+    description: &'static str,
+    unit: Option<&'static str>,
+) -> Var {
+    Var {
+        vr,
+        name,
+        kind,
+        role,
+        dims,
+        description,
+        unit,
+    }
+}
+
+/// The grid's structural parameters, as both FMUs declare them.
+#[rustfmt::skip]
+pub const STRUCTURAL: [Var; 6] = [
+    var(NX, "nx", Kind::UInt64, Role::Structural, &[], "fluid cells along x", None),
+    var(NY, "ny", Kind::UInt64, Role::Structural, &[], "fluid cells along y", None),
+    var(NZ, "nz", Kind::UInt64, Role::Structural, &[], "fluid cells along z", None),
+    var(NX_FACES, "nx_faces", Kind::UInt64, Role::Structural, &[], "faces along x: nx + 1", None),
+    var(NY_FACES, "ny_faces", Kind::UInt64, Role::Structural, &[], "faces along y: ny + 1", None),
+    var(NZ_FACES, "nz_faces", Kind::UInt64, Role::Structural, &[], "faces along z: nz + 1", None),
+];
+
+/// The particle side's fields for the fluid (the wire contract's `ParticleFields`), named,
+/// numbered and shaped once for both FMUs: `role` is the DEM FMU's `Output` and the fluid
+/// FMU's `Input`, so each output connects to the input of the same name.
+#[rustfmt::skip]
+pub const fn to_fluid(role: Role) -> [Var; 8] {
+    [
+        var(VOID_FRACTION, "void_fraction", Kind::Float64, role, CELLS, "void fraction per cell [nz][ny][nx]", None),
+        var(VOID_FRACTION_RATE, "void_fraction_rate", Kind::Float64, role, CELLS, "rate of change of the void fraction over the last step [nz][ny][nx]", Some("1/s")),
+        var(FACE_MOMENTUM_SOURCE[0], "face_momentum_source_x", Kind::Float64, role, FACES[0], "force on the fluid per unit volume on the x faces (with drag_coefficient: its explicit part)", Some("N/m3")),
+        var(FACE_MOMENTUM_SOURCE[1], "face_momentum_source_y", Kind::Float64, role, FACES[1], "force on the fluid per unit volume on the y faces", Some("N/m3")),
+        var(FACE_MOMENTUM_SOURCE[2], "face_momentum_source_z", Kind::Float64, role, FACES[2], "force on the fluid per unit volume on the z faces", Some("N/m3")),
+        var(DRAG_COEFFICIENT[0], "drag_coefficient_x", Kind::Float64, role, FACES[0], "semi-implicit exchange: drag coefficient per unit volume K on the x faces (the fluid applies source − K u, u implicit; 0: explicit)", Some("kg/(m3.s)")),
+        var(DRAG_COEFFICIENT[1], "drag_coefficient_y", Kind::Float64, role, FACES[1], "drag coefficient per unit volume on the y faces", Some("kg/(m3.s)")),
+        var(DRAG_COEFFICIENT[2], "drag_coefficient_z", Kind::Float64, role, FACES[2], "drag coefficient per unit volume on the z faces", Some("kg/(m3.s)")),
+    ]
+}
+
+/// The fluid side's fields for the particles (`FluidFields`): the fluid FMU's `Output`, the
+/// DEM FMU's `Input` (with `exchange = "faces"`).
+#[rustfmt::skip]
+pub const fn to_particles(role: Role) -> [Var; 6] {
+    [
+        var(FACE_VELOCITY[0], "face_velocity_x", Kind::Float64, role, FACES[0], "interstitial velocity normal to the x faces", Some("m/s")),
+        var(FACE_VELOCITY[1], "face_velocity_y", Kind::Float64, role, FACES[1], "interstitial velocity normal to the y faces", Some("m/s")),
+        var(FACE_VELOCITY[2], "face_velocity_z", Kind::Float64, role, FACES[2], "interstitial velocity normal to the z faces", Some("m/s")),
+        var(PRESSURE_GRADIENT[0], "pressure_gradient_x", Kind::Float64, role, FACES[0], "gradient of the pressure departure from hydrostatic on the x faces", Some("Pa/m")),
+        var(PRESSURE_GRADIENT[1], "pressure_gradient_y", Kind::Float64, role, FACES[1], "gradient of the pressure departure from hydrostatic on the y faces", Some("Pa/m")),
+        var(PRESSURE_GRADIENT[2], "pressure_gradient_z", Kind::Float64, role, FACES[2], "gradient of the pressure departure from hydrostatic on the z faces", Some("Pa/m")),
+    ]
+}
 
 /// The structural parameters' values for grid `dims` = [nx, ny, nz] (None: `vr` is not one).
 pub fn structural(vr: u32, dims: [u64; 3]) -> Option<u64> {

@@ -22,6 +22,20 @@ use variables::Var;
 /// What went wrong, for the FMI log and the status.
 pub type ModelError = String;
 
+/// The scene a `scene` parameter names: empty, the packaged `resources/scene.toml`; a
+/// relative path, from the resources folder; an absolute one as it is.
+pub fn scene_path(resources: &Path, scene: &str) -> PathBuf {
+    if scene.is_empty() {
+        return resources.join("scene.toml");
+    }
+    let p = Path::new(scene);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        resources.join(p)
+    }
+}
+
 /// The simulation behind an FMU, free of the C API. The C layer checks every call against
 /// the state machine and the table (kinds, array sizes, causality) before it reaches these.
 pub trait FmuModel: Clone + Sized + 'static {
