@@ -380,33 +380,58 @@ fn outside_participant_needs_the_run_key_and_clients_the_service_key() {
     wait_for(&c, &id, Duration::from_secs(30), |r| {
         r.state == State::Starting
     });
-    let args = [
-        "--run-id",
-        id.as_str(),
+    let err = unkeyed_then_keyed_fluid(
+        &svc,
+        &c,
+        &dir,
+        &scene,
+        &id,
         "--connect",
-        endpoint.as_str(),
-        "--peer-timeout",
-        "4",
-    ];
-    let mut unkeyed = couple_node("fluid-node", &scene, &dir.join("unkeyed"), &args, None);
+        &endpoint,
+        &run_key,
+    );
+    assert!(!err.is_empty(), "the unkeyed node said nothing");
+    c.close();
+}
+
+/// The outside fluid role of run `id`, joined with `how` (`--connect` or `--router`) at
+/// `endpoint`: a fluid node without the run key fails and the run stays at step 0; one with
+/// it completes the run, done, with both sides in the bits of a solo `plunge run`. The
+/// unkeyed node's error output.
+#[allow(clippy::too_many_arguments)]
+fn unkeyed_then_keyed_fluid(
+    svc: &Service,
+    c: &Client,
+    dir: &Path,
+    scene: &Path,
+    id: &str,
+    how: &str,
+    endpoint: &str,
+    run_key: &str,
+) -> String {
+    let args = ["--run-id", id, how, endpoint, "--peer-timeout", "4"];
+    let mut unkeyed = couple_node("fluid-node", scene, &dir.join("unkeyed"), &args, None);
     let (ok, err) = wait_with_deadline(&mut unkeyed, Duration::from_secs(30));
-    assert!(!ok, "a fluid node without the run key joined: {err}");
-    let (r, _) = c.run(&id).expect("run");
+    assert!(
+        !ok,
+        "a fluid node without the run key joined ({how}): {err}"
+    );
+    let (r, _) = c.run(id).expect("run");
     assert_eq!((r.state, r.live.step), (State::Starting, 0), "{r:?}");
     let mut keyed = couple_node(
         "fluid-node",
-        &scene,
+        scene,
         &dir.join("keyed"),
         &args[..4],
-        Some(&run_key),
+        Some(run_key),
     );
-    let (ok, err) = wait_with_deadline(&mut keyed, Duration::from_secs(60));
-    assert!(ok, "the keyed fluid node failed: {err}");
-    let r = wait_for(&c, &id, Duration::from_secs(30), |r| r.state.is_final());
+    let (ok, keyed_err) = wait_with_deadline(&mut keyed, Duration::from_secs(60));
+    assert!(ok, "the keyed fluid node failed: {keyed_err}");
+    let r = wait_for(c, id, Duration::from_secs(30), |r| r.state.is_final());
     assert_eq!(r.state, State::Done, "{r:?}");
-    c.close();
-    let dem = svc.data.join("runs").join(&id).join("dem");
-    assert_solo_bits(&scene, &dir, &[("dem", dem), ("fluid", dir.join("keyed"))]);
+    let dem = svc.data.join("runs").join(id).join("dem");
+    assert_solo_bits(scene, dir, &[("dem", dem), ("fluid", dir.join("keyed"))]);
+    err
 }
 
 /// `plunge serve --router`: the run's exchange goes through a Zenoh router the service runs
@@ -436,38 +461,11 @@ fn a_routed_run_pairs_through_the_services_router_and_only_with_the_key() {
         r.state == State::Starting
     });
     assert!(r.routed, "{r:?}");
-    let args = [
-        "--run-id",
-        id.as_str(),
-        "--router",
-        endpoint.as_str(),
-        "--peer-timeout",
-        "4",
-    ];
-    let mut unkeyed = couple_node("fluid-node", &scene, &dir.join("unkeyed"), &args, None);
-    let (ok, err) = wait_with_deadline(&mut unkeyed, Duration::from_secs(30));
-    assert!(
-        !ok,
-        "a fluid node without the run key joined through the router: {err}"
-    );
+    let err =
+        unkeyed_then_keyed_fluid(&svc, &c, &dir, &scene, &id, "--router", &endpoint, &run_key);
     // Refused by the router's authentication itself: a client session needs a link.
     assert!(err.contains("Unable to connect"), "{err}");
-    let (r, _) = c.run(&id).expect("run");
-    assert_eq!((r.state, r.live.step), (State::Starting, 0), "{r:?}");
-    let mut keyed = couple_node(
-        "fluid-node",
-        &scene,
-        &dir.join("keyed"),
-        &args[..4],
-        Some(&run_key),
-    );
-    let (ok, err) = wait_with_deadline(&mut keyed, Duration::from_secs(60));
-    assert!(ok, "the keyed fluid node failed: {err}");
-    let r = wait_for(&c, &id, Duration::from_secs(30), |r| r.state.is_final());
-    assert_eq!(r.state, State::Done, "{r:?}");
     c.close();
-    let dem = svc.data.join("runs").join(&id).join("dem");
-    assert_solo_bits(&scene, &dir, &[("dem", dem), ("fluid", dir.join("keyed"))]);
 }
 
 /// `plunge agent`: our fluid node started for the service by an agent (as on another host).
