@@ -256,3 +256,74 @@ fn var_of(vr: u32) -> &'static Var {
         None => unreachable!("value reference {vr} is in the table"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bead_tank() -> Model {
+        let scene = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../launch/scenes/bead_settling.toml"
+        );
+        let mut m = Model::new(PathBuf::from("/nonexistent"), [8, 8, 40]);
+        m.scene = scene.to_string();
+        m.build().expect("the bead scene's [fluid] builds");
+        m
+    }
+
+    /// A uniform downward force on the water of the closed tank is held by pressure alone
+    /// (hydrostatic balance): the water stays at rest to round-off, and the pressure gradient
+    /// it reports is the force per volume. Clear water without a force stays exactly at rest.
+    #[test]
+    fn a_uniform_force_in_a_closed_tank_is_balanced_by_pressure() {
+        let mut m = bead_tank();
+        for k in 0..5 {
+            m.do_step(k as f64 * 2e-3, 2e-3).expect("step");
+        }
+        let s = &m.sim.as_ref().expect("built").side.solver;
+        assert!(s.u.iter().flatten().all(|&u| u == 0.0));
+        assert!((s.time - 0.01).abs() < 1e-15, "{}", s.time);
+
+        let mut m = bead_tank();
+        let f = -50.0; // N/m³, downward
+        m.input.momentum_source[2].fill(f);
+        for k in 0..10 {
+            m.do_step(k as f64 * 2e-3, 2e-3).expect("step");
+        }
+        let sim = m.sim.as_ref().expect("built");
+        let speed = sim.side.solver.fastest_face().0;
+        assert!(speed < 1e-9, "the water moves at {speed} m/s");
+        // −∇p′ balances the force: ∇p′ = f on the interior z faces.
+        let g = sim.side.solver.pressure_gradient(sim.side.density);
+        let [nx, ny, nz] = [8, 8, 40];
+        let mid = nx / 2 + nx * (ny / 2 + ny * (nz / 2));
+        assert!(
+            (g[2][mid] / f - 1.0).abs() < 1e-6,
+            "∇p′ {} against the force {f}",
+            g[2][mid]
+        );
+    }
+
+    /// The serialized state continues in the same bits, and a communication point other
+    /// than the FMU's time is refused.
+    #[test]
+    fn a_serialized_state_continues_in_the_same_bits() {
+        let mut m = bead_tank();
+        m.input.momentum_source[0].fill(3.0);
+        for k in 0..3 {
+            m.do_step(k as f64 * 2e-3, 2e-3).expect("step");
+        }
+        let bytes = m.serialize().expect("serialize");
+        let mut back = Model::deserialize(&bytes, m.resources.clone()).expect("deserialize");
+        for k in 3..6 {
+            m.do_step(k as f64 * 2e-3, 2e-3).expect("step");
+            back.do_step(k as f64 * 2e-3, 2e-3).expect("step");
+        }
+        let u = |m: &Model| m.sim.as_ref().expect("built").side.solver.u.clone();
+        assert_eq!(u(&m), u(&back));
+        assert!(u(&m)[0].iter().any(|&x| x != 0.0));
+        let e = m.do_step(1.0, 2e-3).expect_err("not its time");
+        assert!(e.contains("not this FMU's time"), "{e}");
+    }
+}
