@@ -59,12 +59,14 @@ impl FrozenFluid {
                 own_solid,
                 pressure_gradient,
             } => {
+                // One division per axis for the three components and ε.
+                let s = super::interpolate::lattice(grid, x);
                 let (u, grad_p) = match pressure_gradient.as_deref() {
-                    Some(g) => velocity.at_with(g, grid, x),
+                    Some(g) => velocity.at_with_lattice(g, grid, s),
                     None => (velocity.at(grid, x), Vec3::zeros()),
                 };
                 let eps = if own_solid.is_some() {
-                    super::kernel::cell_value_at(grid, void_fraction, x)
+                    super::kernel::cell_value_at_lattice(grid, void_fraction, s)
                 } else {
                     void_fraction[grid.cell_of(x)]
                 };

@@ -26,10 +26,21 @@ impl FaceVelocity {
     /// with the interpolation weights computed once per component: the same values as two
     /// calls of [`FaceVelocity::at`].
     pub fn at_with(&self, other: &FaceVelocity, grid: &FluidGrid, x: Vec3) -> (Vec3, Vec3) {
+        self.at_with_lattice(other, grid, lattice(grid, x))
+    }
+
+    /// [`FaceVelocity::at_with`] at lattice coordinates `s` ([`lattice`]), for a caller
+    /// that needs them for other fields too.
+    pub fn at_with_lattice(
+        &self,
+        other: &FaceVelocity,
+        grid: &FluidGrid,
+        s: [f64; 3],
+    ) -> (Vec3, Vec3) {
         let mut a_val = Vec3::zeros();
         let mut b_val = Vec3::zeros();
         for a in 0..3 {
-            let weights = face_weights(grid, a, x);
+            let weights = face_weights_at(grid, a, s);
             a_val[a] = Self::weighted(&self.u[a], &weights);
             b_val[a] = Self::weighted(&other.u[a], &weights);
         }
@@ -52,13 +63,27 @@ impl FaceVelocity {
 /// ones, so the two operators are adjoint: what the fluid gives a particle and what it
 /// takes back are the same average.
 pub fn face_weights(g: &FluidGrid, a: usize, x: Vec3) -> [(usize, f64); 8] {
+    face_weights_at(g, a, lattice(g, x))
+}
+
+/// The position `x` in cell widths from the grid's origin, per axis: `(x − origin) / h`.
+/// The face lattice of axis a reads it as it is along a, the cell centres as `s − 0.5`, so
+/// one division per axis serves every component and the cell-centred fields (the same
+/// arithmetic, in the same order, as computing it for each).
+#[inline]
+pub fn lattice(g: &FluidGrid, x: Vec3) -> [f64; 3] {
+    [0, 1, 2].map(|b| (x[b] - g.origin[b]) / g.h[b])
+}
+
+/// [`face_weights`] at lattice coordinates `s` ([`lattice`]).
+pub fn face_weights_at(g: &FluidGrid, a: usize, s: [f64; 3]) -> [(usize, f64); 8] {
     let mut d = g.n;
     d[a] += 1;
     // Lattice coordinate along each axis: faces along a, centres elsewhere.
     let mut base = [0usize; 3];
     let mut w = [0.0; 3];
     for b in 0..3 {
-        let s = (x[b] - g.origin[b]) / g.h[b] - if b == a { 0.0 } else { 0.5 };
+        let s = s[b] - if b == a { 0.0 } else { 0.5 };
         let top = d[b] - 1;
         if top == 0 {
             continue;

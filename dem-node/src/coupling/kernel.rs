@@ -340,6 +340,11 @@ impl Filter {
 /// The eight cell centres around `x` (cell indices per axis) with their trilinear weights,
 /// clamped at the outer cell centres (a one-cell axis has one layer).
 fn corners(g: &FluidGrid, x: Vec3) -> [([usize; 3], f64); 8] {
+    corners_at(g, super::interpolate::lattice(g, x))
+}
+
+/// [`corners`] at lattice coordinates `s` (`interpolate::lattice`).
+fn corners_at(g: &FluidGrid, s: [f64; 3]) -> [([usize; 3], f64); 8] {
     let mut i0 = [0usize; 3];
     let mut w = [0.0; 3];
     let mut step = [0usize; 3];
@@ -348,7 +353,7 @@ fn corners(g: &FluidGrid, x: Vec3) -> [([usize; 3], f64); 8] {
         if top == 0 {
             continue;
         }
-        let s = ((x[b] - g.origin[b]) / g.h[b] - 0.5).clamp(0.0, top as f64);
+        let s = (s[b] - 0.5).clamp(0.0, top as f64);
         // s ≥ 0 (or NaN): truncation is the floor, without a libm call.
         let i = (s as usize).min(top - 1);
         i0[b] = i;
@@ -372,8 +377,13 @@ fn corners(g: &FluidGrid, x: Vec3) -> [([usize; 3], f64); 8] {
 /// centres): the void fraction a particle sees when the kernel is on (the kernel-smoothed ε
 /// is smooth at the scale σ; a cell lookup would step at every face).
 pub fn cell_value_at(g: &FluidGrid, c: &[f64], x: Vec3) -> f64 {
+    cell_value_at_lattice(g, c, super::interpolate::lattice(g, x))
+}
+
+/// [`cell_value_at`] at lattice coordinates `s` (`interpolate::lattice`).
+pub fn cell_value_at_lattice(g: &FluidGrid, c: &[f64], s: [f64; 3]) -> f64 {
     let [nx, ny, _] = g.n;
-    corners(g, x)
+    corners_at(g, s)
         .iter()
         .map(|&([i, j, k], w)| w * c[i + nx * (j + ny * k)])
         .sum()
