@@ -59,35 +59,30 @@ impl FmuModel for Model {
         let sim = self.sim.as_ref().ok_or("not initialized")?;
         let out = sim.faces_out.as_ref();
         let axis = |table: [u32; 3]| table.iter().position(|&x| x == vr);
-        match vr {
-            v::VOID_FRACTION => dst.copy_from_slice(&sim.void_fraction),
-            v::MOMENTUM_SOURCE => dst.copy_from_slice(&sim.momentum_source),
-            v::FLUID_VELOCITY => dst.copy_from_slice(&self.fluid_velocity),
-            v::VOID_FRACTION_RATE => match out {
-                Some(f) => dst.copy_from_slice(&f.void_fraction_rate),
-                None => dst.fill(0.0),
-            },
-            _ if axis(v::FACE_VELOCITY).is_some() => {
-                dst.copy_from_slice(&self.faces_in.velocity[axis(v::FACE_VELOCITY).unwrap_or(0)])
+        // An output of a dry scene (no particle fields) reads as zeros.
+        let or_zero = |dst: &mut [f64], src: Option<&Vec<f64>>| match src {
+            Some(x) => dst.copy_from_slice(x),
+            None => dst.fill(0.0),
+        };
+        if let Some(a) = axis(v::FACE_VELOCITY) {
+            dst.copy_from_slice(&self.faces_in.velocity[a]);
+        } else if let Some(a) = axis(v::PRESSURE_GRADIENT) {
+            dst.copy_from_slice(&self.faces_in.pressure_gradient[a]);
+        } else if let Some(a) = axis(v::FACE_MOMENTUM_SOURCE) {
+            or_zero(dst, out.map(|f| &f.momentum_source[a]));
+        } else if let Some(a) = axis(v::DRAG_COEFFICIENT) {
+            or_zero(
+                dst,
+                out.and_then(|f| f.drag_coefficient.as_ref()).map(|k| &k[a]),
+            );
+        } else {
+            match vr {
+                v::VOID_FRACTION => dst.copy_from_slice(&sim.void_fraction),
+                v::MOMENTUM_SOURCE => dst.copy_from_slice(&sim.momentum_source),
+                v::FLUID_VELOCITY => dst.copy_from_slice(&self.fluid_velocity),
+                v::VOID_FRACTION_RATE => or_zero(dst, out.map(|f| &f.void_fraction_rate)),
+                _ => dst[0] = self.scalar(vr)?,
             }
-            _ if axis(v::PRESSURE_GRADIENT).is_some() => dst.copy_from_slice(
-                &self.faces_in.pressure_gradient[axis(v::PRESSURE_GRADIENT).unwrap_or(0)],
-            ),
-            _ if axis(v::FACE_MOMENTUM_SOURCE).is_some() => {
-                let a = axis(v::FACE_MOMENTUM_SOURCE).unwrap_or(0);
-                match out {
-                    Some(f) => dst.copy_from_slice(&f.momentum_source[a]),
-                    None => dst.fill(0.0),
-                }
-            }
-            _ if axis(v::DRAG_COEFFICIENT).is_some() => {
-                let a = axis(v::DRAG_COEFFICIENT).unwrap_or(0);
-                match out.and_then(|f| f.drag_coefficient.as_ref()) {
-                    Some(k) => dst.copy_from_slice(&k[a]),
-                    None => dst.fill(0.0),
-                }
-            }
-            _ => dst[0] = self.scalar(vr)?,
         }
         Ok(())
     }

@@ -201,18 +201,17 @@ impl Model {
                 path.display()
             ));
         }
-        if saved.input != ParticleIn::clear(m.dims) {
-            let fits = |a: &[Vec<f64>], b: &[Vec<f64>]| {
-                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.len() == y.len())
-            };
-            let c = ParticleIn::clear(m.dims);
-            if !(fits(&saved.input.momentum_source, &c.momentum_source)
-                && fits(&saved.input.drag_coefficient, &c.drag_coefficient)
-                && saved.input.void_fraction.len() == c.void_fraction.len()
-                && saved.input.void_fraction_rate.len() == c.void_fraction_rate.len())
-            {
-                return Err("the state's inputs do not fit this FMU's grid".into());
-            }
+        let c = ParticleIn::clear(m.dims);
+        let fits = |a: &[Vec<f64>], b: &[Vec<f64>]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.len() == y.len())
+        };
+        let i = &saved.input;
+        if !(fits(&i.momentum_source, &c.momentum_source)
+            && fits(&i.drag_coefficient, &c.drag_coefficient)
+            && i.void_fraction.len() == c.void_fraction.len()
+            && i.void_fraction_rate.len() == c.void_fraction_rate.len())
+        {
+            return Err("the state's inputs do not fit this FMU's grid".into());
         }
         m.input = saved.input;
         if let Some(s) = saved.sim {

@@ -209,6 +209,12 @@ pub fn run_scene(
             .to_hex(),
         };
         let external = opts.external.as_deref();
+        if opts.router && !opts.observers.is_empty() {
+            return Err(
+                "--observer with --router: an observer joins the run's router as a client instead (its endpoint is printed)"
+                    .into(),
+            );
+        }
         if let Some(role) = external {
             if role != "dem" && role != "fluid" {
                 return Err(format!("external role `{role}`: dem or fluid"));
@@ -223,12 +229,6 @@ pub fn run_scene(
             ),
             (None, false) => eprintln!("plunge: run {id}, fluid node on {endpoint}"),
             (None, true) => {}
-        }
-        if opts.router && !opts.observers.is_empty() {
-            return Err(
-                "--observer with --router: an observer joins the run's router as a client instead (its endpoint is printed)"
-                    .into(),
-            );
         }
         router = match opts.router {
             true => {

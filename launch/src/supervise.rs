@@ -89,7 +89,8 @@ impl Outcome {
     }
 }
 
-fn send_signal(child: &Child, sig: i32) {
+/// Send `sig` to our child process `child` (a no-op for one that has ended).
+pub fn send_signal(child: &Child, sig: i32) {
     if let Ok(pid) = i32::try_from(child.id()) {
         // SAFETY: kill(2) on our own child's pid; no memory is touched.
         unsafe {

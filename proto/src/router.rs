@@ -12,7 +12,6 @@ use crate::transport::{authenticate, link_runtime, session_config, Endpoints, Li
 pub struct RunRouter {
     rt: tokio::runtime::Runtime,
     session: Option<zenoh::Session>,
-    endpoint: String,
 }
 
 impl RunRouter {
@@ -40,13 +39,7 @@ impl RunRouter {
         Ok(RunRouter {
             rt,
             session: Some(session),
-            endpoint: endpoint.to_string(),
         })
-    }
-
-    /// The endpoint it listens on.
-    pub fn endpoint(&self) -> &str {
-        &self.endpoint
     }
 }
 

@@ -271,10 +271,13 @@ fn a_delay_past_the_lease_is_a_lost_frame() {
     let o = refused("delay-long", "delay:fluid-frame@3,ms=4000", &[], Some(KEY));
     let all = describe(&o);
     assert_eq!((o.dem.code, o.fluid.code), (Some(1), Some(1)), "{all}");
+    // Found a lease (2 s) after sending it, at the first WAITING check past the lease;
+    // the checks come every half lease, so a loaded machine (the whole suite at once) may
+    // report at the next one, 3.0 s (seen once in the full suite, never alone).
     assert!(
-        o.fluid.err.contains(
-            "a frame was lost: this node's frame 3, sent 2.0 s ago, has not reached the dem node"
-        ),
+        ["2.0", "3.0"].iter().any(|t| o.fluid.err.contains(&format!(
+            "a frame was lost: this node's frame 3, sent {t} s ago, has not reached the dem node"
+        ))),
         "{all}"
     );
     assert!(

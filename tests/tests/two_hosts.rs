@@ -270,18 +270,11 @@ fn across_two_hosts(mode: Mode) {
             .to_string();
         drop(agent);
         drop(serve);
-        let solo = dir.join("solo");
-        let o = plunge_run(&scene, &solo);
-        assert!(o.status.success(), "{}", text(&o));
-        assert_same_outputs(
-            &solo.join("dem"),
-            &dir.join("data/runs").join(&id).join("dem"),
-            TIMINGS,
-        );
-        assert_same_outputs(
-            &solo.join("fluid"),
+        assert_bits_of_one_host(
+            &scene,
+            &dir,
+            &id,
             &dir.join("agent").join(&id).join("fluid"),
-            TIMINGS,
         );
         return;
     }
@@ -353,13 +346,24 @@ fn across_two_hosts(mode: Mode) {
     drop(serve);
 
     // The same scene on one host.
+    assert_bits_of_one_host(&scene, &dir, &id, &fluid_out);
+}
+
+/// `plunge run` of `scene` on one host into `dir/solo`: the service's DEM outputs of run `id`
+/// (under `dir/data`) and the fluid outputs in `fluid` hold the same bits.
+fn assert_bits_of_one_host(
+    scene: &std::path::Path,
+    dir: &std::path::Path,
+    id: &str,
+    fluid: &std::path::Path,
+) {
     let solo = dir.join("solo");
-    let o = plunge_run(&scene, &solo);
+    let o = plunge_run(scene, &solo);
     assert!(o.status.success(), "{}", text(&o));
     assert_same_outputs(
         &solo.join("dem"),
-        &dir.join("data/runs").join(&id).join("dem"),
+        &dir.join("data/runs").join(id).join("dem"),
         TIMINGS,
     );
-    assert_same_outputs(&solo.join("fluid"), &fluid_out, TIMINGS);
+    assert_same_outputs(&solo.join("fluid"), fluid, TIMINGS);
 }

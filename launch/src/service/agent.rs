@@ -106,9 +106,7 @@ pub fn run_agent(client: &Client, o: &AgentOptions, stop: &Arc<AtomicBool>) -> R
         std::thread::sleep(Duration::from_millis(500));
     }
     for (id, child) in &mut running {
-        let _ = Command::new("kill")
-            .args(["-s", "INT", &child.id().to_string()])
-            .status();
+        crate::supervise::send_signal(child, libc::SIGINT);
         let _ = child.wait();
         eprintln!("agent: {id}: our node stopped with the agent");
     }
