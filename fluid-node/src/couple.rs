@@ -190,18 +190,24 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
         ramp: sc.fluid.inflow_ramp.clone(),
     };
 
+    // Wall time of the node's work outside the solver's stages, per part.
+    let mut rest = RestTimes::default();
     let result = (|| -> Result<(), Failure> {
         for k in first_step..theirs.steps {
             if stop.load(Ordering::Relaxed) {
                 return Err((130, "interrupted".into()));
             }
             if parallel {
-                link.send_frame(side.frame(k).encode(&run_id, grid_id))
-                    .map_err(|e| (1, e.to_string()))?;
+                let t = Instant::now();
+                let frame = side.frame(k).encode(&run_id, grid_id);
+                rest.frames += t.elapsed();
+                link.send_frame(frame).map_err(|e| (1, e.to_string()))?;
             }
             let bytes = link.recv_frame().map_err(|e| (1, e.to_string()))?;
+            let t = Instant::now();
             let p = ParticleFields::decode(bytes, &run_id, grid_id, dims)
                 .map_err(|e| (1, format!("bad frame from the DEM node: {e}")))?;
+            rest.frames += t.elapsed();
             if p.step != k {
                 return Err((
                     1,
@@ -212,7 +218,12 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
                 ));
             }
             let (dm, dv) = p.ledger.imbalance();
+            let t = Instant::now();
+            let stages = side.solver.timings.total();
             let m = side.take(p).map_err(|e| (1, e.to_string()))?;
+            rest.setup += t
+                .elapsed()
+                .saturating_sub(side.solver.timings.total() - stages);
             let s = &side.solver;
             substeps_total += u64::from(m);
             if m > most_substeps {
@@ -227,9 +238,12 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
                 most_substeps = m;
             }
             if !parallel {
-                link.send_frame(side.frame(k).encode(&run_id, grid_id))
-                    .map_err(|e| (1, e.to_string()))?;
+                let t = Instant::now();
+                let frame = side.frame(k).encode(&run_id, grid_id);
+                rest.frames += t.elapsed();
+                link.send_frame(frame).map_err(|e| (1, e.to_string()))?;
             }
+            let t = Instant::now();
             let umax =
                 s.u.iter()
                     .flat_map(|c| c.iter())
@@ -246,6 +260,8 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
                 umax
             )
             .map_err(io)?;
+            rest.diagnostics += t.elapsed();
+            let t = Instant::now();
             if s.time >= next_snapshot - 1e-12 {
                 series.write(s).map_err(io)?;
                 layers
@@ -270,6 +286,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
                     state.save(&path, next, scene_hash).map_err(|e| (1, e))?;
                 }
             }
+            rest.outputs += t.elapsed();
         }
         Ok(())
     })();
@@ -287,6 +304,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
         s.max_continuity_error()
     );
     say!("fluid-node: stages: {}", s.timings.summary());
+    say!("fluid-node: besides the stages: {}", rest.summary());
     match result {
         Ok(()) => {
             let _ = link.finish(theirs.steps, Duration::from_secs(2));
@@ -307,6 +325,32 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
                 ),
             ))
         }
+    }
+}
+
+/// Wall time of `fluid-node couple` outside the solver's stages, summed over the run.
+#[derive(Debug, Default)]
+struct RestTimes {
+    /// Encoding the velocity frames (with ∇p′) and decoding the particle frames.
+    frames: Duration,
+    /// Loading a particle frame and the step set-up: ε checked, the pressure operator
+    /// rebuilt, the stable step planned.
+    setup: Duration,
+    /// The per-step row of exchange.csv (continuity error, kinetic energy, top speed).
+    diagnostics: Duration,
+    /// Snapshots, layer profiles and checkpoints.
+    outputs: Duration,
+}
+
+impl RestTimes {
+    fn summary(&self) -> String {
+        format!(
+            "frames {:.2} s, set-up {:.2} s, diagnostics {:.2} s, outputs {:.2} s",
+            self.frames.as_secs_f64(),
+            self.setup.as_secs_f64(),
+            self.diagnostics.as_secs_f64(),
+            self.outputs.as_secs_f64()
+        )
     }
 }
 

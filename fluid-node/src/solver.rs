@@ -77,6 +77,11 @@ pub struct StageTimes {
 }
 
 impl StageTimes {
+    /// The three stages together.
+    pub fn total(&self) -> std::time::Duration {
+        self.momentum + self.pressure + self.projection
+    }
+
     /// "momentum 1.23 s, pressure 4.56 s, projection 0.78 s".
     pub fn summary(&self) -> String {
         format!(
@@ -219,10 +224,20 @@ impl FluidSolver {
             let d = g.face_dims(a);
             let inv_h = 1.0 / g.h[a];
             let mut out = vec![0.0; g.faces(a)];
+            let cell_stride = [1, g.n[0], g.n[0] * g.n[1]][a];
             for k in 0..d[2] {
                 for j in 0..d[1] {
                     for i in 0..d[0] {
                         let f = g.f(a, i, j, k);
+                        let ia = [i, j, k][a];
+                        if ia > 0 && ia < g.n[a] {
+                            // Interior face: its two cells one stride apart (every index a
+                            // cell index), the difference as below.
+                            let hi = g.c(i, j, k);
+                            out[f] =
+                                density * ((self.phi[hi] - self.phi[hi - cell_stride]) * inv_h);
+                            continue;
+                        }
                         out[f] = density
                             * match self.face_cells(a, [i, j, k]) {
                                 (Some(lo), Some(hi)) => (self.phi[hi] - self.phi[lo]) * inv_h,
@@ -307,13 +322,13 @@ impl FluidSolver {
             let d = g.face_dims(a);
             let periodic_a = this.cfg.boundaries.periodic(a);
             let plane = d[0] * d[1];
+            let rows = momentum::RowRanges::new(g.n, periodic_a, [true; 3]);
             comp.par_chunks_mut(plane).enumerate().for_each(|(k, out)| {
                 for j in 0..d[1] {
-                    for i in 0..d[0] {
-                        let ia = [i, j, k][a];
-                        if (!periodic_a && ia == 0) || ia == g.n[a] {
-                            continue;
-                        }
+                    if !rows.row_updated(a, j, k) {
+                        continue;
+                    }
+                    for i in rows.updated(a) {
                         let f = i + d[0] * (j + d[1] * k);
                         let a_now = adv_a[f];
                         let a_ab = match prev {
@@ -352,44 +367,49 @@ impl FluidSolver {
             let inv_h = 1.0 / g.h[a];
             let this = &*self;
             let phi = &phi;
+            let plane = d[0] * d[1];
             finite &= comp
-                .par_iter_mut()
+                .par_chunks_mut(plane)
                 .enumerate()
-                .with_min_len(256)
-                .map(|(f, u)| {
-                    let idx = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])];
-                    // Δt r with r = 1/(1 + Δt D): the correction the operator was built for.
-                    let dtr = if has_drag {
-                        dt / (1.0 + dt * this.drag[a][f])
-                    } else {
-                        dt
-                    };
-                    if idx[a] > 0 && idx[a] < n[a] {
-                        // Interior face: the cells on both sides are one stride apart.
-                        let hi = g.c(
-                            idx[0].min(n[0] - 1),
-                            idx[1].min(n[1] - 1),
-                            idx[2].min(n[2] - 1),
-                        );
-                        *u -= dtr * (phi[hi] - phi[hi - cell_stride]) * inv_h;
-                    } else {
-                        match this.face_cells(a, idx) {
-                            (Some(lo), Some(hi)) => *u -= dtr * (phi[hi] - phi[lo]) * inv_h,
-                            // Fixed-pressure face half a cell from the centre: φ = 0 there.
-                            (Some(lo), None)
-                                if matches!(this.cfg.boundaries.0[a][1], Bc::Outflow) =>
-                            {
-                                *u -= dtr * (0.0 - phi[lo]) * 2.0 * inv_h
+                .map(|(k, out)| {
+                    let mut ok = true;
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            let u = &mut out[i + d[0] * j];
+                            let f = i + d[0] * (j + d[1] * k);
+                            let idx = [i, j, k];
+                            // Δt r with r = 1/(1 + Δt D): the correction the operator was built for.
+                            let dtr = if has_drag {
+                                dt / (1.0 + dt * this.drag[a][f])
+                            } else {
+                                dt
+                            };
+                            if idx[a] > 0 && idx[a] < n[a] {
+                                // Interior face: the cells on both sides are one stride apart
+                                // (every index is a cell index here).
+                                let hi = g.c(i, j, k);
+                                *u -= dtr * (phi[hi] - phi[hi - cell_stride]) * inv_h;
+                            } else {
+                                match this.face_cells(a, idx) {
+                                    (Some(lo), Some(hi)) => *u -= dtr * (phi[hi] - phi[lo]) * inv_h,
+                                    // Fixed-pressure face half a cell from the centre: φ = 0 there.
+                                    (Some(lo), None)
+                                        if matches!(this.cfg.boundaries.0[a][1], Bc::Outflow) =>
+                                    {
+                                        *u -= dtr * (0.0 - phi[lo]) * 2.0 * inv_h
+                                    }
+                                    (None, Some(hi))
+                                        if matches!(this.cfg.boundaries.0[a][0], Bc::Outflow) =>
+                                    {
+                                        *u -= dtr * (phi[hi] - 0.0) * 2.0 * inv_h
+                                    }
+                                    _ => {}
+                                }
                             }
-                            (None, Some(hi))
-                                if matches!(this.cfg.boundaries.0[a][0], Bc::Outflow) =>
-                            {
-                                *u -= dtr * (phi[hi] - 0.0) * 2.0 * inv_h
-                            }
-                            _ => {}
+                            ok &= u.is_finite();
                         }
                     }
-                    u.is_finite()
+                    ok
                 })
                 .reduce(|| true, |x, y| x & y);
         }
@@ -465,20 +485,31 @@ impl FluidSolver {
     pub fn divergence(&self, u: &[Vec<f64>; 3]) -> Vec<f64> {
         let g = self.cfg.grid;
         let mut div = vec![0.0; g.cells()];
-        div.par_iter_mut()
+        let [n0, n1, _] = g.n;
+        // Row by row: the faces of cell (i, j, k) along each axis at fixed offsets.
+        div.par_chunks_mut(n0 * n1)
             .enumerate()
-            .with_min_len(256)
-            .for_each(|(c, out)| {
-                let (i, j, k) = (c % g.n[0], (c / g.n[0]) % g.n[1], c / (g.n[0] * g.n[1]));
-                let mut s = 0.0;
-                for a in 0..3 {
-                    let mut hi = [i, j, k];
-                    hi[a] += 1;
-                    let (fl, fh) = (g.f(a, i, j, k), g.f(a, hi[0], hi[1], hi[2]));
-                    s += (self.eps_face[a][fh] * u[a][fh] - self.eps_face[a][fl] * u[a][fl])
-                        / g.h[a];
+            .for_each(|(k, plane)| {
+                for j in 0..n1 {
+                    let rows = [0, 1, 2].map(|a| {
+                        let d = g.face_dims(a);
+                        let lo = d[0] * (j + d[1] * k);
+                        let mut hi = [j, k];
+                        if a > 0 {
+                            hi[a - 1] += 1;
+                        }
+                        (lo, d[0] * (hi[0] + d[1] * hi[1]))
+                    });
+                    for (i, out) in plane[n0 * j..n0 * (j + 1)].iter_mut().enumerate() {
+                        let mut s = 0.0;
+                        for (a, &(lo, hi)) in rows.iter().enumerate() {
+                            let (fl, fh) = (lo + i, hi + i + usize::from(a == 0));
+                            let (e, ua) = (&self.eps_face[a], &u[a]);
+                            s += (e[fh] * ua[fh] - e[fl] * ua[fl]) / g.h[a];
+                        }
+                        *out = s;
+                    }
                 }
-                *out = s;
             });
         div
     }
@@ -567,10 +598,20 @@ fn face_coefficients(g: &Grid, bcs: &Boundaries, eps: &[f64]) -> ([Vec<f64>; 3],
         let d = g.face_dims(a);
         let mut ef = vec![0.0; g.faces(a)];
         let mut bf = vec![0.0; g.faces(a)];
+        let cell_stride = [1, g.n[0], g.n[0] * g.n[1]][a];
         for k in 0..d[2] {
             for j in 0..d[1] {
                 for i in 0..d[0] {
                     let f = g.f(a, i, j, k);
+                    let ia = [i, j, k][a];
+                    if ia > 0 && ia < g.n[a] {
+                        // Interior face: the mean of its two cells, one stride apart.
+                        let h = g.c(i, j, k);
+                        let e = 0.5 * (eps[h - cell_stride] + eps[h]);
+                        ef[f] = e;
+                        bf[f] = e;
+                        continue;
+                    }
                     let (lo, hi) = face_cells(g, bcs, a, [i, j, k]);
                     let e = match (lo, hi) {
                         (Some(l), Some(h)) => 0.5 * (eps[l] + eps[h]),

@@ -57,10 +57,20 @@ impl Level {
             let mut d = n;
             d[a] += 1;
             let mut c: Vec<f64> = beta[a].iter().map(|b| b / h2[a]).collect();
-            for (f, v) in c.iter_mut().enumerate() {
-                let ia = [f % d[0], (f / d[0]) % d[1], f / (d[0] * d[1])][a];
-                if n[a] == 1 || (!periodic[a] && (ia == 0 || ia == n[a])) {
-                    *v = 0.0;
+            if n[a] == 1 {
+                c.iter_mut().for_each(|v| *v = 0.0);
+            } else if !periodic[a] {
+                // The two boundary layers of faces normal to a.
+                for k in 0..d[2] {
+                    for j in 0..d[1] {
+                        let row = d[0] * (j + d[1] * k);
+                        for i in 0..d[0] {
+                            let ia = [i, j, k][a];
+                            if ia == 0 || ia == n[a] {
+                                c[row + i] = 0.0;
+                            }
+                        }
+                    }
                 }
             }
             c
@@ -78,28 +88,35 @@ impl Level {
             uniform_row: Vec::new(),
         };
         l.diag = vec![0.0; l.cells()];
+        // Face strides of each component, and whether a Dirichlet face doubles a boundary
+        // face's weight (a Dirichlet face, φ = 0 on it, is half a cell away: 2β/h²).
+        let fstride = [0, 1, 2].map(|a| {
+            let mut d = n;
+            d[a] += 1;
+            [1, d[0], d[0] * d[1]]
+        });
+        let w = |a: usize, side: usize, at_boundary: bool| {
+            if at_boundary && !periodic[a] && dirichlet[a][side] {
+                2.0
+            } else {
+                1.0
+            }
+        };
         for k in 0..n[2] {
             for j in 0..n[1] {
                 for i in 0..n[0] {
                     let c = i + n[0] * (j + n[1] * k);
+                    let idx = [i, j, k];
                     let mut d = 0.0;
                     for a in 0..3 {
                         if n[a] == 1 && periodic[a] {
                             continue;
                         }
-                        let lo = [i, j, k];
-                        let mut hi = lo;
-                        hi[a] += 1;
-                        // A Dirichlet face (φ = 0 on it) is half a cell away: 2β/h².
-                        let w = |side: usize, at_boundary: bool| {
-                            if at_boundary && !periodic[a] && dirichlet[a][side] {
-                                2.0
-                            } else {
-                                1.0
-                            }
-                        };
-                        d += (w(0, lo[a] == 0) * l.beta[a][l.fidx(a, lo[0], lo[1], lo[2])]
-                            + w(1, hi[a] == n[a]) * l.beta[a][l.fidx(a, hi[0], hi[1], hi[2])])
+                        let st = fstride[a];
+                        let lo = i * st[0] + j * st[1] + k * st[2];
+                        let hi = lo + st[a];
+                        d += (w(a, 0, idx[a] == 0) * l.beta[a][lo]
+                            + w(a, 1, idx[a] + 1 == n[a]) * l.beta[a][hi])
                             / l.h2[a];
                     }
                     l.diag[c] = d;

@@ -114,32 +114,48 @@ impl FluidSolver {
         let plane = d[0] * d[1];
         let inv_h = g.h.map(|h| 1.0 / h);
         let inv_h2 = g.h.map(|h| 1.0 / (h * h));
+        let rows = RowRanges::new(g.n, periodic_a, [true; 3]);
         adv.par_chunks_mut(plane)
             .zip(lap.par_chunks_mut(plane))
             .enumerate()
             .for_each(|(k, (adv_p, lap_p))| {
                 for j in 0..d[1] {
-                    for i in 0..d[0] {
+                    if !rows.row_updated(a, j, k) {
+                        continue;
+                    }
+                    // Faces of this row away from the boundary take the fast path with fixed
+                    // strides (face by face: 1 ≤ idx_b ≤ n_b − 2 across, idx_a ≥ 1 along a,
+                    // or a one-cell axis: `RowRanges::fast`); the rest the general one with
+                    // ghost values.
+                    let fast = rows.fast(a, j, k);
+                    for i in rows.updated(a) {
                         let idx = [i, j, k];
-                        if (!periodic_a && idx[a] == 0) || idx[a] == g.n[a] {
-                            continue;
-                        }
-                        let f = i + d[0] * (j + d[1] * k);
                         let o = i + d[0] * j;
-                        let fast = (0..3).all(|b| {
-                            if b == a {
-                                idx[a] >= 1
-                            } else {
-                                g.n[b] == 1 || (idx[b] >= 1 && idx[b] + 2 <= g.n[b])
-                            }
-                        });
-                        if !fast {
+                        if !fast.contains(&i) {
                             if with_advection {
                                 adv_p[o] = self.advection_at(a, idx);
                             }
                             lap_p[o] = self.laplacian(a, idx);
-                            continue;
                         }
+                    }
+                    if fast.is_empty() {
+                        continue;
+                    }
+                    let row = d[0] * (j + d[1] * k);
+                    // Start of the four-face averages of component b: the b-face at the
+                    // cell below this face along a, i.e. idx with idx_a − 1.
+                    let f0_row = [0, 1, 2].map(|b| {
+                        let mut c = [0, j, k];
+                        if a != 0 {
+                            c[a] -= 1;
+                        }
+                        c[1] * sb_all[b][1] + c[2] * sb_all[b][2]
+                    });
+                    let a_shift = usize::from(a == 0);
+                    for i in fast {
+                        let idx = [i, j, k];
+                        let f = row + i;
+                        let o = i + d[0] * j;
                         let here = ua[f];
                         let (mut sa, mut sl) = (0.0, 0.0);
                         for b in 0..3 {
@@ -163,9 +179,7 @@ impl FluidSolver {
                                 // Mean of the four b-faces around this a-face.
                                 let ub = &self.u[b];
                                 let sb = sb_all[b];
-                                let mut c = idx;
-                                c[a] -= 1;
-                                let f0 = c[0] * sb[0] + c[1] * sb[1] + c[2] * sb[2];
+                                let f0 = f0_row[b] + i - a_shift;
                                 0.25 * (ub[f0]
                                     + ub[f0 + sb[a]]
                                     + ub[f0 + sb[b]]
@@ -216,5 +230,88 @@ impl FluidSolver {
             s += vel * grad;
         }
         s
+    }
+}
+
+/// Which faces of a row (j, k) of component a's face array the momentum equation updates,
+/// and which of them take the fast path (every neighbour at a fixed stride, no boundary
+/// condition involved).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct RowRanges {
+    n: [usize; 3],
+    periodic_a: bool,
+    /// Per axis across a: whether a one-cell axis lets a face be fast (the Laplacian's
+    /// ghost values handle it; the skew advection skips only a non-periodic one).
+    one_cell_fast: [bool; 3],
+    /// Tests: every face on the general path (to check the fast one against it).
+    #[cfg(test)]
+    general_only: bool,
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests: build [`RowRanges`] with no fast faces on this thread.
+    pub(super) static GENERAL_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+impl RowRanges {
+    pub(super) fn new(n: [usize; 3], periodic_a: bool, one_cell_fast: [bool; 3]) -> Self {
+        RowRanges {
+            n,
+            periodic_a,
+            one_cell_fast,
+            #[cfg(test)]
+            general_only: GENERAL_ONLY.with(|g| g.get()),
+        }
+    }
+
+    /// Face indices i of a row that are updated: along a the interior faces (face 0 too when
+    /// periodic, never face n), across a every face.
+    pub(super) fn updated(&self, a: usize) -> std::ops::Range<usize> {
+        if a == 0 {
+            usize::from(!self.periodic_a)..self.n[0]
+        } else {
+            0..self.n[0]
+        }
+    }
+
+    /// Whether row (j, k) holds updated faces (for a = 1, 2 its index along a is j or k).
+    pub(super) fn row_updated(&self, a: usize, j: usize, k: usize) -> bool {
+        let ia = [0, j, k][a];
+        a == 0 || ((self.periodic_a || ia != 0) && ia != self.n[a])
+    }
+
+    /// The fast faces of row (j, k): idx_a ≥ 1 (and < n_a), and 1 ≤ idx_b ≤ n_b − 2 across
+    /// (a one-cell axis as `one_cell_fast` says). Empty when the row itself is not fast.
+    pub(super) fn fast(&self, a: usize, j: usize, k: usize) -> std::ops::Range<usize> {
+        let n = self.n;
+        let one = self.one_cell_fast;
+        let ok = |b: usize, ib: usize| {
+            if b == a {
+                ib >= 1 && ib < n[a]
+            } else if n[b] == 1 {
+                one[b]
+            } else {
+                ib >= 1 && ib + 2 <= n[b]
+            }
+        };
+        #[cfg(test)]
+        if self.general_only {
+            return 0..0;
+        }
+        if !ok(1, j) || !ok(2, k) {
+            return 0..0;
+        }
+        if a == 0 {
+            1..n[0]
+        } else if n[0] == 1 {
+            if one[0] {
+                0..1
+            } else {
+                0..0
+            }
+        } else {
+            1..n[0] - 1
+        }
     }
 }

@@ -56,52 +56,64 @@ impl FluidSolver {
         let sa = sf[a];
         let sc = [1, n[0], n[0] * n[1]];
         let ua = &self.u[a];
+        let rows = super::momentum::RowRanges::new(n, periodic_a, active.map(|x| !x));
         out.par_chunks_mut(plane).enumerate().for_each(|(k, o)| {
             for j in 0..d[1] {
-                for i in 0..d[0] {
-                    let idx = [i, j, k];
-                    if (!periodic_a && idx[a] == 0) || idx[a] == n[a] {
-                        continue;
-                    }
-                    let f = g.f(a, i, j, k);
-                    let here = ua[f];
-                    // Away from the boundary: the same formula with fixed strides (the same
-                    // operands in the same order as the general path below, so the same bits).
-                    let fast = idx[a] >= 1
-                        && (0..3).all(|b| {
-                            b == a || !active[b] || (n[b] > 1 && idx[b] >= 1 && idx[b] + 2 <= n[b])
-                        });
-                    if fast {
+                if !rows.row_updated(a, j, k) {
+                    continue;
+                }
+                // Away from the boundary: the same formula with fixed strides (the same
+                // operands in the same order as the general path below, so the same bits).
+                let fast = rows.fast(a, j, k);
+                if !fast.is_empty() {
+                    let row = d[0] * (j + d[1] * k);
+                    // idx with idx_a − 1 (the cell below this face along a), as offsets of
+                    // each component's face array and of the cells, less its i.
+                    let below = |st: [usize; 3]| {
+                        let mut c = [0, j, k];
+                        if a != 0 {
+                            c[a] -= 1;
+                        }
+                        c[1] * st[1] + c[2] * st[2]
+                    };
+                    let f0_row = sf.map(below);
+                    let lo_row = below(sc);
+                    let a_shift = usize::from(a == 0);
+                    let (ef, ma) = (&self.eps_face[a], &m[a]);
+                    for i in fast.clone() {
+                        let f = row + i;
+                        let here = ua[f];
                         let mut s = 0.0;
                         for b in 0..3 {
                             if !active[b] {
                                 continue;
                             }
                             let (fp, fm) = if b == a {
-                                (
-                                    0.5 * (m[a][f] + m[a][f + sa[a]]),
-                                    0.5 * (m[a][f - sa[a]] + m[a][f]),
-                                )
+                                (0.5 * (ma[f] + ma[f + sa[a]]), 0.5 * (ma[f - sa[a]] + ma[f]))
                             } else {
                                 let sb = sf[b];
-                                let mut c = idx;
-                                c[a] -= 1;
-                                let f0 = c[0] * sb[0] + c[1] * sb[1] + c[2] * sb[2];
+                                let mb = &m[b];
+                                let f0 = f0_row[b] + i - a_shift;
                                 (
-                                    0.5 * (m[b][f0 + sb[b]] + m[b][f0 + sb[a] + sb[b]]),
-                                    0.5 * (m[b][f0] + m[b][f0 + sb[a]]),
+                                    0.5 * (mb[f0 + sb[b]] + mb[f0 + sb[a] + sb[b]]),
+                                    0.5 * (mb[f0] + mb[f0 + sb[a]]),
                                 )
                             };
                             let (um, up) = (ua[f - sa[b]], ua[f + sa[b]]);
                             s += (fp * up - fm * um) / (2.0 * g.h[b]);
                         }
-                        let mut c = idx;
-                        c[a] -= 1;
-                        let lo = c[0] * sc[0] + c[1] * sc[1] + c[2] * sc[2];
+                        let lo = lo_row + i - a_shift;
                         let de = 0.5 * (self.deps_dt[lo] + self.deps_dt[lo + sc[a]]);
-                        o[i + d[0] * j] = (s + 0.5 * here * de) / self.eps_face[a][f];
+                        o[i + d[0] * j] = (s + 0.5 * here * de) / ef[f];
+                    }
+                }
+                for i in rows.updated(a) {
+                    if fast.contains(&i) {
                         continue;
                     }
+                    let idx = [i, j, k];
+                    let f = g.f(a, i, j, k);
+                    let here = ua[f];
                     // The a-indices of the cells on both sides of this face.
                     let lo_a = if idx[a] > 0 { idx[a] - 1 } else { n[a] - 1 };
                     let hi_a = idx[a];
@@ -159,7 +171,11 @@ mod tests {
     /// A random flow and a random ε (0.35–1) with a random ∂ε/∂t on a 7 x 6 x 9 grid: odd
     /// and even counts, so fast and boundary paths and their seams are all exercised.
     fn random_state(b: Boundaries) -> FluidSolver {
-        let grid = Grid::new([7, 6, 9], [0.07, 0.06, 0.09], [0.0; 3]);
+        random_state_on([7, 6, 9], b)
+    }
+
+    fn random_state_on(n: [usize; 3], b: Boundaries) -> FluidSolver {
+        let grid = Grid::new(n, [0.07, 0.06, 0.09], [0.0; 3]);
         let cfg = FluidConfig {
             poisson: PoissonParams::default(),
             ..FluidConfig::new(grid, b, 1e-6)
@@ -244,5 +260,67 @@ mod tests {
             (work - dedt).abs() <= 1e-13 * scale,
             "Σ εuA = {work:e}, ½Σu²∂ε/∂t = {dedt:e} (scale {scale:e})"
         );
+    }
+
+    /// The fast paths (fixed strides, rows away from the boundary) against the general path
+    /// (ghost values, every face): the skew advection evaluates the same operands in the same
+    /// order, so the same bits; the Laplacian's fast path multiplies by 1/h² where the
+    /// general one divides by h², so it agrees to round-off. Walls, a slip lid, periodic
+    /// axes and a one-cell (quasi-2D) axis, on odd and even counts, so that a face put on
+    /// the wrong path near any boundary would read a wrong neighbour and show.
+    #[test]
+    fn the_fast_paths_compute_what_the_general_path_computes_at_every_face() {
+        use crate::solver::momentum::GENERAL_ONLY;
+        let wall = Bc::NoSlip { velocity: [0.0; 3] };
+        let lid = Bc::NoSlip {
+            velocity: [0.3, -0.2, 0.0],
+        };
+        let mut periodic_x = Boundaries([[wall, wall], [wall, wall], [wall, Bc::Slip]]);
+        periodic_x.0[0] = [Bc::Periodic, Bc::Periodic];
+        let cases = [
+            (
+                [7, 6, 9],
+                Boundaries([[wall, wall], [wall, wall], [wall, lid]]),
+            ),
+            ([6, 5, 8], periodic_x),
+            (
+                [7, 1, 9],
+                Boundaries([[wall, wall], [Bc::Slip, Bc::Slip], [wall, Bc::Slip]]),
+            ),
+            (
+                [1, 6, 7],
+                Boundaries([[Bc::Slip, Bc::Slip], [wall, wall], [wall, lid]]),
+            ),
+        ];
+        for (n, b) in cases {
+            let s = random_state_on(n, b);
+            let m = s.mass_fluxes();
+            let fast: Vec<_> = (0..3)
+                .map(|a| (s.skew_advection(a, &m), s.momentum_terms(a, true)))
+                .collect();
+            GENERAL_ONLY.with(|g| g.set(true));
+            let general: Vec<_> = (0..3)
+                .map(|a| (s.skew_advection(a, &m), s.momentum_terms(a, true)))
+                .collect();
+            GENERAL_ONLY.with(|g| g.set(false));
+            for a in 0..3 {
+                let ((skew_f, (adv_f, lap_f)), (skew_g, (adv_g, lap_g))) = (&fast[a], &general[a]);
+                assert_eq!(skew_f, skew_g, "skew advection, component {a}, grid {n:?}");
+                let scale = lap_g.iter().fold(1e-30f64, |x, v| x.max(v.abs()));
+                for (f, (x, y)) in lap_f.iter().zip(lap_g).enumerate() {
+                    assert!(
+                        (x - y).abs() <= 1e-12 * scale,
+                        "Laplacian a={a} face {f} {n:?}: {x} vs {y}"
+                    );
+                }
+                let scale = adv_g.iter().fold(1e-30f64, |x, v| x.max(v.abs()));
+                for (f, (x, y)) in adv_f.iter().zip(adv_g).enumerate() {
+                    assert!(
+                        (x - y).abs() <= 1e-12 * scale,
+                        "advection a={a} face {f} {n:?}: {x} vs {y}"
+                    );
+                }
+            }
+        }
     }
 }
