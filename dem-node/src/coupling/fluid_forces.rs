@@ -59,14 +59,16 @@ impl FrozenFluid {
                 own_solid,
                 pressure_gradient,
             } => {
-                // One division per axis for the three components and ε.
+                // One division per axis, and one stencil per axis and lattice, for the three
+                // components, ∇p′ and ε.
                 let s = super::interpolate::lattice(grid, x);
+                let st = super::interpolate::stencils(grid, s);
                 let (u, grad_p) = match pressure_gradient.as_deref() {
-                    Some(g) => velocity.at_with_lattice(g, grid, s),
+                    Some(g) => velocity.at_with_stencils(g, grid, &st),
                     None => (velocity.at(grid, x), Vec3::zeros()),
                 };
                 let eps = if own_solid.is_some() {
-                    super::kernel::cell_value_at_lattice(grid, void_fraction, s)
+                    super::kernel::cell_value_at_stencils(grid, void_fraction, &st)
                 } else {
                     void_fraction[grid.cell_of(x)]
                 };

@@ -37,10 +37,25 @@ impl FaceVelocity {
         grid: &FluidGrid,
         s: [f64; 3],
     ) -> (Vec3, Vec3) {
+        self.at_with_stencils(other, grid, &stencils(grid, s))
+    }
+
+    /// [`FaceVelocity::at_with`] from the axis stencils of the point ([`stencils`]), which
+    /// the three components and the cell-centred fields share.
+    #[inline]
+    pub fn at_with_stencils(
+        &self,
+        other: &FaceVelocity,
+        grid: &FluidGrid,
+        st: &[[AxisStencil; 2]; 3],
+    ) -> (Vec3, Vec3) {
         let mut a_val = Vec3::zeros();
         let mut b_val = Vec3::zeros();
         for a in 0..3 {
-            let weights = face_weights_at(grid, a, s);
+            let mut d = grid.n;
+            d[a] += 1;
+            let pick = [0, 1, 2].map(|b| st[b][usize::from(b == a)]);
+            let weights = trilinear(pick, d);
             a_val[a] = Self::weighted(&self.u[a], &weights);
             b_val[a] = Self::weighted(&other.u[a], &weights);
         }
@@ -79,29 +94,70 @@ pub fn lattice(g: &FluidGrid, x: Vec3) -> [f64; 3] {
 pub fn face_weights_at(g: &FluidGrid, a: usize, s: [f64; 3]) -> [(usize, f64); 8] {
     let mut d = g.n;
     d[a] += 1;
-    // Lattice coordinate along each axis: faces along a, centres elsewhere.
-    let mut base = [0usize; 3];
-    let mut w = [0.0; 3];
-    for b in 0..3 {
-        let s = s[b] - if b == a { 0.0 } else { 0.5 };
-        let top = d[b] - 1;
-        if top == 0 {
-            continue;
-        }
-        let s = s.clamp(0.0, top as f64);
-        // s ≥ 0 (or NaN, which casts to 0 either way): truncation is the floor, without
-        // the libm call `floor` costs on the baseline x86-64 target.
-        let i0 = (s as usize).min(top - 1);
-        base[b] = i0;
-        w[b] = s - i0 as f64;
+    let pick = [0, 1, 2].map(|b| axis_stencil(s[b], b == a, g.n[b]));
+    trilinear(pick, d)
+}
+
+/// One axis of a trilinear stencil: the lower lattice index, the weight of the upper
+/// neighbour, and the step to it (0 on a one-cell axis, whose one layer takes it all).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisStencil {
+    /// Lower lattice index along the axis.
+    pub i0: usize,
+    /// Weight of the upper neighbour (the lower one gets 1 − w).
+    pub w: f64,
+    /// 1, or 0 on an axis with one lattice point.
+    pub step: usize,
+}
+
+/// The stencil along one axis at lattice coordinate `s` ([`lattice`]): on the face lattice
+/// (`n + 1` points at `s`) or on the cell centres (`n` points at `s − ½`), clamped at the
+/// outer points.
+#[inline]
+pub fn axis_stencil(s: f64, faces: bool, n: usize) -> AxisStencil {
+    let (s, top) = if faces { (s, n) } else { (s - 0.5, n - 1) };
+    if top == 0 {
+        return AxisStencil {
+            i0: 0,
+            w: 0.0,
+            step: 0,
+        };
     }
-    let step = |b: usize| usize::from(d[b] > 1);
+    let s = s.clamp(0.0, top as f64);
+    // s ≥ 0 (or NaN, which casts to 0 either way): truncation is the floor, without
+    // the libm call `floor` costs on the baseline x86-64 target.
+    let i0 = (s as usize).min(top - 1);
+    AxisStencil {
+        i0,
+        w: s - i0 as f64,
+        step: 1,
+    }
+}
+
+/// Per axis the stencils of a point on the cell centres (`[b][0]`) and on the face lattice
+/// (`[b][1]`): the component normal to a takes the faces along a and the centres across,
+/// the cell-centred fields the centres along every axis, so one point's six stencils serve
+/// all of them.
+#[inline]
+pub fn stencils(g: &FluidGrid, s: [f64; 3]) -> [[AxisStencil; 2]; 3] {
+    [0, 1, 2].map(|b| {
+        [
+            axis_stencil(s[b], false, g.n[b]),
+            axis_stencil(s[b], true, g.n[b]),
+        ]
+    })
+}
+
+/// The eight lattice points of a stencil (in the order k, j, i, the last fastest) on a
+/// lattice of dims `d`, with weights `w_i w_j w_k` (summing to 1).
+#[inline]
+pub fn trilinear(st: [AxisStencil; 3], d: [usize; 3]) -> [(usize, f64); 8] {
     let mut out = [(0usize, 0.0f64); 8];
     let mut n = 0;
-    for (dk, wk) in [(0, 1.0 - w[2]), (step(2), w[2])] {
-        for (dj, wj) in [(0, 1.0 - w[1]), (step(1), w[1])] {
-            for (di, wi) in [(0, 1.0 - w[0]), (step(0), w[0])] {
-                let f = (base[0] + di) + d[0] * ((base[1] + dj) + d[1] * (base[2] + dk));
+    for (dk, wk) in [(0, 1.0 - st[2].w), (st[2].step, st[2].w)] {
+        for (dj, wj) in [(0, 1.0 - st[1].w), (st[1].step, st[1].w)] {
+            for (di, wi) in [(0, 1.0 - st[0].w), (st[0].step, st[0].w)] {
+                let f = (st[0].i0 + di) + d[0] * ((st[1].i0 + dj) + d[1] * (st[2].i0 + dk));
                 out[n] = (f, wi * wj * wk);
                 n += 1;
             }

@@ -295,6 +295,11 @@ impl Filter {
     }
 
     /// Filter a field on the lattice with axis `faces` on the face layout (or cells).
+    ///
+    /// Axis by axis, each point's value becomes its row's weighted sum along that axis
+    /// (the row's terms in order). Along x the row runs over contiguous values; along y and
+    /// z the points of one x-line are filtered together, so the inner loop runs over
+    /// contiguous memory too (each point's sum is the same, in the same order).
     fn apply(&self, field: &[f64], faces: Option<usize>) -> Vec<f64> {
         let mut d = self.n;
         if let Some(a) = faces {
@@ -305,19 +310,28 @@ impl Filter {
         let stride = [1, d[0], d[0] * d[1]];
         for b in 0..3 {
             let rows = &self.rows[usize::from(faces == Some(b))][b];
-            let (o1, o2) = match b {
-                0 => (1, 2),
-                1 => (0, 2),
-                _ => (0, 1),
-            };
-            for q in 0..d[o2] {
-                for p in 0..d[o1] {
-                    let base = p * stride[o1] + q * stride[o2];
+            if b == 0 {
+                for (line_in, line_out) in cur.chunks_exact(d[0]).zip(next.chunks_exact_mut(d[0])) {
+                    for (out, row) in line_out.iter_mut().zip(rows) {
+                        *out = row.iter().map(|&(j, w)| w * line_in[j]).sum();
+                    }
+                }
+            } else {
+                // The other of y and z: the lines of x-points that are filtered together.
+                let o2 = if b == 1 { 2 } else { 1 };
+                for q in 0..d[o2] {
                     for (i, row) in rows.iter().enumerate() {
-                        next[base + i * stride[b]] = row
-                            .iter()
-                            .map(|&(j, w)| w * cur[base + j * stride[b]])
-                            .sum();
+                        let out = q * stride[o2] + i * stride[b];
+                        let line_out = &mut next[out..out + d[0]];
+                        // Term by term over the line: `Iterator::sum` of f64 starts from
+                        // −0.0 and adds in order, as this does.
+                        line_out.fill(-0.0);
+                        for &(j, w) in row {
+                            let from = q * stride[o2] + j * stride[b];
+                            for (o, c) in line_out.iter_mut().zip(&cur[from..from + d[0]]) {
+                                *o += w * c;
+                            }
+                        }
                     }
                 }
             }
@@ -337,42 +351,6 @@ impl Filter {
     }
 }
 
-/// The eight cell centres around `x` (cell indices per axis) with their trilinear weights,
-/// clamped at the outer cell centres (a one-cell axis has one layer).
-fn corners(g: &FluidGrid, x: Vec3) -> [([usize; 3], f64); 8] {
-    corners_at(g, super::interpolate::lattice(g, x))
-}
-
-/// [`corners`] at lattice coordinates `s` (`interpolate::lattice`).
-fn corners_at(g: &FluidGrid, s: [f64; 3]) -> [([usize; 3], f64); 8] {
-    let mut i0 = [0usize; 3];
-    let mut w = [0.0; 3];
-    let mut step = [0usize; 3];
-    for b in 0..3 {
-        let top = g.n[b] - 1;
-        if top == 0 {
-            continue;
-        }
-        let s = (s[b] - 0.5).clamp(0.0, top as f64);
-        // s ≥ 0 (or NaN): truncation is the floor, without a libm call.
-        let i = (s as usize).min(top - 1);
-        i0[b] = i;
-        w[b] = s - i as f64;
-        step[b] = 1;
-    }
-    let mut out = [([0usize; 3], 0.0); 8];
-    let mut n = 0;
-    for (dk, wk) in [(0, 1.0 - w[2]), (step[2], w[2])] {
-        for (dj, wj) in [(0, 1.0 - w[1]), (step[1], w[1])] {
-            for (di, wi) in [(0, 1.0 - w[0]), (step[0], w[0])] {
-                out[n] = ([i0[0] + di, i0[1] + dj, i0[2] + dk], wi * wj * wk);
-                n += 1;
-            }
-        }
-    }
-    out
-}
-
 /// Trilinear interpolation of a cell-centred field at `x` (clamped at the outer cell
 /// centres): the void fraction a particle sees when the kernel is on (the kernel-smoothed ε
 /// is smooth at the scale σ; a cell lookup would step at every face).
@@ -382,10 +360,20 @@ pub fn cell_value_at(g: &FluidGrid, c: &[f64], x: Vec3) -> f64 {
 
 /// [`cell_value_at`] at lattice coordinates `s` (`interpolate::lattice`).
 pub fn cell_value_at_lattice(g: &FluidGrid, c: &[f64], s: [f64; 3]) -> f64 {
-    let [nx, ny, _] = g.n;
-    corners_at(g, s)
+    cell_value_at_stencils(g, c, &super::interpolate::stencils(g, s))
+}
+
+/// [`cell_value_at`] from the point's axis stencils (`interpolate::stencils`): the eight
+/// cell centres around the point, clamped at the outer centres.
+#[inline]
+pub fn cell_value_at_stencils(
+    g: &FluidGrid,
+    c: &[f64],
+    st: &[[super::interpolate::AxisStencil; 2]; 3],
+) -> f64 {
+    super::interpolate::trilinear([st[0][0], st[1][0], st[2][0]], g.n)
         .iter()
-        .map(|&([i, j, k], w)| w * c[i + nx * (j + ny * k)])
+        .map(|&(f, w)| w * c[f])
         .sum()
 }
 
@@ -402,12 +390,18 @@ impl Kernel {
         let share = |list: &[(usize, f64)], j: usize| {
             list.iter().find(|(c, _)| *c == j).map_or(0.0, |(_, w)| *w)
         };
+        let [nx, ny, _] = g.n;
         (0..p.len())
             .map(|i| {
                 self.cell_shares(p.x[i], &mut s);
-                let own: f64 = corners(g, p.x[i])
+                // The eight cell centres ε is read from (as `cell_value_at` reads it).
+                let st = super::interpolate::stencils(g, super::interpolate::lattice(g, p.x[i]));
+                let own: f64 = super::interpolate::trilinear([st[0][0], st[1][0], st[2][0]], g.n)
                     .iter()
-                    .map(|&([a, b, c], w)| w * share(&s[0], a) * share(&s[1], b) * share(&s[2], c))
+                    .map(|&(f, w)| {
+                        let (a, b, c) = (f % nx, (f / nx) % ny, f / (nx * ny));
+                        w * share(&s[0], a) * share(&s[1], b) * share(&s[2], c)
+                    })
                     .sum();
                 own * p.volume(i) / vc
             })
@@ -649,5 +643,65 @@ mod tests {
         );
         let want = 1.0 + 2.0 * 1.3 - 0.5 * 2.25 + 0.25 * 3.5;
         assert!((cell_value_at(&g, &c, x) - want).abs() < 1e-12);
+    }
+
+    /// The eight-corner sum the kernel's ε was read with before the shared stencils: the
+    /// cell indices per axis and their trilinear weights, clamped at the outer centres.
+    fn corners(g: &FluidGrid, x: Vec3) -> [([usize; 3], f64); 8] {
+        let s = crate::coupling::interpolate::lattice(g, x);
+        let mut i0 = [0usize; 3];
+        let mut w = [0.0; 3];
+        let mut step = [0usize; 3];
+        for b in 0..3 {
+            let top = g.n[b] - 1;
+            if top == 0 {
+                continue;
+            }
+            let s = (s[b] - 0.5).clamp(0.0, top as f64);
+            let i = (s as usize).min(top - 1);
+            i0[b] = i;
+            w[b] = s - i as f64;
+            step[b] = 1;
+        }
+        let mut out = [([0usize; 3], 0.0); 8];
+        let mut n = 0;
+        for (dk, wk) in [(0, 1.0 - w[2]), (step[2], w[2])] {
+            for (dj, wj) in [(0, 1.0 - w[1]), (step[1], w[1])] {
+                for (di, wi) in [(0, 1.0 - w[0]), (step[0], w[0])] {
+                    out[n] = ([i0[0] + di, i0[1] + dj, i0[2] + dk], wi * wj * wk);
+                    n += 1;
+                }
+            }
+        }
+        out
+    }
+
+    /// The shared stencils (one per axis and lattice, `FrozenFluid::at`) give the ε of the
+    /// eight-corner sum bit for bit, at points inside, at the walls, beyond them, and on a
+    /// one-cell axis.
+    #[test]
+    fn the_shared_stencils_interpolate_cells_as_the_corner_sum_does() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for n in [[6, 5, 7], [4, 1, 6]] {
+            let g = grid(n, 0.01);
+            let c: Vec<f64> = (0..g.cells()).map(|_| rng.gen_range(0.3..1.0)).collect();
+            for _ in 0..500 {
+                let x = g.origin
+                    + Vec3::from_fn(|b, _| rng.gen_range(-0.2..1.2) * g.n[b] as f64 * g.h[b]);
+                let [nx, ny, _] = g.n;
+                let by_corners: f64 = corners(&g, x)
+                    .iter()
+                    .map(|&([i, j, k], w)| w * c[i + nx * (j + ny * k)])
+                    .sum();
+                let st = crate::coupling::interpolate::stencils(
+                    &g,
+                    crate::coupling::interpolate::lattice(&g, x),
+                );
+                assert_eq!(
+                    cell_value_at_stencils(&g, &c, &st).to_bits(),
+                    by_corners.to_bits()
+                );
+            }
+        }
     }
 }

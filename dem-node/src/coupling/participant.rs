@@ -86,6 +86,10 @@ pub struct DemParticipant {
     since_fields: u64,
     /// The outgoing fields of the present state, once computed.
     outgoing: Option<ParticleFields>,
+    /// Wall time spent computing the outgoing fields (ε, its rate, the momentum source).
+    fields_time: std::time::Duration,
+    /// Wall time spent freezing the received frames (the kernel's filter, own solid).
+    receive_time: std::time::Duration,
 }
 
 impl DemParticipant {
@@ -98,6 +102,8 @@ impl DemParticipant {
             completed: 0,
             since_fields: 0,
             outgoing: None,
+            fields_time: std::time::Duration::ZERO,
+            receive_time: std::time::Duration::ZERO,
         }
     }
 
@@ -152,7 +158,9 @@ impl DemParticipant {
             } else {
                 world.dt * self.since_fields as f64
             };
+            let t = std::time::Instant::now();
             let fields = self.side.fields(world, self.completed);
+            self.fields_time += t.elapsed();
             self.since_fields = 0;
             self.outgoing = Some(fields);
         }
@@ -190,7 +198,9 @@ impl DemParticipant {
             )))
             .into());
         }
+        let t = std::time::Instant::now();
         self.side.receive(world, frame);
+        self.receive_time += t.elapsed();
         for _ in 0..dem_steps {
             world.step().map_err(ParticipantError::from)?;
             self.since_fields += 1;
@@ -221,6 +231,11 @@ impl DemParticipant {
         log.push(format!(
             "coupling ledger: largest momentum imbalance {:.3e} (relative), largest clipped solid volume {:.3e} m³",
             self.side.ledger_max, self.side.clipped_max
+        ));
+        log.push(format!(
+            "coupling fields: {:.3} s computing the particle fields (ε, ∂ε/∂t, source), {:.3} s taking the fluid's frames",
+            self.fields_time.as_secs_f64(),
+            self.receive_time.as_secs_f64()
         ));
         let report = port.report();
         if !report.is_empty() {
