@@ -176,10 +176,14 @@ fn alive(pid: u32) -> bool {
 #[test]
 fn two_runs_submitted_at_once_match_solo_runs() {
     let dir = scratch_dir("service-two");
+    // Long enough (about 2 s here) that the two runs overlap even when the second `plunge
+    // submit` connects late: with 0.3 s simulated a run took 0.45 s, and under the full
+    // suite's load the second submission came 0.45 s after the first, so the first had
+    // ended before the second started (this test failed once so, its check being right).
     let scene = write_scene(
         &dir,
         "bead.toml",
-        &bead_scene(&[("duration = 0.6", "duration = 0.3")]),
+        &bead_scene(&[("duration = 0.6", "duration = 1.5")]),
     );
     let svc = Service::start(&dir.join("data"), &["--cores", "4"]);
     let submit = || {
