@@ -29,7 +29,11 @@ pub struct PoissonParams {
 impl Default for PoissonParams {
     fn default() -> Self {
         PoissonParams {
-            tolerance: 1e-9,
+            // Decision 68: 1e-6 (OpenFOAM's usual final tolerance for p, and the fluid
+            // bench's since round 1). On the paper box it takes 4.0 iterations per step
+            // against 6.0 at 1e-9, keeps continuity to 1e-7 1/s, and moves the cloud less
+            // than the last bits of a reordered sum do.
+            tolerance: 1e-6,
             max_iterations: 200,
             // V(2,2): measured on the 64³ cavity, 3.5 CG iterations per step against 8.3
             // with V(1,1), and 30 % less time in the pressure solve.

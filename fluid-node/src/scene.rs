@@ -63,6 +63,11 @@ pub struct FluidSpec {
     #[serde(default)]
     /// Advection scheme.
     pub advection: Advection,
+    /// Relative tolerance of the pressure solve: MG-PCG stops when ‖b − Aφ‖₂ ≤ this · ‖b‖₂
+    /// (decision 68: 1e-6 by default; 1e-9 takes 1.5 times the iterations and moves a settling
+    /// bead by 3e-10 of its speed).
+    #[serde(default = "default_pressure_tolerance")]
+    pub pressure_tolerance: f64,
     #[serde(default)]
     /// Uniform body force per unit mass (m/s²).
     pub body_force: [f64; 3],
@@ -168,6 +173,11 @@ pub struct FluidOutput {
     pub interval: Option<f64>,
 }
 
+fn default_pressure_tolerance() -> f64 {
+    PoissonParams::default().tolerance
+}
+/// The range `fluid.pressure_tolerance` may take.
+pub const PRESSURE_TOLERANCE_RANGE: std::ops::RangeInclusive<f64> = 1e-12..=1e-3;
 fn default_cfl() -> f64 {
     0.5
 }
@@ -313,6 +323,17 @@ impl FluidScene {
         if !(f.cfl > 0.0 && f.cfl <= 1.0) {
             return bad("cfl", format!("is {}; must be in (0, 1]", f.cfl));
         }
+        if !PRESSURE_TOLERANCE_RANGE.contains(&f.pressure_tolerance) {
+            return bad(
+                "pressure_tolerance",
+                format!(
+                    "is {}; must be in [{:e}, {:e}] (relative residual of the pressure solve)",
+                    f.pressure_tolerance,
+                    PRESSURE_TOLERANCE_RANGE.start(),
+                    PRESSURE_TOLERANCE_RANGE.end()
+                ),
+            );
+        }
         if f.drag.is_nan() || f.drag < 0.0 {
             return bad("drag", format!("is {}; must be ≥ 0", f.drag));
         }
@@ -387,7 +408,10 @@ impl FluidScene {
             cfl: f.cfl,
             dt: f.dt,
             advection: f.advection,
-            poisson: PoissonParams::default(),
+            poisson: PoissonParams {
+                tolerance: f.pressure_tolerance,
+                ..PoissonParams::default()
+            },
         }
     }
 }

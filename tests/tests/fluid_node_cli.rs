@@ -194,6 +194,15 @@ fn non_finite_fluid_values_and_a_zero_step_are_refused_naming_the_key() {
         ),
         ("dt = 0.0", "fluid.dt"),
         ("dt = nan", "fluid.dt"),
+        // Decision 68: the pressure solve's tolerance within [1e-12, 1e-3].
+        (
+            "dt = 0.01\npressure_tolerance = 0.1",
+            "fluid.pressure_tolerance",
+        ),
+        (
+            "dt = 0.01\npressure_tolerance = 0.0",
+            "fluid.pressure_tolerance",
+        ),
     ] {
         let dir = scratch_dir("fluid-bad-values");
         let text = plunge_tests::shipped_scene("fluid_still_water_bed.toml", &[("dt = 0.01", to)]);

@@ -33,8 +33,18 @@ fn frame(step: u64, fields: Vec<plunge_proto::msg::Field>) -> Vec<u8> {
     })
 }
 
-#[test]
-fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
+/// What one bead's coupled settling gave.
+struct Settling {
+    /// The bead's sinking speed after each coupling step (m/s).
+    speeds: Vec<f64>,
+    /// The fluid's largest vertical face speed at the end (m/s).
+    umax: f64,
+    /// The largest continuity error of any step (1/s).
+    continuity: f64,
+}
+
+/// 300 coupling steps (0.6 s) of the bead, the pressure solved to `tolerance`.
+fn settle(tolerance: f64) -> Settling {
     let (n, h) = ([8, 8, 40], 0.01);
     let grid = FluidGrid {
         origin: Vec3::zeros(),
@@ -51,7 +61,7 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
             b,
             WATER.viscosity / WATER.density,
         )
-        .with_tolerance(1e-10)
+        .with_tolerance(tolerance)
     })
     .expect("fluid");
 
@@ -99,6 +109,7 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
     let vp = dem.particles.volume(0);
     let mut eps_old: Option<Vec<f64>> = None;
     let mut speeds = Vec::new();
+    let mut continuity = 0.0f64;
     for step in 0..300u64 {
         // DEM → fluid: ε, ∂ε/∂t and the momentum source, as a frame.
         let solid = solid_volume(&dem.particles, &grid, method);
@@ -190,14 +201,63 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
         }));
         dem.run_steps(substeps).expect("dem sub-steps");
         speeds.push(-dem.particles.v[0].z);
-        assert!(fluid.max_continuity_error() < 1e-6);
+        continuity = continuity.max(fluid.max_continuity_error());
     }
+    let umax = fluid.u[2].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    Settling {
+        speeds,
+        umax,
+        continuity,
+    }
+}
+
+#[test]
+fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
+    let Settling {
+        speeds,
+        umax,
+        continuity,
+    } = settle(1e-10);
+    assert!(continuity < 1e-6, "continuity error {continuity}");
     // Terminal speed: the mean over the last 0.2 s, within 3 % of Schiller–Naumann (0.3564).
     let tail = &speeds[200..];
     let v = tail.iter().sum::<f64>() / tail.len() as f64;
     eprintln!("two-way coupled terminal speed {v:.4} m/s (Schiller–Naumann 0.3564)");
     assert!((v / 0.3564 - 1.0).abs() < 0.03, "terminal speed {v} m/s");
     // The fluid moved with it: momentum was handed over.
-    let umax = fluid.u[2].iter().fold(0.0f64, |m, x| m.max(x.abs()));
     assert!(umax > 1e-4 && umax < 0.1, "fluid speed {umax}");
+}
+
+/// Decision 68: the default pressure tolerance (1e-6) is the same physics as a tight one.
+/// A lone bead has no contacts, so nothing chaotic amplifies a difference: what the looser
+/// solve changes is what it changes in the flow the bead feels, step by step.
+#[test]
+fn the_default_pressure_tolerance_moves_a_settling_bead_by_less_than_1e8_of_its_speed() {
+    let default = fluid_node::poisson::PoissonParams::default().tolerance;
+    assert!(default >= 1e-6, "the test is for the default, {default}");
+    let tight = settle(1e-10);
+    let loose = settle(default);
+    let terminal = 0.3564; // Schiller–Naumann, VALIDATION.md P1
+    let worst = tight
+        .speeds
+        .iter()
+        .zip(&loose.speeds)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f64, f64::max);
+    eprintln!(
+        "bead speed, tolerance {default:e} against 1e-10: largest difference {worst:.3e} m/s; \
+         continuity {:.2e} vs {:.2e} 1/s",
+        loose.continuity, tight.continuity
+    );
+    // Measured 1.1e-10 m/s at 1e-6 (3e-10 of the speed); a solve to 1e-3 gives 1.4e-6 m/s
+    // and a continuity error of 1e-3 1/s, and fails both checks.
+    assert!(worst < 1e-8 * terminal, "speeds differ by {worst} m/s");
+    // Continuity still holds far below any rate the coupling carries (|∂ε/∂t| of a 3 mm
+    // bead crossing a 1 cm cell at 0.36 m/s is about 0.5 1/s).
+    assert!(
+        loose.continuity < 1e-6,
+        "continuity error {}",
+        loose.continuity
+    );
+    assert!((loose.umax / tight.umax - 1.0).abs() < 1e-5);
 }

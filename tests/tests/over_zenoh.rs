@@ -37,7 +37,13 @@ fn exchange_lines(run_dir: &Path) -> usize {
 #[test]
 fn a_bead_settles_at_its_terminal_speed_over_zenoh_and_the_ledger_balances() {
     let dir = scratch_dir("zenoh-bead");
-    let scene = write_scene(&dir, "bead.toml", &bead_scene(&[]));
+    // The pressure solved to 1e-9 (decision 68; the default is 1e-6) so that continuity is
+    // checked to 1e-8 1/s below, as tight as before the default changed.
+    let scene = write_scene(
+        &dir,
+        "bead.toml",
+        &bead_scene(&[("[fluid]", "[fluid]\npressure_tolerance = 1e-9")]),
+    );
     let o = plunge_run(&scene, &dir.join("run"));
     assert_ok(&o);
     // Terminal speed: mean over the last 0.2 s, within 3 % of Schiller–Naumann (0.3564 m/s,
