@@ -247,7 +247,9 @@ struct SavedSim {
     last_substeps: u32,
 }
 
-const MAGIC: &[u8] = b"PLUNGE-FLUID-FMU-STATE-1\n";
+/// The first bytes of a serialized state; 2 since the solver state holds φ of two steps
+/// (decision 69), so that a state of version 1 is refused by name.
+const MAGIC: &[u8] = b"PLUNGE-FLUID-FMU-STATE-2\n";
 
 fn var_of(vr: u32) -> &'static Var {
     match v::var(vr) {

@@ -59,6 +59,9 @@ pub struct FluidSolver {
     adv_prev: Option<[Vec<f64>; 3]>,
     /// The step that `adv_prev` was taken with (for the variable-step AB2 weights).
     dt_prev: f64,
+    /// φ of the step before the last (None before the first step), for the pressure
+    /// solve's extrapolated first guess.
+    phi_prev: Option<Vec<f64>>,
     /// Pressure iterations of the last step.
     pub last_pressure: PoissonInfo,
     /// Wall time per stage, summed over the run.
@@ -144,6 +147,7 @@ impl FluidSolver {
             ),
             poisson_drag_dt: None,
             adv_prev: None,
+            phi_prev: None,
             dt_prev: 0.0,
             last_pressure: PoissonInfo {
                 iterations: 0,
@@ -281,6 +285,7 @@ impl FluidSolver {
             (false, None) => {}
         }
         let t0 = std::time::Instant::now();
+        let dt_last = self.dt_prev;
         let g = self.cfg.grid;
         // Advection terms now, Adams–Bashforth 2 with the previous ones.
         let skew = self.cfg.advection == Advection::Central;
@@ -355,6 +360,7 @@ impl FluidSolver {
             *r = -(*r + de) / dt;
         }
         let mut phi = std::mem::take(&mut self.phi);
+        self.extrapolate_pressure(&mut phi, dt, dt_last);
         let t2 = std::time::Instant::now();
         let info = self.poisson.solve(&rhs, &mut phi)?;
         self.last_pressure = info;
@@ -424,6 +430,26 @@ impl FluidSolver {
         self.timings.pressure += t3 - t2;
         self.timings.projection += (t2 - t1) + t3.elapsed();
         Ok(dt)
+    }
+
+    /// The pressure solve's first guess: φ extrapolated linearly in time from the last two
+    /// steps, `φⁿ + (Δt/Δtⁿ⁻¹)(φⁿ − φⁿ⁻¹)`, the simplest of the guesses built from earlier
+    /// solutions (Fischer 1998, Comput. Methods Appl. Mech. Engrg. 163:193). The solve still
+    /// stops at the same relative residual; on the paper box it takes 3.1 iterations per step
+    /// instead of 4.0 (decision 69). `phi` holds φⁿ on entry and the guess on return; φⁿ is
+    /// kept as the next step's φⁿ⁻¹.
+    fn extrapolate_pressure(&mut self, phi: &mut [f64], dt: f64, dt_last: f64) {
+        match self.phi_prev.as_mut() {
+            Some(prev) if prev.len() == phi.len() && dt_last > 0.0 => {
+                let r = dt / dt_last;
+                for (x, q) in phi.iter_mut().zip(prev.iter_mut()) {
+                    let now = *x;
+                    *x = now + r * (now - *q);
+                    *q = now;
+                }
+            }
+            _ => self.phi_prev = Some(phi.to_vec()),
+        }
     }
 
     /// Normal velocity on inflow faces (the prescribed value) and outflow faces (that of the

@@ -18,8 +18,9 @@ use std::path::{Path, PathBuf};
 
 /// The first bytes of every checkpoint file.
 pub const MAGIC: &[u8; 8] = b"PLUNGECK";
-/// Version of the file layout.
-pub const FORMAT: u32 = 1;
+/// Version of the file layout, the nodes' bodies included: 2 since the fluid's state holds
+/// φ of two steps (decision 69); a file of format 1 is refused, naming both formats.
+pub const FORMAT: u32 = 2;
 const HEADER: usize = 8 + 4 + 4 + 4 + 4 + 8 + 8 + 8 + 8;
 
 /// Whose state a checkpoint holds.
@@ -335,6 +336,24 @@ mod tests {
         let e = got.check(Kind::Fluid, info.scene_hash).expect_err("kind");
         assert!(
             e.contains("the DEM node's state where the fluid node's"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn a_file_of_the_format_before_is_refused_naming_both_formats() {
+        // Format 1's bodies lack the fluid's φ of the step before (decision 69): postcard
+        // would misread them, so the header's format refuses them first.
+        let root = tmp("format");
+        let path = step_dir(&root, 3).join(Kind::Fluid.file_name());
+        write(&path, &Info::new(Kind::Fluid, 3, 0), b"body").expect("write");
+        let mut bytes = std::fs::read(&path).expect("read");
+        bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
+        std::fs::write(&path, &bytes).expect("rewrite");
+        let e = read(&path).expect_err("format 1").to_string();
+        assert!(
+            e.contains("file format 1, this build reads format 2"),
             "{e}"
         );
         let _ = std::fs::remove_dir_all(&root);

@@ -2,7 +2,8 @@
 //! history (the Adams–Bashforth 2 advection terms of the last step and its length), so a
 //! run resumed from it takes the same steps as the one that never stopped. The pressure
 //! operator and the face void fractions are rebuilt from ε and the drag (they are functions
-//! of them); the pressure departure φ is kept, as the warm start of the next solve.
+//! of them); the pressure departure φ and the one before it are kept, for the extrapolated
+//! first guess of the next solve.
 use super::FluidSolver;
 use serde::{Deserialize, Serialize};
 
@@ -20,6 +21,9 @@ pub struct SolverState {
     poisson_drag_dt: Option<f64>,
     adv_prev: Option<[Vec<f64>; 3]>,
     dt_prev: f64,
+    /// φ of the step before the last (the extrapolated first guess, decision 69; checkpoint
+    /// format 2).
+    phi_prev: Option<Vec<f64>>,
 }
 
 impl FluidSolver {
@@ -37,6 +41,7 @@ impl FluidSolver {
             poisson_drag_dt: self.poisson_drag_dt,
             adv_prev: self.adv_prev.clone(),
             dt_prev: self.dt_prev,
+            phi_prev: self.phi_prev.clone(),
         }
     }
 
@@ -60,6 +65,7 @@ impl FluidSolver {
         self.time = s.time;
         self.steps = s.steps;
         self.adv_prev = s.adv_prev;
+        self.phi_prev = s.phi_prev;
         self.dt_prev = s.dt_prev;
         self.rebuild_pressure_operator(s.poisson_drag_dt);
         Ok(())
