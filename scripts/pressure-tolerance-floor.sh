@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Decision 68: what the pressure solve's tolerance costs and changes on the paper box.
-# Runs launch/scenes/paper/box30_v16.2.toml with fluid.pressure_tolerance = 1e-9 (round 1's,
-# the reference), 1e-6 (the default), 1e-10 (tighter: the chaos floor of the contacts), in
+# Runs launch/scenes/paper/box30_v16.2.toml with fluid.pressure_tolerance = 1e-9 (the default,
+# the reference), 1e-6, 1e-10 (tighter: the chaos floor of the contacts), in
 # that order and then again (alternated, against the machine's drift), and prints per run
 # the wall time, the pressure stage, the iterations per step and the continuity error, then
 # each run's cloud metrics against the 1e-9 run's (scripts/compare_metrics.py).

@@ -24,20 +24,22 @@ pub struct PoissonParams {
     pub max_iterations: usize,
     /// Smoothing sweeps before and after the coarse correction.
     pub sweeps: usize,
+    /// Start each solve from φ extrapolated linearly in time from the last two steps
+    /// (decision 69) instead of the last φ.
+    pub extrapolated_guess: bool,
 }
 
 impl Default for PoissonParams {
     fn default() -> Self {
         PoissonParams {
-            // Decision 68: 1e-6 (OpenFOAM's usual final tolerance for p, and the fluid
-            // bench's since round 1). On the paper box it takes 4.0 iterations per step
-            // against 6.0 at 1e-9, keeps continuity to 1e-7 1/s, and moves the cloud less
-            // than the last bits of a reordered sum do.
-            tolerance: 1e-6,
+            // Round 1's 1e-9. Decision 68: 1e-6 is the same physics and 1.5x fewer
+            // iterations, but not yet the default (the ledger test's round-off bound).
+            tolerance: 1e-9,
             max_iterations: 200,
             // V(2,2): measured on the 64³ cavity, 3.5 CG iterations per step against 8.3
             // with V(1,1), and 30 % less time in the pressure solve.
             sweeps: 2,
+            extrapolated_guess: false,
         }
     }
 }

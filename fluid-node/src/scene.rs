@@ -64,10 +64,13 @@ pub struct FluidSpec {
     /// Advection scheme.
     pub advection: Advection,
     /// Relative tolerance of the pressure solve: MG-PCG stops when ‖b − Aφ‖₂ ≤ this · ‖b‖₂
-    /// (decision 68: 1e-6 by default; 1e-9 takes 1.5 times the iterations and moves a settling
+    /// (decision 68: 1e-9 by default; 1e-6 takes 2/3 of the iterations and moves a settling
     /// bead by 3e-10 of its speed).
     #[serde(default = "default_pressure_tolerance")]
     pub pressure_tolerance: f64,
+    /// The pressure solve's first guess (decision 69).
+    #[serde(default)]
+    pub pressure_guess: PressureGuess,
     #[serde(default)]
     /// Uniform body force per unit mass (m/s²).
     pub body_force: [f64; 3],
@@ -171,6 +174,17 @@ pub struct FluidOutput {
     /// Time between ParaView snapshots (s); default duration/20.
     #[serde(default)]
     pub interval: Option<f64>,
+}
+
+/// `fluid.pressure_guess`: where each pressure solve starts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureGuess {
+    /// The last step's φ (round 1's warm start).
+    #[default]
+    Previous,
+    /// φ extrapolated linearly in time from the last two steps (decision 69).
+    Extrapolated,
 }
 
 fn default_pressure_tolerance() -> f64 {
@@ -410,6 +424,7 @@ impl FluidScene {
             advection: f.advection,
             poisson: PoissonParams {
                 tolerance: f.pressure_tolerance,
+                extrapolated_guess: f.pressure_guess == PressureGuess::Extrapolated,
                 ..PoissonParams::default()
             },
         }

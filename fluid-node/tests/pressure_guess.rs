@@ -14,11 +14,12 @@ fn a_pressure_growing_linearly_in_time_is_guessed_exactly() {
     let grid = Grid::new(n, [0.08, 0.08, 0.16], [0.0; 3]);
     let b = Boundaries::all(Bc::NoSlip { velocity: [0.0; 3] });
     let tolerance = 1e-8;
-    let mut s = FluidSolver::new(FluidConfig {
+    let mut cfg = FluidConfig {
         dt: Some(1e-3),
         ..FluidConfig::new(grid, b, 1e-6).with_tolerance(tolerance)
-    })
-    .expect("valid");
+    };
+    cfg.poisson.extrapolated_guess = true;
+    let mut s = FluidSolver::new(cfg).expect("valid");
     let c = 50.0; // m/s³
     let mut iterations = Vec::new();
     for step in 0..12 {

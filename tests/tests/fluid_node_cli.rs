@@ -203,6 +203,10 @@ fn non_finite_fluid_values_and_a_zero_step_are_refused_naming_the_key() {
             "dt = 0.01\npressure_tolerance = 0.0",
             "fluid.pressure_tolerance",
         ),
+        (
+            "dt = 0.01\npressure_guess = \"linear\"",
+            "expected `previous` or `extrapolated`",
+        ),
     ] {
         let dir = scratch_dir("fluid-bad-values");
         let text = plunge_tests::shipped_scene("fluid_still_water_bed.toml", &[("dt = 0.01", to)]);

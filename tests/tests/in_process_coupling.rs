@@ -43,8 +43,9 @@ struct Settling {
     continuity: f64,
 }
 
-/// 300 coupling steps (0.6 s) of the bead, the pressure solved to `tolerance`.
-fn settle(tolerance: f64) -> Settling {
+/// 300 coupling steps (0.6 s) of the bead, the pressure solved to `tolerance` (from the
+/// extrapolated guess of decision 69 when `extrapolated`).
+fn settle(tolerance: f64, extrapolated: bool) -> Settling {
     let (n, h) = ([8, 8, 40], 0.01);
     let grid = FluidGrid {
         origin: Vec3::zeros(),
@@ -54,7 +55,7 @@ fn settle(tolerance: f64) -> Settling {
     let mut b = Boundaries::all(Bc::NoSlip { velocity: [0.0; 3] });
     b.0[2][1] = Bc::Slip; // rigid water surface
     let dt_fluid = 2e-3;
-    let mut fluid = FluidSolver::new(FluidConfig {
+    let mut cfg = FluidConfig {
         dt: Some(dt_fluid),
         ..FluidConfig::new(
             Grid::new(n, [0.08, 0.08, 0.40], [0.0; 3]),
@@ -62,8 +63,9 @@ fn settle(tolerance: f64) -> Settling {
             WATER.viscosity / WATER.density,
         )
         .with_tolerance(tolerance)
-    })
-    .expect("fluid");
+    };
+    cfg.poisson.extrapolated_guess = extrapolated;
+    let mut fluid = FluidSolver::new(cfg).expect("fluid");
 
     let glass = Material {
         name: "glass".into(),
@@ -217,7 +219,7 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
         speeds,
         umax,
         continuity,
-    } = settle(1e-10);
+    } = settle(1e-10, false);
     assert!(continuity < 1e-6, "continuity error {continuity}");
     // Terminal speed: the mean over the last 0.2 s, within 3 % of Schiller–Naumann (0.3564).
     let tail = &speeds[200..];
@@ -228,15 +230,14 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
     assert!(umax > 1e-4 && umax < 0.1, "fluid speed {umax}");
 }
 
-/// Decision 68: the default pressure tolerance (1e-6) is the same physics as a tight one.
-/// A lone bead has no contacts, so nothing chaotic amplifies a difference: what the looser
-/// solve changes is what it changes in the flow the bead feels, step by step.
+/// Decisions 68–69: the pressure solved to 1e-6 from the extrapolated guess is the same
+/// physics as a tight solve. A lone bead has no contacts, so nothing chaotic amplifies a
+/// difference: what the looser solve changes is what it changes in the flow the bead feels.
 #[test]
-fn the_default_pressure_tolerance_moves_a_settling_bead_by_less_than_1e8_of_its_speed() {
-    let default = fluid_node::poisson::PoissonParams::default().tolerance;
-    assert!(default >= 1e-6, "the test is for the default, {default}");
-    let tight = settle(1e-10);
-    let loose = settle(default);
+fn a_pressure_solve_to_1e6_from_the_extrapolated_guess_moves_a_bead_by_less_than_1e8_of_its_speed()
+{
+    let tight = settle(1e-10, false);
+    let loose = settle(1e-6, true);
     let terminal = 0.3564; // Schiller–Naumann, VALIDATION.md P1
     let worst = tight
         .speeds
@@ -245,12 +246,12 @@ fn the_default_pressure_tolerance_moves_a_settling_bead_by_less_than_1e8_of_its_
         .map(|(a, b)| (a - b).abs())
         .fold(0.0f64, f64::max);
     eprintln!(
-        "bead speed, tolerance {default:e} against 1e-10: largest difference {worst:.3e} m/s; \
-         continuity {:.2e} vs {:.2e} 1/s",
+        "bead speed, 1e-6 from the extrapolated guess against 1e-10: largest difference \
+         {worst:.3e} m/s; continuity {:.2e} vs {:.2e} 1/s",
         loose.continuity, tight.continuity
     );
-    // Measured 1.1e-10 m/s at 1e-6 (3e-10 of the speed); a solve to 1e-3 gives 1.4e-6 m/s
-    // and a continuity error of 1e-3 1/s, and fails both checks.
+    // Measured 2.9e-11 m/s (1e-10 of the speed; 1.1e-10 m/s from the last φ); a solve to
+    // 1e-3 gives 1.4e-6 m/s and a continuity error of 1e-3 1/s, and fails both checks.
     assert!(worst < 1e-8 * terminal, "speeds differ by {worst} m/s");
     // Continuity still holds far below any rate the coupling carries (|∂ε/∂t| of a 3 mm
     // bead crossing a 1 cm cell at 0.36 m/s is about 0.5 1/s).

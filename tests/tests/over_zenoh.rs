@@ -37,8 +37,8 @@ fn exchange_lines(run_dir: &Path) -> usize {
 #[test]
 fn a_bead_settles_at_its_terminal_speed_over_zenoh_and_the_ledger_balances() {
     let dir = scratch_dir("zenoh-bead");
-    // The pressure solved to 1e-9 (decision 68; the default is 1e-6) so that continuity is
-    // checked to 1e-8 1/s below, as tight as before the default changed.
+    // The pressure solved to 1e-9, whatever the default (decision 68), so that continuity
+    // is checked to 1e-8 1/s below (a solve to 1e-6 leaves 1e-7 1/s).
     let scene = write_scene(
         &dir,
         "bead.toml",
