@@ -438,8 +438,8 @@ impl FluidSolver {
     /// steps, `φⁿ + (Δt/Δtⁿ⁻¹)(φⁿ − φⁿ⁻¹)`, the simplest of the guesses built from earlier
     /// solutions (Fischer 1998, Comput. Methods Appl. Mech. Engrg. 163:193). The solve still
     /// stops at the same relative residual; on the paper box it takes 3.1 iterations per step
-    /// instead of 4.0 at 1e-6 (decision 69; `fluid.pressure_guess = "extrapolated"`). `phi` holds φⁿ on entry and the guess on return; φⁿ is
-    /// kept as the next step's φⁿ⁻¹.
+    /// instead of 4.0 at 1e-6 (decision 69; `fluid.pressure_guess = "extrapolated"`). `phi`
+    /// holds φⁿ on entry and the guess on return; φⁿ is kept as the next step's φⁿ⁻¹.
     fn extrapolate_pressure(&mut self, phi: &mut [f64], dt: f64, dt_last: f64) {
         match self.phi_prev.as_mut() {
             Some(prev) if prev.len() == phi.len() && dt_last > 0.0 => {

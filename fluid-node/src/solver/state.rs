@@ -78,11 +78,19 @@ mod tests {
     use crate::solver::FluidConfig;
 
     /// A solver restored from the state of another after some steps takes the same next
-    /// steps, bit for bit (the AB2 history and the warm start come along).
+    /// steps, bit for bit (the AB2 history and the warm start come along), from either
+    /// first guess of the pressure solve (the extrapolated one needs φ of two steps).
     #[test]
     fn a_restored_solver_steps_on_in_the_same_bits() {
+        for extrapolated_guess in [false, true] {
+            restored_solver_steps_on_in_the_same_bits(extrapolated_guess);
+        }
+    }
+
+    fn restored_solver_steps_on_in_the_same_bits(extrapolated_guess: bool) {
         let mut cfg = FluidConfig::default();
         cfg.grid.n = [8, 8, 8];
+        cfg.poisson.extrapolated_guess = extrapolated_guess;
         let mut a = FluidSolver::new(cfg.clone()).expect("solver");
         // A cavity-like start: a shear in u_x, so advection and pressure both work.
         for (f, u) in a.u[0].iter_mut().enumerate() {
@@ -102,8 +110,8 @@ mod tests {
             a.step().expect("step");
             b.step().expect("step");
         }
-        assert_eq!(a.u, b.u);
-        assert_eq!(a.phi, b.phi);
+        assert_eq!(a.u, b.u, "guess extrapolated: {extrapolated_guess}");
+        assert_eq!(a.phi, b.phi, "guess extrapolated: {extrapolated_guess}");
         assert_eq!((a.time, a.steps), (b.time, b.steps));
     }
 }
