@@ -355,7 +355,7 @@ fn run_in_pool(
         Some(_) => Some(open_csv(
             out,
             "ledger.csv",
-            "step,t,drag_x,drag_y,drag_z,source_x,source_y,source_z,particle_volume,solid_volume_from_eps",
+            "step,t,drag_x,drag_y,drag_z,source_x,source_y,source_z,particle_volume,solid_volume_from_eps,drag_magnitude_x,drag_magnitude_y,drag_magnitude_z",
             restart_outputs.as_ref(),
         )?),
         None => None,
@@ -554,7 +554,7 @@ impl StepObserver for RunObserver<'_> {
         if let Some(l) = &mut self.ledger {
             let g = &fields.ledger;
             l.row(&format!(
-                "{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+                "{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
                 fields.step,
                 world.time,
                 g.drag_on_particles[0],
@@ -564,7 +564,10 @@ impl StepObserver for RunObserver<'_> {
                 g.source_to_fluid[1],
                 g.source_to_fluid[2],
                 g.particle_volume,
-                g.solid_volume_from_eps
+                g.solid_volume_from_eps,
+                g.drag_magnitude[0],
+                g.drag_magnitude[1],
+                g.drag_magnitude[2]
             ))?;
         }
         Ok(())

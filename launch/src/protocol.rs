@@ -103,7 +103,8 @@ fn handshake_of(msgs: &[Recorded], role: &str) -> Result<Handshake, String> {
 /// side sends one too, the same), every frame
 /// through the codec's checks (version, run id, checksum, grid id, field lengths), steps
 /// 0, 1, 2, … on each side with the handshake's dt, the ledger balanced on every DEM frame
-/// (drag on the particles + source to the fluid = 0 within 1e-12 of the drag), and a STOP
+/// (drag on the particles + source to the fluid = 0 within 1e-12 of Σ|fᵢ|, or of the drag
+/// when the frame does not carry Σ|fᵢ|), and a STOP
 /// at the end of a complete run.
 ///
 /// With the run's key, also every MAC: the handshakes' with the run key, the frames' and
@@ -165,7 +166,7 @@ pub fn check(path: &Path, key: Option<&RunKey>) -> Result<CheckReport, String> {
             match ParticleFields::decode(data, &run_id, grid.grid_id, dims) {
                 Ok(p) => {
                     let drag = p.ledger.drag_on_particles;
-                    let size = drag.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    let size = p.ledger.momentum_scale();
                     for (a, (d, s)) in drag.iter().zip(p.ledger.source_to_fluid).enumerate() {
                         let off = (d + s).abs();
                         if off > 1e-12 * size.max(1e-30) {

@@ -296,7 +296,7 @@ extern "C" {
 #endif // __cplusplus
 
 /**
- * The library's version and the protocol it speaks, e.g. "plunge-link 0.1.0, protocol 0.6".
+ * The library's version and the protocol it speaks, e.g. "plunge-link 0.1.0, protocol 0.7".
  */
 const char *plunge_version(void);
 

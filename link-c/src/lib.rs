@@ -218,7 +218,7 @@ pub(crate) unsafe fn opt_str(p: *const c_char, what: &str) -> Result<Option<Stri
         .map_err(|_| format!("{what} is not UTF-8"))
 }
 
-/// The library's version and the protocol it speaks, e.g. "plunge-link 0.1.0, protocol 0.6".
+/// The library's version and the protocol it speaks, e.g. "plunge-link 0.1.0, protocol 0.7".
 #[no_mangle]
 pub extern "C" fn plunge_version() -> *const c_char {
     static VERSION: std::sync::OnceLock<CString> = std::sync::OnceLock::new();
@@ -653,6 +653,9 @@ pub unsafe extern "C" fn plunge_frame_set_ledger(
                 source_to_fluid: g.source_to_fluid,
                 particle_volume: g.particle_volume,
                 solid_volume_from_eps: g.solid_volume_from_eps,
+                // Not in the C ABI: a frame without it is checked against |drag| (the
+                // protocol's fallback), so PlungeLedger keeps its layout.
+                drag_magnitude: [0.0; 3],
             });
             PlungeStatus::Ok
         }

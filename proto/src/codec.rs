@@ -96,6 +96,11 @@ impl LedgerValues {
             source_to_fluid: self.source_to_fluid.to_vec(),
             particle_volume: self.particle_volume,
             solid_volume_from_eps: self.solid_volume_from_eps,
+            drag_magnitude: if self.drag_magnitude == [0.0; 3] {
+                Vec::new()
+            } else {
+                self.drag_magnitude.to_vec()
+            },
         }
     }
 
@@ -106,6 +111,7 @@ impl LedgerValues {
             source_to_fluid: three(&l.source_to_fluid),
             particle_volume: l.particle_volume,
             solid_volume_from_eps: l.solid_volume_from_eps,
+            drag_magnitude: three(&l.drag_magnitude),
         }
     }
 }
@@ -284,6 +290,7 @@ mod tests {
                 source_to_fluid: [0.0, 0.0, -2.0],
                 particle_volume: 1e-6,
                 solid_volume_from_eps: 1e-6,
+                drag_magnitude: [0.0, 0.0, 2.5],
             },
         }
     }
@@ -296,6 +303,28 @@ mod tests {
         let back = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect("valid");
         assert_eq!(back, p);
         assert_eq!(back.ledger.imbalance(), (0.0, 0.0));
+    }
+
+    /// A resting bed: forces of ±1 N cancel to 1e-6 N, and the sums differ by 1e-17 N of
+    /// round-off. Against Σ|fᵢ| that is 5e-18; against the cancelled net drag it would be
+    /// 1e-11. A sender without `drag_magnitude` (protocol 0.6, the C link) is measured
+    /// against the net drag, as before.
+    #[test]
+    fn the_momentum_imbalance_is_measured_against_the_sum_of_the_force_magnitudes() {
+        let mut p = particle_fields();
+        p.ledger.drag_on_particles = [0.0, 0.0, 1e-6];
+        p.ledger.source_to_fluid = [0.0, 0.0, -1e-6 + 1e-17];
+        p.ledger.drag_magnitude = [0.0, 0.0, 2.0];
+        let d = dims();
+        let back = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect("valid");
+        assert_eq!(back.ledger.momentum_scale(), 2.0);
+        let (m, _) = back.ledger.imbalance();
+        assert!((m - 5e-18).abs() < 1e-20, "{m}");
+        p.ledger.drag_magnitude = [0.0; 3];
+        let old = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect("valid");
+        assert_eq!(old.ledger.drag_magnitude, [0.0; 3]);
+        assert_eq!(old.ledger.momentum_scale(), 1e-6);
+        assert!((old.ledger.imbalance().0 - 1e-11).abs() < 1e-13);
     }
 
     #[test]

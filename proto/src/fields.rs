@@ -76,21 +76,35 @@ pub struct LedgerValues {
     pub particle_volume: f64,
     /// ∫(1 − ε) dV over the grid (m³).
     pub solid_volume_from_eps: f64,
+    /// Σᵢ |fᵢ| per axis over the particles' fluid forces (N), the scale of the round-off in
+    /// `drag_on_particles` and `source_to_fluid` (protocol 0.7; all zero = not sent). When a
+    /// bed's forces cancel, the net drag is no scale for the round-off of its sum.
+    pub drag_magnitude: [f64; 3],
 }
 
 impl LedgerValues {
-    /// Largest relative imbalance of momentum (|drag + source| / max(|drag|, floor)) and
-    /// of volume (|V_p − ∫(1−ε)| / max(V_p, floor)).
+    /// The force against which the momentum imbalance is measured: |Σᵢ |fᵢ|| when the
+    /// sender gave `drag_magnitude`, else |drag| (a frame of an older sender or a C link).
+    /// The round-off of an n-term sum is bounded by n·u·Σ|fᵢ| (Higham 2002, §4.2), not by
+    /// the net sum, which cancels in a resting bed.
+    pub fn momentum_scale(&self) -> f64 {
+        let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let magnitude = norm(&self.drag_magnitude);
+        if magnitude > 0.0 {
+            magnitude
+        } else {
+            norm(&self.drag_on_particles)
+        }
+    }
+
+    /// Largest relative imbalance of momentum (|drag + source| / max(scale, floor), the
+    /// scale of [`Self::momentum_scale`]) and of volume (|V_p − ∫(1−ε)| / max(V_p, floor)).
     pub fn imbalance(&self) -> (f64, f64) {
         let d: f64 = (0..3)
             .map(|a| (self.drag_on_particles[a] + self.source_to_fluid[a]).powi(2))
             .sum::<f64>()
             .sqrt();
-        let scale = (0..3)
-            .map(|a| self.drag_on_particles[a].powi(2))
-            .sum::<f64>()
-            .sqrt()
-            .max(1e-300);
+        let scale = self.momentum_scale().max(1e-300);
         let v = (self.particle_volume - self.solid_volume_from_eps).abs()
             / self.particle_volume.max(1e-300);
         (d / scale, v)

@@ -203,6 +203,13 @@ pub fn checksum(frame: &FieldFrame) -> u64 {
         }
         word(&mut h, l.particle_volume.to_bits());
         word(&mut h, l.solid_volume_from_eps.to_bits());
+        // Protocol 0.7: only when sent, so a ledger without it hashes as in 0.6.
+        if !l.drag_magnitude.is_empty() {
+            word(&mut h, l.drag_magnitude.len() as u64);
+            for x in &l.drag_magnitude {
+                word(&mut h, x.to_bits());
+            }
+        }
     }
     for f in &frame.fields {
         bytes(&mut h, f.name.as_bytes());
@@ -282,6 +289,7 @@ mod tests {
                 source_to_fluid: vec![0.0, 0.0, -1.5],
                 particle_volume: 2e-6,
                 solid_volume_from_eps: 2e-6,
+                drag_magnitude: vec![0.25, 0.5, 1.75],
             }),
             ..Default::default()
         }
@@ -330,7 +338,7 @@ mod tests {
     fn a_flipped_bit_in_the_header_or_the_ledger_is_caught_by_the_checksum() {
         let good = FieldFrame::decode(encode_frame(sample()).as_slice()).expect("decodes");
         type Edit = fn(&mut FieldFrame);
-        let edits: [(&str, Edit); 6] = [
+        let edits: [(&str, Edit); 7] = [
             ("time", |f| f.time = f64::from_bits(f.time.to_bits() ^ 1)),
             ("dt", |f| f.dt = f64::from_bits(f.dt.to_bits() ^ 1)),
             ("step", |f| f.step ^= 1),
@@ -338,6 +346,11 @@ mod tests {
             ("ledger drag", |f| {
                 if let Some(l) = f.ledger.as_mut() {
                     l.drag_on_particles[2] = f64::from_bits(l.drag_on_particles[2].to_bits() ^ 1)
+                }
+            }),
+            ("ledger magnitude", |f| {
+                if let Some(l) = f.ledger.as_mut() {
+                    l.drag_magnitude[1] = f64::from_bits(l.drag_magnitude[1].to_bits() ^ 1)
                 }
             }),
             ("ledger volume", |f| {

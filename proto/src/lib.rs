@@ -42,7 +42,7 @@ pub mod msg {
 }
 
 /// Version of the exchange protocol: a peer with another major version is refused.
-pub const PROTOCOL_VERSION: (u32, u32) = (0, 6);
+pub const PROTOCOL_VERSION: (u32, u32) = (0, 7);
 
 pub use fields::{
     grid_hash, FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields, BOUNDARY_KINDS,

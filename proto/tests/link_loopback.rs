@@ -62,6 +62,7 @@ fn analytic(k: u64, dims: GridDims, vc: f64) -> ParticleFields {
             source_to_fluid: given,
             particle_volume: v_solid,
             solid_volume_from_eps: 0.0, // filled in below from the field itself
+            drag_magnitude: drag.map(f64::abs),
         },
     }
 }

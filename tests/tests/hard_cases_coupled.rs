@@ -5,13 +5,18 @@ use plunge_tests::{
 };
 use std::path::Path;
 
-/// Every exchange: drag on the particles + momentum given to the fluid = 0 (ledger.csv).
+/// Every exchange: drag on the particles + momentum given to the fluid = 0 (ledger.csv),
+/// within round-off: 1e-12 of Σᵢ|fᵢ| (columns 10-12). Each sum has a few hundred terms, so
+/// its round-off is ~1e-14 of Σᵢ|fᵢ| (Higham 2002, §4.2); a resting bed's net drag cancels
+/// and is no scale for it. A force lost or counted twice is a whole |fᵢ|, far above 1e-12.
 fn assert_ledger_balanced(dem: &Path) {
     for r in csv_rows(&dem.join("ledger.csv")) {
         let drag = (r[2].powi(2) + r[3].powi(2) + r[4].powi(2)).sqrt();
+        let magnitude = (r[10].powi(2) + r[11].powi(2) + r[12].powi(2)).sqrt();
+        assert!(magnitude >= drag * (1.0 - 1e-9), "Σ|fᵢ| below |Σfᵢ|: {r:?}");
         for a in 0..3 {
             assert!(
-                (r[2 + a] + r[5 + a]).abs() <= 1e-12 * drag.max(1e-30),
+                (r[2 + a] + r[5 + a]).abs() <= 1e-12 * magnitude.max(1e-30),
                 "row {r:?}"
             );
         }

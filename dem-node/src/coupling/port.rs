@@ -157,6 +157,7 @@ impl ParticleSide {
         let drag: Vec<Vec3> = p.drag_impulse.iter().map(|j| j / self.interval).collect();
         p.drag_impulse.iter_mut().for_each(|j| *j = Vec3::zeros());
         let total = drag.iter().fold(Vec3::zeros(), |a, f| a + f);
+        let magnitude = drag.iter().fold(Vec3::zeros(), |a, f| a + f.abs());
         let vc = grid.cell_volume();
         let (source, coefficient, given) = match self.spec.momentum {
             MomentumExchange::Explicit => {
@@ -190,6 +191,7 @@ impl ParticleSide {
             source_to_fluid: given,
             particle_volume: (0..p.len()).map(|i| p.volume(i)).sum(),
             solid_volume_from_eps: eps.iter().map(|e| (1.0 - e) * vc).sum(),
+            drag_magnitude: [magnitude.x, magnitude.y, magnitude.z],
         };
         if total.norm() > 0.0 {
             self.ledger_max = self.ledger_max.max(ledger.imbalance().0);

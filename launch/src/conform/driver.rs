@@ -362,7 +362,7 @@ impl Ctx {
             let p = ParticleFields::decode(body.to_vec(), run, id, dims)
                 .map_err(|e| format!("frame {k}: {e}"))?;
             let drag = p.ledger.drag_on_particles;
-            let size = drag.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let size = p.ledger.momentum_scale();
             for (a, (d, s)) in drag.iter().zip(p.ledger.source_to_fluid).enumerate() {
                 let off = (d + s).abs();
                 if off > 1e-12 * size.max(1e-30) {

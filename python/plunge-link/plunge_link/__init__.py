@@ -149,7 +149,7 @@ def _check(status):
 
 
 def version():
-    """The library's version and protocol, e.g. "plunge-link 0.1.0, protocol 0.6"."""
+    """The library's version and protocol, e.g. "plunge-link 0.1.0, protocol 0.7"."""
     return _lib.plunge_version().decode()
 
 

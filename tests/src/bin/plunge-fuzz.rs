@@ -95,6 +95,8 @@ fn seeds(target: &str) -> Vec<Vec<u8>> {
                     source_to_fluid: [0.0, 0.0, -1.0],
                     particle_volume: 1e-6,
                     solid_volume_from_eps: 1e-6,
+                    // Not sent, so the seed frames hash as in protocol 0.6's corpus.
+                    drag_magnitude: [0.0; 3],
                 },
             };
             let f = FluidFields {
