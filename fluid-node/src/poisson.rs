@@ -32,14 +32,17 @@ pub struct PoissonParams {
 impl Default for PoissonParams {
     fn default() -> Self {
         PoissonParams {
-            // Round 1's 1e-9. Decision 68: 1e-6 is the same physics and 1.5x fewer
-            // iterations, but not yet the default (the ledger test's round-off bound).
-            tolerance: 1e-9,
+            // Decision 68: 1e-6 (OpenFOAM's usual final tolerance for p, and the fluid
+            // bench's since round 1). On the paper box it takes 4.0 iterations per step
+            // against 6.0 at 1e-9, keeps continuity to 1e-7 1/s, and moves the cloud less
+            // than the last bits of a reordered sum do.
+            tolerance: 1e-6,
             max_iterations: 200,
             // V(2,2): measured on the 64³ cavity, 3.5 CG iterations per step against 8.3
             // with V(1,1), and 30 % less time in the pressure solve.
             sweeps: 2,
-            extrapolated_guess: false,
+            // Decision 69: 3.1 iterations per step on the paper box at 1e-6, against 4.0.
+            extrapolated_guess: true,
         }
     }
 }

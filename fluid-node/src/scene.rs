@@ -64,8 +64,8 @@ pub struct FluidSpec {
     /// Advection scheme.
     pub advection: Advection,
     /// Relative tolerance of the pressure solve: MG-PCG stops when ‖b − Aφ‖₂ ≤ this · ‖b‖₂
-    /// (decision 68: 1e-9 by default; 1e-6 takes 2/3 of the iterations and moves a settling
-    /// bead by 3e-10 of its speed).
+    /// (decision 68: 1e-6 by default; round 1's 1e-9 takes 1.5 times the iterations and moves
+    /// a settling bead by 3e-10 of its speed).
     #[serde(default = "default_pressure_tolerance")]
     pub pressure_tolerance: f64,
     /// The pressure solve's first guess (decision 69).
@@ -181,9 +181,9 @@ pub struct FluidOutput {
 #[serde(rename_all = "snake_case")]
 pub enum PressureGuess {
     /// The last step's φ (round 1's warm start).
-    #[default]
     Previous,
-    /// φ extrapolated linearly in time from the last two steps (decision 69).
+    /// φ extrapolated linearly in time from the last two steps (decision 69; the default).
+    #[default]
     Extrapolated,
 }
 
