@@ -19,6 +19,7 @@ pub mod drag;
 pub mod effects;
 pub mod energy;
 pub mod error;
+pub mod fill_cache;
 pub mod forces;
 pub mod integrate;
 pub mod material;

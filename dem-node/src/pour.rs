@@ -130,6 +130,58 @@ pub fn settle(
     })
 }
 
+/// [`settle`] through the fill cache in `cache` (`fill_cache`; `None`: no cache): a fill
+/// cached for the same inputs under the same code is returned as it is (the bits the pour
+/// gives), else the beads are poured and the result kept. The flag says it came from the
+/// cache. A cache that cannot be written costs only the next run's pour.
+#[allow(clippy::too_many_arguments)]
+pub fn settle_cached(
+    cache: Option<&std::path::Path>,
+    template: &WorldConfig,
+    container: Container,
+    wall_material: u16,
+    material: u16,
+    density: f64,
+    x: &[Vec3],
+    radius: &[f64],
+) -> Result<(Poured, bool), String> {
+    let Some(dir) = cache else {
+        return settle(
+            template,
+            container,
+            wall_material,
+            material,
+            density,
+            x,
+            radius,
+        )
+        .map(|p| (p, false));
+    };
+    let key = crate::fill_cache::FillKey::of(
+        template,
+        &container,
+        wall_material,
+        material,
+        density,
+        x,
+        radius,
+    );
+    if let Some(p) = crate::fill_cache::load(dir, &key) {
+        return Ok((p, true));
+    }
+    let p = settle(
+        template,
+        container,
+        wall_material,
+        material,
+        density,
+        x,
+        radius,
+    )?;
+    let _ = crate::fill_cache::store(dir, &key, &p);
+    Ok((p, false))
+}
+
 /// Poured fills as a file (`dem-node couple --fill FILE`): the launcher pours when it
 /// checks the scene and hands the result to the DEM node, which then does not pour again
 /// (the same deterministic pour: the same bits). Tied to the scene's text by its hash.

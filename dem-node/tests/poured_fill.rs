@@ -44,7 +44,7 @@ struct Fill {
 fn pour(width: f64, friction: f64, seed: u64) -> Fill {
     let (w, info) = LoadedScene::from_str(&scene(width, friction, seed), "pour.toml")
         .expect("valid scene")
-        .build()
+        .build_uncached()
         .expect("builds");
     let f = &info.fills[0];
     let p = &w.particles;
@@ -120,7 +120,7 @@ fn a_pour_reaches_random_packing_and_repeats_by_seed() {
 fn a_saved_fill_builds_the_same_world_and_is_tied_to_its_scene() {
     let text = scene(0.02, 0.3, 1);
     let loaded = LoadedScene::from_str(&text, "pour.toml").expect("valid scene");
-    let (w, info) = loaded.build().expect("builds");
+    let (w, info) = loaded.build_uncached().expect("builds");
     let hash = plunge_proto::checkpoint::scene_hash(&loaded.source);
     let saved = dem_node::pour::SavedFills {
         scene_hash: format!("{hash:016x}"),
@@ -149,5 +149,66 @@ fn a_saved_fill_builds_the_same_world_and_is_tied_to_its_scene() {
         e.contains("poured.toml") && e.contains("poured for another scene"),
         "{e}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The fill cache (`dem_node::fill_cache`) serves the bits the pour gives: a second build
+/// takes the cached fill and places every bead where pouring placed it; an entry cut short
+/// is a miss, poured again and rewritten whole; another seed is another key.
+#[test]
+fn a_cached_fill_is_the_poured_fill_to_the_bit() {
+    let dir = std::env::temp_dir().join(format!("plunge-fill-cache-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let loaded = LoadedScene::from_str(&scene(0.02, 0.3, 1), "pour.toml").expect("valid scene");
+    let (poured, _) = loaded.build_uncached().expect("builds");
+    let build = |l: &LoadedScene| {
+        let (w, info) = l.build_with_cache(&dir).expect("builds");
+        (
+            w.particles.x.clone(),
+            w.particles.radius.clone(),
+            info.fills[0].cached,
+        )
+    };
+    let (x1, r1, cached1) = build(&loaded);
+    assert!(!cached1, "an empty cache is a miss");
+    let (x2, r2, cached2) = build(&loaded);
+    assert!(cached2, "the second build is served by the cache");
+    assert_eq!(x1, poured.particles.x);
+    assert_eq!(
+        x2, poured.particles.x,
+        "the cached fill is the poured one, to the bit"
+    );
+    assert_eq!(
+        (&r1, &r2),
+        (&poured.particles.radius, &poured.particles.radius)
+    );
+    let entries: Vec<_> = std::fs::read_dir(&dir)
+        .expect("cache dir")
+        .flatten()
+        .collect();
+    assert_eq!(entries.len(), 1, "one entry, no temporary file left");
+    // Cut short: a miss, poured again, and the entry rewritten whole.
+    let entry = entries[0].path();
+    let bytes = std::fs::read(&entry).expect("entry");
+    std::fs::write(&entry, &bytes[..bytes.len() - 9]).expect("cut");
+    let (x3, _, cached3) = build(&loaded);
+    assert!(!cached3, "a cut entry is a miss");
+    assert_eq!(x3, poured.particles.x);
+    assert_eq!(
+        std::fs::read(&entry).expect("entry"),
+        bytes,
+        "rewritten whole"
+    );
+    // A flipped byte of the key inside the entry: a miss too.
+    let mut flipped = bytes.clone();
+    flipped[dem_node::fill_cache::MAGIC.len() + 3] ^= 1;
+    std::fs::write(&entry, &flipped).expect("flip");
+    assert!(!build(&loaded).2, "an entry of another key is a miss");
+    // Another seed starts the beads elsewhere: another key, another fill.
+    let other = LoadedScene::from_str(&scene(0.02, 0.3, 2), "pour.toml").expect("valid scene");
+    let (x4, _, cached4) = build(&other);
+    assert!(!cached4, "another seed is another key");
+    assert_ne!(x4, poured.particles.x);
+    assert_eq!(std::fs::read_dir(&dir).expect("cache dir").count(), 2);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -54,7 +54,13 @@ impl FaceVelocity {
         for a in 0..3 {
             let mut d = grid.n;
             d[a] += 1;
-            let pick = [0, 1, 2].map(|b| st[b][usize::from(b == a)]);
+            // Written out rather than `[0, 1, 2].map(..)`, which the compiler left as a
+            // call per element in this loop (perf: 7 % of the DEM node on the paper box).
+            let pick = [
+                st[0][usize::from(a == 0)],
+                st[1][usize::from(a == 1)],
+                st[2][usize::from(a == 2)],
+            ];
             let weights = trilinear(pick, d);
             a_val[a] = Self::weighted(&self.u[a], &weights);
             b_val[a] = Self::weighted(&other.u[a], &weights);
@@ -87,7 +93,11 @@ pub fn face_weights(g: &FluidGrid, a: usize, x: Vec3) -> [(usize, f64); 8] {
 /// arithmetic, in the same order, as computing it for each).
 #[inline]
 pub fn lattice(g: &FluidGrid, x: Vec3) -> [f64; 3] {
-    [0, 1, 2].map(|b| (x[b] - g.origin[b]) / g.h[b])
+    [
+        (x[0] - g.origin[0]) / g.h[0],
+        (x[1] - g.origin[1]) / g.h[1],
+        (x[2] - g.origin[2]) / g.h[2],
+    ]
 }
 
 /// [`face_weights`] at lattice coordinates `s` ([`lattice`]).
@@ -140,12 +150,13 @@ pub fn axis_stencil(s: f64, faces: bool, n: usize) -> AxisStencil {
 /// all of them.
 #[inline]
 pub fn stencils(g: &FluidGrid, s: [f64; 3]) -> [[AxisStencil; 2]; 3] {
-    [0, 1, 2].map(|b| {
+    let axis = |b: usize| {
         [
             axis_stencil(s[b], false, g.n[b]),
             axis_stencil(s[b], true, g.n[b]),
         ]
-    })
+    };
+    [axis(0), axis(1), axis(2)]
 }
 
 /// The eight lattice points of a stencil (in the order k, j, i, the last fastest) on a

@@ -11,6 +11,7 @@ use crate::world::{DemWorld, WorldConfig};
 use crate::Vec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::path::Path;
 
 impl LoadedScene {
     /// The world's configuration from the scene, with these walls, step and skin (the
@@ -45,9 +46,20 @@ impl LoadedScene {
             .unwrap_or(2.0 * p.max_radius() / 3.0)
     }
 
-    /// Build the world (particles placed, step chosen, walls set).
+    /// Build the world (particles placed, step chosen, walls set). Poured fills come from
+    /// the fill cache the environment names when it holds them (`fill_cache`).
     pub fn build(&self) -> Result<(DemWorld, SceneInfo), SceneError> {
         self.build_with_fills(None)
+    }
+
+    /// [`LoadedScene::build`] that pours every poured fill, whatever the cache holds.
+    pub fn build_uncached(&self) -> Result<(DemWorld, SceneInfo), SceneError> {
+        self.build_from(None, None)
+    }
+
+    /// [`LoadedScene::build`] with the fill cache in `dir` instead of the environment's.
+    pub fn build_with_cache(&self, dir: &Path) -> Result<(DemWorld, SceneInfo), SceneError> {
+        self.build_from(None, Some(dir))
     }
 
     /// [`LoadedScene::build`], taking the poured fills from `saved` (already checked
@@ -55,6 +67,16 @@ impl LoadedScene {
     pub fn build_with_fills(
         &self,
         saved: Option<&pour::SavedFills>,
+    ) -> Result<(DemWorld, SceneInfo), SceneError> {
+        let cache = crate::fill_cache::default_dir();
+        self.build_from(saved, cache.as_deref())
+    }
+
+    /// The build itself: fills from `saved`, else from the cache in `cache`, else poured.
+    fn build_from(
+        &self,
+        saved: Option<&pour::SavedFills>,
+        cache: Option<&Path>,
     ) -> Result<(DemWorld, SceneInfo), SceneError> {
         let s = &self.scene;
         let mut sets: Vec<Vec<NewParticle>> = Vec::new();
@@ -114,9 +136,10 @@ impl LoadedScene {
                 let x: Vec<Vec3> = set.iter().map(|p| p.x).collect();
                 let r: Vec<f64> = set.iter().map(|p| p.radius).collect();
                 let given = saved.and_then(|f| f.sets.iter().find(|s| s.set == k));
-                let poured = match given {
-                    Some(s) => s.fill.clone(),
-                    None => pour::settle(
+                let (poured, cached) = match given {
+                    Some(s) => (s.fill.clone(), false),
+                    None => pour::settle_cached(
+                        cache,
                         &template,
                         container,
                         wall_mat,
@@ -137,7 +160,7 @@ impl LoadedScene {
                         ..first
                     })
                     .collect();
-                fills.push((k, poured));
+                fills.push((k, poured, cached));
             }
         }
         let set_counts: Vec<usize> = sets.iter().map(Vec::len).collect();
@@ -225,20 +248,21 @@ impl LoadedScene {
                 scales: self.cloud_scales(),
                 poured: fills
                     .iter()
-                    .map(|(k, p)| pour::SavedFill {
+                    .map(|(k, p, _)| pour::SavedFill {
                         set: *k,
                         fill: p.clone(),
                     })
                     .collect(),
                 fills: fills
                     .into_iter()
-                    .map(|(k, p)| Fill {
+                    .map(|(k, p, cached)| Fill {
                         set: k,
                         packing: p.packing,
                         poured: p.poured,
                         struck_off: p.struck_off,
                         time: p.time,
                         final_speed: p.final_speed,
+                        cached,
                     })
                     .collect(),
                 gates,

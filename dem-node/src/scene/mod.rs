@@ -98,14 +98,25 @@ pub struct Fill {
     pub time: f64,
     /// Largest bead speed when the settling stopped (m/s).
     pub final_speed: f64,
+    /// Served by the fill cache (`fill_cache`) instead of poured.
+    pub cached: bool,
 }
 
 impl Fill {
     /// One line for logs and `plunge check`.
     pub fn describe(&self, name: &str) -> String {
         format!(
-            "poured fill of {name}: packing {:.3} after {:.3} s of pouring ({} poured, {} struck off at the bulk-volume line, largest speed at the end {:.1e} m/s)",
-            self.packing, self.time, self.poured, self.struck_off, self.final_speed
+            "poured fill of {name}: packing {:.3} after {:.3} s of pouring ({} poured, {} struck off at the bulk-volume line, largest speed at the end {:.1e} m/s){}",
+            self.packing,
+            self.time,
+            self.poured,
+            self.struck_off,
+            self.final_speed,
+            if self.cached {
+                "; from the fill cache (the same bits; PLUNGE_CACHE_DIR=off pours again)"
+            } else {
+                ""
+            }
         )
     }
 }
