@@ -15,9 +15,7 @@
 //!   read back as exactly that (cut short, another key, another format) is a miss: the
 //!   fill is poured again and the entry rewritten. Entries are written to a temporary file
 //!   and renamed, so concurrent runs never read half an entry.
-use crate::pour::{Container, Poured};
-use crate::world::WorldConfig;
-use crate::Vec3;
+use crate::pour::{PourInputs, Poured};
 use std::path::{Path, PathBuf};
 
 /// First bytes of a cache entry (the format's version is in it).
@@ -34,31 +32,23 @@ pub const CODE_ID: &str = env!("PLUNGE_DEM_CODE_ID");
 pub struct FillKey(pub [u8; 32]);
 
 impl FillKey {
-    /// The key of `pour::settle`'s arguments under this build's code.
-    pub fn of(
-        template: &WorldConfig,
-        container: &Container,
-        wall_material: u16,
-        material: u16,
-        density: f64,
-        x: &[Vec3],
-        radius: &[f64],
-    ) -> FillKey {
+    /// The key of a pour's inputs under this build's code.
+    pub fn of(input: &PourInputs) -> FillKey {
         let mut h = blake3::Hasher::new();
         h.update(CODE_ID.as_bytes());
-        h.update(format!("{template:?}").as_bytes());
-        h.update(format!("{container:?}").as_bytes());
-        h.update(&wall_material.to_le_bytes());
-        h.update(&material.to_le_bytes());
-        h.update(&density.to_bits().to_le_bytes());
-        h.update(&(x.len() as u64).to_le_bytes());
-        for p in x {
+        h.update(format!("{:?}", input.template).as_bytes());
+        h.update(format!("{:?}", input.container).as_bytes());
+        h.update(&input.wall_material.to_le_bytes());
+        h.update(&input.material.to_le_bytes());
+        h.update(&input.density.to_bits().to_le_bytes());
+        h.update(&(input.x.len() as u64).to_le_bytes());
+        for p in input.x {
             for c in p.iter() {
                 h.update(&c.to_bits().to_le_bytes());
             }
         }
-        h.update(&(radius.len() as u64).to_le_bytes());
-        for r in radius {
+        h.update(&(input.radius.len() as u64).to_le_bytes());
+        for r in input.radius {
             h.update(&r.to_bits().to_le_bytes());
         }
         FillKey(*h.finalize().as_bytes())

@@ -43,18 +43,39 @@ pub struct Poured {
 /// Speed under which every bead counts as at rest (m/s).
 pub const AT_REST: f64 = 5e-3;
 
-/// Pour the beads at `x` (radii `radius`, material `material` of `density`) into
-/// `container`. `template` gives materials, contact models, gravity, step and skin; the
-/// pour's own box is the container, walled on all sides, up to the column top.
-pub fn settle(
-    template: &WorldConfig,
-    container: Container,
-    wall_material: u16,
-    material: u16,
-    density: f64,
-    x: &[Vec3],
-    radius: &[f64],
-) -> Result<Poured, String> {
+/// Everything a pour depends on: the beads at `x` (radii `radius`, material `material` of
+/// `density`), the `container` (walls of `wall_material`), and the `template` that gives
+/// materials, contact models, gravity, step and skin.
+#[derive(Debug, Clone, Copy)]
+pub struct PourInputs<'a> {
+    /// Materials, contact models, gravity, step and skin.
+    pub template: &'a WorldConfig,
+    /// The container the beads are poured into.
+    pub container: Container,
+    /// Material of the container's walls.
+    pub wall_material: u16,
+    /// Material of the beads.
+    pub material: u16,
+    /// Density of the beads (kg/m³).
+    pub density: f64,
+    /// Start positions of the beads (m).
+    pub x: &'a [Vec3],
+    /// Their radii (m).
+    pub radius: &'a [f64],
+}
+
+/// Pour the beads of `input` into its container; the pour's own box is the container,
+/// walled on all sides, up to the column top.
+pub fn settle(input: &PourInputs) -> Result<Poured, String> {
+    let PourInputs {
+        template,
+        container,
+        wall_material,
+        material,
+        density,
+        x,
+        radius,
+    } = *input;
     let g = template.gravity.norm();
     if g <= 0.0 {
         return Err("a poured fill needs gravity (`domain.gravity`)".into());
@@ -134,50 +155,18 @@ pub fn settle(
 /// cached for the same inputs under the same code is returned as it is (the bits the pour
 /// gives), else the beads are poured and the result kept. The flag says it came from the
 /// cache. A cache that cannot be written costs only the next run's pour.
-#[allow(clippy::too_many_arguments)]
 pub fn settle_cached(
     cache: Option<&std::path::Path>,
-    template: &WorldConfig,
-    container: Container,
-    wall_material: u16,
-    material: u16,
-    density: f64,
-    x: &[Vec3],
-    radius: &[f64],
+    input: &PourInputs,
 ) -> Result<(Poured, bool), String> {
     let Some(dir) = cache else {
-        return settle(
-            template,
-            container,
-            wall_material,
-            material,
-            density,
-            x,
-            radius,
-        )
-        .map(|p| (p, false));
+        return settle(input).map(|p| (p, false));
     };
-    let key = crate::fill_cache::FillKey::of(
-        template,
-        &container,
-        wall_material,
-        material,
-        density,
-        x,
-        radius,
-    );
+    let key = crate::fill_cache::FillKey::of(input);
     if let Some(p) = crate::fill_cache::load(dir, &key) {
         return Ok((p, true));
     }
-    let p = settle(
-        template,
-        container,
-        wall_material,
-        material,
-        density,
-        x,
-        radius,
-    )?;
+    let p = settle(input)?;
     let _ = crate::fill_cache::store(dir, &key, &p);
     Ok((p, false))
 }

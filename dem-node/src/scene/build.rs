@@ -140,13 +140,15 @@ impl LoadedScene {
                     Some(s) => (s.fill.clone(), false),
                     None => pour::settle_cached(
                         cache,
-                        &template,
-                        container,
-                        wall_mat,
-                        first.material,
-                        first.density,
-                        &x,
-                        &r,
+                        &pour::PourInputs {
+                            template: &template,
+                            container,
+                            wall_material: wall_mat,
+                            material: first.material,
+                            density: first.density,
+                            x: &x,
+                            radius: &r,
+                        },
                     )
                     .map_err(|m| self.err(&format!("particles[{k}].release"), m))?,
                 };
