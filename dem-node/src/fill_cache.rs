@@ -90,7 +90,10 @@ pub fn store(dir: &Path, key: &FillKey, fill: &Poured) -> Result<(), String> {
     let body = postcard::to_allocvec(fill).map_err(|e| format!("fill cache: {e}"))?;
     std::fs::create_dir_all(dir).map_err(|e| format!("fill cache {}: {e}", dir.display()))?;
     let name = key.file_name();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    // Unique per process and per call: the service runs scenes on threads of one process.
+    static SERIAL: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let serial = SERIAL.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.{}.{serial}.tmp", std::process::id()));
     let mut bytes = Vec::with_capacity(MAGIC.len() + 32 + body.len());
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&key.0);
