@@ -177,14 +177,24 @@ pub struct FluidOutput {
 }
 
 /// `fluid.pressure_guess`: where each pressure solve starts.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PressureGuess {
     /// The last step's φ (round 1's warm start).
     Previous,
     /// φ extrapolated linearly in time from the last two steps (decision 69; the default).
-    #[default]
     Extrapolated,
+}
+
+impl Default for PressureGuess {
+    /// The solver's own default (`PoissonParams::default`), so the two cannot disagree.
+    fn default() -> Self {
+        if PoissonParams::default().extrapolated_guess {
+            PressureGuess::Extrapolated
+        } else {
+            PressureGuess::Previous
+        }
+    }
 }
 
 fn default_pressure_tolerance() -> f64 {

@@ -325,6 +325,10 @@ mod tests {
         assert_eq!(old.ledger.drag_magnitude, [0.0; 3]);
         assert_eq!(old.ledger.momentum_scale(), 1e-6);
         assert!((old.ledger.imbalance().0 - 1e-11).abs() < 1e-13);
+        // An infinite magnitude would make every imbalance zero: it is not taken.
+        p.ledger.drag_magnitude = [0.0, f64::INFINITY, 2.0];
+        let forged = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect("decodes");
+        assert_eq!(forged.ledger.momentum_scale(), 1e-6);
     }
 
     #[test]

@@ -86,11 +86,12 @@ impl LedgerValues {
     /// The force against which the momentum imbalance is measured: |Σᵢ |fᵢ|| when the
     /// sender gave `drag_magnitude`, else |drag| (a frame of an older sender or a C link).
     /// The round-off of an n-term sum is bounded by n·u·Σ|fᵢ| (Higham 2002, §4.2), not by
-    /// the net sum, which cancels in a resting bed.
+    /// the net sum, which cancels in a resting bed. A magnitude that is not finite would
+    /// hide any imbalance, so it counts as not sent.
     pub fn momentum_scale(&self) -> f64 {
         let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
         let magnitude = norm(&self.drag_magnitude);
-        if magnitude > 0.0 {
+        if magnitude.is_finite() && magnitude > 0.0 {
             magnitude
         } else {
             norm(&self.drag_on_particles)
