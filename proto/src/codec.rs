@@ -104,15 +104,56 @@ impl LedgerValues {
         }
     }
 
-    fn from_msg(l: &Ledger) -> Self {
-        let three = |v: &[f64]| [0, 1, 2].map(|a| v.get(a).copied().unwrap_or(0.0));
-        LedgerValues {
-            drag_on_particles: three(&l.drag_on_particles),
-            source_to_fluid: three(&l.source_to_fluid),
-            particle_volume: l.particle_volume,
-            solid_volume_from_eps: l.solid_volume_from_eps,
-            drag_magnitude: three(&l.drag_magnitude),
-        }
+    /// A received ledger, checked value by value as a field is: 3 forces per force entry (0
+    /// or 3 for the optional `drag_magnitude`), every value finite and inside
+    /// [`names::ledger_bounds`]. A NaN drag would make the balance comparison false and so
+    /// pass any check silently; an infinite magnitude would hide any imbalance.
+    fn from_msg(l: &Ledger, step: u64) -> Result<Self, FrameError> {
+        let refuse = |what: &str, problem: String| FrameError::Ledger {
+            step,
+            what: what.to_string(),
+            problem,
+        };
+        let check = |what: &str, v: f64| {
+            let (lo, hi) = names::ledger_bounds(what)
+                .ok_or_else(|| refuse(what, "is no ledger entry".to_string()))?;
+            if !v.is_finite() {
+                Err(refuse(
+                    what,
+                    format!("holds {v}: only finite values are taken"),
+                ))
+            } else if !(lo..=hi).contains(&v) {
+                Err(refuse(
+                    what,
+                    format!("holds {v:e}: outside its range [{lo:e}, {hi:e}]"),
+                ))
+            } else {
+                Ok(v)
+            }
+        };
+        let three = |what: &str, v: &[f64], optional: bool| -> Result<[f64; 3], FrameError> {
+            if optional && v.is_empty() {
+                return Ok([0.0; 3]);
+            }
+            if v.len() != 3 {
+                return Err(refuse(
+                    what,
+                    format!(
+                        "has {} values: need 3 (x, y, z){}",
+                        v.len(),
+                        if optional { " or none" } else { "" }
+                    ),
+                ));
+            }
+            Ok([check(what, v[0])?, check(what, v[1])?, check(what, v[2])?])
+        };
+        Ok(LedgerValues {
+            drag_on_particles: three("drag_on_particles", &l.drag_on_particles, false)?,
+            source_to_fluid: three("source_to_fluid", &l.source_to_fluid, false)?,
+            particle_volume: check("particle_volume", l.particle_volume)?,
+            solid_volume_from_eps: check("solid_volume_from_eps", l.solid_volume_from_eps)?,
+            drag_magnitude: three("drag_magnitude", &l.drag_magnitude, true)?,
+        })
     }
 }
 
@@ -221,11 +262,10 @@ impl ParticleFields {
             void_fraction_rate: sized(&f, names::VOID_FRACTION_RATE, dims.cells())?,
             momentum_source: axes(&f, names::MOMENTUM_SOURCE, dims)?,
             drag_coefficient: optional_axes(&f, names::DRAG_COEFFICIENT, dims)?,
-            ledger: f
-                .ledger
-                .as_ref()
-                .map(LedgerValues::from_msg)
-                .unwrap_or_default(),
+            ledger: match &f.ledger {
+                Some(l) => LedgerValues::from_msg(l, f.step)?,
+                None => LedgerValues::default(),
+            },
         })
     }
 }
@@ -325,10 +365,66 @@ mod tests {
         assert_eq!(old.ledger.drag_magnitude, [0.0; 3]);
         assert_eq!(old.ledger.momentum_scale(), 1e-6);
         assert!((old.ledger.imbalance().0 - 1e-11).abs() < 1e-13);
-        // An infinite magnitude would make every imbalance zero: it is not taken.
+        // An infinite magnitude would make every imbalance zero: a frame with one is
+        // refused at decode, and a local one counts as not sent.
         p.ledger.drag_magnitude = [0.0, f64::INFINITY, 2.0];
-        let forged = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect("decodes");
-        assert_eq!(forged.ledger.momentum_scale(), 1e-6);
+        let e = ParticleFields::decode(p.encode("r", 9), "r", 9, d).expect_err("infinite");
+        assert_eq!(
+            e.to_string(),
+            "ledger of step 5: drag_magnitude holds inf: only finite values are taken \
+             (docs/protocol.md, Ledger)"
+        );
+        assert_eq!(p.ledger.momentum_scale(), 1e-6);
+    }
+
+    /// Issue 17's review: a ledger value that is NaN, infinite or out of range, or a force
+    /// with other than 3 values, refuses the frame at decode, naming the entry and the step.
+    /// Before, a NaN drag made `imbalance()` NaN, every `>` comparison false, and the frame
+    /// passed the ledger check silently; a short force was padded with zeros.
+    #[test]
+    fn a_ledger_value_that_is_not_finite_or_in_range_refuses_the_frame() {
+        let d = dims();
+        let cases: [(&str, fn(&mut crate::msg::Ledger)); 7] = [
+            (
+                "drag_on_particles holds NaN: only finite values are taken",
+                |l| l.drag_on_particles[2] = f64::NAN,
+            ),
+            (
+                "source_to_fluid holds -inf: only finite values are taken",
+                |l| l.source_to_fluid[0] = f64::NEG_INFINITY,
+            ),
+            (
+                "particle_volume holds -1e-6: outside its range [0e0, 1e15]",
+                |l| l.particle_volume = -1e-6,
+            ),
+            (
+                "solid_volume_from_eps holds NaN: only finite values are taken",
+                |l| l.solid_volume_from_eps = f64::NAN,
+            ),
+            (
+                "drag_on_particles holds 1e300: outside its range [-1e15, 1e15]",
+                |l| l.drag_on_particles[0] = 1e300,
+            ),
+            (
+                "drag_magnitude has 2 values: need 3 (x, y, z) or none",
+                |l| l.drag_magnitude.truncate(2),
+            ),
+            ("source_to_fluid has 4 values: need 3 (x, y, z)", |l| {
+                l.source_to_fluid.push(0.0)
+            }),
+        ];
+        for (problem, spoil) in cases {
+            let mut f =
+                crate::frame::decode_frame(&particle_fields().encode("r", 9), "r").expect("valid");
+            spoil(f.ledger.as_mut().expect("a ledger"));
+            f.checksum = crate::frame::checksum(&f);
+            let bytes = prost::Message::encode_to_vec(&f);
+            let e = ParticleFields::decode(bytes, "r", 9, d).expect_err(problem);
+            assert_eq!(
+                e.to_string(),
+                format!("ledger of step 5: {problem} (docs/protocol.md, Ledger)")
+            );
+        }
     }
 
     #[test]

@@ -200,4 +200,15 @@ pub mod names {
             None
         }
     }
+
+    /// The range of each ledger entry (`FieldFrame.ledger`): forces ±1e15 N, Σ|fᵢ| and the
+    /// volumes in [0, 1e15] (N, m³), as far beyond any meaningful run as the fields' ranges
+    /// are; `None` for a name that is no ledger entry.
+    pub fn ledger_bounds(entry: &str) -> Option<(f64, f64)> {
+        match entry {
+            "drag_on_particles" | "source_to_fluid" => Some((-1e15, 1e15)),
+            "drag_magnitude" | "particle_volume" | "solid_volume_from_eps" => Some((0.0, 1e15)),
+            _ => None,
+        }
+    }
 }

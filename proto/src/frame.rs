@@ -86,6 +86,17 @@ pub enum FrameError {
         /// The value.
         value: f64,
     },
+    #[error("ledger of step {step}: {what} {problem} (docs/protocol.md, Ledger)")]
+    /// A ledger entry with the wrong number of values, a NaN or infinite value, or one
+    /// outside its range ([`crate::fields::names::ledger_bounds`]).
+    Ledger {
+        /// Step of the frame.
+        step: u64,
+        /// The ledger entry.
+        what: String,
+        /// What is wrong with it.
+        problem: String,
+    },
     #[error("field {name:?} of step {step} holds {value:e} at index {index}: outside its range [{lo:e}, {hi:e}] (docs/protocol.md, Fields)")]
     /// A value outside the field's stated range.
     OutOfRange {

@@ -85,6 +85,7 @@ pub const RULES: &[Rule] = &[
     rule("frame.ledger", "Checksum", "a DEM frame whose ledger particle volume has its lowest bit flipped (checksum not updated): refuses it: an ERROR with the reason, no further frame, exit 1", FLUID),
     rule("frame.non-finite", "Fields", "a NaN in a field (checksum right): refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
     rule("frame.range", "Fields", "a value of 1e300 in a field: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
+    rule("frame.ledger-value", "Fields", "a DEM frame whose ledger drag is NaN (checksum right): refuses it: an ERROR with the reason, no further frame, exit 1", FLUID),
     rule("frame.step-skip", "One coupling step k", "the frame of step k + 1 at step k: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
     rule("frame.duplicate", "One coupling step k", "the frame of step k - 1 again at step k: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
     rule("frame.run-id", "One coupling step k", "a frame naming another run id: refuses it: an ERROR with the reason, no further frame, exit 1", BOTH),
@@ -501,6 +502,13 @@ fn bad_frame(ctx: &mut Ctx, id: &str) -> Verdict {
         }
         "frame.range" => {
             set_first(&mut f, 1e300);
+            rechecksum(&mut f);
+        }
+        // A NaN compares false with any bound: unchecked, it would pass the ledger check.
+        "frame.ledger-value" => {
+            if let Some(l) = f.ledger.as_mut() {
+                l.drag_on_particles[2] = f64::NAN;
+            }
             rechecksum(&mut f);
         }
         "frame.step-skip" => f = ctx.frame(AT + 1),
