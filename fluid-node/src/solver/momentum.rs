@@ -29,13 +29,13 @@ impl FluidSolver {
             j[b] = t as usize;
             return self.u[a][g.f(a, j[0], j[1], j[2])];
         }
-        match self.cfg.boundaries.0[b][if dir < 0 { 0 } else { 1 }] {
-            Bc::Periodic => {
+        let side = self.cfg.boundaries.0[b][if dir < 0 { 0 } else { 1 }];
+        match ghost_value(side, a, here) {
+            Some(v) => v,
+            None => {
                 j[b] = t.rem_euclid(n) as usize;
                 self.u[a][g.f(a, j[0], j[1], j[2])]
             }
-            Bc::NoSlip { velocity } | Bc::Inflow { velocity } => 2.0 * velocity[a] - here,
-            Bc::Slip | Bc::Outflow => here,
         }
     }
 
@@ -115,10 +115,13 @@ impl FluidSolver {
         let inv_h = g.h.map(|h| 1.0 / h);
         let inv_h2 = g.h.map(|h| 1.0 / (h * h));
         let rows = RowRanges::new(g.n, periodic_a, [true; 3]);
+        let closed = rows.whole_row_closed(&self.cfg.boundaries);
         adv.par_chunks_mut(plane)
             .zip(lap.par_chunks_mut(plane))
             .enumerate()
             .for_each(|(k, (adv_p, lap_p))| {
+                // Per plane: the row sums and the two rows of ghost neighbours.
+                let (mut acc, mut ghosts) = (vec![0.0; d[0]], (vec![0.0; d[0]], vec![0.0; d[0]]));
                 for j in 0..d[1] {
                     if !rows.row_updated(a, j, k) {
                         continue;
@@ -128,6 +131,16 @@ impl FluidSolver {
                     // or a one-cell axis: `RowRanges::fast`); the rest the general one with
                     // ghost values.
                     let fast = rows.fast(a, j, k);
+                    if !with_advection {
+                        self.laplacian_row(
+                            a,
+                            [j, k],
+                            (rows, closed),
+                            lap_p,
+                            (&mut acc, &mut ghosts),
+                        );
+                        continue;
+                    }
                     for i in rows.updated(a) {
                         let idx = [i, j, k];
                         let o = i + d[0] * j;
@@ -202,6 +215,70 @@ impl FluidSolver {
         (adv, lap)
     }
 
+    /// ∇²u_a on the updated faces of row (j, k) into `out` (the row's plane), row by row:
+    /// one pass per axis over contiguous slices, the walls' ghost values from
+    /// [`neighbour_rows`]. In a closed box every updated face goes so, else the fast ones
+    /// and the rest through [`Self::laplacian`]. The fast faces multiply by 1/h² and the
+    /// others divide by h², as the face-by-face paths did, so the same bits.
+    fn laplacian_row(
+        &self,
+        a: usize,
+        [j, k]: [usize; 2],
+        (rows, closed): (RowRanges, bool),
+        out: &mut [f64],
+        (acc, ghosts): (&mut [f64], &mut (Vec<f64>, Vec<f64>)),
+    ) {
+        let g = self.cfg.grid;
+        let d = g.face_dims(a);
+        let ua = &self.u[a];
+        let fast = rows.fast(a, j, k);
+        let span = if closed {
+            rows.updated(a)
+        } else {
+            fast.clone()
+        };
+        if !span.is_empty() {
+            let (i0, len) = (span.start, span.len());
+            let f_lo = d[0] * (j + d[1] * k) + i0;
+            let here = &ua[f_lo..][..len];
+            let acc = &mut acc[..len];
+            acc.fill(0.0);
+            // The faces of the span inside `fast`, relative to its start (the rest divide).
+            let f0 = fast.start.clamp(span.start, span.end) - i0;
+            let f1 = fast.end.clamp(span.start, span.end) - i0;
+            for b in 0..3 {
+                if b == a && g.n[a] == 1 {
+                    continue;
+                }
+                let stride = [1, d[0], d[0] * d[1]][b];
+                let (m, p) = neighbour_rows(
+                    ua,
+                    here,
+                    (f_lo, i0, [0, j, k], g.n),
+                    (a, b, stride),
+                    &self.cfg.boundaries,
+                    ghosts,
+                );
+                let (inv_h2, h2) = (1.0 / (g.h[b] * g.h[b]), g.h[b] * g.h[b]);
+                for i in 0..f0 {
+                    acc[i] += (m[i] - 2.0 * here[i] + p[i]) / h2;
+                }
+                for i in f0..f1 {
+                    acc[i] += (m[i] - 2.0 * here[i] + p[i]) * inv_h2;
+                }
+                for i in f1..len {
+                    acc[i] += (m[i] - 2.0 * here[i] + p[i]) / h2;
+                }
+            }
+            out[i0 + d[0] * j..][..len].copy_from_slice(acc);
+        }
+        for i in rows.updated(a) {
+            if !span.contains(&i) {
+                out[i + d[0] * j] = self.laplacian(a, [i, j, k]);
+            }
+        }
+    }
+
     /// Advection `(u·∇)u_a` at one face (general path, ghost values at the boundary).
     pub(super) fn advection_at(&self, a: usize, idx: [usize; 3]) -> f64 {
         let g = self.cfg.grid;
@@ -231,6 +308,81 @@ impl FluidSolver {
         }
         s
     }
+}
+
+/// The ghost value of component `a` beyond a wall of kind `bc`, next to a face holding
+/// `here`: a no-slip wall or an inflow moving with `velocity` mirrors u about it
+/// (2 v_a − u), a slip wall or an outflow repeats u. `None` for a periodic side, whose
+/// neighbour is a real face.
+#[inline(always)]
+pub(super) fn ghost_value(bc: Bc, a: usize, here: f64) -> Option<f64> {
+    match bc {
+        Bc::Periodic => None,
+        Bc::NoSlip { velocity } | Bc::Inflow { velocity } => Some(2.0 * velocity[a] - here),
+        Bc::Slip | Bc::Outflow => Some(here),
+    }
+}
+
+/// The neighbours of a row of faces along axis `b`, at −b and +b: slices of `u` where they
+/// are real faces, or rows in `bufs` with the walls' ghost values (`ghost_value`, the same
+/// values the face-by-face path reads) where they lie beyond a wall. `at` is the first face
+/// of the row, its i, its (·, j, k) and the grid's cell counts; `axes` is (a, b, the stride
+/// of b in a's face array). Only for rows of a closed box (no periodic axis) or of faces
+/// away from every boundary.
+pub(super) fn neighbour_rows<'r>(
+    u: &'r [f64],
+    here: &[f64],
+    at: (usize, usize, [usize; 3], [usize; 3]),
+    axes: (usize, usize, usize),
+    walls: &crate::bc::Boundaries,
+    bufs: &'r mut (Vec<f64>, Vec<f64>),
+) -> (&'r [f64], &'r [f64]) {
+    let (f_lo, i0, idx, n) = at;
+    let (a, b, stride) = axes;
+    let len = here.len();
+    let ghost = |side: usize, h: f64| ghost_value(walls.0[b][side], a, h).unwrap_or(h);
+    let (lo_buf, hi_buf) = (&mut bufs.0[..len], &mut bufs.1[..len]);
+    if b == a {
+        // Along a the neighbours of an updated face are always real faces.
+        return (&u[f_lo - stride..][..len], &u[f_lo + stride..][..len]);
+    }
+    if b == 0 {
+        // Along the row: a wall can lie before its first face or after its last.
+        let (first, last) = (i0 == 0, i0 + len == n[0]);
+        let um: &[f64] = if first {
+            lo_buf[0] = ghost(0, here[0]);
+            lo_buf[1..].copy_from_slice(&u[f_lo..][..len - 1]);
+            lo_buf
+        } else {
+            &u[f_lo - 1..][..len]
+        };
+        let up: &[f64] = if last {
+            hi_buf[..len - 1].copy_from_slice(&u[f_lo + 1..][..len - 1]);
+            hi_buf[len - 1] = ghost(1, here[len - 1]);
+            hi_buf
+        } else {
+            &u[f_lo + 1..][..len]
+        };
+        return (um, up);
+    }
+    // Across the row: the whole row is next to a wall or none of it is.
+    let um: &[f64] = if idx[b] == 0 {
+        for (g, &h) in lo_buf.iter_mut().zip(here) {
+            *g = ghost(0, h);
+        }
+        lo_buf
+    } else {
+        &u[f_lo - stride..][..len]
+    };
+    let up: &[f64] = if idx[b] + 1 == n[b] {
+        for (g, &h) in hi_buf.iter_mut().zip(here) {
+            *g = ghost(1, h);
+        }
+        hi_buf
+    } else {
+        &u[f_lo + stride..][..len]
+    };
+    (um, up)
 }
 
 /// Which faces of a row (j, k) of component a's face array the momentum equation updates,
@@ -279,6 +431,17 @@ impl RowRanges {
     pub(super) fn row_updated(&self, a: usize, j: usize, k: usize) -> bool {
         let ia = [0, j, k][a];
         a == 0 || ((self.periodic_a || ia != 0) && ia != self.n[a])
+    }
+
+    /// Whether every updated face of row (j, k) can be evaluated row-wise, with the ghost
+    /// values of the walls in place of the neighbours beyond them: no axis is periodic, so
+    /// every other index stays inside the arrays. Never on the tests' general-only thread.
+    pub(super) fn whole_row_closed(&self, boundaries: &crate::bc::Boundaries) -> bool {
+        #[cfg(test)]
+        if self.general_only {
+            return false;
+        }
+        !(0..3).any(|b| boundaries.periodic(b))
     }
 
     /// The fast faces of row (j, k): idx_a ≥ 1 (and < n_a), and 1 ≤ idx_b ≤ n_b − 2 across

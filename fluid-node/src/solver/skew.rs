@@ -57,16 +57,32 @@ impl FluidSolver {
         let sc = [1, n[0], n[0] * n[1]];
         let ua = &self.u[a];
         let rows = super::momentum::RowRanges::new(n, periodic_a, active.map(|x| !x));
+        let closed = rows.whole_row_closed(&self.cfg.boundaries);
+        let walls = &self.cfg.boundaries;
         out.par_chunks_mut(plane).enumerate().for_each(|(k, o)| {
+            let mut acc = vec![0.0; d[0]];
+            let bufs = &mut (vec![0.0; d[0]], vec![0.0; d[0]]);
             for j in 0..d[1] {
                 if !rows.row_updated(a, j, k) {
                     continue;
                 }
                 // Away from the boundary: the same formula with fixed strides (the same
                 // operands in the same order as the general path below, so the same bits).
-                let fast = rows.fast(a, j, k);
-                if !fast.is_empty() {
+                // Faces away from the boundary (`fast`), or in a closed box every updated
+                // face of the row (`closed`, the walls' ghost values in place of the
+                // neighbours beyond them), go row by row; the rest face by face below.
+                let span = if closed {
+                    rows.updated(a)
+                } else {
+                    rows.fast(a, j, k)
+                };
+                if !span.is_empty() {
+                    // One pass per axis b into `acc`: the same operands in the same order per
+                    // face as the face-by-face path, so the same bits, but loops over
+                    // contiguous slices that the compiler vectorises.
+                    let (i0, len) = (span.start, span.len());
                     let row = d[0] * (j + d[1] * k);
+                    let f_lo = row + i0;
                     // idx with idx_a − 1 (the cell below this face along a), as offsets of
                     // each component's face array and of the cells, less its i.
                     let below = |st: [usize; 3]| {
@@ -76,39 +92,63 @@ impl FluidSolver {
                         }
                         c[1] * st[1] + c[2] * st[2]
                     };
-                    let f0_row = sf.map(below);
-                    let lo_row = below(sc);
                     let a_shift = usize::from(a == 0);
-                    let (ef, ma) = (&self.eps_face[a], &m[a]);
-                    for i in fast.clone() {
-                        let f = row + i;
-                        let here = ua[f];
-                        let mut s = 0.0;
-                        for b in 0..3 {
-                            if !active[b] {
-                                continue;
-                            }
-                            let (fp, fm) = if b == a {
-                                (0.5 * (ma[f] + ma[f + sa[a]]), 0.5 * (ma[f - sa[a]] + ma[f]))
-                            } else {
-                                let sb = sf[b];
-                                let mb = &m[b];
-                                let f0 = f0_row[b] + i - a_shift;
-                                (
-                                    0.5 * (mb[f0 + sb[b]] + mb[f0 + sb[a] + sb[b]]),
-                                    0.5 * (mb[f0] + mb[f0 + sb[a]]),
-                                )
-                            };
-                            let (um, up) = (ua[f - sa[b]], ua[f + sa[b]]);
-                            s += (fp * up - fm * um) / (2.0 * g.h[b]);
+                    let here = &ua[f_lo..][..len];
+                    let acc = &mut acc[..len];
+                    acc.fill(0.0);
+                    for b in 0..3 {
+                        if !active[b] {
+                            continue;
                         }
-                        let lo = lo_row + i - a_shift;
-                        let de = 0.5 * (self.deps_dt[lo] + self.deps_dt[lo + sc[a]]);
-                        o[i + d[0] * j] = (s + 0.5 * here * de) / ef[f];
+                        let two_h = 2.0 * g.h[b];
+                        let (um, up) = super::momentum::neighbour_rows(
+                            ua,
+                            here,
+                            (f_lo, i0, [0, j, k], n),
+                            (a, b, sa[b]),
+                            walls,
+                            bufs,
+                        );
+                        // The mass fluxes through the staggered cell's faces at −b and +b:
+                        // along a the means of consecutive a-faces, across a the means of
+                        // the two b-faces on either side of this face along a.
+                        let (q0, q1, q2, q3) = if b == a {
+                            let ma = &m[a];
+                            (
+                                &ma[f_lo - sa[a]..][..len],
+                                &ma[f_lo..][..len],
+                                &ma[f_lo..][..len],
+                                &ma[f_lo + sa[a]..][..len],
+                            )
+                        } else {
+                            let sb = sf[b];
+                            let mb = &m[b];
+                            let f0 = below(sb) + i0 - a_shift;
+                            (
+                                &mb[f0..][..len],
+                                &mb[f0 + sb[a]..][..len],
+                                &mb[f0 + sb[b]..][..len],
+                                &mb[f0 + sb[a] + sb[b]..][..len],
+                            )
+                        };
+                        for i in 0..len {
+                            let fp = 0.5 * (q2[i] + q3[i]);
+                            let fm = 0.5 * (q0[i] + q1[i]);
+                            acc[i] += (fp * up[i] - fm * um[i]) / two_h;
+                        }
+                    }
+                    let lo = below(sc) + i0 - a_shift;
+                    let de_lo = &self.deps_dt[lo..][..len];
+                    let de_hi = &self.deps_dt[lo + sc[a]..][..len];
+                    let ef = &self.eps_face[a][f_lo..][..len];
+                    let out = &mut o[i0 + d[0] * j..][..len];
+                    for i in 0..len {
+                        let de = 0.5 * (de_lo[i] + de_hi[i]);
+                        out[i] = (acc[i] + 0.5 * here[i] * de) / ef[i];
                     }
                 }
                 for i in rows.updated(a) {
-                    if fast.contains(&i) {
+                    if span.contains(&i) {
                         continue;
                     }
                     let idx = [i, j, k];
@@ -320,6 +360,86 @@ mod tests {
                         "advection a={a} face {f} {n:?}: {x} vs {y}"
                     );
                 }
+            }
+        }
+    }
+
+    /// The row-wise Laplacian against the face-by-face formulas it replaced, to the bit: on
+    /// a fast face Σ_b (u₋ − 2u + u₊)·(1/h_b²) with the ghost values of a one-cell axis, on
+    /// every other face [`FluidSolver::laplacian`] (which divides by h_b²). Closed boxes
+    /// (every face row-wise), a periodic axis (fast faces row-wise, the rest face by face)
+    /// and one-cell axes.
+    #[test]
+    fn the_row_laplacian_is_the_face_by_face_one_to_the_bit() {
+        use crate::solver::momentum::RowRanges;
+        let wall = Bc::NoSlip { velocity: [0.0; 3] };
+        let lid = Bc::NoSlip {
+            velocity: [0.3, -0.2, 0.0],
+        };
+        let mut periodic_x = Boundaries([[wall, wall], [wall, wall], [wall, Bc::Slip]]);
+        periodic_x.0[0] = [Bc::Periodic, Bc::Periodic];
+        let cases = [
+            (
+                [7, 6, 9],
+                Boundaries([[wall, wall], [wall, wall], [wall, lid]]),
+            ),
+            ([6, 5, 8], periodic_x),
+            (
+                [7, 1, 9],
+                Boundaries([[wall, wall], [Bc::Slip, Bc::Slip], [wall, Bc::Slip]]),
+            ),
+            (
+                [1, 6, 7],
+                Boundaries([[Bc::Slip, Bc::Slip], [wall, wall], [wall, lid]]),
+            ),
+        ];
+        for (n, b) in cases {
+            let s = random_state_on(n, b);
+            let g = s.cfg.grid;
+            for a in 0..3 {
+                let (_, lap) = s.momentum_terms(a, false);
+                let periodic_a = s.cfg.boundaries.periodic(a);
+                if g.n[a] == 1 && !periodic_a {
+                    assert!(lap.iter().all(|x| *x == 0.0));
+                    continue;
+                }
+                let rows = RowRanges::new(g.n, periodic_a, [true; 3]);
+                let d = g.face_dims(a);
+                let mut checked = 0;
+                for k in 0..d[2] {
+                    for j in 0..d[1] {
+                        if !rows.row_updated(a, j, k) {
+                            continue;
+                        }
+                        let fast = rows.fast(a, j, k);
+                        for i in rows.updated(a) {
+                            let idx = [i, j, k];
+                            let here = s.u[a][g.f(a, i, j, k)];
+                            let want = if fast.contains(&i) {
+                                let mut sl = 0.0;
+                                for b in 0..3 {
+                                    if b == a && g.n[a] == 1 {
+                                        continue;
+                                    }
+                                    let (m, p) =
+                                        (s.neighbour(a, idx, b, -1), s.neighbour(a, idx, b, 1));
+                                    sl += (m - 2.0 * here + p) * (1.0 / (g.h[b] * g.h[b]));
+                                }
+                                sl
+                            } else {
+                                s.laplacian(a, idx)
+                            };
+                            let got = lap[g.f(a, i, j, k)];
+                            assert_eq!(
+                                got.to_bits(),
+                                want.to_bits(),
+                                "a={a} {idx:?} {n:?}: {got} vs {want}"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+                assert!(checked > 0, "no face of component {a} checked on {n:?}");
             }
         }
     }
