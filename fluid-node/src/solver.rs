@@ -629,17 +629,36 @@ fn face_coefficients(g: &Grid, bcs: &Boundaries, eps: &[f64]) -> ([Vec<f64>; 3],
         let cell_stride = [1, g.n[0], g.n[0] * g.n[1]][a];
         for k in 0..d[2] {
             for j in 0..d[1] {
+                // The interior faces of the row, whose two cells are one stride apart: all of
+                // them across a (when the row is inside along a), faces 1..n₀−1 along x. Row
+                // by row over contiguous cells; the rest face by face below.
+                let ia_row = [0, j, k][a];
+                let interior = if a == 0 {
+                    1..g.n[0]
+                } else if ia_row > 0 && ia_row < g.n[a] {
+                    0..d[0]
+                } else {
+                    0..0
+                };
+                if !interior.is_empty() {
+                    let (i0, len) = (interior.start, interior.len());
+                    let (f0, h0) = (g.f(a, i0, j, k), g.c(i0, j, k));
+                    let (lo, hi) = (&eps[h0 - cell_stride..][..len], &eps[h0..][..len]);
+                    for ((e, b), (l, h)) in ef[f0..][..len]
+                        .iter_mut()
+                        .zip(&mut bf[f0..][..len])
+                        .zip(lo.iter().zip(hi))
+                    {
+                        let m = 0.5 * (l + h);
+                        *e = m;
+                        *b = m;
+                    }
+                }
                 for i in 0..d[0] {
-                    let f = g.f(a, i, j, k);
-                    let ia = [i, j, k][a];
-                    if ia > 0 && ia < g.n[a] {
-                        // Interior face: the mean of its two cells, one stride apart.
-                        let h = g.c(i, j, k);
-                        let e = 0.5 * (eps[h - cell_stride] + eps[h]);
-                        ef[f] = e;
-                        bf[f] = e;
+                    if interior.contains(&i) {
                         continue;
                     }
+                    let f = g.f(a, i, j, k);
                     let (lo, hi) = face_cells(g, bcs, a, [i, j, k]);
                     let e = match (lo, hi) {
                         (Some(l), Some(h)) => 0.5 * (eps[l] + eps[h]),

@@ -102,24 +102,38 @@ impl Level {
                 1.0
             }
         };
+        // Row by row, one pass per axis over contiguous faces (the same terms in the same
+        // order per cell as cell by cell, so the same bits, in loops that vectorise).
+        let n0 = n[0];
         for k in 0..n[2] {
             for j in 0..n[1] {
-                for i in 0..n[0] {
-                    let c = i + n[0] * (j + n[1] * k);
-                    let idx = [i, j, k];
-                    let mut d = 0.0;
-                    for a in 0..3 {
-                        if n[a] == 1 && periodic[a] {
-                            continue;
-                        }
-                        let st = fstride[a];
-                        let lo = i * st[0] + j * st[1] + k * st[2];
-                        let hi = lo + st[a];
-                        d += (w(a, 0, idx[a] == 0) * l.beta[a][lo]
-                            + w(a, 1, idx[a] + 1 == n[a]) * l.beta[a][hi])
-                            / l.h2[a];
+                let row = n0 * (j + n[1] * k);
+                let diag = &mut l.diag[row..row + n0];
+                for a in 0..3 {
+                    if n[a] == 1 && periodic[a] {
+                        continue;
                     }
-                    l.diag[c] = d;
+                    let st = fstride[a];
+                    let lo = j * st[1] + k * st[2];
+                    let (b_lo, b_hi) = (&l.beta[a][lo..][..n0], &l.beta[a][lo + st[a]..][..n0]);
+                    let h2 = l.h2[a];
+                    // Along y and z the row is at the boundary or not as a whole; along x
+                    // its first and last cells are.
+                    let at = [0, j, k][a];
+                    let (row_lo, row_hi) = (w(a, 0, at == 0), w(a, 1, at + 1 == n[a]));
+                    let (x_lo, x_hi) = (w(0, 0, true), w(0, 1, true));
+                    for (i, (d, (bl, bh))) in diag.iter_mut().zip(b_lo.iter().zip(b_hi)).enumerate()
+                    {
+                        let (wl, wh) = if a == 0 {
+                            (
+                                if i == 0 { x_lo } else { 1.0 },
+                                if i + 1 == n0 { x_hi } else { 1.0 },
+                            )
+                        } else {
+                            (row_lo, row_hi)
+                        };
+                        *d += (wl * bl + wh * bh) / h2;
+                    }
                 }
             }
         }
