@@ -310,8 +310,14 @@ mod tests {
     }
 
     fn manufactured(n: usize) -> (usize, f64) {
-        // A φ = b with φ = cos(πx)cos(πy)cos(πz) on the unit cube, Neumann walls.
-        let grid = Grid::new([n, n, n], [1.0; 3], [0.0; 3]);
+        let (it, err, _) = manufactured_on([n, n, n]);
+        (it, err)
+    }
+
+    /// A φ = b with φ = cos(πx)cos(πy)cos(πz) on the unit box of `dims` cells, Neumann
+    /// walls: (iterations, largest error against the discrete solution, levels).
+    fn manufactured_on(dims: [usize; 3]) -> (usize, f64, usize) {
+        let grid = Grid::new(dims, [1.0; 3], [0.0; 3]);
         let mut s = PoissonSolver::new(
             &grid,
             [false; 3],
@@ -321,16 +327,17 @@ mod tests {
         );
         let pi = std::f64::consts::PI;
         let mut exact = vec![0.0; grid.cells()];
-        for k in 0..n {
-            for j in 0..n {
-                for i in 0..n {
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
                     let x = [
-                        (i as f64 + 0.5) / n as f64,
-                        (j as f64 + 0.5) / n as f64,
-                        (k as f64 + 0.5) / n as f64,
+                        (i as f64 + 0.5) / dims[0] as f64,
+                        (j as f64 + 0.5) / dims[1] as f64,
+                        (k as f64 + 0.5) / dims[2] as f64,
                     ];
-                    exact[grid.c(i, j, k)] =
-                        (pi * x[0]).cos() * (pi * x[1]).cos() * (pi * x[2]).cos();
+                    // A one-cell axis carries no variation (its cos would vanish there).
+                    let wave = |b: usize| if dims[b] == 1 { 1.0 } else { (pi * x[b]).cos() };
+                    exact[grid.c(i, j, k)] = wave(0) * wave(1) * wave(2);
                 }
             }
         }
@@ -347,7 +354,36 @@ mod tests {
             .zip(&exact)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        (info.iterations, err)
+        (info.iterations, err, s.depth())
+    }
+
+    /// Odd axes coarsen too (⌈n/2⌉, the last coarse cell one fine cell) on levels above
+    /// `ODD_COARSEN_CELLS`: the quasi-2D paper grid 41 × 1 × 41 and the 15 × 15 × 25 of the
+    /// 6 mm scenes' second level had one level before (41 × 1 × 41: 7 CG iterations of 80
+    /// sweeps each). The discrete solution is still reached to the tolerance, in about the
+    /// iterations a halvable grid takes (32³: `mg_pcg_…`, at most 25).
+    #[test]
+    fn odd_grids_coarsen_and_converge_as_even_ones_do() {
+        for dims in [[41, 1, 41], [15, 15, 25], [25, 21, 33]] {
+            let (it, err, depth) = manufactured_on(dims);
+            eprintln!("{dims:?}: {it} iterations, {depth} levels, error {err:e}");
+            assert!(depth >= 2, "{dims:?}: {depth} levels");
+            assert!(err < 1e-6, "{dims:?}: error {err:e}");
+            assert!(it <= 15, "{dims:?}: {it} iterations");
+        }
+        // Levels at or below the threshold keep their hierarchy: the paper box's ends at
+        // 3 x 3 x 5, the wet dump's at 5 x 5 x 17.
+        for (dims, levels) in [([24, 24, 40], 4), ([10, 10, 34], 2)] {
+            let grid = Grid::new(dims, [1.0; 3], [0.0; 3]);
+            let s = PoissonSolver::new(
+                &grid,
+                [false; 3],
+                [[false; 2]; 3],
+                unit_beta(&grid, [false; 3]),
+                PoissonParams::default(),
+            );
+            assert_eq!(s.depth(), levels, "{dims:?}");
+        }
     }
 
     #[test]

@@ -31,6 +31,12 @@ pub(super) struct Level {
     pub(super) uniform_row: Vec<bool>,
 }
 
+/// Levels larger than this coarsen their odd axes too ([`Level::coarsen`]); smaller ones
+/// are left to the coarsest-level sweeps, which solve them well. The paper box's levels
+/// (24 × 24 × 40 down to 3 × 3 × 5) and the wet dump's (10 × 10 × 34, 5 × 5 × 17) stay as
+/// they were.
+pub(super) const ODD_COARSEN_CELLS: usize = 512;
+
 impl Level {
     pub(super) fn cells(&self) -> usize {
         self.n[0] * self.n[1] * self.n[2]
@@ -425,9 +431,18 @@ impl Level {
     }
 
     /// The next coarser level, or `None` when no axis can be halved.
+    ///
+    /// An even axis (≥ 4 cells) is halved. On a level of more than [`ODD_COARSEN_CELLS`]
+    /// cells an odd axis (≥ 3) is coarsened too, to ⌈n/2⌉ cells: pairs of fine cells, and
+    /// the last coarse cell one fine cell (cell-centred aggregation; its operator is
+    /// rediscretised as if it were 2h wide, which the CG around the V-cycle corrects, as
+    /// it does every coarse-level error). Without it a grid such as 41 × 1 × 41 had one
+    /// level, whose 40 double sweeps per iteration were 90 % of the quasi-2D runs.
     pub(super) fn coarsen(&self, h: [f64; 3]) -> Option<(Level, [usize; 3], [f64; 3])> {
+        let odd_too = self.cells() > ODD_COARSEN_CELLS;
         let ratio = [0, 1, 2].map(|a| {
-            if self.n[a].is_multiple_of(2) && self.n[a] >= 4 {
+            let n = self.n[a];
+            if (n.is_multiple_of(2) && n >= 4) || (odd_too && !n.is_multiple_of(2) && n >= 3) {
                 2
             } else {
                 1
@@ -436,7 +451,7 @@ impl Level {
         if ratio == [1, 1, 1] {
             return None;
         }
-        let nc = [0, 1, 2].map(|a| self.n[a] / ratio[a]);
+        let nc = [0, 1, 2].map(|a| self.n[a].div_ceil(ratio[a]));
         let hc = [0, 1, 2].map(|a| h[a] * ratio[a] as f64);
         let mut beta: [Vec<f64>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         for a in 0..3 {
@@ -450,11 +465,15 @@ impl Level {
                         let ci = [i, j, k];
                         let mut sum = 0.0;
                         let mut cnt = 0.0;
+                        // Clamped at the fine grid: an odd axis' last coarse face is the
+                        // fine boundary face, its last coarse cell one fine cell.
                         let ranges = [0, 1, 2].map(|b2| {
+                            let nf = self.n[b2];
                             if b2 == a {
-                                (ci[b2] * ratio[b2], ci[b2] * ratio[b2] + 1)
+                                let f = (ci[b2] * ratio[b2]).min(nf);
+                                (f, f + 1)
                             } else {
-                                (ci[b2] * ratio[b2], (ci[b2] + 1) * ratio[b2])
+                                (ci[b2] * ratio[b2], ((ci[b2] + 1) * ratio[b2]).min(nf))
                             }
                         });
                         for fk in ranges[2].0..ranges[2].1 {
