@@ -384,7 +384,8 @@ mod tests {
     #[test]
     fn a_ledger_value_that_is_not_finite_or_in_range_refuses_the_frame() {
         let d = dims();
-        let cases: [(&str, fn(&mut crate::msg::Ledger)); 7] = [
+        type Spoil = fn(&mut crate::msg::Ledger);
+        let cases: [(&str, Spoil); 7] = [
             (
                 "drag_on_particles holds NaN: only finite values are taken",
                 |l| l.drag_on_particles[2] = f64::NAN,
