@@ -181,26 +181,22 @@ impl Kernel {
         }
     }
 
-    /// The three axes' cell shares for a point.
-    fn cell_shares(&self, x: Vec3, s: &mut [Vec<(usize, f64)>; 3]) {
-        for (b, out) in s.iter_mut().enumerate() {
-            self.axis_shares(b, Layout::Cells, x[b], out);
-        }
-    }
-
     /// Solid volume (m³) per cell: every particle's volume spread by the kernel.
     pub fn solid_volume(&self, p: &Particles) -> Vec<f64> {
+        self.solid_volume_with(&Shares::of(self, &p.x, false), p)
+    }
+
+    /// [`Self::solid_volume`] from the shares of the particles' positions.
+    pub fn solid_volume_with(&self, shares: &Shares, p: &Particles) -> Vec<f64> {
         let [nx, ny, _] = self.grid.n;
         let mut vs = vec![0.0; self.grid.cells()];
-        let mut s: [Vec<(usize, f64)>; 3] = Default::default();
         for i in 0..p.len() {
-            self.cell_shares(p.x[i], &mut s);
             let v = p.volume(i);
-            for &(k, wz) in &s[2] {
-                for &(j, wy) in &s[1] {
+            for &(k, wz) in shares.get(Layout::Cells, 2, i) {
+                for &(j, wy) in shares.get(Layout::Cells, 1, i) {
                     let vyz = v * wy * wz;
                     let row = nx * (j + ny * k);
-                    for &(ii, wx) in &s[0] {
+                    for &(ii, wx) in shares.get(Layout::Cells, 0, i) {
                         vs[row + ii] += vyz * wx;
                     }
                 }
@@ -214,6 +210,11 @@ impl Kernel {
     /// volume is the cell volume; half intervals at the box carry their share as is, so the
     /// face sums × cell volume equal −Σ force).
     pub fn momentum_source(&self, x: &[Vec3], force: &[Vec3]) -> [Vec<f64>; 3] {
+        self.momentum_source_with(&Shares::of(self, x, true), force)
+    }
+
+    /// [`Self::momentum_source`] from the shares of the positions (both layouts).
+    pub fn momentum_source_with(&self, shares: &Shares, force: &[Vec3]) -> [Vec<f64>; 3] {
         let g = &self.grid;
         let inv_vol = 1.0 / g.cell_volume();
         let mut out: [Vec<f64>; 3] = [0, 1, 2].map(|a| {
@@ -221,15 +222,8 @@ impl Kernel {
             d[a] += 1;
             vec![0.0; d[0] * d[1] * d[2]]
         });
-        // Each axis' shares once per particle, on both layouts: component a takes the face
-        // layout along a and the cell layout along the other two.
-        let mut cells: [Vec<(usize, f64)>; 3] = Default::default();
-        let mut faces: [Vec<(usize, f64)>; 3] = Default::default();
-        for (xi, fi) in x.iter().zip(force) {
-            for b in 0..3 {
-                self.axis_shares(b, Layout::Cells, xi[b], &mut cells[b]);
-                self.axis_shares(b, Layout::Faces, xi[b], &mut faces[b]);
-            }
+        // Component a takes the face layout along a and the cell layout along the other two.
+        for (i, fi) in force.iter().enumerate() {
             for (a, comp) in out.iter_mut().enumerate() {
                 let share = -fi[a] * inv_vol;
                 if share == 0.0 {
@@ -237,7 +231,10 @@ impl Kernel {
                 }
                 let mut d = g.n;
                 d[a] += 1;
-                let along = |b: usize| if b == a { &faces[b] } else { &cells[b] };
+                let along = |b: usize| {
+                    let layout = if b == a { Layout::Faces } else { Layout::Cells };
+                    shares.get(layout, b, i)
+                };
                 for &(k, wz) in along(2) {
                     for &(j, wy) in along(1) {
                         let syz = share * wy * wz;
@@ -250,6 +247,64 @@ impl Kernel {
             }
         }
         out
+    }
+}
+
+/// The kernel's shares of a set of positions along each axis, on the cell layout and
+/// (when asked) the face layout, computed once per coupling step: the solid volume, the
+/// momentum source and each particle's own solid fraction all read the same positions, so
+/// they read the same shares ([`Kernel::axis_shares`]; the same values as computing them
+/// anew, so the same bits).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shares {
+    /// The positions, bit for bit ([`Self::is_for`]).
+    x: Vec<Vec3>,
+    /// `[layout][axis]`: the (interval, share) lists of every particle, one after another.
+    lists: [[Vec<(usize, f64)>; 3]; 2],
+    /// `[layout][axis][i]..[i + 1]`: particle i's run in `lists`.
+    starts: [[Vec<usize>; 3]; 2],
+}
+
+impl Shares {
+    /// The shares of positions `x` under `kernel`; the face layout only `with_faces`.
+    pub fn of(kernel: &Kernel, x: &[Vec3], with_faces: bool) -> Self {
+        let mut one = Vec::new();
+        let mut table = |layout: Layout, wanted: bool| {
+            [0, 1, 2].map(|b| {
+                let (mut list, mut starts) = (Vec::new(), vec![0]);
+                if wanted {
+                    for xi in x {
+                        kernel.axis_shares(b, layout, xi[b], &mut one);
+                        list.extend_from_slice(&one);
+                        starts.push(list.len());
+                    }
+                }
+                (list, starts)
+            })
+        };
+        let [c0, c1, c2] = table(Layout::Cells, true);
+        let [f0, f1, f2] = table(Layout::Faces, with_faces);
+        Shares {
+            x: x.to_vec(),
+            lists: [[c0.0, c1.0, c2.0], [f0.0, f1.0, f2.0]],
+            starts: [[c0.1, c1.1, c2.1], [f0.1, f1.1, f2.1]],
+        }
+    }
+
+    /// Whether these are the shares of positions `x`, bit for bit (and of the face layout
+    /// too when `with_faces`).
+    pub fn is_for(&self, x: &[Vec3], with_faces: bool) -> bool {
+        let same = |a: &Vec3, b: &Vec3| (0..3).all(|k| a[k].to_bits() == b[k].to_bits());
+        self.x.len() == x.len()
+            && self.x.iter().zip(x).all(|(a, b)| same(a, b))
+            && (!with_faces || self.starts[1][0].len() == x.len() + 1)
+    }
+
+    /// Particle i's shares along axis `b` on `layout`.
+    fn get(&self, layout: Layout, b: usize, i: usize) -> &[(usize, f64)] {
+        let l = usize::from(matches!(layout, Layout::Faces));
+        let st = &self.starts[l][b];
+        &self.lists[l][b][st[i]..st[i + 1]]
     }
 }
 
@@ -384,23 +439,27 @@ impl Kernel {
     /// `V_p W(0) ≈ V_p / ((2π)^{3/2} σ³)` — 0.033 for a 3 mm bead at σ = 3 mm, 0.27 at
     /// 1.5 mm — which would make a lone bead hinder itself (docs/cloud-physics.md §8).
     pub fn own_solid_fraction(&self, p: &Particles) -> Vec<f64> {
+        self.own_solid_fraction_with(&Shares::of(self, &p.x, false), p)
+    }
+
+    /// [`Self::own_solid_fraction`] from the shares of the particles' positions.
+    pub fn own_solid_fraction_with(&self, shares: &Shares, p: &Particles) -> Vec<f64> {
         let g = &self.grid;
         let vc = g.cell_volume();
-        let mut s: [Vec<(usize, f64)>; 3] = Default::default();
         let share = |list: &[(usize, f64)], j: usize| {
             list.iter().find(|(c, _)| *c == j).map_or(0.0, |(_, w)| *w)
         };
         let [nx, ny, _] = g.n;
         (0..p.len())
             .map(|i| {
-                self.cell_shares(p.x[i], &mut s);
+                let s = [0, 1, 2].map(|b| shares.get(Layout::Cells, b, i));
                 // The eight cell centres ε is read from (as `cell_value_at` reads it).
                 let st = super::interpolate::stencils(g, super::interpolate::lattice(g, p.x[i]));
                 let own: f64 = super::interpolate::trilinear([st[0][0], st[1][0], st[2][0]], g.n)
                     .iter()
                     .map(|&(f, w)| {
                         let (a, b, c) = (f % nx, (f / nx) % ny, f / (nx * ny));
-                        w * share(&s[0], a) * share(&s[1], b) * share(&s[2], c)
+                        w * share(s[0], a) * share(s[1], b) * share(s[2], c)
                     })
                     .sum();
                 own * p.volume(i) / vc
@@ -511,6 +570,104 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// One table of shares serves every deposit at the same positions, to the bit: the
+    /// solid volume and the momentum source read from it equal the per-particle evaluation
+    /// they replaced (written out here), and a position moved by one ulp, or a table built
+    /// without the face layout, is not taken for the same.
+    #[test]
+    fn shared_shares_give_the_deposits_of_shares_computed_per_particle() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let g = grid([12, 10, 14], 0.004);
+        let k = Kernel::new(0.003, g);
+        let mut p = Particles::default();
+        let mut force = Vec::new();
+        for _ in 0..200 {
+            let x = Vec3::from_fn(|a, _| {
+                g.origin[a] + rng.gen_range(0.0..1.0) * g.h[a] * g.n[a] as f64
+            });
+            p.push(NewParticle {
+                x,
+                v: Vec3::zeros(),
+                omega: Vec3::zeros(),
+                radius: rng.gen_range(5e-4..1.5e-3),
+                density: 2500.0,
+                material: 0,
+                set: 0,
+            });
+            force.push(Vec3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(0.0..2.0),
+            ));
+        }
+        // The per-particle evaluation, as the deposits were written before the table.
+        let [nx, ny, _] = g.n;
+        let mut vs = vec![0.0; g.cells()];
+        let mut src: [Vec<f64>; 3] = [0, 1, 2].map(|a| {
+            let mut d = g.n;
+            d[a] += 1;
+            vec![0.0; d[0] * d[1] * d[2]]
+        });
+        let mut cells: [Row; 3] = Default::default();
+        let mut faces: [Row; 3] = Default::default();
+        for (i, fi) in force.iter().enumerate() {
+            for b in 0..3 {
+                k.axis_shares(b, Layout::Cells, p.x[i][b], &mut cells[b]);
+                k.axis_shares(b, Layout::Faces, p.x[i][b], &mut faces[b]);
+            }
+            let v = p.volume(i);
+            for &(kz, wz) in &cells[2] {
+                for &(j, wy) in &cells[1] {
+                    for &(ii, wx) in &cells[0] {
+                        vs[nx * (j + ny * kz) + ii] += v * wy * wz * wx;
+                    }
+                }
+            }
+            for (a, comp) in src.iter_mut().enumerate() {
+                let share = -fi[a] * (1.0 / g.cell_volume());
+                let mut d = g.n;
+                d[a] += 1;
+                let along = |b: usize| if b == a { &faces[b] } else { &cells[b] };
+                for &(kz, wz) in along(2) {
+                    for &(j, wy) in along(1) {
+                        for &(ii, wx) in along(0) {
+                            comp[d[0] * (j + d[1] * kz) + ii] += share * wy * wz * wx;
+                        }
+                    }
+                }
+            }
+        }
+        let table = Shares::of(&k, &p.x, true);
+        // The number of values that differ in any bit.
+        let differ = |a: &[f64], b: &[f64]| {
+            assert_eq!(a.len(), b.len());
+            a.iter()
+                .zip(b)
+                .filter(|(x, y)| x.to_bits() != y.to_bits())
+                .count()
+        };
+        assert_eq!(differ(&k.solid_volume_with(&table, &p), &vs), 0);
+        let from_table = k.momentum_source_with(&table, &force);
+        for a in 0..3 {
+            assert_eq!(differ(&from_table[a], &src[a]), 0, "component {a}");
+        }
+        assert_eq!(
+            differ(
+                &k.own_solid_fraction_with(&table, &p),
+                &k.own_solid_fraction(&p)
+            ),
+            0
+        );
+        // Stale tables are told apart.
+        assert!(table.is_for(&p.x, true));
+        let mut moved = p.x.clone();
+        moved[77].z = f64::from_bits(moved[77].z.to_bits() + 1);
+        assert!(!table.is_for(&moved, false));
+        assert!(!table.is_for(&p.x[1..], false));
+        let cells_only = Shares::of(&k, &p.x, false);
+        assert!(cells_only.is_for(&p.x, false) && !cells_only.is_for(&p.x, true));
     }
 
     /// Far from the walls the kernel is the same function whatever the grid: the solid

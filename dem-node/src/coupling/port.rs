@@ -11,7 +11,7 @@
 //!    re-evaluating drag from the frozen fluid at every one (implicit in v).
 use super::fluid_forces::{FluidForces, FrozenFluid};
 use super::interpolate::FaceVelocity;
-use super::kernel::{Filter, Kernel};
+use super::kernel::{Filter, Kernel, Shares};
 use super::momentum_source::momentum_source;
 use super::spec::{CouplingSpec, MomentumExchange};
 use super::void_fraction::{solid_volume, void_fraction};
@@ -70,6 +70,10 @@ pub struct ParticleSide {
     last_velocity: Option<[Vec<f64>; 3]>,
     /// The exchange kernel and its filter, when `[coupling].kernel` is given.
     kernel: Option<Box<(Kernel, Filter)>>,
+    /// The kernel's shares of the positions the last fields were made at: the fluid's
+    /// answer is taken at the same positions, and the particles' own solid fraction reads
+    /// them again (not part of a checkpoint: recomputed when missing or stale).
+    shares: Option<Shares>,
 }
 
 /// What a [`ParticleSide`] carries from one coupling step to the next, for a checkpoint
@@ -127,6 +131,7 @@ impl ParticleSide {
             clipped_max: 0.0,
             ledger_max: 0.0,
             last_velocity: None,
+            shares: None,
         }
     }
 
@@ -135,13 +140,16 @@ impl ParticleSide {
     pub fn fields(&mut self, world: &mut DemWorld, step: u64) -> ParticleFields {
         let grid = &self.setup.grid;
         let p = &mut world.particles;
-        let solid = match &self.kernel {
-            Some(k) => k.0.solid_volume(p),
-            None => solid_volume(p, grid, self.spec.void_fraction),
+        // With the kernel, every deposit of this step reads one table of shares.
+        let shares = self.kernel.as_ref().map(|k| Shares::of(&k.0, &p.x, true));
+        let solid = match (&self.kernel, &shares) {
+            (Some(k), Some(s)) => k.0.solid_volume_with(s, p),
+            _ => solid_volume(p, grid, self.spec.void_fraction),
         };
-        let spread = |x: &[Vec3], f: &[Vec3]| match &self.kernel {
-            Some(k) => k.0.momentum_source(x, f),
-            None => momentum_source(grid, x, f),
+        let spread = |x: &[Vec3], f: &[Vec3]| match (&self.kernel, &shares) {
+            (Some(k), Some(s)) if s.is_for(x, true) => k.0.momentum_source_with(s, f),
+            (Some(k), _) => k.0.momentum_source(x, f),
+            _ => momentum_source(grid, x, f),
         };
         let (eps, clipped) = void_fraction(&solid, grid, self.spec.min_void_fraction);
         self.clipped_max = self.clipped_max.max(clipped);
@@ -198,6 +206,7 @@ impl ParticleSide {
         }
         self.eps_old = Some(eps.clone());
         self.eps = eps.clone();
+        self.shares = shares;
         ParticleFields {
             step,
             time: world.time,
@@ -218,10 +227,11 @@ impl ParticleSide {
         }
         // With the kernel the particles see the fluid averaged over the kernel's width, and
         // their drag the ε of the others (their own volume taken out).
-        let own_solid = self
-            .kernel
-            .as_ref()
-            .map(|k| k.0.own_solid_fraction(&world.particles));
+        let p = &world.particles;
+        let own_solid = self.kernel.as_ref().map(|k| match &self.shares {
+            Some(s) if s.is_for(&p.x, false) => k.0.own_solid_fraction_with(s, p),
+            _ => k.0.own_solid_fraction(p),
+        });
         let (velocity, pressure_gradient) = match &self.kernel {
             Some(k) => (
                 k.1.faces(&frame.velocity),
