@@ -309,6 +309,17 @@ mod tests {
         })
     }
 
+    /// The solver of β = 1 in a closed box (walls on every side, no fixed pressure).
+    fn closed_unit_solver(grid: &Grid) -> PoissonSolver {
+        PoissonSolver::new(
+            grid,
+            [false; 3],
+            [[false; 2]; 3],
+            unit_beta(grid, [false; 3]),
+            PoissonParams::default(),
+        )
+    }
+
     fn manufactured(n: usize) -> (usize, f64) {
         let (it, err, _) = manufactured_on([n, n, n]);
         (it, err)
@@ -318,13 +329,7 @@ mod tests {
     /// walls: (iterations, largest error against the discrete solution, levels).
     fn manufactured_on(dims: [usize; 3]) -> (usize, f64, usize) {
         let grid = Grid::new(dims, [1.0; 3], [0.0; 3]);
-        let mut s = PoissonSolver::new(
-            &grid,
-            [false; 3],
-            [[false; 2]; 3],
-            unit_beta(&grid, [false; 3]),
-            PoissonParams::default(),
-        );
+        let mut s = closed_unit_solver(&grid);
         let pi = std::f64::consts::PI;
         let mut exact = vec![0.0; grid.cells()];
         for k in 0..dims[2] {
@@ -375,27 +380,14 @@ mod tests {
         // 3 x 3 x 5, the wet dump's at 5 x 5 x 17.
         for (dims, levels) in [([24, 24, 40], 4), ([10, 10, 34], 2)] {
             let grid = Grid::new(dims, [1.0; 3], [0.0; 3]);
-            let s = PoissonSolver::new(
-                &grid,
-                [false; 3],
-                [[false; 2]; 3],
-                unit_beta(&grid, [false; 3]),
-                PoissonParams::default(),
-            );
-            assert_eq!(s.depth(), levels, "{dims:?}");
+            assert_eq!(closed_unit_solver(&grid).depth(), levels, "{dims:?}");
         }
     }
 
     #[test]
     fn the_constant_coefficient_rows_compute_the_same_operator() {
         let grid = Grid::new([12, 10, 8], [1.0, 0.8, 0.7], [0.0; 3]);
-        let s = PoissonSolver::new(
-            &grid,
-            [false; 3],
-            [[false; 2]; 3],
-            unit_beta(&grid, [false; 3]),
-            PoissonParams::default(),
-        );
+        let s = closed_unit_solver(&grid);
         let fast = &s.levels[0];
         assert!(
             fast.uniform_row.iter().filter(|&&u| u).count() > 40,

@@ -517,6 +517,37 @@ mod tests {
         assert!((var - 1.0 / 3.0).abs() < 1e-8, "variance {var}");
     }
 
+    /// `count` particles of random radius (0.5–1.5 mm) anywhere in the grid's box, and a
+    /// random force on each (downward-biased along z).
+    fn random_particles(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        g: &FluidGrid,
+        count: usize,
+    ) -> (Particles, Vec<Vec3>) {
+        let mut p = Particles::default();
+        let mut force = Vec::new();
+        for _ in 0..count {
+            let x = Vec3::from_fn(|a, _| {
+                g.origin[a] + rng.gen_range(0.0..1.0) * g.h[a] * g.n[a] as f64
+            });
+            p.push(NewParticle {
+                x,
+                v: Vec3::zeros(),
+                omega: Vec3::zeros(),
+                radius: rng.gen_range(5e-4..1.5e-3),
+                density: 2500.0,
+                material: 0,
+                set: 0,
+            });
+            force.push(Vec3::new(
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(0.0..2.0),
+            ));
+        }
+        (p, force)
+    }
+
     /// Random particles anywhere in the box, including against the walls and in a gap
     /// narrower than the kernel: ∫(1 − ε) dV = Σ V_p and Σ source V = −Σ F to round-off.
     #[test]
@@ -530,27 +561,7 @@ mod tests {
         ] {
             let g = grid(n, h);
             let k = Kernel::new(sigma, g);
-            let mut p = Particles::default();
-            let mut force = Vec::new();
-            for _ in 0..300 {
-                let x = Vec3::from_fn(|a, _| {
-                    g.origin[a] + rng.gen_range(0.0..1.0) * g.h[a] * g.n[a] as f64
-                });
-                p.push(NewParticle {
-                    x,
-                    v: Vec3::zeros(),
-                    omega: Vec3::zeros(),
-                    radius: rng.gen_range(5e-4..1.5e-3),
-                    density: 2500.0,
-                    material: 0,
-                    set: 0,
-                });
-                force.push(Vec3::new(
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(0.0..2.0),
-                ));
-            }
+            let (p, force) = random_particles(&mut rng, &g, 300);
             let vs = k.solid_volume(&p);
             let total: f64 = (0..p.len()).map(|i| p.volume(i)).sum();
             let sum: f64 = vs.iter().sum();
@@ -581,27 +592,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let g = grid([12, 10, 14], 0.004);
         let k = Kernel::new(0.003, g);
-        let mut p = Particles::default();
-        let mut force = Vec::new();
-        for _ in 0..200 {
-            let x = Vec3::from_fn(|a, _| {
-                g.origin[a] + rng.gen_range(0.0..1.0) * g.h[a] * g.n[a] as f64
-            });
-            p.push(NewParticle {
-                x,
-                v: Vec3::zeros(),
-                omega: Vec3::zeros(),
-                radius: rng.gen_range(5e-4..1.5e-3),
-                density: 2500.0,
-                material: 0,
-                set: 0,
-            });
-            force.push(Vec3::new(
-                rng.gen_range(-1.0..1.0),
-                rng.gen_range(-1.0..1.0),
-                rng.gen_range(0.0..2.0),
-            ));
-        }
+        let (p, force) = random_particles(&mut rng, &g, 200);
         // The per-particle evaluation, as the deposits were written before the table.
         let [nx, ny, _] = g.n;
         let mut vs = vec![0.0; g.cells()];

@@ -302,22 +302,16 @@ mod tests {
         );
     }
 
-    /// The fast paths (fixed strides, rows away from the boundary) against the general path
-    /// (ghost values, every face): the skew advection evaluates the same operands in the same
-    /// order, so the same bits; the Laplacian's fast path multiplies by 1/h² where the
-    /// general one divides by h², so it agrees to round-off. Walls, a slip lid, periodic
-    /// axes and a one-cell (quasi-2D) axis, on odd and even counts, so that a face put on
-    /// the wrong path near any boundary would read a wrong neighbour and show.
-    #[test]
-    fn the_fast_paths_compute_what_the_general_path_computes_at_every_face() {
-        use crate::solver::momentum::GENERAL_ONLY;
+    /// Walls, a slip lid, periodic axes and one-cell (quasi-2D) axes, on odd and even
+    /// counts: the grids on which the row-wise and fast paths are checked face by face.
+    fn boundary_cases() -> [([usize; 3], Boundaries); 4] {
         let wall = Bc::NoSlip { velocity: [0.0; 3] };
         let lid = Bc::NoSlip {
             velocity: [0.3, -0.2, 0.0],
         };
         let mut periodic_x = Boundaries([[wall, wall], [wall, wall], [wall, Bc::Slip]]);
         periodic_x.0[0] = [Bc::Periodic, Bc::Periodic];
-        let cases = [
+        [
             (
                 [7, 6, 9],
                 Boundaries([[wall, wall], [wall, wall], [wall, lid]]),
@@ -331,8 +325,19 @@ mod tests {
                 [1, 6, 7],
                 Boundaries([[Bc::Slip, Bc::Slip], [wall, wall], [wall, lid]]),
             ),
-        ];
-        for (n, b) in cases {
+        ]
+    }
+
+    /// The fast paths (fixed strides, rows away from the boundary) against the general path
+    /// (ghost values, every face): the skew advection evaluates the same operands in the same
+    /// order, so the same bits; the Laplacian's fast path multiplies by 1/h² where the
+    /// general one divides by h², so it agrees to round-off. Walls, a slip lid, periodic
+    /// axes and a one-cell (quasi-2D) axis, on odd and even counts, so that a face put on
+    /// the wrong path near any boundary would read a wrong neighbour and show.
+    #[test]
+    fn the_fast_paths_compute_what_the_general_path_computes_at_every_face() {
+        use crate::solver::momentum::GENERAL_ONLY;
+        for (n, b) in boundary_cases() {
             let s = random_state_on(n, b);
             let m = s.mass_fluxes();
             let fast: Vec<_> = (0..3)
@@ -372,28 +377,7 @@ mod tests {
     #[test]
     fn the_row_laplacian_is_the_face_by_face_one_to_the_bit() {
         use crate::solver::momentum::RowRanges;
-        let wall = Bc::NoSlip { velocity: [0.0; 3] };
-        let lid = Bc::NoSlip {
-            velocity: [0.3, -0.2, 0.0],
-        };
-        let mut periodic_x = Boundaries([[wall, wall], [wall, wall], [wall, Bc::Slip]]);
-        periodic_x.0[0] = [Bc::Periodic, Bc::Periodic];
-        let cases = [
-            (
-                [7, 6, 9],
-                Boundaries([[wall, wall], [wall, wall], [wall, lid]]),
-            ),
-            ([6, 5, 8], periodic_x),
-            (
-                [7, 1, 9],
-                Boundaries([[wall, wall], [Bc::Slip, Bc::Slip], [wall, Bc::Slip]]),
-            ),
-            (
-                [1, 6, 7],
-                Boundaries([[Bc::Slip, Bc::Slip], [wall, wall], [wall, lid]]),
-            ),
-        ];
-        for (n, b) in cases {
+        for (n, b) in boundary_cases() {
             let s = random_state_on(n, b);
             let g = s.cfg.grid;
             for a in 0..3 {
