@@ -376,6 +376,50 @@ mod tests {
             assert!(err < 1e-6, "{dims:?}: error {err:e}");
             assert!(it <= 15, "{dims:?}: {it} iterations");
         }
+        // A periodic odd axis and a fixed-pressure face at an odd axis' end: the coarse
+        // end faces map onto the fine end faces (equal at both ends when periodic), and
+        // CG around the V-cycle still converges on a variable β (a preconditioner that
+        // was not symmetric positive definite would stall it).
+        let grid = Grid::new([25, 9, 21], [1.0, 0.4, 0.9], [0.0; 3]);
+        let periodic = [true, false, false];
+        let mut beta = unit_beta(&grid, periodic);
+        for (a, b) in beta.iter_mut().enumerate() {
+            for (f, v) in b.iter_mut().enumerate() {
+                if *v != 0.0 {
+                    *v = 0.4 + 0.6 * (((f * 7919 + a * 31) % 97) as f64 / 97.0);
+                }
+            }
+        }
+        // Periodic faces equal at both ends of x: face n copies face 0 along each row.
+        let d = grid.face_dims(0);
+        for row in 0..d[1] * d[2] {
+            beta[0][row * d[0] + d[0] - 1] = beta[0][row * d[0]];
+        }
+        let mut dirichlet = [[false; 2]; 3];
+        dirichlet[2][1] = true;
+        // The top faces hold φ = 0: they carry a β (the face's ε), where a wall has none.
+        let top = grid.face_dims(2)[0] * grid.face_dims(2)[1] * grid.n[2];
+        beta[2][top..].iter_mut().for_each(|v| *v = 0.7);
+        let mut s = PoissonSolver::new(&grid, periodic, dirichlet, beta, PoissonParams::default());
+        assert!(s.depth() >= 3, "{} levels", s.depth());
+        let exact: Vec<f64> = (0..grid.cells())
+            .map(|c| ((c * 4409) % 113) as f64 / 113.0 - 0.5)
+            .collect();
+        let mut b = vec![0.0; grid.cells()];
+        s.levels[0].apply(&exact, &mut b);
+        let mut phi = vec![0.0; grid.cells()];
+        let info = s.solve(&b, &mut phi).expect("converges");
+        // The residual recomputed from φ, not the solver's own account of it.
+        let mut aphi = vec![0.0; grid.cells()];
+        s.levels[0].apply(&phi, &mut aphi);
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let r: Vec<f64> = b.iter().zip(&aphi).map(|(b, a)| b - a).collect();
+        let rel = norm(&r) / norm(&b);
+        assert!(
+            info.iterations <= 20 && rel <= PoissonParams::default().tolerance,
+            "{} iterations, relative residual {rel:e}",
+            info.iterations
+        );
         // Levels at or below the threshold keep their hierarchy: the paper box's ends at
         // 3 x 3 x 5, the wet dump's at 5 x 5 x 17.
         for (dims, levels) in [([24, 24, 40], 4), ([10, 10, 34], 2)] {
