@@ -437,7 +437,8 @@ impl Level {
     /// the last coarse cell one fine cell (cell-centred aggregation; its operator is
     /// rediscretised as if it were 2h wide, which the CG around the V-cycle corrects, as
     /// it does every coarse-level error). Without it a grid such as 41 × 1 × 41 had one
-    /// level, whose 40 double sweeps per iteration were 90 % of the quasi-2D runs.
+    /// level, whose 40 double sweeps per iteration took 5.4 s of the fluid node's 5.6 s on
+    /// the quasi-2D paper box.
     pub(super) fn coarsen(&self, h: [f64; 3]) -> Option<(Level, [usize; 3], [f64; 3])> {
         let odd_too = self.cells() > ODD_COARSEN_CELLS;
         let ratio = [0, 1, 2].map(|a| {
