@@ -340,6 +340,8 @@ pub(super) fn neighbour_rows<'r>(
     let (f_lo, i0, idx, n) = at;
     let (a, b, stride) = axes;
     let len = here.len();
+    // A periodic side is reached here only on a one-cell periodic axis (a fast row of an
+    // open box), whose neighbour across it is the face itself: `h`, as `neighbour` reads.
     let ghost = |side: usize, h: f64| ghost_value(walls.0[b][side], a, h).unwrap_or(h);
     let (lo_buf, hi_buf) = (&mut bufs.0[..len], &mut bufs.1[..len]);
     if b == a {
@@ -433,7 +435,7 @@ impl RowRanges {
         a == 0 || ((self.periodic_a || ia != 0) && ia != self.n[a])
     }
 
-    /// Whether every updated face of row (j, k) can be evaluated row-wise, with the ghost
+    /// Whether every updated face of every row can be evaluated row-wise, with the ghost
     /// values of the walls in place of the neighbours beyond them: no axis is periodic, so
     /// every other index stays inside the arrays. Never on the tests' general-only thread.
     pub(super) fn whole_row_closed(&self, boundaries: &crate::bc::Boundaries) -> bool {

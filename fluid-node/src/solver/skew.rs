@@ -66,8 +66,6 @@ impl FluidSolver {
                 if !rows.row_updated(a, j, k) {
                     continue;
                 }
-                // Away from the boundary: the same formula with fixed strides (the same
-                // operands in the same order as the general path below, so the same bits).
                 // Faces away from the boundary (`fast`), or in a closed box every updated
                 // face of the row (`closed`, the walls' ghost values in place of the
                 // neighbours beyond them), go row by row; the rest face by face below.
