@@ -337,7 +337,7 @@ fn run_in_pool(
         steps = plan.steps * u64::from(plan.substeps);
         log.line(&format!(
             "coupling: {} scheme, {} DEM steps per fluid step, interval {:.4e} s, {} exchanges; \
-             drag {}, buoyancy {}, added mass {}; grid {:?} cells of {:.3e} x {:.3e} x {:.3e} m",
+             drag {}, buoyancy {}, added mass {}, fluid forces {}; grid {:?} cells of {:.3e} x {:.3e} x {:.3e} m",
             s.spec.scheme.name(),
             plan.substeps,
             plan.interval(),
@@ -345,6 +345,7 @@ fn run_in_pool(
             s.spec.drag.map_or("none".to_string(), |d| format!("{d:?}")),
             if s.spec.buoyancy { "on" } else { "off" },
             s.spec.added_mass,
+            s.spec.fluid_forces.describe(),
             s.setup.grid.n,
             s.setup.grid.h.x,
             s.setup.grid.h.y,

@@ -7,6 +7,7 @@
 //! state check. No atomics or locks: bit-identical results for any thread count.
 
 use crate::contact::{ContactHistory, ContactModels};
+use crate::coupling::fluid_forces::ForceUpdate;
 use crate::error::DemError;
 use crate::forces::PairOut;
 use crate::integrate;
@@ -248,7 +249,9 @@ impl DemWorld {
         let t1f = Instant::now();
         self.walls.place(self.time + self.dt);
         if let Some(fluid) = &self.fluid {
-            fluid.apply(&mut self.particles, self.gravity);
+            if fluid.update == ForceUpdate::EveryStep {
+                fluid.apply(&mut self.particles, self.gravity);
+            }
         }
         let t2 = Instant::now();
         self.compute_forces();

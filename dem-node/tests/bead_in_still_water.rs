@@ -3,7 +3,7 @@
 //! acceleration with and without added mass, and a neutrally buoyant bead that stays at rest.
 mod common;
 use common::*;
-use dem_node::coupling::fluid_forces::{FluidForces, FrozenFluid};
+use dem_node::coupling::fluid_forces::{FluidForces, ForceUpdate, FrozenFluid};
 use dem_node::drag::{DragLaw, FluidProps};
 use dem_node::Vec3;
 
@@ -38,6 +38,7 @@ fn bead(rho: f64, d: f64, law: Option<DragLaw>, cm: Option<f64>, dt: f64) -> dem
         pressure_gradient: true,
         added_mass: cm,
         coarse_grain: Vec::new(),
+        update: ForceUpdate::EveryStep,
         state: FrozenFluid::Uniform {
             velocity: Vec3::zeros(),
             void_fraction: 1.0,

@@ -116,10 +116,11 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         .map(|e| format!("{} {}", e.name.replace('_', " "), e.state(s)))
         .collect();
     r.lines.push(format!(
-        "fluid forces: {}, void fraction {:?} (min {})",
+        "fluid forces: {}, void fraction {:?} (min {}), evaluated {}",
         forces.join(", "),
         c.void_fraction,
-        c.min_void_fraction
+        c.min_void_fraction,
+        c.fluid_forces.describe()
     ));
     if let Some(sigma) = c.kernel.and_then(|k| k.sigma) {
         let reach = 2.0 * 3f64.sqrt() * sigma;
@@ -139,7 +140,8 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
     );
     let cell = g.h[0] * g.h[1] * g.h[2];
     let p = &world.particles;
-    let (mut vmax, mut tau_min) = (0.0f64, f64::INFINITY);
+    let (mut vmax, mut tau_min, mut tau_terminal_min) = (0.0f64, f64::INFINITY, f64::INFINITY);
+    let gravity = s.domain.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
     let mu = fluid.fluid.viscosity * fluid.fluid.density;
     for i in 0..p.len() {
         let v = p.volume(i);
@@ -148,6 +150,21 @@ pub fn check(path: &Path) -> Result<CheckReport, String> {
         let rho_p = p.mass[i] / v;
         let tau = (rho_p + c.added_mass * fluid.fluid.density) * d * d / (18.0 * mu);
         tau_min = tau_min.min(tau);
+        // At the terminal speed w the drag β w carries the weight in the fluid, so the
+        // relaxation time m*/β is (ρ_p + C_m ρ_f) w / ((ρ_p − ρ_f) g).
+        let rho_f = fluid.fluid.density;
+        if rho_p > rho_f {
+            let w = terminal_speed(d, rho_p, rho_f, fluid.fluid.viscosity, gravity);
+            tau_terminal_min = tau_terminal_min
+                .min((rho_p + c.added_mass * rho_f) * w / ((rho_p - rho_f) * gravity));
+        }
+    }
+    if c.fluid_forces == dem_node::coupling::spec::ForceUpdate::PerExchange
+        && interval > 0.1 * tau_terminal_min
+    {
+        r.warnings.push(format!(
+            "coupling.fluid_forces = \"per_exchange\" holds each particle's drag coefficient over the {interval:.3e} s interval, more than 1/10 of the drag relaxation time at the terminal speed ({tau_terminal_min:.3e} s): the drag lags the slip by a noticeable part of it; use \"every_step\" or a shorter interval (decision 74)"
+        ));
     }
     let h_max = g.h.iter().copied().fold(0.0f64, f64::max);
     match c.kernel.and_then(|k| k.sigma) {
@@ -290,6 +307,48 @@ mod tests {
         std::fs::write(&path, off).expect("write");
         let l = line(&path);
         assert!(l.contains("pressure gradient off"), "{l}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Decision 74: held fluid forces are named in the fluid-forces line, and warned about
+    /// when the interval is more than 1/10 of the beads' drag relaxation time at their
+    /// terminal speed (3 mm glass in water: w ≈ 0.36 m/s, τ ≈ 0.075 s).
+    #[test]
+    fn held_fluid_forces_are_named_and_warned_about_when_the_interval_is_not_short() {
+        let text =
+            std::fs::read_to_string(crate::scenes_dir().join("wet_dump.toml")).expect("scene");
+        let dir = std::env::temp_dir().join(format!("plunge-check-held-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let report = |substeps: u32| {
+            let held = text
+                .replacen(
+                    "[coupling]\n",
+                    "[coupling]\nfluid_forces = \"per_exchange\"\n",
+                    1,
+                )
+                .replacen("substeps = 40", &format!("substeps = {substeps}"), 1);
+            assert!(
+                held.contains(&format!("substeps = {substeps}")),
+                "substeps replaced"
+            );
+            let path = dir.join(format!("held_{substeps}.toml"));
+            std::fs::write(&path, held).expect("write");
+            super::check(&path).expect("the scene checks")
+        };
+        let held_warning =
+            |r: &super::CheckReport| r.warnings.iter().any(|w| w.contains("per_exchange"));
+        // 40 steps: the scene's ~1 ms interval, far below 7.5 ms.
+        let short = report(40);
+        let line = short
+            .lines
+            .iter()
+            .find(|l| l.starts_with("fluid forces:"))
+            .expect("a fluid-forces line");
+        assert!(line.contains("once per frame, held"), "{line}");
+        assert!(!held_warning(&short), "{:?}", short.warnings);
+        // 400 steps: an interval of ~10 ms, above τ/10.
+        let long = report(400);
+        assert!(held_warning(&long), "{:?}", long.warnings);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -8,7 +8,7 @@
 //! the fluid velocity at its end, an error of first order in the interval.
 use dem_node::coupling::participant::{DemParticipant, Unobserved};
 use dem_node::coupling::port::FluidSetup;
-use dem_node::coupling::spec::{CouplingSpec, MomentumExchange, Scheme};
+use dem_node::coupling::spec::{CouplingSpec, ForceUpdate, MomentumExchange, Scheme};
 use dem_node::coupling::void_fraction::VoidFractionMethod;
 use dem_node::coupling::CouplingPlan;
 use dem_node::coupling::FluidGrid;
@@ -105,6 +105,7 @@ fn run(momentum: MomentumExchange, pg: bool, substeps: u32) -> (Vec3, Vec3, Vec3
         void_fraction: VoidFractionMethod::Divided { divisions: 5 },
         momentum,
         min_void_fraction: 0.05,
+        fluid_forces: ForceUpdate::EveryStep,
         coarse_grain: Vec::new(),
         kernel: None,
     };

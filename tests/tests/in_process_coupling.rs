@@ -2,7 +2,7 @@
 //! fraction, momentum source and velocity every coupling step as encoded `plunge-proto`
 //! frames (the wire contract, without the transport). One 3 mm glass bead settles in still
 //! water in a 8 × 8 × 40 cm tank with 1 cm cells (≥ 20 d wide, cells ≥ 3 d: VALIDATION.md P1).
-use dem_node::coupling::fluid_forces::{FluidForces, FrozenFluid};
+use dem_node::coupling::fluid_forces::{FluidForces, ForceUpdate, FrozenFluid};
 use dem_node::coupling::interpolate::FaceVelocity;
 use dem_node::coupling::momentum_source::momentum_source;
 use dem_node::coupling::void_fraction::{solid_volume, void_fraction, VoidFractionMethod};
@@ -44,8 +44,9 @@ struct Settling {
 }
 
 /// 300 coupling steps (0.6 s) of the bead, the pressure solved to `tolerance` (from the
-/// extrapolated guess of decision 69 when `extrapolated`).
-fn settle(tolerance: f64, extrapolated: bool) -> Settling {
+/// extrapolated guess of decision 69 when `extrapolated`), its fluid forces evaluated as
+/// `update` says.
+fn settle(tolerance: f64, extrapolated: bool, update: ForceUpdate) -> Settling {
     let (n, h) = ([8, 8, 40], 0.01);
     let grid = FluidGrid {
         origin: Vec3::zeros(),
@@ -193,6 +194,7 @@ fn settle(tolerance: f64, extrapolated: bool) -> Settling {
             pressure_gradient: false, // this frame carries no ∇p′
             added_mass: Some(0.5),
             coarse_grain: Vec::new(),
+            update,
             state: FrozenFluid::Grid {
                 grid,
                 velocity,
@@ -219,7 +221,7 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
         speeds,
         umax,
         continuity,
-    } = settle(1e-10, false);
+    } = settle(1e-10, false, ForceUpdate::EveryStep);
     assert!(continuity < 1e-6, "continuity error {continuity}");
     // Terminal speed: the mean over the last 0.2 s, within 3 % of Schiller–Naumann (0.3564).
     let tail = &speeds[200..];
@@ -236,8 +238,8 @@ fn a_bead_settles_at_its_terminal_speed_with_two_way_coupling() {
 #[test]
 fn a_pressure_solve_to_1e6_from_the_extrapolated_guess_moves_a_bead_by_less_than_1e8_of_its_speed()
 {
-    let tight = settle(1e-10, false);
-    let loose = settle(1e-6, true);
+    let tight = settle(1e-10, false, ForceUpdate::EveryStep);
+    let loose = settle(1e-6, true, ForceUpdate::EveryStep);
     let terminal = 0.3564; // Schiller–Naumann, VALIDATION.md P1
     let worst = tight
         .speeds
@@ -261,4 +263,45 @@ fn a_pressure_solve_to_1e6_from_the_extrapolated_guess_moves_a_bead_by_less_than
         loose.continuity
     );
     assert!((loose.umax / tight.umax - 1.0).abs() < 1e-5);
+}
+
+/// Decision 74: the fluid forces evaluated once per frame and held over the interval. β then
+/// lags the slip by up to one interval Δt_c. With β ∝ sⁿ (n from 0, Stokes, to 1, Newton)
+/// the held drag is short by about n β a (t − t_k), and the speed runs ahead by about
+/// n/(n+1) · a Δt_c/2 ≤ a Δt_c/4 while the bead accelerates at a, which vanishes at the
+/// terminal speed. a ≤ (ρ_p − ρ_f) g / (ρ_p + C_m ρ_f), its value at release.
+#[test]
+fn a_bead_whose_fluid_forces_are_held_over_each_interval_settles_as_one_whose_forces_are_not() {
+    let every = settle(1e-10, false, ForceUpdate::EveryStep);
+    let held = settle(1e-10, false, ForceUpdate::PerExchange);
+    let (rho_p, rho_f, cm) = (2420.0, WATER.density, 0.5);
+    let a_max = (rho_p - rho_f) * 9.81 / (rho_p + cm * rho_f);
+    let dt_c = 2e-3;
+    let worst = every
+        .speeds
+        .iter()
+        .zip(&held.speeds)
+        .map(|(a, b)| b - a)
+        .fold(0.0f64, |m, d| if d.abs() > m.abs() { d } else { m });
+    let tail = |s: &[f64]| s[200..].iter().sum::<f64>() / 100.0;
+    let (v_every, v_held) = (tail(&every.speeds), tail(&held.speeds));
+    eprintln!(
+        "held fluid forces: largest speed difference {worst:.3e} m/s (bound a Δt_c/4 = {:.3e}); \
+         terminal {v_held:.6} against {v_every:.6} m/s",
+        a_max * dt_c / 4.0
+    );
+    // Held β is the β of a smaller slip while the bead speeds up: it runs ahead, within
+    // the bound.
+    assert!(worst >= 0.0, "the held bead lags by {worst} m/s");
+    assert!(worst < a_max * dt_c / 4.0, "speeds differ by {worst} m/s");
+    // At the terminal speed the slip no longer changes over an interval.
+    assert!(
+        (v_held / v_every - 1.0).abs() < 1e-4,
+        "terminal {v_held} against {v_every} m/s"
+    );
+    assert!(
+        held.continuity < 1e-6,
+        "continuity error {}",
+        held.continuity
+    );
 }

@@ -11,6 +11,7 @@
 //!   sphere), exact for still fluid.
 use super::grid::FluidGrid;
 use super::interpolate::FaceVelocity;
+pub use super::spec::ForceUpdate;
 use crate::drag::{DragLaw, FluidProps};
 use crate::particles::Particles;
 use crate::Vec3;
@@ -101,6 +102,11 @@ pub struct FluidForces {
     /// scale with its volume, which is the beads' own.
     #[serde(default)]
     pub coarse_grain: Vec<f64>,
+    /// Evaluated at every DEM step, or once when the frame arrives and held until the next
+    /// (`coupling.fluid_forces`). Not in a checkpoint: every frame sets it from the scene,
+    /// and a checkpoint is taken after an interval's last step, before the next frame.
+    #[serde(skip)]
+    pub update: ForceUpdate,
 }
 
 impl FluidForces {

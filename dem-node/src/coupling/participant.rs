@@ -257,7 +257,7 @@ pub enum Failure {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::coupling::spec::{MomentumExchange, Scheme};
+    use crate::coupling::spec::{ForceUpdate, MomentumExchange, Scheme};
     use crate::coupling::void_fraction::VoidFractionMethod;
     use crate::coupling::FluidGrid;
     use crate::drag::{DragLaw, FluidProps};
@@ -318,6 +318,7 @@ mod tests {
             void_fraction: VoidFractionMethod::Analytic,
             momentum: MomentumExchange::Explicit,
             min_void_fraction: 0.05,
+            fluid_forces: ForceUpdate::EveryStep,
             coarse_grain: Vec::new(),
             kernel: None,
         };

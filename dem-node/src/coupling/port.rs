@@ -246,6 +246,7 @@ impl ParticleSide {
             pressure_gradient: self.spec.pressure_gradient,
             added_mass: (cm > 0.0).then_some(cm),
             coarse_grain: self.spec.coarse_grain.clone(),
+            update: self.spec.fluid_forces,
             state: FrozenFluid::Grid {
                 grid: self.setup.grid,
                 velocity: FaceVelocity { u: velocity },

@@ -42,6 +42,33 @@ pub enum MomentumExchange {
     SemiImplicit,
 }
 
+/// When the fluid forces on a particle are evaluated between two frames (`coupling.fluid_forces`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ForceUpdate {
+    /// At every DEM step, from the particle's position and velocity then: the fluid at
+    /// the particle is interpolated and the drag law evaluated 1 × `substeps` per frame.
+    #[default]
+    EveryStep,
+    /// Once per frame, when it arrives, and held over the coupling interval: β, the fluid
+    /// velocity the particle sees, buoyancy, −V ∇p′ and the added mass. The drag itself
+    /// stays `β (u_f − v)` with the particle's velocity of each step, implicit
+    /// (CFDEMcoupling holds the whole drag force, explicit, over its coupling interval).
+    /// β lags the slip by at most one interval, against a drag relaxation time of tens of
+    /// intervals in the paper's scenes (decision 74).
+    PerExchange,
+}
+
+impl ForceUpdate {
+    /// For the run log.
+    pub fn describe(self) -> &'static str {
+        match self {
+            ForceUpdate::EveryStep => "at every DEM step",
+            ForceUpdate::PerExchange => "once per frame, held over the interval",
+        }
+    }
+}
+
 /// `[coupling]`
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -79,6 +106,9 @@ pub struct CouplingSpec {
     /// volume is reported).
     #[serde(default = "default_eps_min")]
     pub min_void_fraction: f64,
+    /// When the fluid forces are evaluated: every DEM step, or once per frame and held.
+    #[serde(default)]
+    pub fluid_forces: ForceUpdate,
     /// Beads across one parcel, per particle set (`[[particles]].coarse_grain`; filled in
     /// by `LoadedScene::load`, not a key of `[coupling]`). Empty: every set is beads.
     #[serde(skip)]
