@@ -321,6 +321,10 @@ mod tests {
         std::fs::create_dir_all(&dir).expect("temp dir");
         let report = |substeps: u32| {
             let held = text
+                .lines()
+                .filter(|l| !l.starts_with("fluid_forces"))
+                .collect::<Vec<_>>()
+                .join("\n")
                 .replacen(
                     "[coupling]\n",
                     "[coupling]\nfluid_forces = \"per_exchange\"\n",
