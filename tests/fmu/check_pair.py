@@ -11,6 +11,7 @@ Prints one line per check and "pair: N passed, M failed"; exit status 1 on any f
 """
 import csv
 import shutil
+import re
 import subprocess
 import sys
 import zipfile
@@ -116,7 +117,9 @@ def wet():
         return False, "wet_dump.toml no longer has substeps = 40 and interval = 0.01: update this check"
     text = text.replace("interval = 0.01", f"interval = {10 * h!r}", 1)
     node = plunge_run(text, "wet_05")
-    pair = pair_master.run(str(WET_DEM), str(WET_FLUID), stop=0.5, quiet=True)
+    # The master orders the two FMUs as the scene's scheme orders the nodes.
+    scheme = "parallel" if re.search(r'^scheme = "parallel"', text, re.M) else "serial"
+    pair = pair_master.run(str(WET_DEM), str(WET_FLUID), stop=0.5, scheme=scheme, quiet=True)
     worst, n = worst_difference(pair, node)
     end, last = pair[-1], node[-1]
     at_end = max(abs(end[1 + pair_master.METRICS.index(m)] / last[m] - 1) for m in COLUMNS)

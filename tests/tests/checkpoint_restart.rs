@@ -75,7 +75,7 @@ fn a_coupled_run_restarted_from_an_early_checkpoint_ends_in_the_same_bits() {
         let scene = wet_dump(
             &dir,
             "duration = 0.3",
-            &[("scheme = \"serial\"", to.as_str())],
+            &[("scheme = \"parallel\"", to.as_str())],
         );
         let (a, b, steps) = reference_and_checkpointed(&dir, &scene, "0.1");
         assert_eq!(
