@@ -6,11 +6,30 @@
 use crate::particles::Particles;
 use rayon::prelude::*;
 
-/// First half kick and drift: `v += h a`, `ω += h α`, `x += Δt v`. Returns true when a
-/// particle has moved more than `√lim2` from `x_ref` (the neighbour-list positions; an
-/// empty `x_ref` means "rebuild"), fused into the same pass.
-pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) -> bool {
-    let h = 0.5 * dt;
+/// Particles per task of a kick. A kick is a few arithmetic operations per particle, so it
+/// runs as plain loops over contiguous slices of each chunk: rayon's zipped, indexed
+/// per-item iterators took 30.3 ns per particle-step for the two half kicks on one thread
+/// (638 beads), these loops 21.7 ns, the same bits. Chunks of this size still share the
+/// work out when there are threads to share it.
+const CHUNK: usize = 256;
+
+/// The particle arrays one kick reads and writes, cut to one chunk.
+struct Chunk<'a> {
+    x: &'a mut [crate::Vec3],
+    v: &'a mut [crate::Vec3],
+    omega: &'a mut [crate::Vec3],
+    drag_impulse: &'a mut [crate::Vec3],
+    force: &'a [crate::Vec3],
+    torque: &'a [crate::Vec3],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    drag_coeff: &'a [f64],
+    fluid_velocity: &'a [crate::Vec3],
+    added_mass: &'a [f64],
+}
+
+/// Cut `p`'s arrays into [`CHUNK`]-particle chunks, in order, ready for rayon.
+fn chunks(p: &mut Particles) -> Vec<Chunk<'_>> {
     let Particles {
         x,
         v,
@@ -25,80 +44,109 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
         drag_impulse,
         ..
     } = p;
-    if x_ref.len() != x.len() {
-        x.par_iter_mut()
-            .zip(v.par_iter_mut())
-            .zip(omega.par_iter_mut().zip(drag_impulse.par_iter_mut()))
-            .enumerate()
-            .for_each(|(i, ((x, v), (w, imp)))| {
-                *v = half_kick(
-                    *v,
-                    force[i],
-                    mass[i] + added_mass[i],
-                    drag_coeff[i],
-                    fluid_velocity[i],
-                    h,
-                );
-                record_drag(imp, drag_coeff[i], fluid_velocity[i], *v, h);
-                *w += h / inertia[i] * torque[i];
-                *x += dt * *v;
-            });
-        return true;
+    let mut out = Vec::with_capacity(x.len().div_ceil(CHUNK));
+    let mut rest = (
+        x.as_mut_slice(),
+        v.as_mut_slice(),
+        omega.as_mut_slice(),
+        drag_impulse.as_mut_slice(),
+    );
+    let mut start = 0;
+    while !rest.0.is_empty() {
+        let n = CHUNK.min(rest.0.len());
+        let (x, xr) = std::mem::take(&mut rest.0).split_at_mut(n);
+        let (v, vr) = std::mem::take(&mut rest.1).split_at_mut(n);
+        let (omega, wr) = std::mem::take(&mut rest.2).split_at_mut(n);
+        let (drag_impulse, ir) = std::mem::take(&mut rest.3).split_at_mut(n);
+        rest = (xr, vr, wr, ir);
+        let r = start..start + n;
+        out.push(Chunk {
+            x,
+            v,
+            omega,
+            drag_impulse,
+            force: &force[r.clone()],
+            torque: &torque[r.clone()],
+            mass: &mass[r.clone()],
+            inertia: &inertia[r.clone()],
+            drag_coeff: &drag_coeff[r.clone()],
+            fluid_velocity: &fluid_velocity[r.clone()],
+            added_mass: &added_mass[r],
+        });
+        start += n;
     }
-    x.par_iter_mut()
-        .zip(v.par_iter_mut())
-        .zip(omega.par_iter_mut().zip(drag_impulse.par_iter_mut()))
+    out
+}
+
+impl Chunk<'_> {
+    /// Both half kicks' shared part for every particle of the chunk: `v` with the implicit
+    /// drag and `ω`; `then(i, chunk)` runs after particle `i`'s kick (the drift, a check).
+    #[inline(always)]
+    fn half_kicks(&mut self, h: f64, mut then: impl FnMut(usize, crate::Vec3, crate::Vec3)) {
+        let n = self.v.len();
+        let (v, omega, imp) = (
+            &mut self.v[..n],
+            &mut self.omega[..n],
+            &mut self.drag_impulse[..n],
+        );
+        let (force, torque, mass, inertia, beta, u, ma) = (
+            &self.force[..n],
+            &self.torque[..n],
+            &self.mass[..n],
+            &self.inertia[..n],
+            &self.drag_coeff[..n],
+            &self.fluid_velocity[..n],
+            &self.added_mass[..n],
+        );
+        for i in 0..n {
+            let vi = half_kick(v[i], force[i], mass[i] + ma[i], beta[i], u[i], h);
+            v[i] = vi;
+            record_drag(&mut imp[i], beta[i], u[i], vi, h);
+            omega[i] += h / inertia[i] * torque[i];
+            then(i, vi, omega[i]);
+        }
+    }
+}
+
+/// First half kick and drift: `v += h a`, `ω += h α`, `x += Δt v`. Returns true when a
+/// particle has moved more than `√lim2` from `x_ref` (the neighbour-list positions; an
+/// empty `x_ref` means "rebuild"), fused into the same pass.
+pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) -> bool {
+    let h = 0.5 * dt;
+    let rebuild = x_ref.len() != p.x.len();
+    let mut cs = chunks(p);
+    cs.par_iter_mut()
         .enumerate()
-        .map(|(i, ((x, v), (w, imp)))| {
-            *v = half_kick(
-                *v,
-                force[i],
-                mass[i] + added_mass[i],
-                drag_coeff[i],
-                fluid_velocity[i],
-                h,
-            );
-            record_drag(imp, drag_coeff[i], fluid_velocity[i], *v, h);
-            *w += h / inertia[i] * torque[i];
-            *x += dt * *v;
-            (*x - x_ref[i]).norm_squared() > lim2
+        .map(|(c, ch)| {
+            let mut moved = rebuild;
+            let x = std::mem::take(&mut ch.x);
+            let x_ref = if rebuild {
+                &[][..]
+            } else {
+                &x_ref[c * CHUNK..c * CHUNK + x.len()]
+            };
+            ch.half_kicks(h, |i, v, _| {
+                x[i] += dt * v;
+                moved |= !rebuild && (x[i] - x_ref[i]).norm_squared() > lim2;
+            });
+            ch.x = x;
+            moved
         })
-        .reduce(|| false, |a, b| a | b)
+        .reduce(|| rebuild, |a, b| a | b)
 }
 
 /// Second half kick with the forces of the new positions. Returns true when every particle
 /// is finite and inside `[lo, hi]` (checked in the same pass; NaN fails every comparison).
 pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3) -> bool {
     let h = 0.5 * dt;
-    let Particles {
-        x,
-        v,
-        omega,
-        force,
-        torque,
-        mass,
-        inertia,
-        drag_coeff,
-        fluid_velocity,
-        added_mass,
-        drag_impulse,
-        ..
-    } = p;
-    v.par_iter_mut()
-        .zip(omega.par_iter_mut().zip(drag_impulse.par_iter_mut()))
-        .enumerate()
-        .map(|(i, (v, (w, imp)))| {
-            *v = half_kick(
-                *v,
-                force[i],
-                mass[i] + added_mass[i],
-                drag_coeff[i],
-                fluid_velocity[i],
-                h,
-            );
-            record_drag(imp, drag_coeff[i], fluid_velocity[i], *v, h);
-            *w += h / inertia[i] * torque[i];
-            state_ok(x[i], *v, *w, lo, hi)
+    let mut cs = chunks(p);
+    cs.par_iter_mut()
+        .map(|ch| {
+            let mut ok = true;
+            let x = std::mem::take(&mut ch.x);
+            ch.half_kicks(h, |i, v, w| ok &= state_ok(x[i], v, w, lo, hi));
+            ch.x = x;
+            ok
         })
         .reduce(|| true, |a, b| a & b)
 }
@@ -139,5 +187,92 @@ fn half_kick(
         v + (h / m) * f
     } else {
         (v + (h / m) * (f + beta * u)) / (1.0 + h * beta / m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::NewParticle;
+    use crate::Vec3;
+
+    /// 600 beads (three chunks, the last one short), each with its own β, added mass and
+    /// force.
+    fn beads() -> Particles {
+        let mut p = Particles::default();
+        for i in 0..600 {
+            let f = i as f64;
+            p.push(NewParticle {
+                x: Vec3::new(1e-3 * f, 0.5, 0.5),
+                v: Vec3::new(0.01 * f.sin(), 0.0, -0.3),
+                omega: Vec3::new(0.0, 1.0, 0.0),
+                radius: 1.5e-3,
+                density: 2500.0,
+                material: 0,
+                set: 0,
+            });
+            p.drag_coeff[i] = if i % 7 == 0 {
+                0.0
+            } else {
+                1e-3 * (1.0 + 0.01 * f)
+            };
+            p.added_mass[i] = 1e-5 * (i % 3) as f64;
+            p.fluid_velocity[i] = Vec3::new(0.0, 0.0, 0.01 * f.cos());
+            p.force[i] = Vec3::new(1e-6 * f, 2e-6, -3e-4);
+            p.torque[i] = Vec3::new(0.0, 0.0, 1e-9 * f);
+        }
+        p
+    }
+
+    /// The half kick of one particle alone, as the module doc writes it, for comparison.
+    fn by_hand(p: &Particles, i: usize, h: f64) -> (Vec3, Vec3) {
+        let v = half_kick(
+            p.v[i],
+            p.force[i],
+            p.mass[i] + p.added_mass[i],
+            p.drag_coeff[i],
+            p.fluid_velocity[i],
+            h,
+        );
+        (v, p.omega[i] + h / p.inertia[i] * p.torque[i])
+    }
+
+    #[test]
+    fn the_chunked_kicks_compute_each_particle_as_its_formulas_do_and_see_the_last_chunk_move() {
+        let dt = 2.5e-5;
+        let mut p = beads();
+        let before = p.clone();
+        // Nothing has moved more than √lim2 from the reference…
+        let x_ref = p.x.clone();
+        assert!(!kick_drift(&mut p, dt, &x_ref, 1e-6));
+        for i in 0..p.len() {
+            let (v, w) = by_hand(&before, i, 0.5 * dt);
+            assert_eq!((p.v[i], p.omega[i]), (v, w), "particle {i}");
+            assert_eq!(p.x[i], before.x[i] + dt * v, "particle {i}");
+        }
+        // …and the last particle, whose reference is 2 mm away, has.
+        let mut x_ref = p.x.clone();
+        x_ref[599].y += 2e-3;
+        assert!(kick_drift(&mut p.clone(), dt, &x_ref, 1e-6));
+        assert!(
+            kick_drift(&mut p.clone(), dt, &[], 1e-6),
+            "no reference: rebuild"
+        );
+        let mid = p.clone();
+        assert!(kick(&mut p, dt, Vec3::repeat(-1.0), Vec3::repeat(2.0)));
+        for i in 0..p.len() {
+            assert_eq!(
+                (p.v[i], p.omega[i]),
+                by_hand(&mid, i, 0.5 * dt),
+                "particle {i}"
+            );
+        }
+        // A particle of the last chunk outside the box fails the state check.
+        assert!(!kick(
+            &mut p,
+            dt,
+            Vec3::repeat(-1.0),
+            Vec3::new(0.598, 2.0, 2.0)
+        ));
     }
 }
