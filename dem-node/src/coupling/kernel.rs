@@ -159,9 +159,19 @@ impl Kernel {
                     continue;
                 }
                 images += 1;
+                // Neighbouring intervals share a bound: its CDF is taken from the interval
+                // before when the bound is the same bits (always, inside the box), so each
+                // bound costs one evaluation and every share is what it was.
+                let mut upper: Option<(u64, f64)> = None;
                 for j in index(c - r)..=index(c + r) {
                     let (b0, b1) = bounds(j);
-                    let w = m4_cdf((b1 - c) / s) - m4_cdf((b0 - c) / s);
+                    let f0 = match upper {
+                        Some((b, f)) if b == b0.to_bits() => f,
+                        _ => m4_cdf((b0 - c) / s),
+                    };
+                    let f1 = m4_cdf((b1 - c) / s);
+                    upper = Some((b1.to_bits(), f1));
+                    let w = f1 - f0;
                     if w > 0.0 {
                         out.push((j, w));
                     }
@@ -519,6 +529,104 @@ mod tests {
 
     /// `count` particles of random radius (0.5–1.5 mm) anywhere in the grid's box, and a
     /// random force on each (downward-biased along z).
+    /// Every share is the difference of the CDF at its two bounds, each evaluated on its
+    /// own (the formula before a bound's CDF was shared with the next interval), to the
+    /// bit, for both layouts on each axis, at random points and at points on the walls, on
+    /// cell faces and within a support of them (where mirror images add).
+    #[test]
+    fn shares_with_a_shared_bound_are_the_bits_of_each_bound_evaluated_alone() {
+        let g = grid([7, 5, 9], 0.01);
+        let k = Kernel::new(0.006, g);
+        let (s, r) = (k.knot(), k.reach());
+        let reference = |a: usize, layout: Layout, x: f64| -> Vec<(usize, f64)> {
+            let (lo, h, n) = (g.origin[a], g.h[a], g.n[a]);
+            let len = h * n as f64;
+            let hi = lo + len;
+            let last = match layout {
+                Layout::Cells => n - 1,
+                Layout::Faces => n,
+            };
+            let bounds = |j: usize| match layout {
+                Layout::Cells => (lo + j as f64 * h, lo + (j + 1) as f64 * h),
+                Layout::Faces => (
+                    (lo + (j as f64 - 0.5) * h).max(lo),
+                    (lo + (j as f64 + 0.5) * h).min(hi),
+                ),
+            };
+            let index = |p: f64| {
+                let t = match layout {
+                    Layout::Cells => ((p - lo) / h).floor(),
+                    Layout::Faces => ((p - lo) / h + 0.5).floor(),
+                };
+                (t.max(0.0) as usize).min(last)
+            };
+            let reach_m = (r / (2.0 * len)).ceil() as i64 + 1;
+            let mut out: Vec<(usize, f64)> = Vec::new();
+            let mut images = 0;
+            for m in -reach_m..=reach_m {
+                let shift = 2.0 * m as f64 * len;
+                for c in [x + shift, 2.0 * lo - x + shift] {
+                    if c + r <= lo || c - r >= hi {
+                        continue;
+                    }
+                    images += 1;
+                    for j in index(c - r)..=index(c + r) {
+                        let (b0, b1) = bounds(j);
+                        let w = m4_cdf((b1 - c) / s) - m4_cdf((b0 - c) / s);
+                        if w > 0.0 {
+                            out.push((j, w));
+                        }
+                    }
+                }
+            }
+            if images > 1 {
+                out.sort_unstable_by_key(|&(j, _)| j);
+                out.dedup_by(|b, a| {
+                    if a.0 == b.0 {
+                        a.1 += b.1;
+                        true
+                    } else {
+                        false
+                    }
+                });
+            }
+            out
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(74);
+        let mut got = Vec::new();
+        let mut checked = 0;
+        for a in 0..3 {
+            let (lo, h, n) = (g.origin[a], g.h[a], g.n[a] as f64);
+            let mut xs: Vec<f64> = (0..200)
+                .map(|_| lo + rng.gen_range(0.0..1.0) * h * n)
+                .collect();
+            xs.extend([
+                lo,
+                lo + h * n,
+                lo + h,
+                lo + 0.5 * h,
+                lo + 0.3 * r,
+                lo + h * n - 0.7 * r,
+            ]);
+            for x in xs {
+                for layout in [Layout::Cells, Layout::Faces] {
+                    k.axis_shares(a, layout, x, &mut got);
+                    let want = reference(a, layout, x);
+                    assert_eq!(got.len(), want.len(), "axis {a} at {x}");
+                    for (g1, w1) in got.iter().zip(&want) {
+                        assert_eq!(
+                            (g1.0, g1.1.to_bits()),
+                            (w1.0, w1.1.to_bits()),
+                            "axis {a} at {x}"
+                        );
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 3 * 206 * 2);
+    }
+
     fn random_particles(
         rng: &mut rand_chacha::ChaCha8Rng,
         g: &FluidGrid,
