@@ -1,5 +1,6 @@
 //! `plunge bench coupling SCENE`: what the transport costs in a real coupled step. The
-//! same scene runs twice with the serial scheme and one thread per node: once with both
+//! same scene runs twice with the serial scheme (a parallel scene is run as a serial copy)
+//! and one thread per node: once with both
 //! sides in one process (`in_process`), once as two processes over Zenoh on loopback. The
 //! solvers do the same work (the results are the same bits, tested), so the difference of
 //! the DEM loop's wall times is the exchange: encode, send, receive, decode, and the
@@ -86,6 +87,8 @@ fn coupling_cost_once(
     out: &Path,
     bins: &NodeBinaries,
 ) -> Result<CouplingCost, String> {
+    let serial = serial_scene(scene, out)?;
+    let scene = serial.as_path();
     let inproc = run_in_process(scene, &out.join("in-process"))?;
     let key = plunge_proto::auth::RunKey::generate()?.to_hex();
     let unkeyed = over_zenoh(scene, &out.join("zenoh-unkeyed"), bins, None)?;
@@ -93,6 +96,36 @@ fn coupling_cost_once(
     keyed.in_process = inproc.wall_seconds;
     keyed.over_zenoh_unkeyed = unkeyed.over_zenoh;
     Ok(keyed)
+}
+
+/// `scene` itself when it runs the serial scheme, else a copy of it with
+/// `coupling.scheme = "serial"` written to `out/serial_scene.toml`: the in-process run
+/// can only take turns, so the run over Zenoh must too for the difference to be the
+/// exchange (a parallel scene's Zenoh run overlaps the two solvers and would come out
+/// faster than the in-process one).
+fn serial_scene(scene: &Path, out: &Path) -> Result<std::path::PathBuf, String> {
+    let text = std::fs::read_to_string(scene)
+        .map_err(|e| format!("{}: cannot read: {e}", scene.display()))?;
+    let mut table: toml::Table = text
+        .parse()
+        .map_err(|e| format!("{}: not TOML: {e}", scene.display()))?;
+    let Some(coupling) = table.get_mut("coupling").and_then(|c| c.as_table_mut()) else {
+        return Ok(scene.to_path_buf());
+    };
+    if coupling
+        .get("scheme")
+        .and_then(|v| v.as_str())
+        .unwrap_or("serial")
+        == "serial"
+    {
+        return Ok(scene.to_path_buf());
+    }
+    coupling.insert("scheme".into(), toml::Value::String("serial".into()));
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let path = out.join("serial_scene.toml");
+    let body = toml::to_string(&table).map_err(|e| format!("{}: {e}", scene.display()))?;
+    std::fs::write(&path, body).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
 }
 
 /// One run of `scene` over Zenoh with outputs in `out`, with the run key `key` or none.
@@ -163,4 +196,33 @@ fn over_zenoh(
         over_zenoh_unkeyed: over_zenoh,
         bytes_per_exchange: bytes,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    /// A parallel scene is benchmarked as a serial copy, the same in every other key; a
+    /// serial one as itself.
+    #[test]
+    fn a_parallel_scene_is_measured_as_its_serial_copy() {
+        let dir = std::env::temp_dir().join(format!("plunge-bench-serial-{}", std::process::id()));
+        let wet = crate::scenes_dir().join("wet_dump.toml");
+        let text = std::fs::read_to_string(&wet).expect("scene");
+        let original: toml::Table = text.parse().expect("toml");
+        assert_eq!(original["coupling"]["scheme"].as_str(), Some("parallel"));
+        let copy = super::serial_scene(&wet, &dir).expect("copy");
+        assert_ne!(copy, wet);
+        let mut got: toml::Table = std::fs::read_to_string(&copy)
+            .expect("copy")
+            .parse()
+            .expect("toml");
+        assert_eq!(got["coupling"]["scheme"].as_str(), Some("serial"));
+        got["coupling"]
+            .as_table_mut()
+            .expect("table")
+            .insert("scheme".into(), toml::Value::String("parallel".into()));
+        assert_eq!(got, original, "only the scheme differs");
+        let conform = crate::scenes_dir().join("conform.toml");
+        assert_eq!(super::serial_scene(&conform, &dir).expect("as is"), conform);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
