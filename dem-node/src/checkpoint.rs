@@ -74,7 +74,7 @@ impl WorldState {
         }
         w.particles = self.particles;
         w.neighbors = self.neighbors;
-        w.walls.history = self.wall_history;
+        w.walls.set_history(self.wall_history);
         w.walls.load_sum = self.wall_load_sum;
         w.walls.load_evaluations = self.wall_load_evaluations;
         w.time = self.time;

@@ -123,6 +123,7 @@ fn wall_forces(
     walls: &[Wall],
     i: usize,
     hist: &mut [ContactHistory],
+    engaged: &mut [bool],
     load: &mut [Vec3],
     dt: f64,
     f: &mut Vec3,
@@ -134,7 +135,12 @@ fn wall_forces(
     }
     let body = p.body(i);
     let ri = p.radius[i];
-    for ((w, h), l) in walls.iter().zip(hist.iter_mut()).zip(load.iter_mut()) {
+    for (((w, h), e), l) in walls
+        .iter()
+        .zip(hist.iter_mut())
+        .zip(engaged.iter_mut())
+        .zip(load.iter_mut())
+    {
         let touching = if w.covers(body.x) {
             ContactGeometry::sphere_plane(&body, w.point, w.normal)
         } else {
@@ -148,14 +154,18 @@ fn wall_forces(
                 }
                 let params = table.get(p.material[i], w.material);
                 let c = contact::evaluate(models, params, &geom, h, dt);
+                *e = true;
                 *l += c.force;
                 *f += c.force;
                 *t += ri * c.n_cross_ft + c.moment;
                 diss += c.dissipated;
             }
             None => {
-                if *h != ContactHistory::default() {
-                    *h = ContactHistory::default();
+                if *e {
+                    if *h != ContactHistory::default() {
+                        *h = ContactHistory::default();
+                    }
+                    *e = false;
                 }
             }
         }
@@ -167,6 +177,7 @@ impl DemWorld {
     /// Contact, wall, body and coupling forces for the current positions and velocities;
     /// adds this step's dissipation to the ledger.
     pub fn compute_forces(&mut self) {
+        self.walls.check_engaged_flags();
         let serial = rayon::current_num_threads() == 1;
         let dt = self.dt;
         let models = self.models;
@@ -205,6 +216,7 @@ impl DemWorld {
             ..
         } = &mut self.neighbors;
         let wall_hist = &mut self.walls.history;
+        let wall_engaged = &mut self.walls.maybe_engaged;
         let wall_load = &mut self.walls.load_sum;
         self.walls.load_evaluations += 1;
         let particle_diss = &mut self.particle_dissipated;
@@ -231,6 +243,7 @@ impl DemWorld {
                 force[i] += f_first;
                 torque[i] += t_first;
                 let h = &mut wall_hist[i * nw..(i + 1) * nw];
+                let e = &mut wall_engaged[i * nw..(i + 1) * nw];
                 let l = &mut wall_load[i * nw..(i + 1) * nw];
                 particle_diss[i] = d_first
                     + wall_forces(
@@ -240,6 +253,7 @@ impl DemWorld {
                         walls,
                         i,
                         h,
+                        e,
                         l,
                         dt,
                         &mut force[i],
@@ -298,24 +312,27 @@ impl DemWorld {
             let active = &*active;
             let sums = &*first_sums;
             let (second_start, second_pairs) = (&*second_start, &*second_pairs);
-            let gather =
-                |i: usize, f: &mut Vec3, t: &mut Vec3, h: &mut [ContactHistory], l: &mut [Vec3]| {
-                    *f = mass[i] * gravity + ext_force[i];
-                    *t = Vec3::zeros();
-                    let ri = radius[i];
-                    for &k in &second_pairs[second_start[i] as usize..second_start[i + 1] as usize]
-                    {
-                        if active[k as usize] {
-                            let o = &out[k as usize];
-                            *f -= o.force;
-                            *t += ri * o.n_cross_ft - o.moment;
-                        }
+            let gather = |i: usize,
+                          f: &mut Vec3,
+                          t: &mut Vec3,
+                          h: &mut [ContactHistory],
+                          e: &mut [bool],
+                          l: &mut [Vec3]| {
+                *f = mass[i] * gravity + ext_force[i];
+                *t = Vec3::zeros();
+                let ri = radius[i];
+                for &k in &second_pairs[second_start[i] as usize..second_start[i + 1] as usize] {
+                    if active[k as usize] {
+                        let o = &out[k as usize];
+                        *f -= o.force;
+                        *t += ri * o.n_cross_ft - o.moment;
                     }
-                    let (f_first, t_first, d_first) = sums[i];
-                    *f += f_first;
-                    *t += t_first;
-                    d_first + wall_forces(p, table, &models, walls, i, h, l, dt, f, t)
-                };
+                }
+                let (f_first, t_first, d_first) = sums[i];
+                *f += f_first;
+                *t += t_first;
+                d_first + wall_forces(p, table, &models, walls, i, h, e, l, dt, f, t)
+            };
             let per_particle = force
                 .par_iter_mut()
                 .zip(torque.par_iter_mut())
@@ -325,10 +342,12 @@ impl DemWorld {
             if nw > 0 {
                 per_particle
                     .zip(wall_hist.par_chunks_mut(nw))
+                    .zip(wall_engaged.par_chunks_mut(nw))
                     .zip(wall_load.par_chunks_mut(nw))
-                    .for_each(|(((i, ((f, t), d)), h), l)| *d = gather(i, f, t, h, l));
+                    .for_each(|((((i, ((f, t), d)), h), e), l)| *d = gather(i, f, t, h, e, l));
             } else {
-                per_particle.for_each(|(i, ((f, t), d))| *d = gather(i, f, t, &mut [], &mut []));
+                per_particle
+                    .for_each(|(i, ((f, t), d))| *d = gather(i, f, t, &mut [], &mut [], &mut []));
             }
         }
         // Dissipation of this step, per particle (its pairs as first member, then its
@@ -373,5 +392,86 @@ impl DemWorld {
                 .sum::<f64>()
         });
         pairs + walls
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::contact::ContactHistory;
+    use crate::material::Material;
+    use crate::particles::{NewParticle, Particles};
+    use crate::walls::Face;
+    use crate::world::{DemWorld, WorldConfig};
+    use crate::Vec3;
+
+    /// A bead sliding on the floor, so that its wall contact holds a tangential spring.
+    fn sliding_bead() -> DemWorld {
+        let glass = Material {
+            name: "glass".into(),
+            youngs_modulus: 1e7,
+            poisson_ratio: 0.25,
+            density: 2500.0,
+            friction: 0.3,
+            restitution: 0.9,
+            tangential_restitution: None,
+            rolling_friction: 0.0,
+            rigid: false,
+        };
+        let mut p = Particles::default();
+        p.push(NewParticle {
+            x: Vec3::new(0.05, 0.05, 1.49e-3),
+            v: Vec3::new(0.1, 0.0, 0.0),
+            omega: Vec3::zeros(),
+            radius: 1.5e-3,
+            density: 2500.0,
+            material: 0,
+            set: 0,
+        });
+        let mut w = DemWorld::new(
+            WorldConfig {
+                materials: vec![glass],
+                models: Default::default(),
+                domain_lo: Vec3::zeros(),
+                domain_hi: Vec3::repeat(0.1),
+                walls: vec![(Face::ZMin, 0)],
+                gravity: Vec3::new(0.0, 0.0, -9.81),
+                dt: 1e-5,
+                skin: 5e-4,
+                max_initial_overlap: 0.05,
+                plates: Vec::new(),
+            },
+            p,
+        )
+        .expect("world");
+        w.run_steps(3).expect("steps");
+        w
+    }
+
+    /// A wall contact that ends clears its history, also when the history was put back
+    /// from a copy (a checkpoint) after the flags that skip empty histories were last
+    /// set: `set_history` makes them be rebuilt from what it puts back.
+    #[test]
+    fn a_wall_contact_that_ends_clears_its_history_also_after_the_history_is_put_back() {
+        let empty = ContactHistory::default();
+        let mut w = sliding_bead();
+        let held = w.walls.history.clone();
+        assert_ne!(held[0], empty, "the sliding contact holds a spring");
+        // Lift the bead off: the contact ends and its history is cleared.
+        w.particles.x[0].z = 0.05;
+        w.compute_forces();
+        assert_eq!(w.walls.history[0], empty);
+        // Put the held history back (as a restore does) with the bead still off the floor:
+        // the next evaluation must clear it again.
+        w.walls.set_history(held.clone());
+        w.compute_forces();
+        assert_eq!(
+            w.walls.history[0], empty,
+            "a restored history outlived its contact"
+        );
+        // Writing the field directly, past `set_history`, would leave the flag saying
+        // "empty": that is why the field's doc names the setter.
+        w.walls.history = held;
+        w.compute_forces();
+        assert_ne!(w.walls.history[0], empty);
     }
 }

@@ -139,8 +139,14 @@ impl Wall {
 pub struct Walls {
     /// The walls.
     pub walls: Vec<Wall>,
-    /// Contact history per particle and wall, `[particle * walls + wall]`.
+    /// Contact history per particle and wall, `[particle * walls + wall]`. Replace it
+    /// with [`Walls::set_history`], which keeps `maybe_engaged` true to it.
     pub history: Vec<ContactHistory>,
+    /// Per (particle, wall): false only where `history` is known to be the default, so
+    /// that a particle away from a wall does not read its 72-byte history every step to
+    /// find it empty (a third of the paper box's contact stage). Rebuilt from `history`
+    /// whenever its length differs, which [`Walls::set_history`] forces.
+    pub(crate) maybe_engaged: Vec<bool>,
     /// The wall's contact force on each particle, summed over the evaluations since t = 0,
     /// `[particle * walls + wall]`. Written only while in
     /// contact, so it costs nothing for particles away from the walls; summed per slot in
@@ -172,8 +178,23 @@ impl Walls {
         Walls {
             walls,
             history: Vec::new(),
+            maybe_engaged: Vec::new(),
             load_sum: Vec::new(),
             load_evaluations: 0,
+        }
+    }
+
+    /// Replace the contact histories (a checkpoint's, or a saved copy put back).
+    pub fn set_history(&mut self, history: Vec<ContactHistory>) {
+        self.history = history;
+        self.maybe_engaged.clear();
+    }
+
+    /// Rebuild `maybe_engaged` from the histories when it is not for them.
+    pub(crate) fn check_engaged_flags(&mut self) {
+        if self.maybe_engaged.len() != self.history.len() {
+            let empty = ContactHistory::default();
+            self.maybe_engaged = self.history.iter().map(|h| *h != empty).collect();
         }
     }
 

@@ -136,6 +136,7 @@ impl DemWorld {
         // (Fluid forces are set by `set_fluid`, which re-evaluates the t = 0 forces.)
         world.neighbors.history.fill(ContactHistory::default());
         world.walls.history.fill(ContactHistory::default());
+        world.walls.maybe_engaged.fill(false);
         world.walls.clear_loads();
         world.dissipated = 0.0;
         Ok(world)
@@ -216,7 +217,7 @@ impl DemWorld {
         let loads = (self.walls.load_sum.clone(), self.walls.load_evaluations);
         self.compute_forces();
         self.neighbors.history = springs;
-        self.walls.history = walls;
+        self.walls.set_history(walls);
         (self.walls.load_sum, self.walls.load_evaluations) = loads;
         self.dissipated = diss;
     }
