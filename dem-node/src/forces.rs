@@ -406,17 +406,7 @@ mod tests {
 
     /// A bead sliding on the floor, so that its wall contact holds a tangential spring.
     fn sliding_bead() -> DemWorld {
-        let glass = Material {
-            name: "glass".into(),
-            youngs_modulus: 1e7,
-            poisson_ratio: 0.25,
-            density: 2500.0,
-            friction: 0.3,
-            restitution: 0.9,
-            tangential_restitution: None,
-            rolling_friction: 0.0,
-            rigid: false,
-        };
+        let glass = Material::glass(1e7, 0.25, 2500.0);
         let mut p = Particles::default();
         p.push(NewParticle {
             x: Vec3::new(0.05, 0.05, 1.49e-3),

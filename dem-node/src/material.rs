@@ -41,6 +41,23 @@ fn default_friction() -> f64 {
 }
 
 impl Material {
+    /// Glass of modulus `youngs_modulus`, Poisson ratio `poisson_ratio` and `density`, with
+    /// the wet dump's bead contact (μ = 0.3, e_n = 0.9): the material of the single-bead
+    /// and small-world tests.
+    pub fn glass(youngs_modulus: f64, poisson_ratio: f64, density: f64) -> Self {
+        Material {
+            name: "glass".into(),
+            youngs_modulus,
+            poisson_ratio,
+            density,
+            friction: 0.3,
+            restitution: 0.9,
+            tangential_restitution: None,
+            rolling_friction: 0.0,
+            rigid: false,
+        }
+    }
+
     /// Elastic compliance `(1−ν²)/E` (zero when rigid).
     pub fn normal_compliance(&self) -> f64 {
         if self.rigid {

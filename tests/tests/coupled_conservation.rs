@@ -67,17 +67,7 @@ fn run(momentum: MomentumExchange, pg: bool, substeps: u32) -> (Vec3, Vec3, Vec3
         material: 0,
         set: 0,
     });
-    let glass = Material {
-        name: "glass".into(),
-        youngs_modulus: 1e7,
-        poisson_ratio: 0.25,
-        density: 2420.0,
-        friction: 0.3,
-        restitution: 0.9,
-        tangential_restitution: None,
-        rolling_friction: 0.0,
-        rigid: false,
-    };
+    let glass = Material::glass(1e7, 0.25, 2420.0);
     let dt = 1e-4;
     let mut dem = DemWorld::new(
         WorldConfig {

@@ -68,17 +68,7 @@ fn settle(tolerance: f64, extrapolated: bool, update: ForceUpdate) -> Settling {
     cfg.poisson.extrapolated_guess = extrapolated;
     let mut fluid = FluidSolver::new(cfg).expect("fluid");
 
-    let glass = Material {
-        name: "glass".into(),
-        youngs_modulus: 1e7,
-        poisson_ratio: 0.25,
-        density: 2420.0,
-        friction: 0.3,
-        restitution: 0.9,
-        tangential_restitution: None,
-        rolling_friction: 0.0,
-        rigid: false,
-    };
+    let glass = Material::glass(1e7, 0.25, 2420.0);
     let mut p = Particles::default();
     let d = 3e-3;
     p.push(NewParticle {

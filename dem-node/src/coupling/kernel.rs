@@ -123,6 +123,18 @@ impl Kernel {
     /// Shares of a kernel centred at `x` over the control intervals of axis `a` (index,
     /// share), summing to one; `out` is cleared first.
     pub fn axis_shares(&self, a: usize, layout: Layout, x: f64, out: &mut Vec<(usize, f64)>) {
+        self.axis_shares_by::<true>(a, layout, x, out)
+    }
+
+    /// [`Self::axis_shares`]; with `SHARED_BOUNDS` false every bound's CDF is evaluated on
+    /// its own (the formula as written, against which the shared bounds are tested).
+    fn axis_shares_by<const SHARED_BOUNDS: bool>(
+        &self,
+        a: usize,
+        layout: Layout,
+        x: f64,
+        out: &mut Vec<(usize, f64)>,
+    ) {
         out.clear();
         let g = &self.grid;
         let (lo, h, n) = (g.origin[a], g.h[a], g.n[a]);
@@ -166,7 +178,7 @@ impl Kernel {
                 for j in index(c - r)..=index(c + r) {
                     let (b0, b1) = bounds(j);
                     let f0 = match upper {
-                        Some((b, f)) if b == b0.to_bits() => f,
+                        Some((b, f)) if SHARED_BOUNDS && b == b0.to_bits() => f,
                         _ => m4_cdf((b0 - c) / s),
                     };
                     let f1 = m4_cdf((b1 - c) / s);
@@ -537,61 +549,8 @@ mod tests {
     fn shares_with_a_shared_bound_are_the_bits_of_each_bound_evaluated_alone() {
         let g = grid([7, 5, 9], 0.01);
         let k = Kernel::new(0.006, g);
-        let (s, r) = (k.knot(), k.reach());
-        let reference = |a: usize, layout: Layout, x: f64| -> Vec<(usize, f64)> {
-            let (lo, h, n) = (g.origin[a], g.h[a], g.n[a]);
-            let len = h * n as f64;
-            let hi = lo + len;
-            let last = match layout {
-                Layout::Cells => n - 1,
-                Layout::Faces => n,
-            };
-            let bounds = |j: usize| match layout {
-                Layout::Cells => (lo + j as f64 * h, lo + (j + 1) as f64 * h),
-                Layout::Faces => (
-                    (lo + (j as f64 - 0.5) * h).max(lo),
-                    (lo + (j as f64 + 0.5) * h).min(hi),
-                ),
-            };
-            let index = |p: f64| {
-                let t = match layout {
-                    Layout::Cells => ((p - lo) / h).floor(),
-                    Layout::Faces => ((p - lo) / h + 0.5).floor(),
-                };
-                (t.max(0.0) as usize).min(last)
-            };
-            let reach_m = (r / (2.0 * len)).ceil() as i64 + 1;
-            let mut out: Vec<(usize, f64)> = Vec::new();
-            let mut images = 0;
-            for m in -reach_m..=reach_m {
-                let shift = 2.0 * m as f64 * len;
-                for c in [x + shift, 2.0 * lo - x + shift] {
-                    if c + r <= lo || c - r >= hi {
-                        continue;
-                    }
-                    images += 1;
-                    for j in index(c - r)..=index(c + r) {
-                        let (b0, b1) = bounds(j);
-                        let w = m4_cdf((b1 - c) / s) - m4_cdf((b0 - c) / s);
-                        if w > 0.0 {
-                            out.push((j, w));
-                        }
-                    }
-                }
-            }
-            if images > 1 {
-                out.sort_unstable_by_key(|&(j, _)| j);
-                out.dedup_by(|b, a| {
-                    if a.0 == b.0 {
-                        a.1 += b.1;
-                        true
-                    } else {
-                        false
-                    }
-                });
-            }
-            out
-        };
+        let r = k.reach();
+        let mut want = Vec::new();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(74);
         let mut got = Vec::new();
         let mut checked = 0;
@@ -611,7 +570,7 @@ mod tests {
             for x in xs {
                 for layout in [Layout::Cells, Layout::Faces] {
                     k.axis_shares(a, layout, x, &mut got);
-                    let want = reference(a, layout, x);
+                    k.axis_shares_by::<false>(a, layout, x, &mut want);
                     assert_eq!(got.len(), want.len(), "axis {a} at {x}");
                     for (g1, w1) in got.iter().zip(&want) {
                         assert_eq!(

@@ -281,17 +281,7 @@ mod tests {
             material: 0,
             set: 0,
         });
-        let glass = Material {
-            name: "glass".into(),
-            youngs_modulus: 7e10,
-            poisson_ratio: 0.23,
-            density: 2500.0,
-            friction: 0.3,
-            restitution: 0.9,
-            tangential_restitution: None,
-            rolling_friction: 0.0,
-            rigid: false,
-        };
+        let glass = Material::glass(7e10, 0.23, 2500.0);
         let world = DemWorld::new(
             WorldConfig {
                 materials: vec![glass],
