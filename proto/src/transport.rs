@@ -844,13 +844,38 @@ impl Link {
                 }
                 a = self.alive_sub.recv_async() => {
                     if a.map_err(z)?.kind() == SampleKind::Delete {
-                        return Err(LinkError::PeerGone { peer: self.peer(), lease_ms: self.cfg.lease_ms });
+                        return Err(self.gone(wait).await);
                     }
                 }
                 _ = &mut deadline => {
                     return Err(LinkError::Timeout { what, peer: self.peer(), secs: timeout.as_secs_f64() });
                 }
             }
+        }
+    }
+
+    /// The peer's liveliness token was withdrawn. A peer that stops on purpose sends its
+    /// STOP or ERROR first, but that arrives on another subscriber and can be delivered
+    /// after the withdrawal (seen once in a full test run under load: a DEM node that
+    /// refused the fluid's grid was reported only as gone). So the control messages are
+    /// awaited a moment longer, a quarter lease at most 250 ms, and a reason given there is
+    /// what is reported; otherwise the peer is gone.
+    async fn gone(&self, wait: Wait) -> LinkError {
+        let grace = Duration::from_millis((self.cfg.lease_ms / 4).clamp(10, 250));
+        let deadline = tokio::time::Instant::now() + grace;
+        while let Ok(c) = tokio::time::timeout_at(deadline, self.control_sub.recv_async()).await {
+            match c {
+                Ok(c) => {
+                    if let Err(e) = self.on_control(c, wait, false).await {
+                        return e;
+                    }
+                }
+                Err(_) => break,
+            }
+        }
+        LinkError::PeerGone {
+            peer: self.peer(),
+            lease_ms: self.cfg.lease_ms,
         }
     }
 
