@@ -246,11 +246,9 @@ pub struct RawFluid {
         zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
     /// Where to put this participant's handshake.
     pub handshake_pub: zenoh::pubsub::Publisher<'static>,
-    _kept: (
-        zenoh::pubsub::Subscriber<()>,
-        zenoh::pubsub::Subscriber<()>,
-        zenoh::liveliness::LivelinessToken,
-    ),
+    _kept: (zenoh::pubsub::Subscriber<()>, zenoh::pubsub::Subscriber<()>),
+    token: Option<zenoh::liveliness::LivelinessToken>,
+    run_id: String,
 }
 
 impl RawFluid {
@@ -288,8 +286,41 @@ impl RawFluid {
                 session: s,
                 handshakes,
                 handshake_pub,
-                _kept: (frames, control, token),
+                _kept: (frames, control),
+                token: Some(token),
+                run_id: run_id.to_string(),
             }
+        })
+    }
+
+    /// Withdraw the liveliness token, then `after` later send a CONTROL ERROR giving
+    /// `reason`: a peer's last words arriving behind its withdrawal, as they may.
+    pub fn leave_then_say(
+        &mut self,
+        rt: &tokio::runtime::Runtime,
+        reason: &str,
+        after: std::time::Duration,
+    ) {
+        use plunge_proto::keys::{key, Topic};
+        use plunge_proto::msg::{Control, ControlKind};
+        use prost::Message;
+        rt.block_on(async {
+            if let Some(t) = self.token.take() {
+                t.undeclare().await.expect("undeclare the token");
+            }
+            tokio::time::sleep(after).await;
+            let msg = Control {
+                kind: ControlKind::ControlError as i32,
+                run_id: self.run_id.clone(),
+                reason: reason.to_string(),
+                ..Default::default()
+            };
+            let mut bytes = msg.encode_to_vec();
+            plunge_proto::session::append(&mut bytes, plunge_proto::session::NONE);
+            self.session
+                .put(key(&self.run_id, "fluid", Topic::Control), bytes)
+                .await
+                .expect("put the ERROR");
         })
     }
 }

@@ -335,22 +335,44 @@ fn a_fluid_grid_other_than_the_scenes_is_refused_saying_what_differs() {
     assert!(err.contains("grid has [8, 8, 20] cells"), "{err}");
 }
 
-#[test]
-fn a_peer_speaking_another_protocol_version_is_refused() {
-    use plunge_proto::msg::{Handshake, Role};
+/// A DEM node of run `run_id` on `scene` (outputs under `dir`) connected to a hand-written
+/// fluid participant, once its handshake has reached that participant: the runtime, the
+/// participant and the node.
+fn dem_node_against_raw_fluid(
+    run_id: &str,
+    scene: &Path,
+    dir: &Path,
+) -> (
+    tokio::runtime::Runtime,
+    plunge_tests::RawFluid,
+    std::process::Child,
+) {
+    let (rt, ep, raw) = raw_fluid_listening(run_id);
+    let dem = spawn(
+        "dem-node",
+        &["--run-id", run_id, "--connect", &ep],
+        scene,
+        &dir.join("dem"),
+    );
+    rt.block_on(async {
+        tokio::time::timeout(Duration::from_secs(20), raw.handshakes.recv_async())
+            .await
+            .expect("the DEM node sends its handshake")
+            .expect("sample");
+    });
+    (rt, raw, dem)
+}
+
+/// A hand-written fluid participant of run `run_id` listening on a free loopback port, its
+/// runtime and endpoint (a 2 s lease, as the nodes').
+fn raw_fluid_listening(run_id: &str) -> (tokio::runtime::Runtime, String, plunge_tests::RawFluid) {
     use plunge_proto::transport::{session_config, Endpoints};
-    use prost::Message;
-    let dir = scratch_dir("zenoh-version");
-    let scene = write_scene(&dir, "bead.toml", &bead_scene(&[]));
-    let port = free_port();
-    // A hand-written fluid participant (raw Zenoh, following docs/protocol.md) that
-    // claims protocol 9.0.
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()
         .build()
         .expect("runtime");
-    let ep = format!("tcp/127.0.0.1:{port}");
+    let ep = format!("tcp/127.0.0.1:{}", free_port());
     let cfg = session_config(
         &Endpoints {
             listen: vec![ep.clone()],
@@ -359,18 +381,20 @@ fn a_peer_speaking_another_protocol_version_is_refused() {
         2000,
     )
     .expect("config");
-    let raw = plunge_tests::RawFluid::open(&rt, cfg, "v9");
-    let mut dem = spawn(
-        "dem-node",
-        &["--run-id", "v9", "--connect", &ep],
-        &scene,
-        &dir.join("dem"),
-    );
+    let raw = plunge_tests::RawFluid::open(&rt, cfg, run_id);
+    (rt, ep, raw)
+}
+
+#[test]
+fn a_peer_speaking_another_protocol_version_is_refused() {
+    use plunge_proto::msg::{Handshake, Role};
+    use prost::Message;
+    let dir = scratch_dir("zenoh-version");
+    let scene = write_scene(&dir, "bead.toml", &bead_scene(&[]));
+    // A hand-written fluid participant (raw Zenoh, following docs/protocol.md) that
+    // claims protocol 9.0.
+    let (rt, raw, mut dem) = dem_node_against_raw_fluid("v9", &scene, &dir);
     rt.block_on(async {
-        let _theirs = tokio::time::timeout(Duration::from_secs(20), raw.handshakes.recv_async())
-            .await
-            .expect("the DEM node sends its handshake")
-            .expect("sample");
         let mine = Handshake {
             protocol_major: 9,
             protocol_minor: 0,
@@ -390,6 +414,29 @@ fn a_peer_speaking_another_protocol_version_is_refused() {
         err.contains(&format!(
             "the fluid node speaks protocol 9.0, this node {major}.{minor}"
         )),
+        "{err}"
+    );
+    rt.block_on(async { raw.session.close().await.expect("close") });
+}
+
+/// A peer's ERROR that arrives after its liveliness token is withdrawn is still what is
+/// reported (the link waits a quarter lease, at most 250 ms, for it): the order the two
+/// arrive in is not fixed, and once, under load, a refusal was reported only as "gone".
+#[test]
+fn a_peer_that_leaves_just_before_its_error_arrives_is_reported_with_its_reason() {
+    let dir = scratch_dir("zenoh-last-words");
+    let scene = write_scene(&dir, "bead.toml", &bead_scene(&[]));
+    let (rt, mut raw, mut dem) = dem_node_against_raw_fluid("last-words", &scene, &dir);
+    // The DEM node now waits for our handshake: leave, and say why 30 ms later.
+    raw.leave_then_say(
+        &rt,
+        "planted: the fluid's disk is full",
+        Duration::from_millis(30),
+    );
+    let (ok, err) = wait_with_deadline(&mut dem, Duration::from_secs(20));
+    assert!(!ok);
+    assert!(
+        err.contains("the fluid node stopped the run: planted: the fluid's disk is full"),
         "{err}"
     );
     rt.block_on(async { raw.session.close().await.expect("close") });
