@@ -13,8 +13,10 @@ use rayon::prelude::*;
 /// work out when there are threads to share it.
 const CHUNK: usize = 256;
 
-/// The particle arrays one kick reads and writes, cut to one chunk.
+/// The particle arrays one kick reads and writes, cut to one chunk that starts at
+/// particle `start`.
 struct Chunk<'a> {
+    start: usize,
     x: &'a mut [crate::Vec3],
     v: &'a mut [crate::Vec3],
     omega: &'a mut [crate::Vec3],
@@ -28,8 +30,8 @@ struct Chunk<'a> {
     added_mass: &'a [f64],
 }
 
-/// Cut `p`'s arrays into [`CHUNK`]-particle chunks, in order, ready for rayon.
-fn chunks(p: &mut Particles) -> Vec<Chunk<'_>> {
+/// `p`'s arrays as [`CHUNK`]-particle chunks, in order, in parallel (nothing allocated).
+fn chunks(p: &mut Particles) -> impl ParallelIterator<Item = Chunk<'_>> {
     let Particles {
         x,
         v,
@@ -44,38 +46,31 @@ fn chunks(p: &mut Particles) -> Vec<Chunk<'_>> {
         drag_impulse,
         ..
     } = p;
-    let mut out = Vec::with_capacity(x.len().div_ceil(CHUNK));
-    let mut rest = (
-        x.as_mut_slice(),
-        v.as_mut_slice(),
-        omega.as_mut_slice(),
-        drag_impulse.as_mut_slice(),
-    );
-    let mut start = 0;
-    while !rest.0.is_empty() {
-        let n = CHUNK.min(rest.0.len());
-        let (x, xr) = std::mem::take(&mut rest.0).split_at_mut(n);
-        let (v, vr) = std::mem::take(&mut rest.1).split_at_mut(n);
-        let (omega, wr) = std::mem::take(&mut rest.2).split_at_mut(n);
-        let (drag_impulse, ir) = std::mem::take(&mut rest.3).split_at_mut(n);
-        rest = (xr, vr, wr, ir);
-        let r = start..start + n;
-        out.push(Chunk {
-            x,
-            v,
-            omega,
-            drag_impulse,
-            force: &force[r.clone()],
-            torque: &torque[r.clone()],
-            mass: &mass[r.clone()],
-            inertia: &inertia[r.clone()],
-            drag_coeff: &drag_coeff[r.clone()],
-            fluid_velocity: &fluid_velocity[r.clone()],
-            added_mass: &added_mass[r],
-        });
-        start += n;
-    }
-    out
+    let (force, torque, mass, inertia) = (&*force, &*torque, &*mass, &*inertia);
+    let (drag_coeff, fluid_velocity, added_mass) = (&*drag_coeff, &*fluid_velocity, &*added_mass);
+    x.par_chunks_mut(CHUNK)
+        .zip(v.par_chunks_mut(CHUNK))
+        .zip(omega.par_chunks_mut(CHUNK))
+        .zip(drag_impulse.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(move |(c, (((x, v), omega), drag_impulse))| {
+            let start = c * CHUNK;
+            let r = start..start + x.len();
+            Chunk {
+                start,
+                x,
+                v,
+                omega,
+                drag_impulse,
+                force: &force[r.clone()],
+                torque: &torque[r.clone()],
+                mass: &mass[r.clone()],
+                inertia: &inertia[r.clone()],
+                drag_coeff: &drag_coeff[r.clone()],
+                fluid_velocity: &fluid_velocity[r.clone()],
+                added_mass: &added_mass[r],
+            }
+        })
 }
 
 impl Chunk<'_> {
@@ -114,22 +109,19 @@ impl Chunk<'_> {
 pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) -> bool {
     let h = 0.5 * dt;
     let rebuild = x_ref.len() != p.x.len();
-    let mut cs = chunks(p);
-    cs.par_iter_mut()
-        .enumerate()
-        .map(|(c, ch)| {
+    chunks(p)
+        .map(|mut ch| {
             let mut moved = rebuild;
             let x = std::mem::take(&mut ch.x);
             let x_ref = if rebuild {
                 &[][..]
             } else {
-                &x_ref[c * CHUNK..c * CHUNK + x.len()]
+                &x_ref[ch.start..ch.start + x.len()]
             };
             ch.half_kicks(h, |i, v, _| {
                 x[i] += dt * v;
                 moved |= !rebuild && (x[i] - x_ref[i]).norm_squared() > lim2;
             });
-            ch.x = x;
             moved
         })
         .reduce(|| rebuild, |a, b| a | b)
@@ -139,13 +131,11 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
 /// is finite and inside `[lo, hi]` (checked in the same pass; NaN fails every comparison).
 pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3) -> bool {
     let h = 0.5 * dt;
-    let mut cs = chunks(p);
-    cs.par_iter_mut()
-        .map(|ch| {
+    chunks(p)
+        .map(|mut ch| {
             let mut ok = true;
             let x = std::mem::take(&mut ch.x);
             ch.half_kicks(h, |i, v, w| ok &= state_ok(x[i], v, w, lo, hi));
-            ch.x = x;
             ok
         })
         .reduce(|| true, |a, b| a & b)

@@ -144,7 +144,7 @@ pub struct Walls {
     pub history: Vec<ContactHistory>,
     /// Per (particle, wall): false only where `history` is known to be the default, so
     /// that a particle away from a wall does not read its 72-byte history every step to
-    /// find it empty (a third of the paper box's contact stage). Rebuilt from `history`
+    /// find it empty (a quarter of the paper box's contact stage). Rebuilt from `history`
     /// whenever its length differs, which [`Walls::set_history`] forces.
     pub(crate) maybe_engaged: Vec<bool>,
     /// The wall's contact force on each particle, summed over the evaluations since t = 0,

@@ -861,8 +861,7 @@ impl Link {
     /// awaited a moment longer, a quarter lease at most 250 ms, and a reason given there is
     /// what is reported; otherwise the peer is gone.
     async fn gone(&self, wait: Wait) -> LinkError {
-        let grace = Duration::from_millis((self.cfg.lease_ms / 4).clamp(10, 250));
-        let deadline = tokio::time::Instant::now() + grace;
+        let deadline = tokio::time::Instant::now() + self.last_words_grace();
         while let Ok(c) = tokio::time::timeout_at(deadline, self.control_sub.recv_async()).await {
             match c {
                 Ok(c) => {
@@ -877,6 +876,12 @@ impl Link {
             peer: self.peer(),
             lease_ms: self.cfg.lease_ms,
         }
+    }
+
+    /// How long a peer whose token went is given for the STOP or ERROR it sent before it:
+    /// a quarter lease, at most 250 ms.
+    fn last_words_grace(&self) -> Duration {
+        Duration::from_millis((self.cfg.lease_ms / 4).clamp(10, 250))
     }
 
     /// A control message from the peer: STOP or ERROR end the wait; with `judge`, a
@@ -1132,7 +1137,22 @@ impl Link {
                         } else { break; }
                     }
                     a = self.alive_sub.recv_async() => {
-                        match a { Ok(s) if s.kind() == SampleKind::Put => {}, _ => break }
+                        match a {
+                            Ok(s) if s.kind() == SampleKind::Put => {}
+                            _ => {
+                                // Its STOP may still be on its way behind the withdrawal
+                                // (as in `gone`): take it into the recording.
+                                let until = tokio::time::Instant::now() + self.last_words_grace();
+                                while let Ok(Ok(c)) = tokio::time::timeout_at(until, self.control_sub.recv_async()).await {
+                                    let b = c.payload().to_bytes();
+                                    let _ = self.tap(self.peer(), Topic::Control, &b);
+                                    if self.control_msg(&b).is_some_and(|m| m.kind == ControlKind::ControlStop as i32 || m.kind == ControlKind::ControlError as i32) {
+                                        break;
+                                    }
+                                }
+                                break;
+                            }
+                        }
                     }
                     _ = &mut deadline => break,
                 }
