@@ -3,7 +3,9 @@
 # solver, one rank) and `fluid-node bench` on the 3D lid-driven cavity at Re = 100 from rest,
 # 64³ cells, in one run on the same machine; prints cells·steps/s and the ratio. Accuracy
 # beside speed: the quasi-2D 64² cavity against Ghia et al. (1982), max deviation of u on the
-# vertical centreline, for both codes.
+# vertical centreline, for both codes, and the wall time each takes per simulated second,
+# counted in the cavity's own time unit L/U (icoFoam's case is L = 0.1 m, U = 1 m/s, 2.5 s;
+# ours L = 1 m, U = 1 m/s, 15 s), with the ratio (issue 17: "per simulated second").
 #
 # Usage: scripts/bench-fluid-vs-openfoam.sh [N] [PEERS_DIR]  (default 64, ../shared/bench/peers/openfoam)
 # Needs: apt-get install -y openfoam; python3. Takes about 3 minutes.
@@ -39,8 +41,10 @@ done
 
 echo "== accuracy: quasi-2D cavity Re = 100, 64², u on x = 0.5 against Ghia"
 (cd "$work/of" && SCRATCH="$work" ./run_cavity2d.sh 64 2>/dev/null | tail -4) || echo "icoFoam 2D run failed"
+t0=$(date +%s.%N)
 "$fluid" run "$top/launch/scenes/fluid_cavity_re100.toml" --out "$work/ours" 2>/dev/null
-python3 - "$work/ours/centreline.csv" <<'PY'
+t1=$(date +%s.%N)
+python3 - "$work/ours/centreline.csv" "$work/runs/cavity2d-N64/time.icoFoam" "$t0" "$t1" <<'PY'
 import sys
 ghia = [(0.9766, 0.84123), (0.9531, 0.68717), (0.8516, 0.23151), (0.7344, 0.00332),
         (0.6172, -0.13641), (0.5000, -0.20581), (0.4531, -0.21090), (0.2813, -0.15662),
@@ -53,4 +57,11 @@ def u_at(z):
     return rows[-1][1]
 dev = max(abs(u_at(y) - u) for y, u in ghia)
 print(f"fluid-node 64x64: max deviation from Ghia {dev:.4f}")
+# Wall time per simulated time unit L/U, both whole runs (start-up and outputs included).
+of_wall = float(open(sys.argv[2]).read().split("wall_s=")[1].split()[0])
+ours_wall = float(sys.argv[4]) - float(sys.argv[3])
+of_units, ours_units = 2.5 / (0.1 / 1.0), 15.0 / (1.0 / 1.0)
+of_per, ours_per = of_wall / of_units, ours_wall / ours_units
+print(f"per simulated time unit L/U: icoFoam {of_per:.4f} s ({of_wall:.2f} s for {of_units:.0f}), "
+      f"fluid-node {ours_per:.4f} s ({ours_wall:.2f} s for {ours_units:.0f}): fluid-node {of_per / ours_per:.1f}x faster")
 PY
