@@ -7,12 +7,17 @@
 //! (an axis of one cell, the quasi-2D mode, is never coarsened), coarse face coefficients
 //! the mean of the fine faces they cover, restriction by averaging the children, piecewise
 //! constant prolongation, red–black Gauss–Seidel smoothing (red→black before, black→red
-//! after, so the V-cycle is symmetric as CG needs). Pure-Neumann problems are solved in the
-//! space orthogonal to constants (the mean of the right-hand side and of φ is removed).
+//! after, so the V-cycle is symmetric as CG needs), and the coarsest level solved exactly by
+//! a banded Cholesky factorisation where it has no periodic axis and a small band
+//! ([`coarse`], decision 76; 40 double sweeps otherwise). Pure-Neumann problems are solved
+//! in the space orthogonal to constants (the mean of the right-hand side and of φ is
+//! removed).
 
 use crate::grid::Grid;
+use coarse::BandCholesky;
 use level::Level;
 
+mod coarse;
 mod level;
 
 /// Solver settings (faer-style parameter struct).
@@ -80,6 +85,8 @@ pub struct PoissonSolver {
     coarse_x: Vec<Vec<f64>>,
     /// Mean-free copy of the residual handed to the V-cycle.
     pre_rhs: Vec<f64>,
+    /// The coarsest level's exact solve, where it has one ([`BandCholesky::factor`]).
+    coarse_solve: Option<BandCholesky>,
 }
 
 impl PoissonSolver {
@@ -108,11 +115,16 @@ impl PoissonSolver {
         let coarse_b = work.clone();
         let coarse_x = work.clone();
         let pre_rhs = vec![0.0; levels[0].cells()];
+        let singular = !dirichlet.iter().flatten().any(|&d| d);
+        let coarse_solve = levels
+            .last()
+            .and_then(|coarsest| BandCholesky::factor(coarsest, singular));
         PoissonSolver {
             levels,
             ratios,
             params,
-            singular: !dirichlet.iter().flatten().any(|&d| d),
+            singular,
+            coarse_solve,
             work,
             coarse_b,
             coarse_x,
@@ -214,7 +226,13 @@ impl PoissonSolver {
     fn vcycle(&mut self, lev: usize, b: &[f64], x: &mut [f64]) {
         let sweeps = self.params.sweeps;
         if lev + 1 == self.levels.len() {
-            // A small coarsest level is solved well by many sweeps; a large one (a grid whose
+            if let Some(direct) = &self.coarse_solve {
+                // Exact, symmetric, and cheaper than the sweeps below (decision 76).
+                direct.solve(b, x);
+                return;
+            }
+            // Without the factorisation (a periodic axis, or too wide a band), a small
+            // coarsest level is solved well by many sweeps; a large one (a grid whose
             // axes cannot be halved, e.g. 15 x 15 x 25) only smoothed: 40 double sweeps of
             // the whole grid per CG iteration cost 4x the cell-steps of a halvable grid
             // (docs/benchmarks.md), and CG makes up for the weaker preconditioner.
