@@ -382,13 +382,16 @@ impl Filter {
         if let Some(a) = faces {
             d[a] += 1;
         }
-        let mut cur = field.to_vec();
-        let mut next = vec![0.0; cur.len()];
+        // The x pass reads the field itself, the y pass its result, the z pass the y
+        // pass's result into the first buffer again: no copy of the field is taken.
+        let mut cur = vec![0.0; field.len()];
+        let mut next = vec![0.0; field.len()];
         let stride = [1, d[0], d[0] * d[1]];
         for b in 0..3 {
             let rows = &self.rows[usize::from(faces == Some(b))][b];
             if b == 0 {
-                for (line_in, line_out) in cur.chunks_exact(d[0]).zip(next.chunks_exact_mut(d[0])) {
+                for (line_in, line_out) in field.chunks_exact(d[0]).zip(cur.chunks_exact_mut(d[0]))
+                {
                     for (out, row) in line_out.iter_mut().zip(rows) {
                         *out = row.iter().map(|&(j, w)| w * line_in[j]).sum();
                     }
@@ -411,8 +414,8 @@ impl Filter {
                         }
                     }
                 }
+                std::mem::swap(&mut cur, &mut next);
             }
-            std::mem::swap(&mut cur, &mut next);
         }
         cur
     }
