@@ -8,7 +8,7 @@
 #
 # Prints one row per run: wall time and the ratio to the target (5 s for the box, 45 s for
 # the study; below 1.00 meets it). The study's verdicts of each variant are compared with
-# the filed serial run's (trends.csv). Takes about 5 minutes on this 2-core machine.
+# the filed serial run's (trends.csv). Takes about 6 minutes on this 2-core machine.
 #
 # usage: scripts/bench-headline.sh [REPEAT]   (REPEAT box runs per variant, fastest kept;
 #        default 2). Needs the git history (not a shallow clone) and python3.
@@ -75,7 +75,10 @@ study() { # label, scene folder, scenes
 study "serial (as filed)" "$work/filed_serial" "filed"
 study "parallel" "$work/filed_parallel" "filed"
 study "parallel, held forces" "$work/filed_parallel_held" "filed"
-study "shipped" "$root/launch/scenes/paper" "shipped"
+# The shipped scenes pour their fills; a dem-node build starts a new fill cache
+# (~/.cache/plunge, decision 71), so the first study after a build pours them too.
+study "shipped, first run (pours unless cached)" "$root/launch/scenes/paper" "shipped"
+study "shipped, fills cached" "$root/launch/scenes/paper" "shipped"
 
 echo
 echo "Verdicts against the filed serial study (= same, ! flipped; the largest relative change of its numbers):"
