@@ -218,3 +218,99 @@ fn slow_steps_past_the_lease_are_not_taken_for_lost_frames() {
         STEPS
     );
 }
+
+/// The end of a run: a peer whose token goes while its STOP is still on its way still has
+/// that STOP recorded (session 21: one full test run lost the fluid's STOP from a recording,
+/// because `Link::linger` stopped as soon as the token went). Made deterministic here: the
+/// fluid link closes (its token is withdrawn) without a word, and a third session, which the
+/// DEM node also reaches, puts the fluid's STOP of the same session 30 ms later. The DEM
+/// link, lingering after its own STOP, must record it, and return as soon as it has it
+/// rather than at the end of its 5 s grace. With the grace after a withdrawal set to zero
+/// the STOP is missing from the recording.
+#[test]
+fn a_stop_that_arrives_just_after_the_peers_token_went_is_recorded() {
+    use plunge_proto::keys::{key, Topic};
+    use plunge_proto::msg::{Control, ControlKind};
+    use plunge_proto::transport::session_config;
+    use prost::Message;
+    let run = "link-test-linger";
+    let (fc, mut dc) = pair(run);
+    // The third session: listens on its own port, which the DEM link connects to as well.
+    let late_ep = format!("tcp/127.0.0.1:{}", free_port());
+    dc.endpoints.connect.push(late_ep.clone());
+    let dir = std::env::temp_dir().join(format!("plunge-linger-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let recording = dir.join("dem.mcap");
+    dc.record = Some(recording.clone());
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .expect("runtime");
+    let late_cfg = session_config(
+        &Endpoints {
+            listen: vec![late_ep],
+            connect: vec![],
+        },
+        2000,
+    )
+    .expect("config");
+    let late = rt.block_on(async { zenoh::open(late_cfg).await.expect("third session") });
+
+    let (nonce_tx, nonce_rx) = std::sync::mpsc::channel::<Vec<u8>>();
+    let fluid = std::thread::spawn(move || {
+        let mut link = Link::open(fc).expect("fluid link");
+        let dem_hs = link.handshake(Handshake::default()).expect("handshake");
+        nonce_tx
+            .send(dem_hs.nonce.to_vec())
+            .expect("send the DEM nonce");
+        // Let the DEM link send its STOP and start lingering, then leave without a word.
+        std::thread::sleep(Duration::from_millis(300));
+        link.close().expect("close");
+    });
+    let mut link = Link::open(dc).expect("dem link");
+    let fluid_hs = link.handshake(Handshake::default()).expect("handshake");
+    let dem_nonce = nonce_rx
+        .recv_timeout(Duration::from_secs(10))
+        .expect("the DEM nonce");
+    let session = plunge_proto::session::session_id(&dem_nonce, &fluid_hs.nonce);
+    let sender = std::thread::spawn(move || {
+        fluid.join().expect("fluid thread");
+        std::thread::sleep(Duration::from_millis(30));
+        let mut bytes = Control {
+            kind: ControlKind::ControlStop as i32,
+            run_id: run.into(),
+            reason: "finished".into(),
+            ..Default::default()
+        }
+        .encode_to_vec();
+        plunge_proto::session::append(&mut bytes, session);
+        rt.block_on(async {
+            late.put(key(run, "fluid", Topic::Control), bytes)
+                .await
+                .expect("put the fluid's STOP");
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            late.close().await.expect("close");
+        });
+    });
+    let t = Instant::now();
+    link.finish(0, Duration::from_secs(5)).expect("finish");
+    let lingered = t.elapsed();
+    sender.join().expect("sender thread");
+    let (messages, complete) = plunge_proto::record::read(&recording).expect("recording");
+    assert!(complete);
+    let stops: Vec<Control> = messages
+        .iter()
+        .filter(|m| m.sender == "fluid" && m.topic == "control")
+        .filter_map(|m| {
+            let (body, id) = plunge_proto::session::split(&m.data)?;
+            (id == session)
+                .then(|| Control::decode(body).ok())
+                .flatten()
+        })
+        .filter(|c| c.kind == ControlKind::ControlStop as i32)
+        .collect();
+    assert_eq!(stops.len(), 1, "the fluid's STOP in the recording");
+    assert!(lingered < Duration::from_secs(3), "lingered {lingered:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
