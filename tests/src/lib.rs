@@ -252,11 +252,35 @@ pub struct RawFluid {
 }
 
 impl RawFluid {
+    /// Open it listening on a free loopback port, with the session config `config` makes of
+    /// that endpoint: the endpoint and the participant. A port taken by another process
+    /// between [`free_port`]'s probe and the session's bind (seen once in a full test run:
+    /// "Address already in use") is replaced by another, up to five times.
+    pub fn listening(
+        rt: &tokio::runtime::Runtime,
+        run_id: &str,
+        config: impl Fn(&str) -> zenoh::Config,
+    ) -> (String, RawFluid) {
+        let mut last = String::new();
+        for _ in 0..5 {
+            let ep = format!("tcp/127.0.0.1:{}", free_port());
+            match Self::try_open(rt, config(&ep), run_id) {
+                Ok(raw) => return (ep, raw),
+                Err(e) => last = e.to_string(),
+            }
+        }
+        panic!("no loopback port could be listened on in five tries: {last}")
+    }
+
     /// Open it with session config `cfg` in run `run_id`.
-    pub fn open(rt: &tokio::runtime::Runtime, cfg: zenoh::Config, run_id: &str) -> RawFluid {
+    fn try_open(
+        rt: &tokio::runtime::Runtime,
+        cfg: zenoh::Config,
+        run_id: &str,
+    ) -> zenoh::Result<RawFluid> {
         use plunge_proto::keys::{key, Topic};
         rt.block_on(async {
-            let s = zenoh::open(cfg).await.expect("session");
+            let s = zenoh::open(cfg).await?;
             let handshakes = s
                 .declare_subscriber(key(run_id, "dem", Topic::Handshake))
                 .await
@@ -282,14 +306,14 @@ impl RawFluid {
                 .declare_token(key(run_id, "fluid", Topic::Alive))
                 .await
                 .expect("token");
-            RawFluid {
+            Ok(RawFluid {
                 session: s,
                 handshakes,
                 handshake_pub,
                 _kept: (frames, control),
                 token: Some(token),
                 run_id: run_id.to_string(),
-            }
+            })
         })
     }
 

@@ -329,11 +329,11 @@ fn a_participant_with_the_zenoh_password_but_not_the_run_key_is_refused_at_the_h
         ("another key", Some(RunKey::generate().expect("key"))),
         ("no MAC", None),
     ] {
-        let ep = format!("tcp/127.0.0.1:{}", free_port());
         // A raw fluid participant that passes Zenoh's authentication (it has the password)
         // and answers with a handshake sealed with another key, or not sealed at all.
-        let cfg = outsider_config(&ep, Some(&run_key), true, &dir.join("dict"));
-        let raw = RawFluid::open(&rt, cfg, "hs");
+        let (ep, raw) = RawFluid::listening(&rt, "hs", |ep| {
+            outsider_config(ep, Some(&run_key), true, &dir.join("dict"))
+        });
         let dem = node(
             "dem-node",
             &scene,

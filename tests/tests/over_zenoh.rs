@@ -372,16 +372,16 @@ fn raw_fluid_listening(run_id: &str) -> (tokio::runtime::Runtime, String, plunge
         .enable_all()
         .build()
         .expect("runtime");
-    let ep = format!("tcp/127.0.0.1:{}", free_port());
-    let cfg = session_config(
-        &Endpoints {
-            listen: vec![ep.clone()],
-            connect: vec![],
-        },
-        2000,
-    )
-    .expect("config");
-    let raw = plunge_tests::RawFluid::open(&rt, cfg, run_id);
+    let (ep, raw) = plunge_tests::RawFluid::listening(&rt, run_id, |ep| {
+        session_config(
+            &Endpoints {
+                listen: vec![ep.to_string()],
+                connect: vec![],
+            },
+            2000,
+        )
+        .expect("config")
+    });
     (rt, ep, raw)
 }
 

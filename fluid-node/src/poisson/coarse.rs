@@ -1,6 +1,7 @@
 //! The exact solve of the coarsest multigrid level: a banded Cholesky factorisation
 //! `A = L Lᵀ` of its operator in the natural cell order (x fastest), whose bandwidth is one
-//! plane of cells, n₀n₁ (Golub & Van Loan, *Matrix Computations*, 4th ed., Alg. 4.3.5).
+//! plane of cells, n₀n₁ (Golub & Van Loan, *Matrix Computations*, §4.3, band Cholesky:
+//! the column-by-column Cholesky of a band matrix, whose factor keeps the band).
 //!
 //! It replaces the 40 double Gauss–Seidel sweeps that approximated the coarse solve: on the
 //! 5 × 5 × 9 coarsest level of a 20 × 20 × 33 grid those took a sixth of every CG
@@ -49,7 +50,6 @@ impl BandCholesky {
         // coefficients between the cells (zero on walls), A[c][c] the diagonal.
         let stride = w + 1;
         let mut band = vec![0.0; n * stride];
-        let plane = n0 * n1;
         for k in 0..n2 {
             for j in 0..n1 {
                 for i in 0..n0 {
@@ -68,13 +68,13 @@ impl BandCholesky {
                         row[n0] = -level.coef[1][fy + i];
                     }
                     if k > 0 {
-                        row[plane] = -level.coef[2][c];
+                        row[w] = -level.coef[2][c];
                     }
                 }
             }
         }
-        // A pinned cell's column: zero below the diagonal in the rows after it (none: it is
-        // the last cell), and its own row has no off-diagonal entries (set above).
+        // The pinned cell is the last one, so its column has no entries below the diagonal,
+        // and its row's were left at zero above: the identity in its row and column.
         for i in 0..n {
             let lo = i.saturating_sub(w);
             for jj in lo..=i {

@@ -32,7 +32,7 @@ pub(super) struct Level {
 }
 
 /// Levels larger than this coarsen their odd axes too ([`Level::coarsen`]); smaller ones
-/// are left to the coarsest-level sweeps, which solve them well. The paper box's levels
+/// are left to the coarsest level's solve (exact, [`super::coarse`]; or 40 double sweeps). The paper box's levels
 /// (24 × 24 × 40 down to 3 × 3 × 5) and the wet dump's (10 × 10 × 34, 5 × 5 × 17) stay as
 /// they were.
 pub(super) const ODD_COARSEN_CELLS: usize = 512;
