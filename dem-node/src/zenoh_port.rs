@@ -21,6 +21,16 @@ pub struct ZenohFluidPort {
     interval: f64,
     /// Coupling steps of the run.
     steps: u64,
+    /// This node's own work on the frames: encoding ours, decoding the fluid's.
+    codec: Codec,
+}
+
+/// Wall time of this node's own work on the frames, and when the first exchange began.
+#[derive(Debug, Default)]
+struct Codec {
+    encode: Duration,
+    decode: Duration,
+    first: Option<std::time::Instant>,
 }
 
 /// What this node announces in its handshake.
@@ -149,6 +159,7 @@ impl ZenohFluidPort {
                 run_id,
                 interval: me.interval,
                 steps: me.steps,
+                codec: Codec::default(),
             },
             setup,
         ))
@@ -157,10 +168,13 @@ impl ZenohFluidPort {
 
 impl FluidPort for ZenohFluidPort {
     fn exchange(&mut self, out: ParticleFields) -> Result<FluidFields, PortError> {
-        self.link
-            .send_frame(out.encode(&self.run_id, self.grid_id))
-            .map_err(e)?;
+        let t = std::time::Instant::now();
+        self.codec.first.get_or_insert(t);
+        let frame = out.encode(&self.run_id, self.grid_id);
+        self.codec.encode += t.elapsed();
+        self.link.send_frame(frame).map_err(e)?;
         let bytes = self.link.recv_frame().map_err(e)?;
+        let t = std::time::Instant::now();
         let refuse = |why: String| {
             let why = format!("bad frame from the fluid node: {why}");
             let _ = self
@@ -170,6 +184,7 @@ impl FluidPort for ZenohFluidPort {
         };
         let f = FluidFields::decode(bytes, &self.run_id, self.grid_id, self.dims)
             .map_err(|x| refuse(x.to_string()))?;
+        self.codec.decode += t.elapsed();
         // The fluid's frame k answers ours of step k, in either scheme.
         if f.step != out.step {
             return Err(refuse(format!(
@@ -207,14 +222,31 @@ impl FluidPort for ZenohFluidPort {
 
     fn report(&self) -> String {
         let s = &self.link.stats;
+        let c = &self.codec;
+        // This node's own work on the frames; the rest of `wait` is idle (the fluid still
+        // computing, or the frame on its way).
+        let own = c.encode + s.send + s.unpack + c.decode;
+        let idle = s.wait.saturating_sub(s.unpack);
+        let span = c.first.map_or(0.0, |t| t.elapsed().as_secs_f64());
+        let pct = |d: Duration| 100.0 * d.as_secs_f64() / span.max(1e-9);
         format!(
-            "exchange: {} frames out ({:.3} MB), {} in ({:.3} MB); time in put {:.3} s, waiting for the fluid {:.3} s",
+            "exchange: {} frames out ({:.3} MB), {} in ({:.3} MB); time in put {:.3} s, waiting for the fluid {:.3} s\n\
+             frames on this node: encoding {:.3} s, put {:.3} s, unpacking {:.3} s, decoding {:.3} s: \
+             {:.3} s, {:.1} % of the {span:.2} s since the first exchange; idle for the fluid {:.3} s ({:.1} %)",
             s.frames_sent,
             s.bytes_sent as f64 / 1e6,
             s.frames_received,
             s.bytes_received as f64 / 1e6,
             s.send.as_secs_f64(),
-            s.wait.as_secs_f64()
+            s.wait.as_secs_f64(),
+            c.encode.as_secs_f64(),
+            s.send.as_secs_f64(),
+            s.unpack.as_secs_f64(),
+            c.decode.as_secs_f64(),
+            own.as_secs_f64(),
+            pct(own),
+            idle.as_secs_f64(),
+            pct(idle),
         )
     }
 }

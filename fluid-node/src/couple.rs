@@ -296,10 +296,11 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
     let s = &side.solver;
     say!(
         "fluid-node: {} coupling steps ({substeps_total} fluid steps) to t = {:.4} s in {wall:.2} s wall; \
-         waiting for the DEM {:.2} s, in put {:.3} s; max continuity error {:.2e} 1/s",
+         waiting for the DEM {:.2} s (unpacking its frames {:.3} s), in put {:.3} s; max continuity error {:.2e} 1/s",
         st.frames_received,
         s.time,
         st.wait.as_secs_f64(),
+        st.unpack.as_secs_f64(),
         st.send.as_secs_f64(),
         s.max_continuity_error()
     );

@@ -3,7 +3,7 @@
 use crate::fields::{
     grid_hash, names, FluidFields, GridDims, GridSpec, LedgerValues, ParticleFields, BOUNDARY_KINDS,
 };
-use crate::frame::{decode_frame_owned, encode_frame, field_values, make_field, FrameError};
+use crate::frame::{checked_values, decode_frame_owned, encode_frame_of, FrameError};
 use crate::msg::{FieldFrame, GridDescription, Ledger};
 
 impl GridDims {
@@ -160,19 +160,7 @@ impl LedgerValues {
 /// Extra checks on top of [`decode_frame`]: the field has the length the grid implies and
 /// every value lies in the field's range ([`names::bounds`]).
 fn sized(frame: &FieldFrame, name: &str, expected: usize) -> Result<Vec<f64>, FrameError> {
-    let v = field_values(frame, name)?;
-    if let Some((lo, hi)) = names::bounds(name) {
-        if let Some(index) = v.iter().position(|x| !(lo..=hi).contains(x)) {
-            return Err(FrameError::OutOfRange {
-                name: name.to_string(),
-                step: frame.step,
-                index,
-                value: v[index],
-                lo,
-                hi,
-            });
-        }
-    }
+    let v = checked_values(frame, name, names::bounds(name))?;
     if v.len() != expected {
         return Err(FrameError::Length {
             name: name.to_string(),
@@ -215,34 +203,40 @@ fn optional_axes(
     }
 }
 
-/// Append three per-axis fields.
-fn push_axes(fields: &mut Vec<crate::msg::Field>, names: [&str; 3], values: &[Vec<f64>; 3]) {
+/// Append three per-axis fields (name, values) for [`encode_frame_of`].
+fn push_axes<'a>(
+    fields: &mut Vec<(&'a str, &'a [f64])>,
+    names: [&'a str; 3],
+    values: &'a [Vec<f64>; 3],
+) {
     for (name, v) in names.iter().zip(values) {
-        fields.push(make_field(name, v));
+        fields.push((name, v));
     }
 }
 
 impl ParticleFields {
     /// Encode as a frame of run `run_id` on grid `grid_id`.
     pub fn encode(&self, run_id: &str, grid_id: u64) -> Vec<u8> {
-        let mut fields = vec![
-            make_field(names::VOID_FRACTION, &self.void_fraction),
-            make_field(names::VOID_FRACTION_RATE, &self.void_fraction_rate),
+        let mut fields: Vec<(&str, &[f64])> = vec![
+            (names::VOID_FRACTION, &self.void_fraction),
+            (names::VOID_FRACTION_RATE, &self.void_fraction_rate),
         ];
         push_axes(&mut fields, names::MOMENTUM_SOURCE, &self.momentum_source);
         if let Some(k) = &self.drag_coefficient {
             push_axes(&mut fields, names::DRAG_COEFFICIENT, k);
         }
-        encode_frame(FieldFrame {
-            run_id: run_id.to_string(),
-            step: self.step,
-            time: self.time,
-            dt: self.dt,
-            grid_id,
-            fields,
-            ledger: Some(self.ledger.to_msg()),
-            ..Default::default()
-        })
+        encode_frame_of(
+            FieldFrame {
+                run_id: run_id.to_string(),
+                step: self.step,
+                time: self.time,
+                dt: self.dt,
+                grid_id,
+                ledger: Some(self.ledger.to_msg()),
+                ..Default::default()
+            },
+            &fields,
+        )
     }
 
     /// Decode and check a frame against the run, the grid id and the grid's sizes.
@@ -278,15 +272,17 @@ impl FluidFields {
         if let Some(g) = &self.pressure_gradient {
             push_axes(&mut fields, names::PRESSURE_GRADIENT, g);
         }
-        encode_frame(FieldFrame {
-            run_id: run_id.to_string(),
-            step: self.step,
-            time: self.time,
-            dt: self.dt,
-            grid_id,
-            fields,
-            ..Default::default()
-        })
+        encode_frame_of(
+            FieldFrame {
+                run_id: run_id.to_string(),
+                step: self.step,
+                time: self.time,
+                dt: self.dt,
+                grid_id,
+                ..Default::default()
+            },
+            &fields,
+        )
     }
 
     /// Decode and check a frame against the run, the grid id and the grid's sizes.

@@ -134,27 +134,38 @@ pub fn make_field(name: &str, values: &[f64]) -> Field {
 /// here, naming the field, the step and the index (issue 14: a checksum-valid frame with NaN
 /// in it used to be taken, and a node died later without naming the frame).
 pub fn field_values(frame: &FieldFrame, name: &str) -> Result<Vec<f64>, FrameError> {
+    checked_values(frame, name, None)
+}
+
+/// [`field_values`], also refusing a value outside `[lo, hi]` when `bounds` are given (after
+/// any non-finite value: a field holding both is refused for the NaN, at its first index).
+///
+/// One copy out of the frame and one read of the copy: the values are not zeroed first,
+/// and the finite and range checks are one comparison pair per value (a NaN fails both);
+/// only a field that fails is searched for the index the error names.
+pub fn checked_values(
+    frame: &FieldFrame,
+    name: &str,
+    bounds: Option<(f64, f64)>,
+) -> Result<Vec<f64>, FrameError> {
     let f = frame
         .fields
         .iter()
         .find(|f| f.name == name)
         .ok_or_else(|| FrameError::MissingField(name.to_string()))?;
     check_count(f)?;
-    let v: Vec<f64> = if cfg!(target_endian = "little") {
-        // The bytes need not be 8-aligned: copy them into a fresh (aligned) Vec<f64>.
-        let mut v = vec![0.0f64; f.data.len() / 8];
-        bytemuck::cast_slice_mut::<f64, u8>(&mut v).copy_from_slice(&f.data);
-        v
-    } else {
-        f.data
-            .chunks_exact(8)
-            .map(|c| {
-                let mut b = [0u8; 8];
-                b.copy_from_slice(c);
-                f64::from_le_bytes(b)
-            })
-            .collect()
-    };
+    let mut v: Vec<f64> = Vec::with_capacity(f.data.len() / 8);
+    v.extend(f.data.chunks_exact(8).map(|c| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(c);
+        f64::from_le_bytes(b)
+    }));
+    let (lo, hi) = bounds.unwrap_or((f64::MIN, f64::MAX));
+    // Fold without early exit so that it vectorises; `!(lo <= x && x <= hi)` holds for NaN.
+    let bad = v.iter().fold(false, |bad, &x| bad | !(lo <= x && x <= hi));
+    if !bad {
+        return Ok(v);
+    }
     if let Some(index) = v.iter().position(|x| !x.is_finite()) {
         return Err(FrameError::NonFinite {
             name: name.to_string(),
@@ -163,7 +174,18 @@ pub fn field_values(frame: &FieldFrame, name: &str) -> Result<Vec<f64>, FrameErr
             value: v[index],
         });
     }
-    Ok(v)
+    let index = v
+        .iter()
+        .position(|x| !(lo..=hi).contains(x))
+        .unwrap_or_default();
+    Err(FrameError::OutOfRange {
+        name: name.to_string(),
+        step: frame.step,
+        index,
+        value: v[index],
+        lo,
+        hi,
+    })
 }
 
 fn check_count(f: &Field) -> Result<(), FrameError> {
@@ -187,61 +209,170 @@ fn check_count(f: &Field) -> Result<(), FrameError> {
 /// multiply per 8 bytes; a trailing partial word, which a valid field never has, is taken
 /// byte by byte).
 pub fn checksum(frame: &FieldFrame) -> u64 {
-    const PRIME: u64 = 0x0000_0100_0000_01b3;
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let bytes = |h: &mut u64, bytes: &[u8]| {
-        for b in bytes {
-            *h ^= u64::from(*b);
-            *h = h.wrapping_mul(PRIME);
-        }
-    };
-    let word = |h: &mut u64, w: u64| {
-        *h ^= w;
-        *h = h.wrapping_mul(PRIME);
-    };
-    bytes(&mut h, &frame.protocol_major.to_le_bytes());
-    bytes(&mut h, frame.run_id.as_bytes());
-    word(&mut h, frame.step);
-    word(&mut h, frame.time.to_bits());
-    word(&mut h, frame.dt.to_bits());
-    word(&mut h, frame.grid_id);
-    if let Some(l) = &frame.ledger {
-        for v in [&l.drag_on_particles, &l.source_to_fluid] {
-            word(&mut h, v.len() as u64);
-            for x in v {
-                word(&mut h, x.to_bits());
-            }
-        }
-        word(&mut h, l.particle_volume.to_bits());
-        word(&mut h, l.solid_volume_from_eps.to_bits());
-        // Protocol 0.7: only when sent, so a ledger without it hashes as in 0.6.
-        if !l.drag_magnitude.is_empty() {
-            word(&mut h, l.drag_magnitude.len() as u64);
-            for x in &l.drag_magnitude {
-                word(&mut h, x.to_bits());
-            }
-        }
-    }
+    let mut h = FrameHash::head(frame);
     for f in &frame.fields {
-        bytes(&mut h, f.name.as_bytes());
-        bytes(&mut h, &f.count.to_le_bytes());
+        h.field_head(&f.name, f.count);
         let words = f.data.chunks_exact(8);
         let tail = words.remainder();
         for w in words {
             let mut b = [0u8; 8];
             b.copy_from_slice(w);
-            word(&mut h, u64::from_le_bytes(b));
+            h.word(u64::from_le_bytes(b));
         }
-        bytes(&mut h, tail);
+        h.bytes(tail);
     }
-    h
+    h.0
 }
 
-/// Fill in the protocol version and checksum and encode.
+/// The running FNV-1a 64 of a frame ([`checksum`]'s order), so that a frame can be hashed
+/// from its values before it is packed ([`encode_frame_of`]).
+struct FrameHash(u64);
+
+impl FrameHash {
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+
+    /// The hash of the header and the ledger (the fields are hashed after them).
+    fn head(frame: &FieldFrame) -> Self {
+        let mut h = FrameHash(0xcbf2_9ce4_8422_2325);
+        h.bytes(&frame.protocol_major.to_le_bytes());
+        h.bytes(frame.run_id.as_bytes());
+        h.word(frame.step);
+        h.word(frame.time.to_bits());
+        h.word(frame.dt.to_bits());
+        h.word(frame.grid_id);
+        if let Some(l) = &frame.ledger {
+            for v in [&l.drag_on_particles, &l.source_to_fluid] {
+                h.word(v.len() as u64);
+                for x in v {
+                    h.word(x.to_bits());
+                }
+            }
+            h.word(l.particle_volume.to_bits());
+            h.word(l.solid_volume_from_eps.to_bits());
+            // Protocol 0.7: only when sent, so a ledger without it hashes as in 0.6.
+            if !l.drag_magnitude.is_empty() {
+                h.word(l.drag_magnitude.len() as u64);
+                for x in &l.drag_magnitude {
+                    h.word(x.to_bits());
+                }
+            }
+        }
+        h
+    }
+
+    #[inline(always)]
+    fn bytes(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= u64::from(*b);
+            self.0 = self.0.wrapping_mul(Self::PRIME);
+        }
+    }
+
+    #[inline(always)]
+    fn word(&mut self, w: u64) {
+        self.0 ^= w;
+        self.0 = self.0.wrapping_mul(Self::PRIME);
+    }
+
+    /// A field's name and count, before its data.
+    fn field_head(&mut self, name: &str, count: u64) {
+        self.bytes(name.as_bytes());
+        self.bytes(&count.to_le_bytes());
+    }
+
+    /// A field's values as little-endian words (a float's word is its bits).
+    fn values(&mut self, values: &[f64]) {
+        for x in values {
+            self.word(x.to_bits());
+        }
+    }
+}
+
+/// Bytes a sender appends to an encoded frame: the session trailer and the MAC trailer.
+pub const TRAILERS_LEN: usize = crate::session::TRAILER_LEN + crate::auth::TRAILER_LEN;
+
+/// Fill in the protocol version and checksum and encode, into a buffer with room for the
+/// trailers ([`TRAILERS_LEN`]), so that appending them does not copy the frame again.
 pub fn encode_frame(mut frame: FieldFrame) -> Vec<u8> {
     frame.protocol_major = PROTOCOL_VERSION.0;
     frame.checksum = checksum(&frame);
-    frame.encode_to_vec()
+    let mut buf = Vec::with_capacity(frame.encoded_len() + TRAILERS_LEN);
+    frame.encode_raw(&mut buf);
+    buf
+}
+
+/// [`encode_frame`] of `head` (a frame without fields) with the fields `fields`, packed
+/// straight from the values: the same bytes, without first copying every field into a
+/// [`Field`] (one read of each field for the checksum, one copy into the message).
+///
+/// Protobuf writes a message's fields in tag order, so the message is `head`'s fields 1–6,
+/// then each field as field 7 (a length-delimited `Field`: its name, count and data, each
+/// left out when empty or zero as prost does), then the ledger (8) and the checksum (9).
+pub fn encode_frame_of(mut head: FieldFrame, fields: &[(&str, &[f64])]) -> Vec<u8> {
+    use prost::encoding::{encode_key, encode_varint, encoded_len_varint, key_len, WireType};
+    debug_assert!(head.fields.is_empty(), "the fields come as values");
+    head.protocol_major = PROTOCOL_VERSION.0;
+    let mut h = FrameHash::head(&head);
+    for (name, values) in fields {
+        h.field_head(name, values.len() as u64);
+        h.values(values);
+    }
+    let ledger = head.ledger.take();
+    head.checksum = 0;
+    let field_len = |name: &str, n: usize| {
+        let mut len = 0;
+        if !name.is_empty() {
+            len += key_len(1) + encoded_len_varint(name.len() as u64) + name.len();
+        }
+        if n > 0 {
+            len += key_len(2) + encoded_len_varint(n as u64);
+            len += key_len(3) + encoded_len_varint(8 * n as u64) + 8 * n;
+        }
+        len
+    };
+    let body: usize = fields
+        .iter()
+        .map(|(name, v)| {
+            let len = field_len(name, v.len());
+            key_len(7) + encoded_len_varint(len as u64) + len
+        })
+        .sum();
+    let rest = ledger
+        .as_ref()
+        .map_or(0, |l| prost::encoding::message::encoded_len(8, l))
+        + prost::encoding::fixed64::encoded_len(9, &h.0);
+    let mut buf = Vec::with_capacity(head.encoded_len() + body + rest + TRAILERS_LEN);
+    head.encode_raw(&mut buf);
+    for (name, values) in fields {
+        let n = values.len();
+        encode_key(7, WireType::LengthDelimited, &mut buf);
+        encode_varint(field_len(name, n) as u64, &mut buf);
+        if !name.is_empty() {
+            encode_key(1, WireType::LengthDelimited, &mut buf);
+            encode_varint(name.len() as u64, &mut buf);
+            buf.extend_from_slice(name.as_bytes());
+        }
+        if n > 0 {
+            encode_key(2, WireType::Varint, &mut buf);
+            encode_varint(n as u64, &mut buf);
+            encode_key(3, WireType::LengthDelimited, &mut buf);
+            encode_varint(8 * n as u64, &mut buf);
+            if cfg!(target_endian = "little") {
+                buf.extend_from_slice(bytemuck::cast_slice::<f64, u8>(values));
+            } else {
+                for x in *values {
+                    buf.extend_from_slice(&x.to_le_bytes());
+                }
+            }
+        }
+    }
+    if let Some(l) = &ledger {
+        prost::encoding::message::encode(8, l, &mut buf);
+    }
+    if h.0 != 0 {
+        prost::encoding::fixed64::encode(9, &h.0, &mut buf);
+    }
+    buf
 }
 
 /// Decode a frame and check version, run id, counts and checksum.
@@ -304,6 +435,71 @@ mod tests {
             }),
             ..Default::default()
         }
+    }
+
+    /// The direct packer writes the very bytes prost writes for the same frame built from
+    /// `Field`s: with and without a ledger, with an empty field and a field without a name,
+    /// and with no field at all.
+    #[test]
+    fn packing_from_the_values_gives_the_bytes_of_the_prost_message() {
+        let eps: Vec<f64> = (0..1000).map(|i| 0.4 + 0.6 * (i as f64 / 999.0)).collect();
+        let src: Vec<f64> = (0..300).map(|i| (i as f64).sin() * -1e-3).collect();
+        let none: Vec<f64> = Vec::new();
+        let sets: [&[(&str, &[f64])]; 4] = [
+            &[("void_fraction", &eps), ("momentum_source", &src)],
+            &[("void_fraction", &eps), ("empty", &none), ("", &src)],
+            &[("velocity_x", &src)],
+            &[],
+        ];
+        for fields in sets {
+            for ledger in [sample().ledger, None] {
+                let head = FieldFrame {
+                    run_id: "test-run".into(),
+                    step: 42,
+                    time: 0.125,
+                    dt: 1e-3,
+                    grid_id: 7,
+                    ledger: ledger.clone(),
+                    ..Default::default()
+                };
+                let built = FieldFrame {
+                    fields: fields.iter().map(|(n, v)| make_field(n, v)).collect(),
+                    ..head.clone()
+                };
+                let packed = encode_frame_of(head, fields);
+                assert_eq!(packed, encode_frame(built), "{} fields", fields.len());
+                assert!(packed.capacity() >= packed.len() + TRAILERS_LEN);
+                let back = decode_frame(&packed, "test-run").expect("valid");
+                assert_eq!(back.fields.len(), fields.len());
+            }
+        }
+    }
+
+    /// The one-pass check names the first NaN even when an out-of-range value precedes it,
+    /// then the first value out of range, as the field-by-field checks did.
+    #[test]
+    fn checked_values_refuse_a_nan_before_a_value_out_of_range() {
+        let frame = |v: &[f64]| FieldFrame {
+            step: 3,
+            fields: vec![make_field("f", v)],
+            ..Default::default()
+        };
+        let good = [0.1, 0.5, 1.0];
+        let values = checked_values(&frame(&good), "f", Some((0.0, 1.0))).expect("in range");
+        assert_eq!(values, good);
+        match checked_values(&frame(&[0.5, 2.0, f64::NAN]), "f", Some((0.0, 1.0))) {
+            Err(FrameError::NonFinite { index: 2, .. }) => {}
+            other => panic!("{other:?}"),
+        }
+        match checked_values(&frame(&[0.5, 0.7, -0.1, 2.0]), "f", Some((0.0, 1.0))) {
+            Err(FrameError::OutOfRange { index: 2, .. }) => {}
+            other => panic!("{other:?}"),
+        }
+        match checked_values(&frame(&[1e300, f64::INFINITY]), "f", None) {
+            Err(FrameError::NonFinite { index: 1, .. }) => {}
+            other => panic!("{other:?}"),
+        }
+        assert!(checked_values(&frame(&[f64::MAX, f64::MIN]), "f", None).is_ok());
     }
 
     #[test]

@@ -49,4 +49,7 @@ pub use fields::{
     CAPABILITIES,
 };
 #[cfg(feature = "wire")]
-pub use frame::{decode_frame, encode_frame, field_values, make_field, FrameError};
+pub use frame::{
+    checked_values, decode_frame, encode_frame, encode_frame_of, field_values, make_field,
+    FrameError,
+};

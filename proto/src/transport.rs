@@ -291,8 +291,11 @@ pub struct LinkStats {
     pub bytes_received: u64,
     /// Inside `put` (serialisation into Zenoh's queues).
     pub send: Duration,
-    /// Waiting for a frame (the peer computing, plus transfer).
+    /// Waiting for a frame (the peer computing, plus transfer), its unpacking included.
     pub wait: Duration,
+    /// The part of `wait` after the frame had arrived: its copy out of Zenoh, its MAC and
+    /// session checks (work of this node, not of the peer).
+    pub unpack: Duration,
 }
 
 type Fifo = Subscriber<FifoChannelHandler<Sample>>;
@@ -984,11 +987,12 @@ impl Link {
         let t = Instant::now();
         let timeout = self.cfg.step_timeout;
         loop {
-            let bytes = self.rt.block_on(async {
+            let (bytes, arrived) = self.rt.block_on(async {
                 let s = self
                     .next(Sub::Fifo(&self.frame_sub), timeout, "a frame", Wait::Frame)
                     .await?;
-                Ok::<_, LinkError>(s.payload().to_bytes().into_owned())
+                let arrived = Instant::now();
+                Ok::<_, LinkError>((s.payload().to_bytes().into_owned(), arrived))
             })?;
             self.tap(self.peer(), Topic::Frame, &bytes)?;
             match self.frame_body(&bytes) {
@@ -996,6 +1000,7 @@ impl Link {
                     let mut bytes = bytes;
                     bytes.truncate(n);
                     self.stats.wait += t.elapsed();
+                    self.stats.unpack += arrived.elapsed();
                     self.stats.frames_received += 1;
                     self.stats.bytes_received += bytes.len() as u64;
                     return Ok(bytes);
