@@ -23,6 +23,9 @@ pub struct ZenohFluidPort {
     steps: u64,
     /// This node's own work on the frames: encoding ours, decoding the fluid's.
     codec: Codec,
+    /// Put our frames in the background (the parallel scheme: the fluid's frame of the
+    /// step is ready, so this node unpacks it while its own is sealed and put).
+    behind: bool,
 }
 
 /// Wall time of this node's own work on the frames, and when the first exchange began.
@@ -160,6 +163,7 @@ impl ZenohFluidPort {
                 interval: me.interval,
                 steps: me.steps,
                 codec: Codec::default(),
+                behind: me.spec.scheme == crate::coupling::spec::Scheme::Parallel,
             },
             setup,
         ))
@@ -170,27 +174,32 @@ impl FluidPort for ZenohFluidPort {
     fn exchange(&mut self, out: ParticleFields) -> Result<FluidFields, PortError> {
         let t = std::time::Instant::now();
         self.codec.first.get_or_insert(t);
-        let frame = out.encode(&self.run_id, self.grid_id);
-        self.codec.encode += t.elapsed();
-        self.link.send_frame(frame).map_err(e)?;
+        let step = out.step;
+        if self.behind {
+            let (run_id, grid_id) = (self.run_id.clone(), self.grid_id);
+            self.link
+                .send_behind(move || out.encode(&run_id, grid_id))
+                .map_err(e)?;
+        } else {
+            let frame = out.encode(&self.run_id, self.grid_id);
+            self.codec.encode += t.elapsed();
+            self.link.send_frame(frame).map_err(e)?;
+        }
         let bytes = self.link.recv_frame().map_err(e)?;
         let t = std::time::Instant::now();
         let refuse = |why: String| {
             let why = format!("bad frame from the fluid node: {why}");
             let _ = self
                 .link
-                .send_control(ControlKind::ControlError, out.step, &why);
+                .send_control(ControlKind::ControlError, step, &why);
             PortError(why)
         };
         let f = FluidFields::decode(bytes, &self.run_id, self.grid_id, self.dims)
             .map_err(|x| refuse(x.to_string()))?;
         self.codec.decode += t.elapsed();
         // The fluid's frame k answers ours of step k, in either scheme.
-        if f.step != out.step {
-            return Err(refuse(format!(
-                "step {} where step {} was due",
-                f.step, out.step
-            )));
+        if f.step != step {
+            return Err(refuse(format!("step {} where step {step} was due", f.step)));
         }
         // The fluid adopts the handshake's interval: its frames carry it exactly, and the
         // time of their state, which lies within the run (docs/protocol.md, "Fields").
@@ -232,7 +241,8 @@ impl FluidPort for ZenohFluidPort {
         format!(
             "exchange: {} frames out ({:.3} MB), {} in ({:.3} MB); time in put {:.3} s, waiting for the fluid {:.3} s\n\
              frames on this node: encoding {:.3} s, put {:.3} s, unpacking {:.3} s, decoding {:.3} s: \
-             {:.3} s, {:.1} % of the {span:.2} s since the first exchange; idle for the fluid {:.3} s ({:.1} %)",
+             {:.3} s, {:.1} % of the {span:.2} s since the first exchange; idle for the fluid {:.3} s ({:.1} %); \
+             encoding, sealing and putting in the background {:.3} s",
             s.frames_sent,
             s.bytes_sent as f64 / 1e6,
             s.frames_received,
@@ -247,6 +257,7 @@ impl FluidPort for ZenohFluidPort {
             pct(own),
             idle.as_secs_f64(),
             pct(idle),
+            s.behind.as_secs_f64(),
         )
     }
 }

@@ -199,9 +199,13 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
             }
             if parallel {
                 let t = Instant::now();
-                let frame = side.frame(k).encode(&run_id, grid_id);
+                let frame = side.frame(k);
                 rest.frames += t.elapsed();
-                link.send_frame(frame).map_err(|e| (1, e.to_string()))?;
+                // The DEM's frame of this step is (usually) here: take it while ours is
+                // encoded, sealed and put on the link's thread.
+                let run_id = run_id.clone();
+                link.send_behind(move || frame.encode(&run_id, grid_id))
+                    .map_err(|e| (1, e.to_string()))?;
             }
             let bytes = link.recv_frame().map_err(|e| (1, e.to_string()))?;
             let t = Instant::now();
@@ -296,12 +300,13 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
     let s = &side.solver;
     say!(
         "fluid-node: {} coupling steps ({substeps_total} fluid steps) to t = {:.4} s in {wall:.2} s wall; \
-         waiting for the DEM {:.2} s (unpacking its frames {:.3} s), in put {:.3} s; max continuity error {:.2e} 1/s",
+         waiting for the DEM {:.2} s (unpacking its frames {:.3} s), in put {:.3} s (in the background {:.3} s); max continuity error {:.2e} 1/s",
         st.frames_received,
         s.time,
         st.wait.as_secs_f64(),
         st.unpack.as_secs_f64(),
         st.send.as_secs_f64(),
+        st.behind.as_secs_f64(),
         s.max_continuity_error()
     );
     say!("fluid-node: stages: {}", s.timings.summary());

@@ -6,6 +6,10 @@
 //! the DEM loop's wall times is the exchange: encode, send, receive, decode, and the
 //! process hand-over. The Zenoh run is made with a run key, as `plunge run` makes it, and
 //! once more without, so the report also says what the MACs of docs/protocol.md §7 cost.
+//! A parallel scene also runs as it ships, over Zenoh with a key: there the solvers overlap
+//! and no in-process run compares, so the report gives the DEM node's own work on the
+//! frames (its encoding, put, unpacking and decoding; the frames it puts in the background
+//! do not count) as a share of its run.
 use crate::in_process::run_in_process;
 use crate::nodes::NodeBinaries;
 use std::path::Path;
@@ -24,6 +28,11 @@ pub struct CouplingCost {
     pub over_zenoh_unkeyed: f64,
     /// Bytes per exchange (both directions).
     pub bytes_per_exchange: f64,
+    /// The scene as it ships (its own scheme, keyed, over Zenoh): the DEM node's own work on
+    /// the frames (encoding, put, unpacking, decoding on its thread) as a share of its run,
+    /// and the scheme. In the parallel scheme, when the fluid waits for the DEM, this is the
+    /// exchange's cost on the run's critical path.
+    pub shipped: Option<(String, f64)>,
 }
 
 impl CouplingCost {
@@ -46,7 +55,13 @@ impl CouplingCost {
             1e3 * (self.over_zenoh - self.over_zenoh_unkeyed) / self.exchanges.max(1) as f64,
             1e3 * (self.over_zenoh - self.in_process) / self.exchanges.max(1) as f64,
             100.0 * self.share()
-        )
+        ) + &match &self.shipped {
+            Some((scheme, share)) => format!(
+                "\nthe scene as it ships ({scheme} scheme): the DEM node's own work on the frames {:.1} % of its run",
+                100.0 * share
+            ),
+            None => String::new(),
+        }
     }
 }
 
@@ -75,6 +90,10 @@ pub fn coupling_cost(
                 in_process: b.in_process.min(c.in_process),
                 over_zenoh: b.over_zenoh.min(c.over_zenoh),
                 over_zenoh_unkeyed: b.over_zenoh_unkeyed.min(c.over_zenoh_unkeyed),
+                shipped: match (b.shipped, c.shipped.clone()) {
+                    (Some((s, x)), Some((_, y))) => Some((s, x.min(y))),
+                    (b, c) => c.or(b),
+                },
                 ..c
             },
         });
@@ -88,14 +107,39 @@ fn coupling_cost_once(
     bins: &NodeBinaries,
 ) -> Result<CouplingCost, String> {
     let serial = serial_scene(scene, out)?;
+    let shipped = serial.as_path() != scene;
+    let key = plunge_proto::auth::RunKey::generate()?.to_hex();
+    let as_shipped = match shipped {
+        true => Some(over_zenoh(
+            scene,
+            &out.join("zenoh-shipped"),
+            bins,
+            Some(&key),
+        )?),
+        false => None,
+    };
     let scene = serial.as_path();
     let inproc = run_in_process(scene, &out.join("in-process"))?;
-    let key = plunge_proto::auth::RunKey::generate()?.to_hex();
     let unkeyed = over_zenoh(scene, &out.join("zenoh-unkeyed"), bins, None)?;
     let mut keyed = over_zenoh(scene, &out.join("zenoh"), bins, Some(&key))?;
     keyed.in_process = inproc.wall_seconds;
     keyed.over_zenoh_unkeyed = unkeyed.over_zenoh;
+    keyed.shipped = match as_shipped {
+        Some(c) => c.shipped.map(|(_, x)| ("parallel".to_string(), x)),
+        None => keyed.shipped.map(|(_, x)| ("serial".to_string(), x)),
+    };
     Ok(keyed)
+}
+
+/// The DEM node's own work on the frames as a share of its run, from its run log's line
+/// "frames on this node: … : T s, P % of the …" (`dem-node`'s `zenoh_port`).
+fn own_share(log: &str) -> Option<f64> {
+    let line = log
+        .lines()
+        .find_map(|l| l.strip_prefix("frames on this node: "))?;
+    let before = line.split(" % of the ").next()?;
+    let pct: f64 = before.rsplit(' ').next()?.parse().ok()?;
+    Some(pct / 100.0)
 }
 
 /// `scene` itself when it runs the serial scheme, else a copy of it with
@@ -195,11 +239,22 @@ fn over_zenoh(
         over_zenoh,
         over_zenoh_unkeyed: over_zenoh,
         bytes_per_exchange: bytes,
+        shipped: own_share(&log).map(|x| (String::new(), x)),
     })
 }
 
 #[cfg(test)]
 mod tests {
+    /// The share is read from the DEM node's line as it writes it.
+    #[test]
+    fn the_own_share_is_read_from_the_dem_nodes_line() {
+        let log = "exchange: 993 frames out (141.6 MB), 993 in (174.7 MB); time in put 0.01 s\n\
+                   frames on this node: encoding 0.000 s, put 0.032 s, unpacking 0.063 s, decoding 0.056 s: \
+                   0.150 s, 4.7 % of the 3.17 s since the first exchange; idle for the fluid 0.078 s (2.5 %)\n";
+        assert_eq!(super::own_share(log), Some(0.047));
+        assert_eq!(super::own_share("exchange: 3 frames out"), None);
+    }
+
     /// A parallel scene is benchmarked as a serial copy, the same in every other key; a
     /// serial one as itself.
     #[test]

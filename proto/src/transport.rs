@@ -296,6 +296,9 @@ pub struct LinkStats {
     /// The part of `wait` after the frame had arrived: its copy out of Zenoh, its MAC and
     /// session checks (work of this node, not of the peer).
     pub unpack: Duration,
+    /// Encoding, sealing and putting frames sent in the background, on the link's own
+    /// thread ([`Link::send_behind`]; not on this node's critical path).
+    pub behind: Duration,
 }
 
 type Fifo = Subscriber<FifoChannelHandler<Sample>>;
@@ -342,7 +345,8 @@ pub struct Link {
     rt: tokio::runtime::Runtime,
     session: Session,
     cfg: LinkConfig,
-    frame_pub: Publisher<'static>,
+    /// Shared with a frame put in the background ([`Link::send_frame_behind`]).
+    frame_pub: std::sync::Arc<Publisher<'static>>,
     control_pub: Publisher<'static>,
     handshake_pub: Publisher<'static>,
     frame_sub: Fifo,
@@ -368,7 +372,17 @@ pub struct Link {
     /// Our handshake as sent: repeated while we wait for the peer's, and again when the
     /// peer repeats its own (it lacks ours).
     my_handshake: Vec<u8>,
+    /// A frame being sealed and put in the background, if one is ([`Link::send_frame_behind`]).
+    behind: std::sync::Mutex<Option<Behind>>,
 }
+
+fn poisoned() -> LinkError {
+    LinkError::Config("the lock of the frame put in the background is poisoned".into())
+}
+
+/// A frame put in the background: its task returns how long the encoding, seal and put
+/// took, and the bytes that went out.
+type Behind = tokio::task::JoinHandle<Result<(Duration, u64), LinkError>>;
 
 /// What a wait in [`Link::next`] is for, and so what it does while it waits.
 #[derive(Clone, Copy)]
@@ -489,7 +503,7 @@ impl Link {
             rt,
             session,
             cfg,
-            frame_pub,
+            frame_pub: std::sync::Arc::new(frame_pub),
             control_pub,
             handshake_pub,
             frame_sub,
@@ -506,6 +520,7 @@ impl Link {
             stats: LinkStats::default(),
             last_sent_at: None,
             my_handshake: Vec::new(),
+            behind: std::sync::Mutex::new(None),
         };
         link.wait_for_peer()?;
         Ok(link)
@@ -961,6 +976,7 @@ impl Link {
 
     /// Publish one encoded frame (blocking congestion control: never dropped).
     pub fn send_frame(&mut self, bytes: Vec<u8>) -> Result<(), LinkError> {
+        self.flush()?;
         let t = Instant::now();
         let mut bytes = bytes;
         crate::session::append(&mut bytes, self.session_id);
@@ -973,10 +989,78 @@ impl Link {
         self.rt
             .block_on(async { self.frame_pub.put(bytes).await.map_err(z) })?;
         self.stats.send += t.elapsed();
+        self.counted(n);
+        Ok(())
+    }
+
+    /// [`Link::send_frame`] with the seal and the put on the link's own thread, so that this
+    /// thread goes on (to the peer's frame, which the parallel scheme has ready) while they
+    /// run: on two cores, when the peer waits for this frame, its core is idle. The same
+    /// bytes go out in the same order: every later send, control, linger and close first
+    /// waits for this put and returns its error. A recorded link sends in line (the
+    /// recording keeps the order of both sides' messages).
+    pub fn send_frame_behind(&mut self, bytes: Vec<u8>) -> Result<(), LinkError> {
+        self.send_behind(move || bytes)
+    }
+
+    /// [`Link::send_frame_behind`] of the frame `encode` makes: the encoding runs on the
+    /// link's thread too.
+    pub fn send_behind<F>(&mut self, encode: F) -> Result<(), LinkError>
+    where
+        F: FnOnce() -> Vec<u8> + Send + 'static,
+    {
+        if self.recorder.is_some() {
+            return self.send_frame(encode());
+        }
+        self.flush()?;
+        let t = Instant::now();
+        let (key, id) = (self.session_key.clone(), self.session_id);
+        let publisher = std::sync::Arc::clone(&self.frame_pub);
+        let task = self.rt.spawn(async move {
+            let t = Instant::now();
+            let mut bytes = encode();
+            crate::session::append(&mut bytes, id);
+            let bytes = match &key {
+                Some(k) => k.seal(bytes),
+                None => bytes,
+            };
+            let n = bytes.len() as u64;
+            publisher.put(bytes).await.map_err(z)?;
+            Ok((t.elapsed(), n))
+        });
+        *self.behind.lock().map_err(|_| poisoned())? = Some(task);
+        self.stats.send += t.elapsed();
+        self.last_sent_at = Some(Instant::now());
+        self.stats.frames_sent += 1;
+        Ok(())
+    }
+
+    /// Wait for a frame put in the background ([`Link::send_behind`]) and return its
+    /// error; its time counts as [`LinkStats::behind`], its bytes as sent.
+    pub fn flush(&mut self) -> Result<(), LinkError> {
+        let (took, n) = self.join_behind()?;
+        self.stats.behind += took;
+        self.stats.bytes_sent += n;
+        Ok(())
+    }
+
+    /// [`Link::flush`] without the counting (for `&self` callers: controls, linger, close).
+    fn join_behind(&self) -> Result<(Duration, u64), LinkError> {
+        let task = self.behind.lock().map_err(|_| poisoned())?.take();
+        match task {
+            Some(task) => self
+                .rt
+                .block_on(task)
+                .map_err(|e| LinkError::Zenoh(format!("the frame put in the background: {e}")))?,
+            None => Ok((Duration::ZERO, 0)),
+        }
+    }
+
+    /// Count one frame of `n` bytes sent, now.
+    fn counted(&mut self, n: u64) {
         self.last_sent_at = Some(Instant::now());
         self.stats.frames_sent += 1;
         self.stats.bytes_sent += n;
-        Ok(())
     }
 
     /// The next frame from the peer (one contiguous copy of the reassembled payload),
@@ -984,6 +1068,24 @@ impl Link {
     /// this run id) are skipped by the fluid side and end the DEM side
     /// ([`LinkError::Twice`]; docs/protocol.md, Sessions).
     pub fn recv_frame(&mut self) -> Result<Vec<u8>, LinkError> {
+        let got = self.recv_frame_in_line();
+        if got.is_err() {
+            // A frame of ours that failed in the background is why the peer is silent.
+            let finished = self
+                .behind
+                .lock()
+                .map_err(|_| poisoned())?
+                .as_ref()
+                .is_some_and(|t| t.is_finished());
+            if finished {
+                self.flush()?;
+            }
+        }
+        got
+    }
+
+    /// [`Link::recv_frame`] without the look at a frame put in the background.
+    fn recv_frame_in_line(&mut self) -> Result<Vec<u8>, LinkError> {
         let t = Instant::now();
         let timeout = self.cfg.step_timeout;
         loop {
@@ -1079,8 +1181,12 @@ impl Link {
         step: u64,
         reason: &str,
     ) -> Result<(), LinkError> {
+        // A frame put in the background goes first; its error, if any, is this node's
+        // to report (the control is still sent).
+        let behind = self.join_behind();
         self.rt
-            .block_on(self.send_control_async(kind, step, reason))
+            .block_on(self.send_control_async(kind, step, reason))?;
+        behind.map(|_| ())
     }
 
     /// [`Link::send_control`] from inside the link's runtime.
@@ -1127,6 +1233,7 @@ impl Link {
 
     /// Wait up to `grace` for the peer's STOP or ERROR, or for its token to go.
     pub fn linger(&self, grace: Duration) {
+        let _ = self.join_behind();
         self.rt.block_on(async {
             let deadline = tokio::time::sleep(grace);
             tokio::pin!(deadline);
@@ -1167,6 +1274,7 @@ impl Link {
 
     /// Close the session explicitly (never rely on exit handlers; see the Zenoh note §9.11).
     pub fn close(self) -> Result<(), LinkError> {
+        let behind = self.join_behind();
         let Link {
             rt,
             session,
@@ -1180,6 +1288,7 @@ impl Link {
                 .map_err(|_| LinkError::Config("the recorder's lock is poisoned".into()))?;
             r.finish().map_err(|e| LinkError::Config(e.to_string()))?;
         }
+        behind?;
         closed
     }
 

@@ -314,3 +314,68 @@ fn a_stop_that_arrives_just_after_the_peers_token_went_is_recorded() {
     assert!(lingered < Duration::from_secs(3), "lingered {lingered:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Frames put in the background (`Link::send_behind`, the parallel scheme's sends) arrive
+/// whole and in order, sealed with the session key, and the STOP that ends the run comes
+/// after the last of them. Both sides send behind in parallel order, 40 steps of 1 MiB
+/// frames, each step's bytes a pattern of its own; every byte is checked on arrival, and
+/// the bytes counted as sent are those of the in-line path (frame, session trailer, MAC).
+#[test]
+fn frames_put_in_the_background_arrive_whole_in_order_and_before_the_stop() {
+    use plunge_proto::auth::RunKey;
+    const STEPS: u64 = 40;
+    const LEN: usize = 1 << 20;
+    let frame = |who: u8, k: u64| -> Vec<u8> {
+        (0..LEN)
+            .map(|i| {
+                (i as u64)
+                    .wrapping_mul(31)
+                    .wrapping_add(k * 7 + u64::from(who)) as u8
+            })
+            .collect()
+    };
+    let (mut fc, mut dc) = pair("link-test-behind");
+    let key = RunKey::generate().expect("key");
+    fc.key = Some(key.clone());
+    dc.key = Some(key);
+    let fluid = std::thread::spawn(move || -> Result<(u64, u64), LinkError> {
+        let mut link = Link::open(fc)?;
+        link.handshake(Handshake::default())?;
+        for k in 0..STEPS {
+            link.send_behind(move || frame(1, k))?;
+            assert!(link.recv_frame()? == frame(2, k), "fluid: DEM frame {k}");
+        }
+        link.flush()?;
+        assert!(link.stats.behind > Duration::ZERO);
+        let counted = (link.stats.frames_sent, link.stats.bytes_sent);
+        link.finish(STEPS, Duration::from_secs(5))?;
+        Ok(counted)
+    });
+    let mut link = Link::open(dc).expect("dem link");
+    link.handshake(Handshake {
+        steps: STEPS,
+        ..Default::default()
+    })
+    .expect("handshake");
+    for k in 0..STEPS {
+        link.send_behind(move || {
+            if k + 1 == STEPS {
+                // The last frame is slow to make: the STOP below is ready long before it.
+                std::thread::sleep(Duration::from_millis(300));
+            }
+            frame(2, k)
+        })
+        .expect("send");
+        let got = link
+            .recv_frame()
+            .unwrap_or_else(|e| panic!("step {k}: {e}"));
+        assert!(got == frame(1, k), "DEM: fluid frame {k}");
+    }
+    // No flush here: the STOP itself must wait for the last frame's put (a STOP that
+    // overtook it would end the fluid side's wait for that frame with an error).
+    assert_eq!(link.stats.frames_sent, STEPS);
+    link.finish(STEPS, Duration::from_secs(5)).expect("finish");
+    let (sent, bytes) = fluid.join().expect("fluid thread").expect("fluid link");
+    let per_frame = (LEN + plunge_proto::frame::TRAILERS_LEN) as u64;
+    assert_eq!((sent, bytes), (STEPS, STEPS * per_frame));
+}
