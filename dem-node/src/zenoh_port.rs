@@ -185,7 +185,7 @@ impl FluidPort for ZenohFluidPort {
             self.codec.encode += t.elapsed();
             self.link.send_frame(frame).map_err(e)?;
         }
-        let bytes = self.link.recv_frame().map_err(e)?;
+        let bytes = self.link.recv_frame_shared().map_err(e)?;
         let t = std::time::Instant::now();
         let refuse = |why: String| {
             let why = format!("bad frame from the fluid node: {why}");

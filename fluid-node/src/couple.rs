@@ -207,7 +207,7 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
                 link.send_behind(move || frame.encode(&run_id, grid_id))
                     .map_err(|e| (1, e.to_string()))?;
             }
-            let bytes = link.recv_frame().map_err(|e| (1, e.to_string()))?;
+            let bytes = link.recv_frame_shared().map_err(|e| (1, e.to_string()))?;
             let t = Instant::now();
             let p = ParticleFields::decode(bytes, &run_id, grid_id, dims)
                 .map_err(|e| (1, format!("bad frame from the DEM node: {e}")))?;

@@ -376,6 +376,28 @@ pub struct Link {
     behind: std::sync::Mutex<Option<Behind>>,
 }
 
+/// A payload Zenoh holds in one piece, as the owner of a [`bytes::Bytes`] view of it.
+struct OnePiece(zenoh::bytes::ZBytes);
+
+impl AsRef<[u8]> for OnePiece {
+    fn as_ref(&self) -> &[u8] {
+        match self.0.to_bytes() {
+            std::borrow::Cow::Borrowed(b) => b,
+            // Not made for such a payload (see `payload_bytes`).
+            std::borrow::Cow::Owned(_) => &[],
+        }
+    }
+}
+
+/// The bytes of a received payload: a view of Zenoh's buffer when it is one piece (no
+/// copy), else one contiguous copy.
+fn payload_bytes(p: &zenoh::bytes::ZBytes) -> bytes::Bytes {
+    match p.to_bytes() {
+        std::borrow::Cow::Borrowed(_) => bytes::Bytes::from_owner(OnePiece(p.clone())),
+        std::borrow::Cow::Owned(v) => bytes::Bytes::from(v),
+    }
+}
+
 fn poisoned() -> LinkError {
     LinkError::Config("the lock of the frame put in the background is poisoned".into())
 }
@@ -1068,6 +1090,14 @@ impl Link {
     /// this run id) are skipped by the fluid side and end the DEM side
     /// ([`LinkError::Twice`]; docs/protocol.md, Sessions).
     pub fn recv_frame(&mut self) -> Result<Vec<u8>, LinkError> {
+        self.recv_frame_shared().map(Vec::from)
+    }
+
+    /// [`Link::recv_frame`] without the copy when Zenoh holds the payload in one piece (a
+    /// frame in shared memory): the bytes are a view of Zenoh's buffer, which they keep
+    /// until dropped. The MAC is checked on those bytes, and they are decoded from the same
+    /// bytes: the segments are the user's alone (mode 0600), as the run key's file is.
+    pub fn recv_frame_shared(&mut self) -> Result<bytes::Bytes, LinkError> {
         let got = self.recv_frame_in_line();
         if got.is_err() {
             // A frame of ours that failed in the background is why the peer is silent.
@@ -1084,8 +1114,8 @@ impl Link {
         got
     }
 
-    /// [`Link::recv_frame`] without the look at a frame put in the background.
-    fn recv_frame_in_line(&mut self) -> Result<Vec<u8>, LinkError> {
+    /// [`Link::recv_frame_shared`] without the look at a frame put in the background.
+    fn recv_frame_in_line(&mut self) -> Result<bytes::Bytes, LinkError> {
         let t = Instant::now();
         let timeout = self.cfg.step_timeout;
         loop {
@@ -1094,7 +1124,7 @@ impl Link {
                     .next(Sub::Fifo(&self.frame_sub), timeout, "a frame", Wait::Frame)
                     .await?;
                 let arrived = Instant::now();
-                Ok::<_, LinkError>((s.payload().to_bytes().into_owned(), arrived))
+                Ok::<_, LinkError>((payload_bytes(s.payload()), arrived))
             })?;
             self.tap(self.peer(), Topic::Frame, &bytes)?;
             match self.frame_body(&bytes) {
@@ -1309,6 +1339,26 @@ impl Link {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A payload in one piece is viewed without a copy (the view points into Zenoh's
+    /// buffer); one in several pieces is copied into one. Both give its bytes.
+    #[test]
+    fn a_payload_in_one_piece_is_viewed_and_one_in_pieces_is_joined() {
+        let whole: Vec<u8> = (0..100_000u32).map(|i| (i % 251) as u8).collect();
+        let one = zenoh::bytes::ZBytes::from(whole.clone());
+        let view = super::payload_bytes(&one);
+        assert_eq!(&view[..], &whole[..]);
+        match one.to_bytes() {
+            std::borrow::Cow::Borrowed(b) => assert_eq!(view.as_ptr(), b.as_ptr(), "no copy"),
+            std::borrow::Cow::Owned(_) => panic!("a Vec payload is one piece"),
+        }
+        let mut w = zenoh::bytes::ZBytes::writer();
+        w.append(zenoh::bytes::ZBytes::from(whole[..40_000].to_vec()));
+        w.append(zenoh::bytes::ZBytes::from(whole[40_000..].to_vec()));
+        let pieces = w.finish();
+        assert!(pieces.slices().count() > 1, "two pieces");
+        assert_eq!(&super::payload_bytes(&pieces)[..], &whole[..]);
+    }
 
     #[test]
     fn the_session_config_is_peer_mode_without_multicast() {
