@@ -5,11 +5,12 @@
 //! bit-identical results:
 //! - one thread: a single sweep over the pairs in list order that adds each contact's force
 //!   to both particles at once (no per-pair buffer), then a sweep over particles for walls;
-//! - N threads: a parallel map of the pairs into a per-pair buffer, then a parallel gather
-//!   per particle. A particle's pairs as second member all precede its pairs as first
-//!   member in list order (the list is sorted by the first member), so gathering the
-//!   second-member pairs, then the first-member ones, then the walls adds exactly the
-//!   same terms in exactly the same order as the sweep.
+//! - N threads: the particles cut into contiguous domains, one per thread. Phase 0
+//!   evaluates the cross pairs (second member in a later domain); phase 1 runs the serial
+//!   sweep in every domain at once, taking the cross pairs' outputs from phase 0. A
+//!   particle's force gets its body force, then what pairs of earlier particles give it (all
+//!   of an earlier domain's before any of its own: the list is sorted by the first member),
+//!   then its own pairs and its walls: exactly the sweep's terms in the sweep's order.
 //!
 //! Energies dissipated are summed in fixed chunks of [`CHUNK`] in both paths.
 
@@ -17,63 +18,89 @@ use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
 use crate::material::PairTable;
 use crate::neighbor::NeighborList;
-use crate::parallel::{det_sum, CHUNK};
+use crate::parallel::det_sum;
 use crate::particles::{ParticleView as View, Particles};
 use crate::walls::Wall;
 use crate::world::DemWorld;
 use crate::Vec3;
 use rayon::prelude::*;
 
-/// Per-pair result kept for the second member between the two passes (parallel path).
-#[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct PairOut {
-    force: Vec3,
-    n_cross_ft: Vec3,
-    moment: Vec3,
+/// A cross pair's second member and its contact's output (`None` when apart).
+pub(crate) type CrossOut = (u32, Option<contact::ContactOutput>);
+
+/// Domain boundaries `0 = b₀ < b₁ < … < b_T = n` over the particles: up to `parts`
+/// contiguous ranges of about equal cost, from the cumulative cost `cost_start` (n + 1
+/// ascending values, particle i costing `cost_start[i + 1] − cost_start[i]`). A range is
+/// never empty; there are fewer ranges when there are fewer particles.
+fn domain_bounds(cost_start: &[u64], parts: usize) -> Vec<usize> {
+    let n = cost_start.len() - 1;
+    let total = cost_start[n];
+    let mut bounds = vec![0usize];
+    for d in 1..parts.max(1) {
+        let target = total * d as u64 / parts as u64;
+        let at = cost_start.partition_point(|&s| s < target);
+        let last = bounds[bounds.len() - 1];
+        if at > last && at < n {
+            bounds.push(at);
+        }
+    }
+    bounds.push(n);
+    bounds
 }
 
-/// Sum of a particle's first-member contributions: force, torque, dissipation.
-pub(crate) type FirstSum = (Vec3, Vec3, f64);
+/// Relative costs in the force pass: a listed pair (the distance test), a pair in contact
+/// on top (the contact law), a particle (body force, walls). Measured on the bench bed:
+/// about 10 ns per listed pair and 100 ns per contact.
+const PAIR_COST: u64 = 1;
+const CONTACT_COST: u64 = 8;
+const PARTICLE_COST: u64 = 2;
 
-/// Particles per block of the parallel pair pass.
-const BLOCK: usize = 256;
-
-/// One block of the parallel pair pass: its first particle and its slices.
-type Block<'a> = (
-    usize,
-    &'a mut [PairOut],
-    &'a mut [ContactHistory],
-    &'a mut [bool],
-    &'a mut [FirstSum],
-);
-
-/// Split the pair arrays into the contiguous ranges owned by blocks of `block` particles.
-fn split_by_first<'a>(
-    first_start: &[u32],
-    block: usize,
-    mut out: &'a mut [PairOut],
-    mut hist: &'a mut [ContactHistory],
-    mut act: &'a mut [bool],
-    mut sums: &'a mut [FirstSum],
-) -> Vec<Block<'a>> {
+/// The domains for `parts` threads from the list and its contacts now (`active`).
+fn balanced_domains(first_start: &[u32], active: &[bool], parts: usize) -> Vec<usize> {
     let n = first_start.len() - 1;
-    let mut blocks = Vec::with_capacity(n.div_ceil(block));
-    let mut i0 = 0;
-    while i0 < n {
-        let i1 = (i0 + block).min(n);
-        let len = (first_start[i1] - first_start[i0]) as usize;
-        let (o, o_rest) = std::mem::take(&mut out).split_at_mut(len);
-        let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(len);
-        let (a, a_rest) = std::mem::take(&mut act).split_at_mut(len);
-        let (s, s_rest) = std::mem::take(&mut sums).split_at_mut(i1 - i0);
-        blocks.push((i0, o, h, a, s));
-        out = o_rest;
-        hist = h_rest;
-        act = a_rest;
-        sums = s_rest;
-        i0 = i1;
+    let mut cost = Vec::with_capacity(n + 1);
+    let mut c = 0u64;
+    cost.push(c);
+    for i in 0..n {
+        let (a, b) = (first_start[i] as usize, first_start[i + 1] as usize);
+        let touching = active[a..b].iter().filter(|&&x| x).count() as u64;
+        c += PAIR_COST * (b - a) as u64 + CONTACT_COST * touching + PARTICLE_COST;
+        cost.push(c);
     }
-    blocks
+    domain_bounds(&cost, parts)
+}
+
+/// `s` cut at the ascending, disjoint `spans` (empty spans give empty parts; gaps are
+/// skipped).
+fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -> Vec<&'a mut [T]> {
+    let mut parts = Vec::with_capacity(spans.len());
+    let mut at = 0;
+    for &(a, b) in spans {
+        if a >= b {
+            parts.push(<&mut [T]>::default());
+            continue;
+        }
+        let (_, rest) = std::mem::take(&mut s).split_at_mut(a - at);
+        let (part, rest) = rest.split_at_mut(b - a);
+        parts.push(part);
+        s = rest;
+        at = b;
+    }
+    parts
+}
+
+/// `s` cut into the consecutive `ranges` (which tile a prefix of it).
+fn split_ranges<'a, T>(mut s: &'a mut [T], ranges: &[(usize, usize)]) -> Vec<&'a mut [T]> {
+    let mut parts = Vec::with_capacity(ranges.len());
+    let mut at = 0;
+    for &(a, b) in ranges {
+        debug_assert_eq!(a, at, "consecutive ranges");
+        let (part, rest) = std::mem::take(&mut s).split_at_mut(b - a);
+        parts.push(part);
+        s = rest;
+        at = b;
+    }
+    parts
 }
 
 /// The contact of pair (i, j): its output, or `None` when apart (history cleared once,
@@ -206,13 +233,13 @@ impl DemWorld {
             material,
         };
         let n = x.len();
+        let builds = self.neighbors.builds;
         let NeighborList {
+            pair_i,
             pair_j,
             history,
             active,
             first_start,
-            second_start,
-            second_pairs,
             ..
         } = &mut self.neighbors;
         let wall_hist = &mut self.walls.history;
@@ -261,94 +288,188 @@ impl DemWorld {
                     );
             }
         } else {
-            // Pass 1, parallel over blocks of particles: each block owns the contiguous
-            // range of pairs whose first member it holds. It sums its particles'
-            // first-member contributions and leaves the second-member ones in the buffer.
-            // Only pairs in contact write their slot; pass 2 reads a slot only when its pair
-            // is active, so stale slots are never read.
-            let out = &mut self.pair_out;
-            out.resize(history.len(), PairOut::default());
-            let first_sums = &mut self.first_sums;
-            first_sums.resize(n, (Vec3::zeros(), Vec3::zeros(), 0.0));
-            let blocks = split_by_first(first_start, BLOCK, out, history, active, first_sums);
-            blocks
-                .into_par_iter()
-                .for_each(|(i0, out, hist, act, sums)| {
-                    let base = first_start[i0] as usize;
-                    for (di, sum) in sums.iter_mut().enumerate() {
-                        let i = i0 + di;
-                        let (mut f_first, mut t_first, mut d_first) =
-                            (Vec3::zeros(), Vec3::zeros(), 0.0);
-                        let range = first_start[i] as usize..first_start[i + 1] as usize;
-                        for (k, &j) in range.clone().zip(&pair_j[range]) {
-                            let j = j as usize;
-                            let kk = k - base;
-                            if let Some(c) = pair_contact(
-                                p,
-                                table,
-                                &models,
-                                i,
-                                j,
-                                &mut hist[kk],
-                                &mut act[kk],
-                                dt,
-                            ) {
-                                out[kk] = PairOut {
-                                    force: c.force,
-                                    n_cross_ft: c.n_cross_ft,
-                                    moment: c.moment,
-                                };
-                                f_first += c.force;
-                                t_first += radius[i] * c.n_cross_ft + c.moment;
-                                d_first += c.dissipated;
-                            }
+            // Domains: contiguous ranges of particles, balanced by their pairs as first
+            // member, one per thread. A pair whose second member lies in a later domain is a
+            // cross pair: phase 0 evaluates those, each domain its own (its history is in
+            // the domain's pair range); phase 1 is the serial sweep within each domain, with
+            // the cross pairs' outputs taken from phase 0 (docs/decisions.md 78).
+            // Chosen at each rebuild of the list (the contacts move slowly; the bounds change
+            // no result, only the balance).
+            let key = (builds, rayon::current_num_threads(), n);
+            if self.domains.0 != key {
+                self.domains = (key, balanced_domains(first_start, active, key.1));
+            }
+            let bounds = &self.domains.1;
+            let parts = bounds.len() - 1;
+            let ranges: Vec<(usize, usize)> = bounds.windows(2).map(|w| (w[0], w[1])).collect();
+            let pair_ranges: Vec<(usize, usize)> = ranges
+                .iter()
+                .map(|&(a, b)| (first_start[a] as usize, first_start[b] as usize))
+                .collect();
+            // Phase 0: the cross pairs, found by each domain in its own pairs (in list
+            // order), then evaluated in equal shares by every thread (they gather at the
+            // domains' ends, so a domain's own share would leave the last one idle).
+            let found = &mut self.cross_found;
+            found.resize_with(parts, Vec::new);
+            found
+                .par_iter_mut()
+                .zip(&ranges)
+                .for_each(|(list, &(a, b))| {
+                    list.clear();
+                    let ks = first_start[a] as usize..first_start[b] as usize;
+                    for (k, &j) in ks.clone().zip(&pair_j[ks]) {
+                        if j as usize >= b {
+                            list.push(k as u32);
                         }
-                        *sum = (f_first, t_first, d_first);
                     }
                 });
-            // Pass 2, parallel over particles: body force, then the second-member pairs in
-            // list order, then the first-member sum, then the walls (the sweep's order).
-            let out = &*out;
-            let active = &*active;
-            let sums = &*first_sums;
-            let (second_start, second_pairs) = (&*second_start, &*second_pairs);
-            let gather = |i: usize,
-                          f: &mut Vec3,
-                          t: &mut Vec3,
-                          h: &mut [ContactHistory],
-                          e: &mut [bool],
-                          l: &mut [Vec3]| {
-                *f = mass[i] * gravity + ext_force[i];
-                *t = Vec3::zeros();
-                let ri = radius[i];
-                for &k in &second_pairs[second_start[i] as usize..second_start[i + 1] as usize] {
-                    if active[k as usize] {
-                        let o = &out[k as usize];
-                        *f -= o.force;
-                        *t += ri * o.n_cross_ft - o.moment;
-                    }
-                }
-                let (f_first, t_first, d_first) = sums[i];
-                *f += f_first;
-                *t += t_first;
-                d_first + wall_forces(p, table, &models, walls, i, h, e, l, dt, f, t)
-            };
-            let per_particle = force
-                .par_iter_mut()
-                .zip(torque.par_iter_mut())
-                .zip(particle_diss.par_iter_mut())
-                .enumerate()
-                .with_min_len(CHUNK / 4);
-            if nw > 0 {
-                per_particle
-                    .zip(wall_hist.par_chunks_mut(nw))
-                    .zip(wall_engaged.par_chunks_mut(nw))
-                    .zip(wall_load.par_chunks_mut(nw))
-                    .for_each(|((((i, ((f, t), d)), h), e), l)| *d = gather(i, f, t, h, e, l));
-            } else {
-                per_particle
-                    .for_each(|(i, ((f, t), d))| *d = gather(i, f, t, &mut [], &mut [], &mut []));
+            let cross_k = &mut self.cross_k;
+            cross_k.clear();
+            for list in found.iter() {
+                cross_k.extend_from_slice(list);
             }
+            let cross = &mut self.cross_out;
+            cross.clear();
+            cross.resize(cross_k.len(), (0, None));
+            {
+                let shares = parts.min(cross_k.len()).max(1);
+                let cuts: Vec<usize> = (0..=shares).map(|s| s * cross_k.len() / shares).collect();
+                // Each share's pairs span a range of the list; the ranges are disjoint.
+                let spans: Vec<(usize, usize)> = cuts
+                    .windows(2)
+                    .map(|w| match w[0] < w[1] {
+                        true => (cross_k[w[0]] as usize, cross_k[w[1] - 1] as usize + 1),
+                        false => (0, 0),
+                    })
+                    .collect();
+                let hist = split_spans(history, &spans);
+                let act = split_spans(active, &spans);
+                let outs = split_spans(
+                    cross,
+                    &cuts.windows(2).map(|w| (w[0], w[1])).collect::<Vec<_>>(),
+                );
+                outs.into_par_iter()
+                    .zip(hist)
+                    .zip(act)
+                    .zip(cuts.par_windows(2))
+                    .zip(&spans)
+                    .for_each(|((((out, hist), act), w), &(k0, _))| {
+                        for (o, &k) in out.iter_mut().zip(&cross_k[w[0]..w[1]]) {
+                            let k = k as usize;
+                            let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
+                            let kk = k - k0;
+                            *o = (
+                                j as u32,
+                                pair_contact(
+                                    p,
+                                    table,
+                                    &models,
+                                    i,
+                                    j,
+                                    &mut hist[kk],
+                                    &mut act[kk],
+                                    dt,
+                                ),
+                            );
+                        }
+                    });
+            }
+            let (cross, cross_k) = (&*cross, &*cross_k);
+            let particle_ranges: Vec<(usize, usize)> = ranges.clone();
+            let wall_ranges: Vec<(usize, usize)> =
+                ranges.iter().map(|&(a, b)| (a * nw, b * nw)).collect();
+            let f_parts = split_ranges(force, &particle_ranges);
+            let t_parts = split_ranges(torque, &particle_ranges);
+            let d_parts = split_ranges(particle_diss, &particle_ranges);
+            let h_parts = split_ranges(history, &pair_ranges);
+            let a_parts = split_ranges(active, &pair_ranges);
+            let wh_parts = split_ranges(wall_hist, &wall_ranges);
+            let we_parts = split_ranges(wall_engaged, &wall_ranges);
+            let wl_parts = split_ranges(wall_load, &wall_ranges);
+            f_parts
+                .into_par_iter()
+                .zip(t_parts)
+                .zip(d_parts)
+                .zip(h_parts)
+                .zip(a_parts)
+                .zip(wh_parts)
+                .zip(we_parts)
+                .zip(wl_parts)
+                .enumerate()
+                .for_each(
+                    |(d, (((((((force, torque), diss), hist), act), wh), we), wl))| {
+                        let (a, b) = ranges[d];
+                        let base = first_start[a] as usize;
+                        for (di, (f, t)) in force.iter_mut().zip(torque.iter_mut()).enumerate() {
+                            let i = a + di;
+                            *f = mass[i] * gravity + ext_force[i];
+                            *t = Vec3::zeros();
+                        }
+                        // The cross pairs of earlier domains come first in the list.
+                        let own = cross_k.partition_point(|&k| (k as usize) < base);
+                        for &(j, c) in &cross[..own] {
+                            let j = j as usize;
+                            if let (true, Some(c)) = ((a..b).contains(&j), c) {
+                                force[j - a] -= c.force;
+                                torque[j - a] += radius[j] * c.n_cross_ft - c.moment;
+                            }
+                        }
+                        let mut own_cross = cross[own..].iter();
+                        for i in a..b {
+                            let range = first_start[i] as usize..first_start[i + 1] as usize;
+                            let (mut f_first, mut t_first, mut d_first) =
+                                (Vec3::zeros(), Vec3::zeros(), 0.0);
+                            for (k, &j) in range.clone().zip(&pair_j[range]) {
+                                let j = j as usize;
+                                let c = if j < b {
+                                    let kk = k - base;
+                                    let c = pair_contact(
+                                        p,
+                                        table,
+                                        &models,
+                                        i,
+                                        j,
+                                        &mut hist[kk],
+                                        &mut act[kk],
+                                        dt,
+                                    );
+                                    if let Some(c) = &c {
+                                        force[j - a] -= c.force;
+                                        torque[j - a] += radius[j] * c.n_cross_ft - c.moment;
+                                    }
+                                    c
+                                } else {
+                                    own_cross.next().and_then(|&(_, c)| c)
+                                };
+                                if let Some(c) = c {
+                                    f_first += c.force;
+                                    t_first += radius[i] * c.n_cross_ft + c.moment;
+                                    d_first += c.dissipated;
+                                }
+                            }
+                            let li = i - a;
+                            force[li] += f_first;
+                            torque[li] += t_first;
+                            let h = &mut wh[li * nw..(li + 1) * nw];
+                            let e = &mut we[li * nw..(li + 1) * nw];
+                            let l = &mut wl[li * nw..(li + 1) * nw];
+                            diss[li] = d_first
+                                + wall_forces(
+                                    p,
+                                    table,
+                                    &models,
+                                    walls,
+                                    i,
+                                    h,
+                                    e,
+                                    l,
+                                    dt,
+                                    &mut force[li],
+                                    &mut torque[li],
+                                );
+                        }
+                    },
+                );
         }
         // Dissipation of this step, per particle (its pairs as first member, then its
         // walls), summed in fixed chunks.
@@ -403,6 +524,32 @@ mod tests {
     use crate::walls::Face;
     use crate::world::{DemWorld, WorldConfig};
     use crate::Vec3;
+
+    /// Domains tile the particles, are never empty and balance the pairs; spans cut out
+    /// their parts and skip the gaps.
+    #[test]
+    fn domains_tile_the_particles_and_spans_skip_gaps() {
+        // 10 particles with 0, 5, 5, 0, 0, 10, 0, 0, 0, 0 pairs as first member.
+        let first_start = [0u32, 0, 5, 10, 10, 10, 20, 20, 20, 20, 20];
+        let first_start = first_start.map(u64::from);
+        assert_eq!(super::domain_bounds(&first_start, 1), vec![0, 10]);
+        assert_eq!(super::domain_bounds(&first_start, 2), vec![0, 3, 10]);
+        let four = super::domain_bounds(&first_start, 4);
+        assert!(four.windows(2).all(|w| w[0] < w[1]), "{four:?}");
+        assert_eq!((four[0], four[four.len() - 1]), (0, 10));
+        assert_eq!(super::domain_bounds(&[0u64, 3], 8), vec![0, 1]);
+        // Contacts weigh more than listed pairs: two particles of 4 pairs each, the first
+        // with all four touching, split after the first.
+        let active = [true, true, true, true, false, false, false, false];
+        assert_eq!(
+            super::balanced_domains(&[0, 4, 8], &active, 2),
+            vec![0, 1, 2]
+        );
+        let mut v: Vec<u32> = (0..10).collect();
+        let parts = super::split_spans(&mut v, &[(1, 3), (3, 3), (6, 9)]);
+        let got: Vec<Vec<u32>> = parts.into_iter().map(|p| p.to_vec()).collect();
+        assert_eq!(got, vec![vec![1, 2], vec![], vec![6, 7, 8]]);
+    }
 
     /// A bead sliding on the floor, so that its wall contact holds a tangential spring.
     fn sliding_bead() -> DemWorld {

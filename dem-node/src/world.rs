@@ -9,7 +9,6 @@
 use crate::contact::{ContactHistory, ContactModels};
 use crate::coupling::fluid_forces::ForceUpdate;
 use crate::error::DemError;
-use crate::forces::PairOut;
 use crate::integrate;
 use crate::material::{Material, PairTable};
 use crate::neighbor::NeighborList;
@@ -93,8 +92,14 @@ pub struct DemWorld {
     pub dissipated: f64,
     /// Time per stage.
     pub counters: Counters,
-    pub(crate) pair_out: Vec<PairOut>,
-    pub(crate) first_sums: Vec<crate::forces::FirstSum>,
+    /// The parallel force pass's cross pairs (`forces`): found per domain, all of them
+    /// (list indices, ascending), and their outputs; kept for reuse.
+    pub(crate) cross_found: Vec<Vec<u32>>,
+    /// The parallel force pass's domain bounds and what they were chosen for (list build,
+    /// threads, particles).
+    pub(crate) domains: ((u64, usize, usize), Vec<usize>),
+    pub(crate) cross_k: Vec<u32>,
+    pub(crate) cross_out: Vec<crate::forces::CrossOut>,
     pub(crate) particle_dissipated: Vec<f64>,
     /// Fluid forces from the frozen fluid state (none in a dry scene).
     pub fluid: Option<crate::coupling::fluid_forces::FluidForces>,
@@ -123,8 +128,10 @@ impl DemWorld {
             domain_hi: config.domain_hi,
             dissipated: 0.0,
             counters: Counters::default(),
-            pair_out: Vec::new(),
-            first_sums: Vec::new(),
+            cross_found: Vec::new(),
+            domains: ((u64::MAX, 0, 0), Vec::new()),
+            cross_k: Vec::new(),
+            cross_out: Vec::new(),
             particle_dissipated: vec![0.0; n],
             fluid: None,
         };

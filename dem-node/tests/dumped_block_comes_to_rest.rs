@@ -1,6 +1,6 @@
 //! A dumped block settles (kinetic energy below 1e-6 of the released potential energy) and
-//! a pile at rest gains no energy over 1e5 steps. Also: bit-identical results on 1 and 2
-//! threads.
+//! a pile at rest gains no energy over 1e5 steps. Also: bit-identical results on 1, 2, 3
+//! and 5 threads, for beads in lattice order and in random order.
 use dem_node::energy::Energies;
 use dem_node::parallel::with_threads;
 use dem_node::scene::LoadedScene;
@@ -167,4 +167,101 @@ fn one_and_two_threads_give_identical_bits() {
     assert_eq!(d1.to_bits(), d2.to_bits());
     // And it did something: the block has moved and touched.
     assert!(v1.iter().any(|v| v.norm() > 0.1));
+}
+
+/// The same box of beads placed by random sequential addition: their indices follow no
+/// order in space, so pairs cross between any two of the force pass's domains (the lattice
+/// block's cross only at the planes between them).
+fn random_box_scene(threads: usize) -> String {
+    format!(
+        r#"
+[run]
+duration = 1.0
+seed = 11
+threads = {threads}
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [0.03, 0.03, 0.08]
+walls = ["x-", "x+", "y-", "y+", "z-"]
+[[materials]]
+name = "glass"
+youngs_modulus = 1e7
+poisson_ratio = 0.25
+density = 2420.0
+friction = 0.5
+restitution = 0.5
+[neighbor]
+skin = 0.001
+[[particles]]
+material = "glass"
+diameter = 0.003
+diameter_spread = 0.05
+release = {{ kind = "box", center = [0.015, 0.015], size = [0.024, 0.024], bottom = 0.01, bulk_volume = 1.7e-5, packing = "random", packing_fraction = 0.28 }}
+"#
+    )
+}
+
+/// 2, 3 and 5 threads give the bits of one: positions, velocities, spins, the energy
+/// dissipated and the wall loads, after 4000 steps of fall and impact, in both orders.
+#[test]
+fn any_thread_count_gives_the_bits_of_one_thread_in_lattice_or_random_order() {
+    type Outcome = (Vec<u64>, u64, String);
+    let run = |scene: &str, threads: usize| -> Outcome {
+        with_threads(threads, || {
+            let mut w = LoadedScene::from_str(scene, "scene.toml")
+                .expect("valid scene")
+                .build()
+                .expect("builds")
+                .0;
+            w.run_steps(4000).expect("stable");
+            let p = &w.particles;
+            let bits: Vec<u64> =
+                p.x.iter()
+                    .chain(&p.v)
+                    .chain(&p.omega)
+                    .flat_map(|v| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+                    .collect();
+            (
+                bits,
+                w.dissipated.to_bits(),
+                format!("{:?}", w.walls.summed_loads()),
+            )
+        })
+    };
+    for (name, scene) in [
+        ("lattice", block_scene as fn(usize) -> String),
+        ("random", random_box_scene),
+    ] {
+        let one = run(&scene(1), 1);
+        assert!(one.0.len() > 3 * 3 * 200, "{name}: beads");
+        let w = LoadedScene::from_str(&scene(1), "scene.toml")
+            .expect("valid")
+            .build()
+            .expect("builds")
+            .0;
+        // Random order: most pairs of the first build join beads far apart in index.
+        if name == "random" {
+            let far = w
+                .neighbors
+                .pair_i
+                .iter()
+                .zip(&w.neighbors.pair_j)
+                .filter(|(i, j)| (**j - **i) as usize > w.particles.len() / 5)
+                .count();
+            assert!(
+                far * 2 > w.neighbors.len(),
+                "{name}: {far} of {} pairs far apart",
+                w.neighbors.len()
+            );
+        }
+        for threads in [2, 3, 5] {
+            let other = run(&scene(threads), threads);
+            assert!(
+                other.0 == one.0,
+                "{name}: {threads} threads moved the beads differently"
+            );
+            assert_eq!(other.1, one.1, "{name}: {threads} threads, dissipation");
+            assert_eq!(other.2, one.2, "{name}: {threads} threads, wall loads");
+        }
+    }
 }
