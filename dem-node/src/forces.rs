@@ -1,18 +1,18 @@
 //! The force passes of one step: contact forces of every pair, walls, gravity and the
 //! coupling force.
 //!
-//! Two code paths with the same arithmetic in the same order, so that 1 and N threads give
-//! bit-identical results:
-//! - one thread: a single sweep over the pairs in list order that adds each contact's force
-//!   to both particles at once (no per-pair buffer), then a sweep over particles for walls;
-//! - N threads: the particles cut into contiguous domains, one per thread. Phase 0
-//!   evaluates the cross pairs (second member in a later domain); phase 1 runs the serial
-//!   sweep in every domain at once, taking the cross pairs' outputs from phase 0. A
-//!   particle's force gets its body force, then what pairs of earlier particles give it (all
-//!   of an earlier domain's before any of its own: the list is sorted by the first member),
-//!   then its own pairs and its walls: exactly the sweep's terms in the sweep's order.
+//! One code path whose arithmetic is in the same order on any number of threads, so that
+//! 1 and N threads give bit-identical results: the serial sweep over the pairs in list
+//! order, adding each contact's force to both particles at once (no per-pair buffer), and
+//! each particle's walls after its pairs. On N threads the particles are cut into
+//! contiguous domains, one per thread. Phase 0 evaluates the cross pairs (second member in
+//! a later domain); phase 1 runs the serial sweep in every domain at once, taking the cross
+//! pairs' outputs from phase 0. A particle's force gets its body force, then what pairs of
+//! earlier particles give it (all of an earlier domain's before any of its own: the list is
+//! sorted by the first member), then its own pairs and its walls: exactly the sweep's terms
+//! in the sweep's order.
 //!
-//! Energies dissipated are summed in fixed chunks of [`CHUNK`] in both paths.
+//! Energies dissipated are summed in fixed chunks of [`crate::parallel::CHUNK`].
 
 use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
@@ -205,7 +205,6 @@ impl DemWorld {
     /// adds this step's dissipation to the ledger.
     pub fn compute_forces(&mut self) {
         self.walls.check_engaged_flags();
-        let serial = rayon::current_num_threads() == 1;
         let dt = self.dt;
         let models = self.models;
         let gravity = self.gravity;
@@ -248,56 +247,20 @@ impl DemWorld {
         self.walls.load_evaluations += 1;
         let particle_diss = &mut self.particle_dissipated;
 
-        if serial {
-            for i in 0..n {
-                force[i] = mass[i] * gravity + ext_force[i];
-                torque[i] = Vec3::zeros();
-            }
-            for i in 0..n {
-                let range = first_start[i] as usize..first_start[i + 1] as usize;
-                let (mut f_first, mut t_first, mut d_first) = (Vec3::zeros(), Vec3::zeros(), 0.0);
-                for k in range {
-                    let j = pair_j[k] as usize;
-                    let (hist, act) = (&mut history[k], &mut active[k]);
-                    if let Some(c) = pair_contact(p, table, &models, i, j, hist, act, dt) {
-                        force[j] -= c.force;
-                        torque[j] += radius[j] * c.n_cross_ft - c.moment;
-                        f_first += c.force;
-                        t_first += radius[i] * c.n_cross_ft + c.moment;
-                        d_first += c.dissipated;
-                    }
-                }
-                force[i] += f_first;
-                torque[i] += t_first;
-                let h = &mut wall_hist[i * nw..(i + 1) * nw];
-                let e = &mut wall_engaged[i * nw..(i + 1) * nw];
-                let l = &mut wall_load[i * nw..(i + 1) * nw];
-                particle_diss[i] = d_first
-                    + wall_forces(
-                        p,
-                        table,
-                        &models,
-                        walls,
-                        i,
-                        h,
-                        e,
-                        l,
-                        dt,
-                        &mut force[i],
-                        &mut torque[i],
-                    );
-            }
-        } else {
-            // Domains: contiguous ranges of particles, balanced by their pairs as first
-            // member, one per thread. A pair whose second member lies in a later domain is a
-            // cross pair: phase 0 evaluates those, each domain its own (its history is in
-            // the domain's pair range); phase 1 is the serial sweep within each domain, with
-            // the cross pairs' outputs taken from phase 0 (docs/decisions.md 78).
-            // Chosen at each rebuild of the list (the contacts move slowly; the bounds change
-            // no result, only the balance).
+        {
+            // Domains: contiguous ranges of particles of about equal cost, one per thread
+            // (one thread: one domain, the serial sweep). A pair whose second member lies in
+            // a later domain is a cross pair: phase 0 evaluates those; phase 1 is the serial
+            // sweep within each domain, with the cross pairs' outputs taken from phase 0
+            // (docs/decisions.md 78). The bounds are chosen at each rebuild of the list (the
+            // contacts move slowly; they change no result, only the balance).
             let key = (builds, rayon::current_num_threads(), n);
             if self.domains.0 != key {
-                self.domains = (key, balanced_domains(first_start, active, key.1));
+                let bounds = match key.1 {
+                    1 => vec![0, n],
+                    threads => balanced_domains(first_start, active, threads),
+                };
+                self.domains = (key, bounds);
             }
             let bounds = &self.domains.1;
             let parts = bounds.len() - 1;

@@ -6,17 +6,17 @@ use dem_node::parallel::with_threads;
 use dem_node::scene::LoadedScene;
 use dem_node::DemWorld;
 
-/// A 6 x 6 x 8 block of soft glass beads dumped into a 3 x 3 cm box (the bench scene, small).
-fn block_scene(threads: usize) -> String {
+/// Soft glass beads of 3 mm (±5 %) in a 3 x 3 cm box `height` tall, placed by `release`.
+fn beads_scene(threads: usize, seed: u64, height: f64, release: &str) -> String {
     format!(
         r#"
 [run]
 duration = 1.0
-seed = 5
+seed = {seed}
 threads = {threads}
 [domain]
 lo = [0.0, 0.0, 0.0]
-hi = [0.03, 0.03, 0.12]
+hi = [0.03, 0.03, {height}]
 walls = ["x-", "x+", "y-", "y+", "z-"]
 [[materials]]
 name = "glass"
@@ -31,8 +31,18 @@ skin = 0.001
 material = "glass"
 diameter = 0.003
 diameter_spread = 0.05
-release = {{ kind = "lattice", origin = [0.006, 0.006, 0.04], counts = [6, 6, 8], spacing = 0.0034, jitter = 1e-4 }}
+release = {release}
 "#
+    )
+}
+
+/// A 6 x 6 x 8 block of soft glass beads dumped into a 3 x 3 cm box (the bench scene, small).
+fn block_scene(threads: usize) -> String {
+    beads_scene(
+        threads,
+        5,
+        0.12,
+        "{ kind = \"lattice\", origin = [0.006, 0.006, 0.04], counts = [6, 6, 8], spacing = 0.0034, jitter = 1e-4 }",
     )
 }
 
@@ -173,31 +183,11 @@ fn one_and_two_threads_give_identical_bits() {
 /// order in space, so pairs cross between any two of the force pass's domains (the lattice
 /// block's cross only at the planes between them).
 fn random_box_scene(threads: usize) -> String {
-    format!(
-        r#"
-[run]
-duration = 1.0
-seed = 11
-threads = {threads}
-[domain]
-lo = [0.0, 0.0, 0.0]
-hi = [0.03, 0.03, 0.08]
-walls = ["x-", "x+", "y-", "y+", "z-"]
-[[materials]]
-name = "glass"
-youngs_modulus = 1e7
-poisson_ratio = 0.25
-density = 2420.0
-friction = 0.5
-restitution = 0.5
-[neighbor]
-skin = 0.001
-[[particles]]
-material = "glass"
-diameter = 0.003
-diameter_spread = 0.05
-release = {{ kind = "box", center = [0.015, 0.015], size = [0.024, 0.024], bottom = 0.01, bulk_volume = 1.7e-5, packing = "random", packing_fraction = 0.28 }}
-"#
+    beads_scene(
+        threads,
+        11,
+        0.08,
+        "{ kind = \"box\", center = [0.015, 0.015], size = [0.024, 0.024], bottom = 0.01, bulk_volume = 1.7e-5, packing = \"random\", packing_fraction = 0.28 }",
     )
 }
 

@@ -203,6 +203,18 @@ fn optional_axes(
     }
 }
 
+/// A frame of run `run_id` on grid `grid_id` at (step, time, dt), without fields.
+fn frame_head(run_id: &str, grid_id: u64, (step, time, dt): (u64, f64, f64)) -> FieldFrame {
+    FieldFrame {
+        run_id: run_id.to_string(),
+        step,
+        time,
+        dt,
+        grid_id,
+        ..Default::default()
+    }
+}
+
 /// Append three per-axis fields (name, values) for [`encode_frame_of`].
 fn push_axes<'a>(
     fields: &mut Vec<(&'a str, &'a [f64])>,
@@ -225,15 +237,11 @@ impl ParticleFields {
         if let Some(k) = &self.drag_coefficient {
             push_axes(&mut fields, names::DRAG_COEFFICIENT, k);
         }
+        let head = frame_head(run_id, grid_id, (self.step, self.time, self.dt));
         encode_frame_of(
             FieldFrame {
-                run_id: run_id.to_string(),
-                step: self.step,
-                time: self.time,
-                dt: self.dt,
-                grid_id,
                 ledger: Some(self.ledger.to_msg()),
-                ..Default::default()
+                ..head
             },
             &fields,
         )
@@ -272,17 +280,8 @@ impl FluidFields {
         if let Some(g) = &self.pressure_gradient {
             push_axes(&mut fields, names::PRESSURE_GRADIENT, g);
         }
-        encode_frame_of(
-            FieldFrame {
-                run_id: run_id.to_string(),
-                step: self.step,
-                time: self.time,
-                dt: self.dt,
-                grid_id,
-                ..Default::default()
-            },
-            &fields,
-        )
+        let head = frame_head(run_id, grid_id, (self.step, self.time, self.dt));
+        encode_frame_of(head, &fields)
     }
 
     /// Decode and check a frame against the run, the grid id and the grid's sizes.

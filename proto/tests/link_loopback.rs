@@ -13,6 +13,17 @@ fn free_port() -> u16 {
         .expect("a free loopback port")
 }
 
+/// The DEM side's link of a run of `steps` coupling steps, its handshake done.
+fn dem_link(cfg: LinkConfig, steps: u64) -> Link {
+    let mut link = Link::open(cfg).expect("dem link");
+    link.handshake(Handshake {
+        steps,
+        ..Default::default()
+    })
+    .expect("handshake");
+    link
+}
+
 fn pair(run: &str) -> (LinkConfig, LinkConfig) {
     let ep = format!("tcp/127.0.0.1:{}", free_port());
     let fluid = LinkConfig::new(
@@ -197,12 +208,7 @@ fn slow_steps_past_the_lease_are_not_taken_for_lost_frames() {
         link.finish(STEPS, Duration::from_secs(2))?;
         Ok(n)
     });
-    let mut link = Link::open(dc).expect("dem link");
-    link.handshake(Handshake {
-        steps: STEPS,
-        ..Default::default()
-    })
-    .expect("handshake");
+    let mut link = dem_link(dc, STEPS);
     for k in 0..STEPS {
         std::thread::sleep(slow);
         link.send_frame(format!("dem {k}").into_bytes())
@@ -351,12 +357,7 @@ fn frames_put_in_the_background_arrive_whole_in_order_and_before_the_stop() {
         link.finish(STEPS, Duration::from_secs(5))?;
         Ok(counted)
     });
-    let mut link = Link::open(dc).expect("dem link");
-    link.handshake(Handshake {
-        steps: STEPS,
-        ..Default::default()
-    })
-    .expect("handshake");
+    let mut link = dem_link(dc, STEPS);
     for k in 0..STEPS {
         link.send_behind(move || {
             if k + 1 == STEPS {
