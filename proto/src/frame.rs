@@ -140,8 +140,8 @@ pub fn field_values(frame: &FieldFrame, name: &str) -> Result<Vec<f64>, FrameErr
 /// [`field_values`], also refusing a value outside `[lo, hi]` when `bounds` are given (after
 /// any non-finite value: a field holding both is refused for the NaN, at its first index).
 ///
-/// One copy out of the frame and one read of the copy: the values are not zeroed first,
-/// and the finite and range checks are one comparison pair per value (a NaN fails both);
+/// One copy out of the frame and two reads of the copy: the values are not zeroed first,
+/// finiteness is tested on the bits (no floating-point compare sees a NaN), then the range;
 /// only a field that fails is searched for the index the error names.
 pub fn checked_values(
     frame: &FieldFrame,
@@ -160,13 +160,12 @@ pub fn checked_values(
         b.copy_from_slice(c);
         f64::from_le_bytes(b)
     }));
-    let (lo, hi) = bounds.unwrap_or((f64::MIN, f64::MAX));
-    // Fold without early exit so that it vectorises; `!(lo <= x && x <= hi)` holds for NaN.
-    let bad = v.iter().fold(false, |bad, &x| bad | !(lo <= x && x <= hi));
-    if !bad {
-        return Ok(v);
-    }
-    if let Some(index) = v.iter().position(|x| !x.is_finite()) {
+    // Finite first, by the bits: a compare with a NaN would raise the invalid-operation
+    // flag, which a host with floating-point traps on (OpenFOAM, `-ffpe-trap`) takes as
+    // SIGFPE. Folded without early exit, so that it vectorises.
+    let finite = |x: &f64| (x.to_bits() & !(1u64 << 63)) < f64::INFINITY.to_bits();
+    if !v.iter().fold(true, |ok, x| ok & finite(x)) {
+        let index = v.iter().position(|x| !finite(x)).unwrap_or_default();
         return Err(FrameError::NonFinite {
             name: name.to_string(),
             step: frame.step,
@@ -174,18 +173,24 @@ pub fn checked_values(
             value: v[index],
         });
     }
-    let index = v
-        .iter()
-        .position(|x| !(lo..=hi).contains(x))
-        .unwrap_or_default();
-    Err(FrameError::OutOfRange {
-        name: name.to_string(),
-        step: frame.step,
-        index,
-        value: v[index],
-        lo,
-        hi,
-    })
+    // Then the range, on finite values only (no compare can raise a flag).
+    if let Some((lo, hi)) = bounds {
+        if v.iter().fold(false, |bad, &x| bad | !(lo <= x && x <= hi)) {
+            let index = v
+                .iter()
+                .position(|x| !(lo..=hi).contains(x))
+                .unwrap_or_default();
+            return Err(FrameError::OutOfRange {
+                name: name.to_string(),
+                step: frame.step,
+                index,
+                value: v[index],
+                lo,
+                hi,
+            });
+        }
+    }
+    Ok(v)
 }
 
 fn check_count(f: &Field) -> Result<(), FrameError> {
@@ -500,6 +505,40 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert!(checked_values(&frame(&[f64::MAX, f64::MIN]), "f", None).is_ok());
+    }
+
+    /// A host with floating-point traps on (OpenFOAM's FOAM_SIGFPE, gfortran's
+    /// `-ffpe-trap=invalid`) takes a NaN in a field as a refused frame, not as SIGFPE: the
+    /// checks never compare a NaN. (The fused finite-and-range compare of session 23 trapped
+    /// here: plungeFoam died in the conformance case `frame.non-finite`.)
+    #[cfg(all(target_os = "linux", target_env = "gnu", target_arch = "x86_64"))]
+    #[test]
+    fn a_nan_is_refused_with_floating_point_traps_on() {
+        extern "C" {
+            fn feenableexcept(excepts: i32) -> i32;
+            fn fedisableexcept(excepts: i32) -> i32;
+        }
+        const FE_INVALID: i32 = 1;
+        let mut values = vec![0.5f64; 4096];
+        values[3000] = f64::NAN;
+        let frame = FieldFrame {
+            step: 9,
+            fields: vec![make_field("void_fraction", &values)],
+            ..Default::default()
+        };
+        // SAFETY: glibc's fenv calls change this thread's MXCSR trap mask only; it is
+        // restored before the assertions.
+        unsafe { feenableexcept(FE_INVALID) };
+        let got = checked_values(&frame, "void_fraction", Some((0.0, 1.0)));
+        unsafe { fedisableexcept(FE_INVALID) };
+        match got {
+            Err(FrameError::NonFinite {
+                index: 3000,
+                step: 9,
+                ..
+            }) => {}
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]
