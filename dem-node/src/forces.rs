@@ -89,20 +89,6 @@ fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -> Vec<&'a m
     parts
 }
 
-/// `s` cut into the consecutive `ranges` (which tile a prefix of it).
-fn split_ranges<'a, T>(mut s: &'a mut [T], ranges: &[(usize, usize)]) -> Vec<&'a mut [T]> {
-    let mut parts = Vec::with_capacity(ranges.len());
-    let mut at = 0;
-    for &(a, b) in ranges {
-        debug_assert_eq!(a, at, "consecutive ranges");
-        let (part, rest) = std::mem::take(&mut s).split_at_mut(b - a);
-        parts.push(part);
-        s = rest;
-        at = b;
-    }
-    parts
-}
-
 /// The contact of pair (i, j): its output, or `None` when apart (history cleared once,
 /// when the pair opens: `active` says whether it held history).
 #[inline(always)]
@@ -338,17 +324,16 @@ impl DemWorld {
                     });
             }
             let (cross, cross_k) = (&*cross, &*cross_k);
-            let particle_ranges: Vec<(usize, usize)> = ranges.clone();
             let wall_ranges: Vec<(usize, usize)> =
                 ranges.iter().map(|&(a, b)| (a * nw, b * nw)).collect();
-            let f_parts = split_ranges(force, &particle_ranges);
-            let t_parts = split_ranges(torque, &particle_ranges);
-            let d_parts = split_ranges(particle_diss, &particle_ranges);
-            let h_parts = split_ranges(history, &pair_ranges);
-            let a_parts = split_ranges(active, &pair_ranges);
-            let wh_parts = split_ranges(wall_hist, &wall_ranges);
-            let we_parts = split_ranges(wall_engaged, &wall_ranges);
-            let wl_parts = split_ranges(wall_load, &wall_ranges);
+            let f_parts = split_spans(force, &ranges);
+            let t_parts = split_spans(torque, &ranges);
+            let d_parts = split_spans(particle_diss, &ranges);
+            let h_parts = split_spans(history, &pair_ranges);
+            let a_parts = split_spans(active, &pair_ranges);
+            let wh_parts = split_spans(wall_hist, &wall_ranges);
+            let we_parts = split_spans(wall_engaged, &wall_ranges);
+            let wl_parts = split_spans(wall_load, &wall_ranges);
             f_parts
                 .into_par_iter()
                 .zip(t_parts)

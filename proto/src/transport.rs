@@ -345,7 +345,7 @@ pub struct Link {
     rt: tokio::runtime::Runtime,
     session: Session,
     cfg: LinkConfig,
-    /// Shared with a frame put in the background ([`Link::send_frame_behind`]).
+    /// Shared with a frame put in the background ([`Link::send_behind`]).
     frame_pub: std::sync::Arc<Publisher<'static>>,
     control_pub: Publisher<'static>,
     handshake_pub: Publisher<'static>,
@@ -372,7 +372,7 @@ pub struct Link {
     /// Our handshake as sent: repeated while we wait for the peer's, and again when the
     /// peer repeats its own (it lacks ours).
     my_handshake: Vec<u8>,
-    /// A frame being sealed and put in the background, if one is ([`Link::send_frame_behind`]).
+    /// A frame being sealed and put in the background, if one is ([`Link::send_behind`]).
     behind: std::sync::Mutex<Option<Behind>>,
 }
 
@@ -1015,18 +1015,12 @@ impl Link {
         Ok(())
     }
 
-    /// [`Link::send_frame`] with the seal and the put on the link's own thread, so that this
-    /// thread goes on (to the peer's frame, which the parallel scheme has ready) while they
+    /// [`Link::send_frame`] for the frame `encode` makes, with the encoding, the seal and
+    /// the put on the link's own thread, so that this thread goes on (to the peer's frame, which the parallel scheme has ready) while they
     /// run: on two cores, when the peer waits for this frame, its core is idle. The same
     /// bytes go out in the same order: every later send, control, linger and close first
     /// waits for this put and returns its error. A recorded link sends in line (the
     /// recording keeps the order of both sides' messages).
-    pub fn send_frame_behind(&mut self, bytes: Vec<u8>) -> Result<(), LinkError> {
-        self.send_behind(move || bytes)
-    }
-
-    /// [`Link::send_frame_behind`] of the frame `encode` makes: the encoding runs on the
-    /// link's thread too.
     pub fn send_behind<F>(&mut self, encode: F) -> Result<(), LinkError>
     where
         F: FnOnce() -> Vec<u8> + Send + 'static,
