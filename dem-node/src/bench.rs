@@ -78,10 +78,11 @@ pub fn run(opts: BenchOptions) -> Result<BenchResult, String> {
         let p = &world.particles;
         let c = world.counters;
         let stages = format!(
-            "stages: neighbour {:.2} s ({} builds), contacts {:.2} s, integration {:.2} s, checks {:.2} s",
+            "stages: neighbour {:.2} s ({} builds), contacts {:.2} s ({} listed pairs at end), integration {:.2} s, checks {:.2} s",
             c.neighbor.as_secs_f64(),
             world.neighbors.builds - builds_before,
             c.contacts.as_secs_f64(),
+            world.neighbors.len(),
             c.integrate.as_secs_f64(),
             c.checks.as_secs_f64()
         );

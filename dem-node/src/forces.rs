@@ -14,6 +14,7 @@
 //!
 //! Energies dissipated are summed in fixed chunks of [`crate::parallel::CHUNK`].
 
+use crate::contact::batch::Touching;
 use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
 use crate::material::PairTable;
@@ -89,39 +90,80 @@ fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -> Vec<&'a m
     parts
 }
 
-/// The contact of pair (i, j): its output, or `None` when apart (history cleared once,
-/// when the pair opens: `active` says whether it held history).
+/// Whether pair (i, j) touches: the test of [`ContactGeometry::spheres`] on positions and
+/// radii alone (`dist² < (rᵢ + rⱼ)²`, centres apart), before any kinematics are loaded.
 #[inline(always)]
+fn touching(p: View, i: usize, j: usize) -> bool {
+    let rsum = p.radius[i] + p.radius[j];
+    let dist2 = (p.x[j] - p.x[i]).norm_squared();
+    // The negations of `spheres`' tests (`√(dist²) ≤ 0` is `dist² ≤ 0`: a sum of squares is
+    // never −0), so that a NaN touches here as there.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    let touches = !(dist2 >= rsum * rsum) && !(dist2 <= 0.0);
+    touches
+}
+
+/// Particles per sweep chunk: the touching pairs of a chunk are found first, evaluated
+/// together (four at a time with [`contact::batch`]), then added in list order.
+const SWEEP_CHUNK: usize = 32;
+
+/// Scan the pairs `pairs` (`(k, i, j)`, history at `k − base`): clear the history of those
+/// that opened, mark those that touch, and put these in `touch` (in list order). Without a
+/// branch on the outcome, which is close to a coin toss in a packed bed: every pair is
+/// written at the end of `touch`, which grows only by those that touch.
+#[inline(always)]
+fn scan_pairs(
+    p: View,
+    pairs: impl Iterator<Item = (usize, usize, usize)>,
+    base: usize,
+    hist: &mut [ContactHistory],
+    act: &mut [bool],
+    touch: &mut Vec<Touching>,
+) {
+    touch.clear();
+    let mut len = 0;
+    for (k, i, j) in pairs {
+        let kk = k - base;
+        let t = touching(p, i, j);
+        if act[kk] && !t {
+            hist[kk] = ContactHistory::default();
+        }
+        act[kk] = t;
+        if len == touch.len() {
+            touch.resize(len + 64, (0, 0, 0));
+        }
+        touch[len] = (kk as u32, i as u32, j as u32);
+        len += usize::from(t);
+    }
+    touch.truncate(len);
+}
+
+/// The contacts of the touching pairs `touch`, in `outs` (same order): the batch law when
+/// it covers the models, else the scalar law one by one (the same bits either way).
 #[allow(clippy::too_many_arguments)]
-fn pair_contact(
+#[inline(always)]
+fn evaluate_pairs(
+    batch: bool,
+    models: &ContactModels,
     p: View,
     table: &PairTable,
-    models: &ContactModels,
-    i: usize,
-    j: usize,
-    hist: &mut ContactHistory,
-    active: &mut bool,
+    touch: &[Touching],
+    hist: &mut [ContactHistory],
     dt: f64,
-) -> Option<contact::ContactOutput> {
-    // Cheap rejection on positions and radii before the full kinematics are loaded.
-    let rsum = p.radius[i] + p.radius[j];
-    if (p.x[j] - p.x[i]).norm_squared() >= rsum * rsum {
-        if *active {
-            *hist = ContactHistory::default();
-            *active = false;
-        }
-        return None;
+    outs: &mut Vec<contact::ContactOutput>,
+) {
+    outs.clear();
+    outs.resize(touch.len(), Default::default());
+    if batch {
+        contact::batch::evaluate_touching(models, p, table, touch, hist, dt, outs);
+        return;
     }
-    match ContactGeometry::spheres(&p.body(i), &p.body(j)) {
-        Some(geom) => {
-            *active = true;
+    for (&(kk, i, j), o) in touch.iter().zip(outs.iter_mut()) {
+        let (i, j) = (i as usize, j as usize);
+        // `touching` said yes, so `spheres` gives the geometry.
+        if let Some(geom) = ContactGeometry::spheres(&p.body(i), &p.body(j)) {
             let params = table.get(p.material[i], p.material[j]);
-            Some(contact::evaluate(models, params, &geom, hist, dt))
-        }
-        None => {
-            *hist = ContactHistory::default();
-            *active = false;
-            None
+            *o = contact::evaluate(models, params, &geom, &mut hist[kk as usize], dt);
         }
     }
 }
@@ -232,6 +274,7 @@ impl DemWorld {
         let wall_load = &mut self.walls.load_sum;
         self.walls.load_evaluations += 1;
         let particle_diss = &mut self.particle_dissipated;
+        let batch = contact::batch::covers(&models);
 
         {
             // Domains: contiguous ranges of particles of about equal cost, one per thread
@@ -303,23 +346,20 @@ impl DemWorld {
                     .zip(cuts.par_windows(2))
                     .zip(&spans)
                     .for_each(|((((out, hist), act), w), &(k0, _))| {
-                        for (o, &k) in out.iter_mut().zip(&cross_k[w[0]..w[1]]) {
+                        let ks = &cross_k[w[0]..w[1]];
+                        let mut touch = Vec::new();
+                        let mut outs = Vec::new();
+                        let pairs = ks.iter().map(|&k| {
                             let k = k as usize;
-                            let (i, j) = (pair_i[k] as usize, pair_j[k] as usize);
-                            let kk = k - k0;
-                            *o = (
-                                j as u32,
-                                pair_contact(
-                                    p,
-                                    table,
-                                    &models,
-                                    i,
-                                    j,
-                                    &mut hist[kk],
-                                    &mut act[kk],
-                                    dt,
-                                ),
-                            );
+                            (k, pair_i[k] as usize, pair_j[k] as usize)
+                        });
+                        scan_pairs(p, pairs, k0, hist, act, &mut touch);
+                        evaluate_pairs(batch, &models, p, table, &touch, hist, dt, &mut outs);
+                        let mut done = touch.iter().zip(&outs).peekable();
+                        for (o, &k) in out.iter_mut().zip(ks) {
+                            let kk = k as usize - k0;
+                            let c = done.next_if(|(t, _)| t.0 as usize == kk).map(|(_, &c)| c);
+                            *o = (pair_j[k as usize], c);
                         }
                     });
             }
@@ -362,59 +402,80 @@ impl DemWorld {
                                 torque[j - a] += radius[j] * c.n_cross_ft - c.moment;
                             }
                         }
-                        let mut own_cross = cross[own..].iter();
-                        for i in a..b {
-                            let range = first_start[i] as usize..first_start[i + 1] as usize;
-                            let (mut f_first, mut t_first, mut d_first) =
-                                (Vec3::zeros(), Vec3::zeros(), 0.0);
-                            for (k, &j) in range.clone().zip(&pair_j[range]) {
-                                let j = j as usize;
-                                let c = if j < b {
-                                    let kk = k - base;
-                                    let c = pair_contact(
-                                        p,
-                                        table,
-                                        &models,
-                                        i,
-                                        j,
-                                        &mut hist[kk],
-                                        &mut act[kk],
-                                        dt,
-                                    );
-                                    if let Some(c) = &c {
+                        // This domain's cross pairs that touch, with their list index:
+                        // merged by index with the chunks' own contacts below.
+                        let mut own_cross = cross_k[own..]
+                            .iter()
+                            .zip(&cross[own..])
+                            .filter_map(|(&k, &(_, c))| c.map(|c| (k as usize, c)))
+                            .peekable();
+                        let (mut touch, mut outs) = (Vec::new(), Vec::new());
+                        for c0 in (a..b).step_by(SWEEP_CHUNK) {
+                            let c1 = (c0 + SWEEP_CHUNK).min(b);
+                            // The chunk's own touching pairs (second member in this domain),
+                            // evaluated first; then every contact's terms added in the
+                            // sweep's order (list order; pairs apart add nothing).
+                            let ks = first_start[c0] as usize..first_start[c1] as usize;
+                            let pairs = ks
+                                .clone()
+                                .zip(&pair_i[ks.clone()])
+                                .zip(&pair_j[ks])
+                                .filter(|&(_, &j)| (j as usize) < b)
+                                .map(|((k, &i), &j)| (k, i as usize, j as usize));
+                            scan_pairs(p, pairs, base, hist, act, &mut touch);
+                            evaluate_pairs(batch, &models, p, table, &touch, hist, dt, &mut outs);
+                            let mut own_pairs = touch
+                                .iter()
+                                .zip(&outs)
+                                .map(|(t, &c)| (t.0 as usize + base, t.2 as usize, c))
+                                .peekable();
+                            for i in c0..c1 {
+                                let end = first_start[i + 1] as usize;
+                                let (mut f_first, mut t_first, mut d_first) =
+                                    (Vec3::zeros(), Vec3::zeros(), 0.0);
+                                loop {
+                                    let next_own = own_pairs.peek().map_or(end, |o| o.0.min(end));
+                                    let next_cross = own_cross.peek().map_or(end, |o| o.0.min(end));
+                                    let c = if next_own < next_cross {
+                                        let Some((_, j, c)) = own_pairs.next() else {
+                                            break;
+                                        };
                                         force[j - a] -= c.force;
                                         torque[j - a] += radius[j] * c.n_cross_ft - c.moment;
-                                    }
-                                    c
-                                } else {
-                                    own_cross.next().and_then(|&(_, c)| c)
-                                };
-                                if let Some(c) = c {
+                                        c
+                                    } else if next_cross < end {
+                                        let Some((_, c)) = own_cross.next() else {
+                                            break;
+                                        };
+                                        c
+                                    } else {
+                                        break;
+                                    };
                                     f_first += c.force;
                                     t_first += radius[i] * c.n_cross_ft + c.moment;
                                     d_first += c.dissipated;
                                 }
+                                let li = i - a;
+                                force[li] += f_first;
+                                torque[li] += t_first;
+                                let h = &mut wh[li * nw..(li + 1) * nw];
+                                let e = &mut we[li * nw..(li + 1) * nw];
+                                let l = &mut wl[li * nw..(li + 1) * nw];
+                                diss[li] = d_first
+                                    + wall_forces(
+                                        p,
+                                        table,
+                                        &models,
+                                        walls,
+                                        i,
+                                        h,
+                                        e,
+                                        l,
+                                        dt,
+                                        &mut force[li],
+                                        &mut torque[li],
+                                    );
                             }
-                            let li = i - a;
-                            force[li] += f_first;
-                            torque[li] += t_first;
-                            let h = &mut wh[li * nw..(li + 1) * nw];
-                            let e = &mut we[li * nw..(li + 1) * nw];
-                            let l = &mut wl[li * nw..(li + 1) * nw];
-                            diss[li] = d_first
-                                + wall_forces(
-                                    p,
-                                    table,
-                                    &models,
-                                    walls,
-                                    i,
-                                    h,
-                                    e,
-                                    l,
-                                    dt,
-                                    &mut force[li],
-                                    &mut torque[li],
-                                );
                         }
                     },
                 );

@@ -7,6 +7,7 @@
 //! the paper's Y, Z components, without the eq. 5 special case). Forces are on particle i;
 //! particle j receives the opposite force (eqs. 28–31).
 
+pub mod batch;
 pub mod damping;
 pub mod geometry;
 pub mod normal;

@@ -1,0 +1,607 @@
+//! Four sphere contacts at once: the geometry of [`ContactGeometry::spheres`] and the law of
+//! [`super::evaluate`], lane by lane, so that the compiler can use the vector unit (two lanes
+//! per instruction with SSE2, four with AVX, chosen at run time).
+//!
+//! **Same bits as the scalar law.** Each lane runs the scalar law's operations in the scalar
+//! law's order (nalgebra's: a dot product is `(x₁y₁ + x₂y₂) + x₃y₃`, a cross product
+//! `a_y b_z − a_z b_y, …`, a sum starts from 0), and IEEE 754 rounds a vector lane exactly as
+//! the scalar operation; Rust never fuses a multiply and an add. A branch of the scalar law
+//! becomes both sides computed and one chosen per lane; the side not taken is computed on
+//! safe operands (no division by zero, no root of a negative), so that a host running with
+//! floating-point traps sees no invalid operation. `tests` checks the bits against
+//! [`super::evaluate`] on random contacts, every branch visited.
+//!
+//! The models it covers ([`covers`]): the shipped ones, Hertz with the sampled Tsuji dashpot
+//! (either tension rule) or none, Mindlin with either Coulomb basis, Marshall twisting or none,
+//! no rolling. Other models take the scalar law.
+
+use super::damping::DashpotIntegration;
+use super::{ContactHistory, ContactModels, ContactOutput, DampingModel, TangentialModel};
+use super::{CoulombBasis, RollingModel, TensionRule, TwistingModel};
+use crate::material::PairTable;
+use crate::particles::ParticleView;
+use crate::Vec3;
+
+/// Contacts per batch.
+pub const LANES: usize = 4;
+
+/// Whether the batch law covers these models (else the scalar law runs).
+pub fn covers(models: &ContactModels) -> bool {
+    let damping = match models.damping {
+        DampingModel::None => true,
+        DampingModel::Tsuji { integration, .. } => integration == DashpotIntegration::Sampled,
+    };
+    let twisting = matches!(
+        models.twisting,
+        TwistingModel::None | TwistingModel::Marshall
+    );
+    damping
+        && matches!(models.tangential, TangentialModel::Mindlin { .. })
+        && twisting
+        && models.rolling == RollingModel::None
+}
+
+/// One value per lane.
+#[derive(Clone, Copy)]
+struct X([f64; LANES]);
+
+/// One flag per lane.
+#[derive(Clone, Copy)]
+struct M([bool; LANES]);
+
+#[inline(always)]
+fn x(f: impl Fn(usize) -> f64) -> X {
+    X(std::array::from_fn(f))
+}
+
+impl X {
+    #[inline(always)]
+    fn splat(v: f64) -> X {
+        X([v; LANES])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> X {
+        x(|l| self.0[l].sqrt())
+    }
+    #[inline(always)]
+    fn max(self, o: X) -> X {
+        x(|l| self.0[l].max(o.0[l]))
+    }
+    #[inline(always)]
+    fn abs(self) -> X {
+        x(|l| self.0[l].abs())
+    }
+    #[inline(always)]
+    fn signum(self) -> X {
+        x(|l| self.0[l].signum())
+    }
+    #[inline(always)]
+    fn gt(self, o: X) -> M {
+        M(std::array::from_fn(|l| self.0[l] > o.0[l]))
+    }
+    #[inline(always)]
+    fn lt(self, o: X) -> M {
+        M(std::array::from_fn(|l| self.0[l] < o.0[l]))
+    }
+}
+
+impl M {
+    /// `a` where the flag is set, else `b`.
+    #[inline(always)]
+    fn pick(self, a: X, b: X) -> X {
+        x(|l| if self.0[l] { a.0[l] } else { b.0[l] })
+    }
+    #[inline(always)]
+    fn pick3(self, a: V, b: V) -> V {
+        V {
+            x: self.pick(a.x, b.x),
+            y: self.pick(a.y, b.y),
+            z: self.pick(a.z, b.z),
+        }
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl std::ops::$tr for X {
+            type Output = X;
+            #[inline(always)]
+            fn $f(self, o: X) -> X {
+                x(|l| self.0[l] $op o.0[l])
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl std::ops::Neg for X {
+    type Output = X;
+    #[inline(always)]
+    fn neg(self) -> X {
+        x(|l| -self.0[l])
+    }
+}
+
+/// A vector per lane.
+#[derive(Clone, Copy)]
+struct V {
+    x: X,
+    y: X,
+    z: X,
+}
+
+impl V {
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> Vec3) -> V {
+        let v: [Vec3; LANES] = std::array::from_fn(f);
+        V {
+            x: x(|l| v[l].x),
+            y: x(|l| v[l].y),
+            z: x(|l| v[l].z),
+        }
+    }
+    #[inline(always)]
+    fn lane(&self, l: usize) -> Vec3 {
+        Vec3::new(self.x.0[l], self.y.0[l], self.z.0[l])
+    }
+    #[inline(always)]
+    fn add(self, o: V) -> V {
+        V {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+    #[inline(always)]
+    fn sub(self, o: V) -> V {
+        V {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+    /// `s * v` (nalgebra's scalar product, component by component).
+    #[inline(always)]
+    fn scaled(self, s: X) -> V {
+        V {
+            x: s * self.x,
+            y: s * self.y,
+            z: s * self.z,
+        }
+    }
+    #[inline(always)]
+    fn div(self, s: X) -> V {
+        V {
+            x: self.x / s,
+            y: self.y / s,
+            z: self.z / s,
+        }
+    }
+    /// nalgebra's dot product of 3-vectors: `(a₁b₁ + a₂b₂) + a₃b₃`.
+    #[inline(always)]
+    fn dot(self, o: V) -> X {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// nalgebra's `norm_squared`: a sum from 0 of the dot product.
+    #[inline(always)]
+    fn norm_squared(self) -> X {
+        X::splat(0.0) + self.dot(self)
+    }
+    #[inline(always)]
+    fn cross(self, b: V) -> V {
+        V {
+            x: self.y * b.z - self.z * b.y,
+            y: self.z * b.x - self.x * b.z,
+            z: self.x * b.y - self.y * b.x,
+        }
+    }
+    #[inline(always)]
+    fn zeros() -> V {
+        V {
+            x: X::splat(0.0),
+            y: X::splat(0.0),
+            z: X::splat(0.0),
+        }
+    }
+}
+
+/// A touching pair to evaluate: its index in the history slice and its two particles
+/// (`dist² < (rᵢ + rⱼ)²` and `dist² > 0`, as [`ContactGeometry::spheres`] requires).
+pub type Touching = (u32, u32, u32);
+
+/// Evaluate the touching pairs `pairs` (history in `hist`, at each pair's first index),
+/// writing each one's output at the same position of `out`; the law of
+/// [`super::evaluate`] with the geometry of [`ContactGeometry::spheres`], bit for bit.
+/// The models must be [`covers`]ed.
+pub fn evaluate_touching(
+    models: &ContactModels,
+    p: ParticleView,
+    table: &PairTable,
+    pairs: &[Touching],
+    hist: &mut [ContactHistory],
+    dt: f64,
+    out: &mut [ContactOutput],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        unsafe { evaluate_touching_avx(models, p, table, pairs, hist, dt, out) };
+        return;
+    }
+    evaluate_touching_any(models, p, table, pairs, hist, dt, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn evaluate_touching_avx(
+    models: &ContactModels,
+    p: ParticleView,
+    table: &PairTable,
+    pairs: &[Touching],
+    hist: &mut [ContactHistory],
+    dt: f64,
+    out: &mut [ContactOutput],
+) {
+    evaluate_touching_any(models, p, table, pairs, hist, dt, out);
+}
+
+#[inline(always)]
+fn evaluate_touching_any(
+    models: &ContactModels,
+    p: ParticleView,
+    table: &PairTable,
+    pairs: &[Touching],
+    hist: &mut [ContactHistory],
+    dt: f64,
+    out: &mut [ContactOutput],
+) {
+    for (batch, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
+        // A short last batch repeats its first pair in the idle lanes (not written back).
+        let lane = |l: usize| batch[if l < batch.len() { l } else { 0 }];
+        let ks: [usize; LANES] = std::array::from_fn(|l| lane(l).0 as usize);
+        let is: [usize; LANES] = std::array::from_fn(|l| lane(l).1 as usize);
+        let js: [usize; LANES] = std::array::from_fn(|l| lane(l).2 as usize);
+        let mut h: [ContactHistory; LANES] = std::array::from_fn(|l| hist[ks[l]]);
+        let o = four(models, p, table, is, js, &mut h, dt);
+        for (l, slot) in outs.iter_mut().enumerate() {
+            hist[ks[l]] = h[l];
+            *slot = o[l];
+        }
+    }
+}
+
+/// The law on four contacts (lanes), histories updated in place.
+#[inline(always)]
+fn four(
+    models: &ContactModels,
+    p: ParticleView,
+    table: &PairTable,
+    is: [usize; LANES],
+    js: [usize; LANES],
+    h: &mut [ContactHistory; LANES],
+    dt: f64,
+) -> [ContactOutput; LANES] {
+    let zero = X::splat(0.0);
+    let dtx = X::splat(dt);
+    let params: [_; LANES] =
+        std::array::from_fn(|l| table.get(p.material[is[l]], p.material[js[l]]));
+    // Geometry (ContactGeometry::spheres).
+    let xi = V::gather(|l| p.x[is[l]]);
+    let xj = V::gather(|l| p.x[js[l]]);
+    let ri = x(|l| p.radius[is[l]]);
+    let rj = x(|l| p.radius[js[l]]);
+    let mi = x(|l| p.mass[is[l]]);
+    let mj = x(|l| p.mass[js[l]]);
+    let d = xj.sub(xi);
+    let dist2 = d.norm_squared();
+    let rsum = ri + rj;
+    let dist = dist2.sqrt();
+    let n = d.div(dist);
+    let wi = V::gather(|l| p.omega[is[l]]);
+    let wj = V::gather(|l| p.omega[js[l]]);
+    let v_rel = V::gather(|l| p.v[is[l]])
+        .sub(V::gather(|l| p.v[js[l]]))
+        .add(wi.scaled(ri).add(wj.scaled(rj)).cross(n));
+    let delta = rsum - dist;
+    let w_rel = wi.sub(wj);
+    let r_eff = ri * rj / rsum;
+    let m_eff = mi * mj / (mi + mj);
+
+    // Normal spring and dashpot (eqs. 10–13, 25).
+    let sqrt_d = delta.sqrt();
+    let sqrt_r = r_eff.sqrt();
+    let sqrt_rd = sqrt_r * sqrt_d;
+    let k_n = x(|l| params[l].kn_factor) * sqrt_r;
+    let e_n = k_n * delta * sqrt_d;
+    let v_n = v_rel.dot(n);
+    let mut dissipated = zero;
+    let (f_n, damping_loss) = match models.damping {
+        DampingModel::Tsuji { tension, .. } => {
+            let damped = M(std::array::from_fn(|l| params[l].alpha_n.is_some()));
+            let alpha = x(|l| params[l].alpha_n.map_or(0.0, |t| t.continuous));
+            let d_n = alpha * (m_eff * k_n * sqrt_d).sqrt() * v_n;
+            let mut f = e_n + d_n;
+            if tension == TensionRule::Clamp {
+                f = f.lt(zero).pick(zero, f);
+            }
+            let loss = (f - e_n) * v_n * dtx;
+            (damped.pick(f, e_n), damped.pick(loss, zero))
+        }
+        DampingModel::None => (e_n, zero),
+    };
+    dissipated = dissipated + damping_loss;
+    let mut force = n.scaled(-f_n);
+
+    // Tangential spring, dashpot and Coulomb slider (eqs. 14–19, 26).
+    let v_t = v_rel.sub(n.scaled(v_n));
+    let normal = match models.tangential {
+        TangentialModel::Mindlin {
+            coulomb: CoulombBasis::Elastic,
+        } => e_n,
+        _ => f_n.max(zero),
+    };
+    let k_t = x(|l| params[l].kt_factor) * sqrt_rd;
+    let eta_t = x(|l| params[l].beta_t) * (m_eff * k_t).sqrt();
+    let limit = x(|l| params[l].friction) * normal;
+    let mut spring = V::gather(|l| h[l].spring_t);
+    let (ft, tangential_loss) = mindlin(&mut spring, n, v_t, k_t, eta_t, limit, dtx);
+    dissipated = dissipated + tangential_loss;
+    force = force.add(ft);
+    let n_cross_ft = n.cross(ft);
+
+    // Twisting moment about n (eqs. 20–24), Marshall's constants.
+    let mut moment = V::zeros();
+    let mut twist = x(|l| h[l].spring_twist);
+    if models.twisting == TwistingModel::Marshall {
+        let twist_rate = w_rel.dot(n);
+        let a2 = sqrt_rd * sqrt_rd;
+        let k = X::splat(0.5) * k_t * a2;
+        let eta = X::splat(0.5) * eta_t * a2;
+        let mu = x(|l| params[l].friction);
+        let lim = X::splat(2.0 / 3.0) * mu * sqrt_rd * e_n;
+        let (m, loss) = twisting(&mut twist, twist_rate, k, eta, lim, dtx);
+        moment = V::zeros().add(n.scaled(m));
+        dissipated = dissipated + loss;
+    }
+
+    for (l, h) in h.iter_mut().enumerate() {
+        h.spring_t = spring.lane(l);
+        h.spring_twist = twist.0[l];
+    }
+    std::array::from_fn(|l| ContactOutput {
+        force: force.lane(l),
+        n_cross_ft: n_cross_ft.lane(l),
+        moment: moment.lane(l),
+        dissipated: dissipated.0[l],
+        normal_elastic: e_n.0[l],
+    })
+}
+
+/// `|s|² / (2k)`, or 0 when `k ≤ 0` (the stored energy of a spring of stiffness `k`).
+#[inline(always)]
+fn stored(s2: X, k: X) -> X {
+    let pos = k.gt(X::splat(0.0));
+    pos.pick(
+        s2 / (X::splat(2.0) * pos.pick(k, X::splat(1.0))),
+        X::splat(0.0),
+    )
+}
+
+/// [`super::tangential::mindlin`] per lane: returns the force and the energy dissipated.
+#[inline(always)]
+fn mindlin(spring: &mut V, n: V, v_t: V, k_t: X, eta_t: X, limit: X, dt: X) -> (V, X) {
+    let zero = X::splat(0.0);
+    let one = X::splat(1.0);
+    let old2 = spring.norm_squared();
+    let proj = spring.sub(n.scaled(spring.dot(n)));
+    let p2 = proj.norm_squared();
+    let p2_pos = p2.gt(zero);
+    let turned = p2_pos.pick3(
+        proj.scaled((old2 / p2_pos.pick(p2, one)).sqrt()),
+        V::zeros(),
+    );
+    *spring = old2.gt(zero).pick3(turned, *spring);
+    let old = *spring;
+    let ds = v_t.scaled(dt);
+    *spring = spring.sub(ds.scaled(k_t));
+    let s2 = spring.norm_squared();
+    let slides = s2.gt(limit * limit);
+    let s = slides.pick(s2, one).sqrt();
+    let lim_pos = limit.gt(zero);
+    let cut = lim_pos.pick(limit / lim_pos.pick(s, one), zero);
+    let cut_back = spring.scaled(cut);
+    *spring = slides.pick3(cut_back, *spring);
+    let force = slides.pick3(*spring, spring.sub(v_t.scaled(eta_t)));
+    let damping_loss = slides.pick(zero, eta_t * v_t.norm_squared() * dt);
+    let elastic = stored(spring.norm_squared(), k_t);
+    let slider_loss = (X::splat(-0.5) * old.add(*spring).dot(ds)
+        - (elastic - stored(old.norm_squared(), k_t)))
+    .max(zero);
+    (force, damping_loss + slider_loss)
+}
+
+/// [`super::twisting::moment`] per lane: returns the moment and the energy dissipated.
+#[inline(always)]
+fn twisting(spring: &mut X, rate: X, k: X, eta: X, limit: X, dt: X) -> (X, X) {
+    let old = *spring;
+    let dphi = rate * dt;
+    *spring = *spring - k * dphi;
+    let slides = spring.abs().gt(limit);
+    *spring = slides.pick(limit * spring.signum(), *spring);
+    let moment = slides.pick(*spring, *spring - eta * rate);
+    let damping_loss = slides.pick(X::splat(0.0), eta * rate * rate * dt);
+    let sq = |m: X| m * m;
+    let elastic = stored(sq(*spring), k);
+    let slider_loss = X::splat(-0.5) * (old + *spring) * dphi - (elastic - stored(sq(old), k));
+    (moment, damping_loss + slider_loss)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::geometry::ContactGeometry;
+    use crate::contact::{evaluate, ContactHistory};
+    use crate::material::Material;
+    use crate::particles::{NewParticle, Particles};
+    use rand::{Rng, SeedableRng};
+
+    /// Pairs of beads of two materials that touch, with random overlaps, velocities, spins
+    /// and histories: springs absent, in the plane, out of it, small (sticking) and large
+    /// (sliding), and approach and separation speeds high enough for the clamp to act.
+    fn touching_pairs(
+        n: usize,
+        seed: u64,
+    ) -> (Particles, Vec<(usize, usize)>, Vec<ContactHistory>) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut p = Particles::default();
+        let mut pairs = Vec::new();
+        let mut hist = Vec::new();
+        let v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: f64| {
+            Vec3::new(
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+            )
+        };
+        for k in 0..n {
+            let (ri, rj) = (rng.gen_range(0.5e-3..2e-3), rng.gen_range(0.5e-3..2e-3));
+            let xi = v3(&mut rng, 0.1);
+            let dir = v3(&mut rng, 1.0).normalize();
+            let xj = xi + (ri + rj) * (1.0 - rng.gen_range(1e-6..0.05)) * dir;
+            let speed = [1e-4, 0.1, 3.0][k % 3];
+            for (x, r, m) in [(xi, ri, 0u16), (xj, rj, (k % 2) as u16)] {
+                p.push(NewParticle {
+                    x,
+                    v: v3(&mut rng, speed),
+                    omega: v3(&mut rng, 100.0 * speed),
+                    radius: r,
+                    density: 2500.0,
+                    material: m,
+                    set: 0,
+                });
+            }
+            pairs.push((2 * k, 2 * k + 1));
+            let spring = match k % 4 {
+                0 => Vec3::zeros(),
+                1 => v3(&mut rng, 1e-6),
+                2 => v3(&mut rng, 1e-2),
+                _ => v3(&mut rng, 10.0),
+            };
+            hist.push(ContactHistory {
+                spring_t: spring,
+                spring_twist: rng.gen_range(-1e-6..1e-6) * (k % 3) as f64,
+                ..Default::default()
+            });
+        }
+        (p, pairs, hist)
+    }
+
+    fn models_covered() -> Vec<ContactModels> {
+        let mut out = Vec::new();
+        for tension in [TensionRule::Clamp, TensionRule::Allow] {
+            for coulomb in [CoulombBasis::Total, CoulombBasis::Elastic] {
+                for twisting in [TwistingModel::Marshall, TwistingModel::None] {
+                    out.push(ContactModels {
+                        damping: DampingModel::Tsuji {
+                            tension,
+                            integration: DashpotIntegration::Sampled,
+                        },
+                        tangential: TangentialModel::Mindlin { coulomb },
+                        twisting,
+                        ..Default::default()
+                    });
+                }
+            }
+        }
+        out.push(ContactModels {
+            damping: DampingModel::None,
+            ..Default::default()
+        });
+        out
+    }
+
+    /// The batch law gives the scalar law's bits (outputs and histories) on every covered
+    /// model, with and without AVX, for a count that leaves a short last batch; the branches
+    /// it turns into choices are all visited.
+    #[test]
+    fn four_lanes_give_the_bits_of_the_scalar_law() {
+        let materials = [
+            Material::glass(6.3e10, 0.25, 2500.0),
+            Material {
+                restitution: 0.2,
+                friction: 0.1,
+                ..Material::glass(1e7, 0.3, 2500.0)
+            },
+        ];
+        let (p, pairs, hist0) = touching_pairs(403, 7);
+        let touch: Vec<Touching> = pairs
+            .iter()
+            .enumerate()
+            .map(|(k, &(i, j))| (k as u32, i as u32, j as u32))
+            .collect();
+        let dt = 2e-6;
+        let (mut slid, mut stuck, mut clamped) = (0, 0, 0);
+        for models in models_covered() {
+            assert!(covers(&models), "{models:?}");
+            let table = PairTable::new(&materials, &models);
+            let mut want_hist = hist0.clone();
+            let want: Vec<ContactOutput> = pairs
+                .iter()
+                .zip(&mut want_hist)
+                .map(|(&(i, j), h)| {
+                    let g = ContactGeometry::spheres(&p.body(i), &p.body(j)).expect("touching");
+                    let params = table.get(p.material[i], p.material[j]);
+                    let out = evaluate(&models, params, &g, h, dt);
+                    // The slider's bound: μ times the normal force it is on.
+                    let f_n = -out.force.dot(&g.normal);
+                    let normal = match models.tangential {
+                        TangentialModel::Mindlin {
+                            coulomb: CoulombBasis::Elastic,
+                        } => out.normal_elastic,
+                        _ => f_n.max(0.0),
+                    };
+                    let (s, limit) = (h.spring_t.norm(), params.friction * normal);
+                    slid += usize::from(limit > 0.0 && (s - limit).abs() <= 1e-9 * limit);
+                    stuck += usize::from(s < limit * (1.0 - 1e-9));
+                    clamped += usize::from(f_n.abs() <= 1e-12 * out.normal_elastic);
+                    out
+                })
+                .collect();
+            let mut runs: Vec<(&str, Vec<ContactHistory>, Vec<ContactOutput>)> = Vec::new();
+            let mut h = hist0.clone();
+            let mut o = vec![ContactOutput::default(); pairs.len()];
+            evaluate_touching(&models, p.view(), &table, &touch, &mut h, dt, &mut o);
+            runs.push(("dispatched", h, o));
+            let mut h = hist0.clone();
+            let mut o = vec![ContactOutput::default(); pairs.len()];
+            evaluate_touching_any(&models, p.view(), &table, &touch, &mut h, dt, &mut o);
+            runs.push(("without AVX", h, o));
+            for (name, h, o) in runs {
+                for k in 0..pairs.len() {
+                    let bits = |c: &ContactOutput| {
+                        let v = |v: Vec3| [v.x, v.y, v.z].map(f64::to_bits);
+                        (
+                            v(c.force),
+                            v(c.n_cross_ft),
+                            v(c.moment),
+                            c.dissipated.to_bits(),
+                        )
+                    };
+                    assert_eq!(bits(&o[k]), bits(&want[k]), "{name}, pair {k}, {models:?}");
+                    let hb = |h: &ContactHistory| {
+                        let v = h.spring_t;
+                        ([v.x, v.y, v.z].map(f64::to_bits), h.spring_twist.to_bits())
+                    };
+                    assert_eq!(hb(&h[k]), hb(&want_hist[k]), "{name}, history {k}");
+                }
+            }
+        }
+        assert!(
+            slid > 100 && stuck > 100 && clamped > 10,
+            "slid {slid}, stuck {stuck}, clamped {clamped}"
+        );
+    }
+}
