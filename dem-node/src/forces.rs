@@ -185,7 +185,14 @@ fn wall_forces(
     t: &mut Vec3,
 ) -> f64 {
     let mut diss = 0.0;
-    if walls.is_empty() {
+    // Most particles touch no wall and hold no wall contact: tested on the position alone,
+    // with `sphere_plane`'s own overlap test (a NaN goes on to the full test, as before).
+    let (x, r) = (p.x[i], p.radius[i]);
+    if !engaged.iter().any(|&e| e)
+        && walls
+            .iter()
+            .all(|w| r - (x - w.point).dot(&w.normal) <= 0.0)
+    {
         return diss;
     }
     let body = p.body(i);
@@ -308,6 +315,10 @@ impl DemWorld {
                 .zip(&ranges)
                 .for_each(|(list, &(a, b))| {
                     list.clear();
+                    if b == n {
+                        // No later domain: no cross pairs (one thread: none at all).
+                        return;
+                    }
                     let ks = first_start[a] as usize..first_start[b] as usize;
                     for (k, &j) in ks.clone().zip(&pair_j[ks]) {
                         if j as usize >= b {
