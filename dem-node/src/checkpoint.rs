@@ -74,6 +74,8 @@ impl WorldState {
         }
         w.particles = self.particles;
         w.neighbors = self.neighbors;
+        // The domains and cross pairs were found for the list replaced here.
+        w.forget_domains();
         w.walls.set_history(self.wall_history);
         w.walls.load_sum = self.wall_load_sum;
         w.walls.load_evaluations = self.wall_load_evaluations;
@@ -122,5 +124,47 @@ impl DemCheckpoint {
     /// the file and what differs).
     pub fn load(path: &Path, scene_hash: u64) -> Result<(Info, DemCheckpoint), String> {
         ck::load(path, Kind::Dem, scene_hash)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::WorldState;
+    use crate::parallel::with_threads;
+    use crate::scene::LoadedScene;
+
+    /// A state put into a world that has run elsewhere continues as the world it came from,
+    /// bit for bit, on two threads: the force pass's domains and cross pairs, kept from the
+    /// list's last build, are found again for the list put in, even when the build counts
+    /// happen to agree (forced here).
+    #[test]
+    fn a_restored_state_continues_as_its_own_world_on_two_threads() {
+        let scene = LoadedScene::from_str(crate::bench::BENCH_SCENE, "bench_dump.toml")
+            .expect("bench scene");
+        let bits = |w: &crate::world::DemWorld| -> Vec<u64> {
+            w.particles
+                .x
+                .iter()
+                .chain(&w.particles.v)
+                .flat_map(|v| [v.x, v.y, v.z])
+                .map(f64::to_bits)
+                .collect()
+        };
+        with_threads(2, || {
+            // The state after the block has met the floor (contacts across the domains).
+            let (mut a, _) = scene.build().expect("world");
+            a.run_steps(12_000).expect("steps");
+            let state = WorldState::of(&a);
+            a.run_steps(30).expect("steps");
+            let want = bits(&a);
+            // Another world, still falling: other domains, other cross pairs.
+            let (mut b, _) = scene.build().expect("world");
+            b.run_steps(200).expect("steps");
+            assert_ne!(b.domains.1, a.domains.1, "the two worlds' domains differ");
+            b.domains.0 .0 = state.neighbors.builds;
+            state.restore(&mut b).expect("restore");
+            b.run_steps(30).expect("steps");
+            assert!(bits(&b) == want, "the restored world left its own path");
+        });
     }
 }

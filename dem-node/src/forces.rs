@@ -296,6 +296,32 @@ impl DemWorld {
                     1 => vec![0, n],
                     threads => balanced_domains(first_start, active, threads),
                 };
+                // The cross pairs, found by each domain in its own pairs (in list order);
+                // like the bounds, they change only with the list (or a restored state,
+                // which clears the key).
+                let ranges: Vec<(usize, usize)> = bounds.windows(2).map(|w| (w[0], w[1])).collect();
+                let found = &mut self.cross_found;
+                found.resize_with(ranges.len(), Vec::new);
+                found
+                    .par_iter_mut()
+                    .zip(&ranges)
+                    .for_each(|(list, &(a, b))| {
+                        list.clear();
+                        if b == n {
+                            // No later domain: no cross pairs (one thread: none at all).
+                            return;
+                        }
+                        let ks = first_start[a] as usize..first_start[b] as usize;
+                        for (k, &j) in ks.clone().zip(&pair_j[ks]) {
+                            if j as usize >= b {
+                                list.push(k as u32);
+                            }
+                        }
+                    });
+                self.cross_k.clear();
+                for list in found.iter() {
+                    self.cross_k.extend_from_slice(list);
+                }
                 self.domains = (key, bounds);
             }
             let bounds = &self.domains.1;
@@ -305,32 +331,10 @@ impl DemWorld {
                 .iter()
                 .map(|&(a, b)| (first_start[a] as usize, first_start[b] as usize))
                 .collect();
-            // Phase 0: the cross pairs, found by each domain in its own pairs (in list
-            // order), then evaluated in equal shares by every thread (they gather at the
-            // domains' ends, so a domain's own share would leave the last one idle).
-            let found = &mut self.cross_found;
-            found.resize_with(parts, Vec::new);
-            found
-                .par_iter_mut()
-                .zip(&ranges)
-                .for_each(|(list, &(a, b))| {
-                    list.clear();
-                    if b == n {
-                        // No later domain: no cross pairs (one thread: none at all).
-                        return;
-                    }
-                    let ks = first_start[a] as usize..first_start[b] as usize;
-                    for (k, &j) in ks.clone().zip(&pair_j[ks]) {
-                        if j as usize >= b {
-                            list.push(k as u32);
-                        }
-                    }
-                });
-            let cross_k = &mut self.cross_k;
-            cross_k.clear();
-            for list in found.iter() {
-                cross_k.extend_from_slice(list);
-            }
+            // Phase 0: the cross pairs, evaluated in equal shares by every thread (they
+            // gather at the domains' ends, so a domain's own share would leave the last one
+            // idle).
+            let cross_k = &self.cross_k;
             let cross = &mut self.cross_out;
             cross.clear();
             cross.resize(cross_k.len(), (0, None));
@@ -374,7 +378,7 @@ impl DemWorld {
                         }
                     });
             }
-            let (cross, cross_k) = (&*cross, &*cross_k);
+            let cross = &*cross;
             let wall_ranges: Vec<(usize, usize)> =
                 ranges.iter().map(|&(a, b)| (a * nw, b * nw)).collect();
             let f_parts = split_spans(force, &ranges);

@@ -9,21 +9,27 @@ use rayon::prelude::*;
 /// Chunk length of the deterministic reductions and of the neighbour build.
 pub const CHUNK: usize = 1024;
 
+/// Up to this many chunks are summed on the calling thread: waking the pool for a few
+/// microseconds of adds costs more than the adds (the chunks and the bits are the same).
+const SERIAL_CHUNKS: usize = 32;
+
 /// Sum `f(k)` over `0..n` deterministically: fixed chunks of [`CHUNK`], summed in order.
 pub fn det_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     let chunks = n.div_ceil(CHUNK);
-    let partial: Vec<f64> = (0..chunks)
-        .into_par_iter()
-        .map(|c| {
-            let lo = c * CHUNK;
-            let hi = (lo + CHUNK).min(n);
-            let mut s = 0.0;
-            for k in lo..hi {
-                s += f(k);
-            }
-            s
-        })
-        .collect();
+    let chunk_sum = |c: usize| {
+        let lo = c * CHUNK;
+        let hi = (lo + CHUNK).min(n);
+        let mut s = 0.0;
+        for k in lo..hi {
+            s += f(k);
+        }
+        s
+    };
+    let partial: Vec<f64> = if chunks <= SERIAL_CHUNKS {
+        (0..chunks).map(chunk_sum).collect()
+    } else {
+        (0..chunks).into_par_iter().map(chunk_sum).collect()
+    };
     partial.iter().sum()
 }
 

@@ -106,6 +106,13 @@ pub struct DemWorld {
 }
 
 impl DemWorld {
+    /// Drop the force pass's domains and cross pairs, kept from the list's last build, so
+    /// that the next force pass finds them again (after the list is replaced from outside).
+    pub(crate) fn forget_domains(&mut self) {
+        self.domains = ((u64::MAX, 0, 0), Vec::new());
+        self.cross_k.clear();
+    }
+
     /// Build a world, check the initial state and compute the forces at t = 0.
     pub fn new(config: WorldConfig, particles: Particles) -> Result<Self, DemError> {
         let pairs = PairTable::new(&config.materials, &config.models);
