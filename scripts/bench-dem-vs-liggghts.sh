@@ -5,7 +5,8 @@
 #
 # Cases: the dumped block (20 000 steps: fall, impact, settling) and the settled bed
 # (5 000 steps after the dump), each on 1 and 2 cores. Prints particle-steps/s of both
-# codes and the ratio dem-node / LIGGGHTS. Takes about 5 minutes on 2 cores.
+# codes and the ratio dem-node / LIGGGHTS, then each code's 2-core / 1-core ratio. Takes
+# about 3 to 5 minutes on 2 cores.
 #
 # Usage: scripts/bench-dem-vs-liggghts.sh [PEERS_DIR]   (default ../shared/bench/peers)
 # Needs: liggghts + openmpi-bin (apt-get install -y liggghts openmpi-bin), python3.
@@ -54,6 +55,14 @@ mpirun -np 2 --oversubscribe liggghts -in in.liggghts_dump -log none -var DATA b
   -var E 1e7 -var DT $DT -var NSTEPS 5000 -var PX 2 > lig_bed2.log
 "$dem" bench --threads 2 --case bed --steps 5000 > dem_bed2.log 2>&1
 row "settled bed 10k" 2 "$(lig_rate lig_bed2.log)" "$(dem_rate dem_bed2.log)"
+
+echo
+echo "second core (2 cores / 1 core, each code against itself):"
+for c in dump bed; do
+  printf "  %-4s LIGGGHTS %.2f, dem-node %.2f\n" "$c" \
+    "$(awk -v a="$(lig_rate lig_${c}2.log)" -v b="$(lig_rate lig_${c}1.log)" 'BEGIN{print a/b}')" \
+    "$(awk -v a="$(dem_rate dem_${c}2.log)" -v b="$(dem_rate dem_${c}1.log)" 'BEGIN{print a/b}')"
+done
 
 echo
 echo "same physics check (end of the 1-core dump):"
