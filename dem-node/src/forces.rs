@@ -155,7 +155,13 @@ fn evaluate_pairs(
     outs.clear();
     outs.resize(touch.len(), Default::default());
     if batch {
-        contact::batch::evaluate_touching(models, p, table, touch, hist, dt, outs);
+        let law = contact::batch::Law {
+            models,
+            p,
+            table,
+            dt,
+        };
+        contact::batch::evaluate_touching(law, touch, hist, outs);
         return;
     }
     for (&(kk, i, j), o) in touch.iter().zip(outs.iter_mut()) {

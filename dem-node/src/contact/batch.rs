@@ -212,50 +212,54 @@ impl V {
 /// (`dist² < (rᵢ + rⱼ)²` and `dist² > 0`, as [`ContactGeometry::spheres`] requires).
 pub type Touching = (u32, u32, u32);
 
+/// What the law reads besides the pairs: the models, the particles, the pair constants
+/// and the step.
+#[derive(Clone, Copy)]
+pub struct Law<'a> {
+    /// The models (they must be [`covers`]ed).
+    pub models: &'a ContactModels,
+    /// The particles.
+    pub p: ParticleView<'a>,
+    /// The pair constants.
+    pub table: &'a PairTable,
+    /// The DEM step (s).
+    pub dt: f64,
+}
+
 /// Evaluate the touching pairs `pairs` (history in `hist`, at each pair's first index),
 /// writing each one's output at the same position of `out`; the law of
 /// [`super::evaluate`] with the geometry of [`ContactGeometry::spheres`], bit for bit.
-/// The models must be [`covers`]ed.
 pub fn evaluate_touching(
-    models: &ContactModels,
-    p: ParticleView,
-    table: &PairTable,
+    law: Law,
     pairs: &[Touching],
     hist: &mut [ContactHistory],
-    dt: f64,
     out: &mut [ContactOutput],
 ) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU has AVX (checked just above).
-        unsafe { evaluate_touching_avx(models, p, table, pairs, hist, dt, out) };
+        unsafe { evaluate_touching_avx(law, pairs, hist, out) };
         return;
     }
-    evaluate_touching_any(models, p, table, pairs, hist, dt, out);
+    evaluate_touching_any(law, pairs, hist, out);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 fn evaluate_touching_avx(
-    models: &ContactModels,
-    p: ParticleView,
-    table: &PairTable,
+    law: Law,
     pairs: &[Touching],
     hist: &mut [ContactHistory],
-    dt: f64,
     out: &mut [ContactOutput],
 ) {
-    evaluate_touching_any(models, p, table, pairs, hist, dt, out);
+    evaluate_touching_any(law, pairs, hist, out);
 }
 
 #[inline(always)]
 fn evaluate_touching_any(
-    models: &ContactModels,
-    p: ParticleView,
-    table: &PairTable,
+    law: Law,
     pairs: &[Touching],
     hist: &mut [ContactHistory],
-    dt: f64,
     out: &mut [ContactOutput],
 ) {
     for (batch, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
@@ -265,7 +269,7 @@ fn evaluate_touching_any(
         let is: [usize; LANES] = std::array::from_fn(|l| lane(l).1 as usize);
         let js: [usize; LANES] = std::array::from_fn(|l| lane(l).2 as usize);
         let mut h: [ContactHistory; LANES] = std::array::from_fn(|l| hist[ks[l]]);
-        let o = four(models, p, table, is, js, &mut h, dt);
+        let o = four(law, is, js, &mut h);
         for (l, slot) in outs.iter_mut().enumerate() {
             hist[ks[l]] = h[l];
             *slot = o[l];
@@ -276,14 +280,17 @@ fn evaluate_touching_any(
 /// The law on four contacts (lanes), histories updated in place.
 #[inline(always)]
 fn four(
-    models: &ContactModels,
-    p: ParticleView,
-    table: &PairTable,
+    law: Law,
     is: [usize; LANES],
     js: [usize; LANES],
     h: &mut [ContactHistory; LANES],
-    dt: f64,
 ) -> [ContactOutput; LANES] {
+    let Law {
+        models,
+        p,
+        table,
+        dt,
+    } = law;
     let zero = X::splat(0.0);
     let dtx = X::splat(dt);
     let params: [_; LANES] =
@@ -573,11 +580,17 @@ mod tests {
             let mut runs: Vec<(&str, Vec<ContactHistory>, Vec<ContactOutput>)> = Vec::new();
             let mut h = hist0.clone();
             let mut o = vec![ContactOutput::default(); pairs.len()];
-            evaluate_touching(&models, p.view(), &table, &touch, &mut h, dt, &mut o);
+            let law = Law {
+                models: &models,
+                p: p.view(),
+                table: &table,
+                dt,
+            };
+            evaluate_touching(law, &touch, &mut h, &mut o);
             runs.push(("dispatched", h, o));
             let mut h = hist0.clone();
             let mut o = vec![ContactOutput::default(); pairs.len()];
-            evaluate_touching_any(&models, p.view(), &table, &touch, &mut h, dt, &mut o);
+            evaluate_touching_any(law, &touch, &mut h, &mut o);
             runs.push(("without AVX", h, o));
             for (name, h, o) in runs {
                 for k in 0..pairs.len() {
