@@ -4,7 +4,10 @@
 //! One code path whose arithmetic is in the same order on any number of threads, so that
 //! 1 and N threads give bit-identical results: the serial sweep over the pairs in list
 //! order, adding each contact's force to both particles at once (no per-pair buffer), and
-//! each particle's walls after its pairs. On N threads the particles are cut into
+//! each particle's walls after its pairs. The sweep goes by chunks of `SWEEP_CHUNK`
+//! particles: the chunk's touching pairs are found without a branch on the outcome,
+//! evaluated four at a time ([`contact::batch`], decision 79), then added in list order,
+//! so the terms and their order are the sweep's. On N threads the particles are cut into
 //! contiguous domains, one per thread. Phase 0 evaluates the cross pairs (second member in
 //! a later domain); phase 1 runs the serial sweep in every domain at once, taking the cross
 //! pairs' outputs from phase 0. A particle's force gets its body force, then what pairs of

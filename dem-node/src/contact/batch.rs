@@ -1,4 +1,4 @@
-//! Four sphere contacts at once: the geometry of [`ContactGeometry::spheres`] and the law of
+//! Four sphere contacts at once: the geometry of [`super::ContactGeometry::spheres`] and the law of
 //! [`super::evaluate`], lane by lane, so that the compiler can use the vector unit (two lanes
 //! per instruction with SSE2, four with AVX, chosen at run time).
 //!
@@ -209,7 +209,7 @@ impl V {
 }
 
 /// A touching pair to evaluate: its index in the history slice and its two particles
-/// (`dist² < (rᵢ + rⱼ)²` and `dist² > 0`, as [`ContactGeometry::spheres`] requires).
+/// (`dist² < (rᵢ + rⱼ)²` and `dist² > 0`, as [`super::ContactGeometry::spheres`] requires).
 pub type Touching = (u32, u32, u32);
 
 /// What the law reads besides the pairs: the models, the particles, the pair constants
@@ -228,7 +228,7 @@ pub struct Law<'a> {
 
 /// Evaluate the touching pairs `pairs` (history in `hist`, at each pair's first index),
 /// writing each one's output at the same position of `out`; the law of
-/// [`super::evaluate`] with the geometry of [`ContactGeometry::spheres`], bit for bit.
+/// [`super::evaluate`] with the geometry of [`super::ContactGeometry::spheres`], bit for bit.
 pub fn evaluate_touching(
     law: Law,
     pairs: &[Touching],
