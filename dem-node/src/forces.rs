@@ -32,6 +32,9 @@ use rayon::prelude::*;
 /// A cross pair's second member and its contact's output (`None` when apart).
 pub(crate) type CrossOut = (u32, Option<contact::ContactOutput>);
 
+/// One thread's buffers of the sweep: the touching pairs of a chunk and their outputs.
+pub(crate) type SweepScratch = (Vec<Touching>, Vec<contact::ContactOutput>);
+
 /// Domain boundaries `0 = b₀ < b₁ < … < b_T = n` over the particles: up to `parts`
 /// contiguous ranges of about equal cost, from the cumulative cost `cost_start` (n + 1
 /// ascending values, particle i costing `cost_start[i + 1] − cost_start[i]`). A range is
@@ -291,6 +294,7 @@ impl DemWorld {
         self.walls.load_evaluations += 1;
         let particle_diss = &mut self.particle_dissipated;
         let batch = contact::batch::covers(&models);
+        let scratch = &mut self.sweep_scratch;
 
         {
             // Domains: contiguous ranges of particles of about equal cost, one per thread
@@ -344,6 +348,7 @@ impl DemWorld {
             // gather at the domains' ends, so a domain's own share would leave the last one
             // idle).
             let cross_k = &self.cross_k;
+            scratch.resize_with(parts, Default::default);
             let cross = &mut self.cross_out;
             cross.clear();
             cross.resize(cross_k.len(), (0, None));
@@ -369,17 +374,16 @@ impl DemWorld {
                     .zip(act)
                     .zip(cuts.par_windows(2))
                     .zip(&spans)
-                    .for_each(|((((out, hist), act), w), &(k0, _))| {
+                    .zip(scratch.par_iter_mut())
+                    .for_each(|(((((out, hist), act), w), &(k0, _)), (touch, outs))| {
                         let ks = &cross_k[w[0]..w[1]];
-                        let mut touch = Vec::new();
-                        let mut outs = Vec::new();
                         let pairs = ks.iter().map(|&k| {
                             let k = k as usize;
                             (k, pair_i[k] as usize, pair_j[k] as usize)
                         });
-                        scan_pairs(p, pairs, k0, hist, act, &mut touch);
-                        evaluate_pairs(batch, &models, p, table, &touch, hist, dt, &mut outs);
-                        let mut done = touch.iter().zip(&outs).peekable();
+                        scan_pairs(p, pairs, k0, hist, act, touch);
+                        evaluate_pairs(batch, &models, p, table, touch, hist, dt, outs);
+                        let mut done = touch.iter().zip(outs.iter()).peekable();
                         for (o, &k) in out.iter_mut().zip(ks) {
                             let kk = k as usize - k0;
                             let c = done.next_if(|(t, _)| t.0 as usize == kk).map(|(_, &c)| c);
@@ -407,9 +411,10 @@ impl DemWorld {
                 .zip(wh_parts)
                 .zip(we_parts)
                 .zip(wl_parts)
+                .zip(scratch.par_iter_mut())
                 .enumerate()
                 .for_each(
-                    |(d, (((((((force, torque), diss), hist), act), wh), we), wl))| {
+                    |(d, ((((((((force, torque), diss), hist), act), wh), we), wl), scratch))| {
                         let (a, b) = ranges[d];
                         let base = first_start[a] as usize;
                         for (di, (f, t)) in force.iter_mut().zip(torque.iter_mut()).enumerate() {
@@ -433,7 +438,7 @@ impl DemWorld {
                             .zip(&cross[own..])
                             .filter_map(|(&k, &(_, c))| c.map(|c| (k as usize, c)))
                             .peekable();
-                        let (mut touch, mut outs) = (Vec::new(), Vec::new());
+                        let (touch, outs) = scratch;
                         for c0 in (a..b).step_by(SWEEP_CHUNK) {
                             let c1 = (c0 + SWEEP_CHUNK).min(b);
                             // The chunk's own touching pairs (second member in this domain),
@@ -446,11 +451,11 @@ impl DemWorld {
                                 .zip(&pair_j[ks])
                                 .filter(|&(_, &j)| (j as usize) < b)
                                 .map(|((k, &i), &j)| (k, i as usize, j as usize));
-                            scan_pairs(p, pairs, base, hist, act, &mut touch);
-                            evaluate_pairs(batch, &models, p, table, &touch, hist, dt, &mut outs);
+                            scan_pairs(p, pairs, base, hist, act, touch);
+                            evaluate_pairs(batch, &models, p, table, touch, hist, dt, outs);
                             let mut own_pairs = touch
                                 .iter()
-                                .zip(&outs)
+                                .zip(outs.iter())
                                 .map(|(t, &c)| (t.0 as usize + base, t.2 as usize, c))
                                 .peekable();
                             for i in c0..c1 {

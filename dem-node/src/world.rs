@@ -100,6 +100,8 @@ pub struct DemWorld {
     pub(crate) domains: ((u64, usize, usize), Vec<usize>),
     pub(crate) cross_k: Vec<u32>,
     pub(crate) cross_out: Vec<crate::forces::CrossOut>,
+    /// Per thread, the sweep's touching pairs and their outputs, kept from step to step.
+    pub(crate) sweep_scratch: Vec<crate::forces::SweepScratch>,
     pub(crate) particle_dissipated: Vec<f64>,
     /// Fluid forces from the frozen fluid state (none in a dry scene).
     pub fluid: Option<crate::coupling::fluid_forces::FluidForces>,
@@ -139,6 +141,7 @@ impl DemWorld {
             domains: ((u64::MAX, 0, 0), Vec::new()),
             cross_k: Vec::new(),
             cross_out: Vec::new(),
+            sweep_scratch: Vec::new(),
             particle_dissipated: vec![0.0; n],
             fluid: None,
         };
