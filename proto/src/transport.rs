@@ -367,8 +367,9 @@ pub struct Link {
     pub refused_control: std::sync::atomic::AtomicU64,
     /// Counters of the link.
     pub stats: LinkStats,
-    /// When our last frame went out, to judge a peer's WAITING.
-    last_sent_at: Option<Instant>,
+    /// When our last frame went out, to judge a peer's WAITING: for a frame put in the
+    /// background, when its put returned (set by the task, [`Link::send_behind`]).
+    last_sent_at: std::sync::Arc<std::sync::Mutex<Option<Instant>>>,
     /// Our handshake as sent: repeated while we wait for the peer's, and again when the
     /// peer repeats its own (it lacks ours).
     my_handshake: Vec<u8>,
@@ -399,7 +400,9 @@ fn payload_bytes(p: &zenoh::bytes::ZBytes) -> bytes::Bytes {
 }
 
 fn poisoned() -> LinkError {
-    LinkError::Config("the lock of the frame put in the background is poisoned".into())
+    LinkError::Config(
+        "a lock of the link (the frame put in the background, or when it went) is poisoned".into(),
+    )
 }
 
 /// A frame put in the background: its task returns how long the encoding, seal and put
@@ -540,7 +543,7 @@ impl Link {
             last_answer: std::sync::Mutex::new(None),
             refused_control: Default::default(),
             stats: LinkStats::default(),
-            last_sent_at: None,
+            last_sent_at: Default::default(),
             my_handshake: Vec::new(),
             behind: std::sync::Mutex::new(None),
         };
@@ -877,6 +880,10 @@ impl Link {
                 _ = beat.tick() => {
                     match wait {
                         Wait::Handshake => self.repeat_handshake().await?,
+                        // A WAITING tells the peer that the frame it owes has not come, and
+                        // the peer judges it as sent after our own last frame: so none goes
+                        // while that frame is still being made or put in the background.
+                        Wait::Frame if self.putting_behind()? => {}
                         Wait::Frame => {
                             self.send_control_async(ControlKind::ControlWaiting, self.stats.frames_received, "").await?;
                         }
@@ -977,15 +984,19 @@ impl Link {
     /// our last frame went out a lease or more ago (a live link delivers within a lease);
     /// `None` while it may still be on its way (a WAITING sent just before our last frame
     /// arrived).
+    /// Our frame still being made or put in the background is on its way, not lost.
     fn lost(&self, j: u64) -> Option<String> {
         let (r, n) = (self.stats.frames_received, self.stats.frames_sent);
         let peer = self.peer();
+        if self.putting_behind().unwrap_or(false) {
+            return None;
+        }
         if j >= n {
             return Some(format!(
                 "the {peer} node waits for this node's frame {j}, which this node has not sent, while this node waits for its frame {r}: that frame was lost or held on the way"
             ));
         }
-        let age = self.last_sent_at?.elapsed();
+        let age = self.last_sent_at.lock().ok()?.as_ref()?.elapsed();
         let secs = age.as_secs_f64();
         (age >= Duration::from_millis(self.cfg.lease_ms)).then(|| {
             if j + 1 == n {
@@ -1011,7 +1022,7 @@ impl Link {
         self.rt
             .block_on(async { self.frame_pub.put(bytes).await.map_err(z) })?;
         self.stats.send += t.elapsed();
-        self.counted(n);
+        self.counted(n)?;
         Ok(())
     }
 
@@ -1032,6 +1043,7 @@ impl Link {
         let t = Instant::now();
         let (key, id) = (self.session_key.clone(), self.session_id);
         let publisher = std::sync::Arc::clone(&self.frame_pub);
+        let sent_at = std::sync::Arc::clone(&self.last_sent_at);
         let task = self.rt.spawn(async move {
             let t = Instant::now();
             let mut bytes = encode();
@@ -1042,11 +1054,11 @@ impl Link {
             };
             let n = bytes.len() as u64;
             publisher.put(bytes).await.map_err(z)?;
+            *sent_at.lock().map_err(|_| poisoned())? = Some(Instant::now());
             Ok((t.elapsed(), n))
         });
         *self.behind.lock().map_err(|_| poisoned())? = Some(task);
         self.stats.send += t.elapsed();
-        self.last_sent_at = Some(Instant::now());
         self.stats.frames_sent += 1;
         Ok(())
     }
@@ -1073,10 +1085,21 @@ impl Link {
     }
 
     /// Count one frame of `n` bytes sent, now.
-    fn counted(&mut self, n: u64) {
-        self.last_sent_at = Some(Instant::now());
+    fn counted(&mut self, n: u64) -> Result<(), LinkError> {
+        *self.last_sent_at.lock().map_err(|_| poisoned())? = Some(Instant::now());
         self.stats.frames_sent += 1;
         self.stats.bytes_sent += n;
+        Ok(())
+    }
+
+    /// Whether a frame of ours is still being made or put in the background.
+    fn putting_behind(&self) -> Result<bool, LinkError> {
+        Ok(self
+            .behind
+            .lock()
+            .map_err(|_| poisoned())?
+            .as_ref()
+            .is_some_and(|t| !t.is_finished()))
     }
 
     /// The next frame from the peer (one contiguous copy of the reassembled payload),

@@ -380,3 +380,54 @@ fn frames_put_in_the_background_arrive_whole_in_order_and_before_the_stop() {
     let per_frame = (LEN + plunge_proto::frame::TRAILERS_LEN) as u64;
     assert_eq!((sent, bytes), (STEPS, STEPS * per_frame));
 }
+
+/// A frame put in the background that is slow to make (its encoding runs on the link's own
+/// thread) is not overtaken by this side's WAITING: a WAITING says "your frame j has not
+/// come" and is sent only once this side's own last frame is out, so the peer, which still
+/// waits for that frame, does not take it for lost; and the peer's WAITING for our next
+/// frame is not judged while ours is still being put. Serial order, lease 300 ms, the DEM's
+/// step-1 frame takes 1.2 s to make. (Session 24 saw one full test run stop with "a frame
+/// was lost" while the DEM's frame 1 was still on its way; without the guard this stops so
+/// at step 1.)
+#[test]
+fn a_frame_slow_to_put_in_the_background_is_not_taken_for_lost() {
+    let (mut fc, mut dc) = pair("link-test-slow-behind");
+    fc.lease_ms = 300;
+    dc.lease_ms = 300;
+    const STEPS: u64 = 3;
+    let fluid = std::thread::spawn(move || -> Result<u64, LinkError> {
+        let mut link = Link::open(fc)?;
+        link.handshake(Handshake::default())?;
+        for k in 0..STEPS {
+            assert_eq!(link.recv_frame()?, format!("dem {k}").into_bytes());
+            link.send_behind(move || {
+                if k == 1 {
+                    std::thread::sleep(Duration::from_millis(1200));
+                }
+                format!("fluid {k}").into_bytes()
+            })?;
+        }
+        let n = link.stats.frames_received;
+        link.finish(STEPS, Duration::from_secs(2))?;
+        Ok(n)
+    });
+    let mut link = dem_link(dc, STEPS);
+    for k in 0..STEPS {
+        link.send_behind(move || {
+            if k == 1 {
+                std::thread::sleep(Duration::from_millis(1200));
+            }
+            format!("dem {k}").into_bytes()
+        })
+        .expect("send");
+        let got = link
+            .recv_frame()
+            .unwrap_or_else(|e| panic!("DEM, step {k}: {e}"));
+        assert_eq!(got, format!("fluid {k}").into_bytes());
+    }
+    link.finish(STEPS, Duration::from_secs(2)).expect("finish");
+    assert_eq!(
+        fluid.join().expect("fluid thread").expect("fluid link"),
+        STEPS
+    );
+}
