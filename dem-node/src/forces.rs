@@ -144,6 +144,49 @@ fn scan_pairs(
     touch.truncate(len);
 }
 
+/// [`scan_pairs`] for the pairs of particles `c0..c1` whose second member is below `b` (a
+/// domain's own pairs, in list order): one loop over the chunk's stretch of the list, its
+/// marks and its history walked as slices, and room for every pair made first. The same
+/// tests in the same order as [`touching`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn scan_own_pairs(
+    p: View,
+    (c0, c1, b): (usize, usize, usize),
+    first_start: &[u32],
+    (pair_i, pair_j): (&[u32], &[u32]),
+    base: usize,
+    hist: &mut [ContactHistory],
+    act: &mut [bool],
+    touch: &mut Vec<Touching>,
+) {
+    let (k0, k1) = (first_start[c0] as usize, first_start[c1] as usize);
+    touch.clear();
+    touch.resize(k1 - k0, (0, 0, 0));
+    let buf = &mut touch[..];
+    let mut len = 0;
+    let pairs = pair_i[k0..k1].iter().zip(&pair_j[k0..k1]);
+    let marks = act[k0 - base..k1 - base].iter_mut();
+    let hists = hist[k0 - base..k1 - base].iter_mut();
+    for (((kk, (&i, &j)), act), hist) in (k0 - base..).zip(pairs).zip(marks).zip(hists) {
+        if j as usize >= b {
+            continue;
+        }
+        let t = touching(p, i as usize, j as usize);
+        // One branch, on the rare contact that opens (a branch on `t` first would be a
+        // coin toss in a packed bed).
+        if u8::from(*act) > u8::from(t) {
+            *hist = ContactHistory::default();
+        }
+        *act = t;
+        if let Some(slot) = buf.get_mut(len) {
+            *slot = (kk as u32, i, j);
+        }
+        len += usize::from(t);
+    }
+    touch.truncate(len);
+}
+
 /// The contacts of the touching pairs `touch`, in `outs` (same order): the batch law when
 /// it covers the models, else the scalar law one by one (the same bits either way).
 #[allow(clippy::too_many_arguments)]
@@ -444,14 +487,16 @@ impl DemWorld {
                             // The chunk's own touching pairs (second member in this domain),
                             // evaluated first; then every contact's terms added in the
                             // sweep's order (list order; pairs apart add nothing).
-                            let ks = first_start[c0] as usize..first_start[c1] as usize;
-                            let pairs = ks
-                                .clone()
-                                .zip(&pair_i[ks.clone()])
-                                .zip(&pair_j[ks])
-                                .filter(|&(_, &j)| (j as usize) < b)
-                                .map(|((k, &i), &j)| (k, i as usize, j as usize));
-                            scan_pairs(p, pairs, base, hist, act, touch);
+                            scan_own_pairs(
+                                p,
+                                (c0, c1, b),
+                                first_start,
+                                (pair_i, pair_j),
+                                base,
+                                hist,
+                                act,
+                                touch,
+                            );
                             evaluate_pairs(batch, &models, p, table, touch, hist, dt, outs);
                             let mut own_pairs = touch
                                 .iter()
