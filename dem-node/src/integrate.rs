@@ -77,7 +77,45 @@ impl Chunk<'_> {
     /// Both half kicks' shared part for every particle of the chunk: `v` with the implicit
     /// drag and `ω`; `then(i, chunk)` runs after particle `i`'s kick (the drift, a check).
     #[inline(always)]
-    fn half_kicks(&mut self, h: f64, mut then: impl FnMut(usize, crate::Vec3, crate::Vec3)) {
+    fn half_kicks(
+        &mut self,
+        h: f64,
+        medium: Medium,
+        then: impl FnMut(usize, crate::Vec3, crate::Vec3),
+    ) {
+        match medium {
+            Medium::Fluid => self.half_kicks_in_fluid(h, then),
+            Medium::Dry => self.half_kicks_dry(h, then),
+        }
+    }
+
+    /// [`Chunk::half_kicks`] with no fluid: β = 0 and no added mass, so `half_kick` is
+    /// `v + (h / m) F` (`m + 0.0` is `m`) and no drag impulse is recorded; the same bits,
+    /// without reading the four fluid arrays (a third of the kicks' memory traffic).
+    #[inline(always)]
+    fn half_kicks_dry(&mut self, h: f64, mut then: impl FnMut(usize, crate::Vec3, crate::Vec3)) {
+        let n = self.v.len();
+        let (v, omega) = (&mut self.v[..n], &mut self.omega[..n]);
+        let (force, torque, mass, inertia) = (
+            &self.force[..n],
+            &self.torque[..n],
+            &self.mass[..n],
+            &self.inertia[..n],
+        );
+        for i in 0..n {
+            let vi = v[i] + (h / mass[i]) * force[i];
+            v[i] = vi;
+            omega[i] += h / inertia[i] * torque[i];
+            then(i, vi, omega[i]);
+        }
+    }
+
+    #[inline(always)]
+    fn half_kicks_in_fluid(
+        &mut self,
+        h: f64,
+        mut then: impl FnMut(usize, crate::Vec3, crate::Vec3),
+    ) {
         let n = self.v.len();
         let (v, omega, imp) = (
             &mut self.v[..n],
@@ -103,10 +141,27 @@ impl Chunk<'_> {
     }
 }
 
+/// What the particles move in: a fluid (drag β, fluid velocity and added mass per particle,
+/// as the coupling set them) or nothing (every β and added mass zero: no fluid was ever
+/// set, or it was taken away, `DemWorld::set_fluid(None)`, which zeroes them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Medium {
+    /// Drag, fluid velocity and added mass are read per particle.
+    Fluid,
+    /// No fluid: the kicks read neither (the same result as `Fluid` with them all zero).
+    Dry,
+}
+
 /// First half kick and drift: `v += h a`, `ω += h α`, `x += Δt v`. Returns true when a
 /// particle has moved more than `√lim2` from `x_ref` (the neighbour-list positions; an
 /// empty `x_ref` means "rebuild"), fused into the same pass.
-pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) -> bool {
+pub fn kick_drift(
+    p: &mut Particles,
+    dt: f64,
+    x_ref: &[crate::Vec3],
+    lim2: f64,
+    medium: Medium,
+) -> bool {
     let h = 0.5 * dt;
     let rebuild = x_ref.len() != p.x.len();
     chunks(p)
@@ -118,7 +173,7 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
             } else {
                 &x_ref[ch.start..ch.start + x.len()]
             };
-            ch.half_kicks(h, |i, v, _| {
+            ch.half_kicks(h, medium, |i, v, _| {
                 x[i] += dt * v;
                 moved |= !rebuild && (x[i] - x_ref[i]).norm_squared() > lim2;
             });
@@ -129,13 +184,13 @@ pub fn kick_drift(p: &mut Particles, dt: f64, x_ref: &[crate::Vec3], lim2: f64) 
 
 /// Second half kick with the forces of the new positions. Returns true when every particle
 /// is finite and inside `[lo, hi]` (checked in the same pass; NaN fails every comparison).
-pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3) -> bool {
+pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3, medium: Medium) -> bool {
     let h = 0.5 * dt;
     chunks(p)
         .map(|mut ch| {
             let mut ok = true;
             let x = std::mem::take(&mut ch.x);
-            ch.half_kicks(h, |i, v, w| ok &= state_ok(x[i], v, w, lo, hi));
+            ch.half_kicks(h, medium, |i, v, w| ok &= state_ok(x[i], v, w, lo, hi));
             ok
         })
         .reduce(|| true, |a, b| a & b)
@@ -234,7 +289,7 @@ mod tests {
         let before = p.clone();
         // Nothing has moved more than √lim2 from the reference…
         let x_ref = p.x.clone();
-        assert!(!kick_drift(&mut p, dt, &x_ref, 1e-6));
+        assert!(!kick_drift(&mut p, dt, &x_ref, 1e-6, Medium::Fluid));
         for i in 0..p.len() {
             let (v, w) = by_hand(&before, i, 0.5 * dt);
             assert_eq!((p.v[i], p.omega[i]), (v, w), "particle {i}");
@@ -243,13 +298,19 @@ mod tests {
         // …and the last particle, whose reference is 2 mm away, has.
         let mut x_ref = p.x.clone();
         x_ref[599].y += 2e-3;
-        assert!(kick_drift(&mut p.clone(), dt, &x_ref, 1e-6));
+        assert!(kick_drift(&mut p.clone(), dt, &x_ref, 1e-6, Medium::Fluid));
         assert!(
-            kick_drift(&mut p.clone(), dt, &[], 1e-6),
+            kick_drift(&mut p.clone(), dt, &[], 1e-6, Medium::Fluid),
             "no reference: rebuild"
         );
         let mid = p.clone();
-        assert!(kick(&mut p, dt, Vec3::repeat(-1.0), Vec3::repeat(2.0)));
+        assert!(kick(
+            &mut p,
+            dt,
+            Vec3::repeat(-1.0),
+            Vec3::repeat(2.0),
+            Medium::Fluid
+        ));
         for i in 0..p.len() {
             assert_eq!(
                 (p.v[i], p.omega[i]),
@@ -262,7 +323,40 @@ mod tests {
             &mut p,
             dt,
             Vec3::repeat(-1.0),
-            Vec3::new(0.598, 2.0, 2.0)
+            Vec3::new(0.598, 2.0, 2.0),
+            Medium::Fluid
         ));
+    }
+
+    /// With every β, fluid velocity and added mass zero, the dry kicks give the bits of the
+    /// general ones, drift, rebuild flag and state check included; and with a fluid the
+    /// dry kicks would differ (so the comparison can fail).
+    #[test]
+    fn the_dry_kicks_give_the_bits_of_the_general_ones_without_a_fluid() {
+        let dt = 2.5e-5;
+        let mut dry = beads();
+        for i in 0..dry.len() {
+            (dry.drag_coeff[i], dry.added_mass[i]) = (0.0, 0.0);
+            dry.fluid_velocity[i] = Vec3::zeros();
+        }
+        let x_ref = dry.x.clone();
+        let (lo, hi) = (Vec3::repeat(-1.0), Vec3::repeat(2.0));
+        let mut general = dry.clone();
+        for _ in 0..3 {
+            let moved_d = kick_drift(&mut dry, dt, &x_ref, 1e-12, Medium::Dry);
+            let moved_g = kick_drift(&mut general, dt, &x_ref, 1e-12, Medium::Fluid);
+            assert_eq!(moved_d, moved_g);
+            assert!(kick(&mut dry, dt, lo, hi, Medium::Dry));
+            assert!(kick(&mut general, dt, lo, hi, Medium::Fluid));
+        }
+        assert!(dry.x == general.x && dry.v == general.v && dry.omega == general.omega);
+        assert!(dry.drag_impulse == general.drag_impulse);
+        let (mut wet_d, mut wet_g) = (beads(), beads());
+        kick(&mut wet_d, dt, lo, hi, Medium::Dry);
+        kick(&mut wet_g, dt, lo, hi, Medium::Fluid);
+        assert!(
+            wet_d.v != wet_g.v,
+            "β and added mass must matter in a fluid"
+        );
     }
 }

@@ -254,11 +254,16 @@ impl DemWorld {
     pub fn step(&mut self) -> Result<(), DemError> {
         let t0 = Instant::now();
         let lim2 = 0.25 * self.neighbors.skin * self.neighbors.skin;
+        let medium = match self.fluid {
+            Some(_) => integrate::Medium::Fluid,
+            None => integrate::Medium::Dry,
+        };
         let moved = integrate::kick_drift(
             &mut self.particles,
             self.dt,
             self.neighbors.build_positions(),
             lim2,
+            medium,
         );
         let t1 = Instant::now();
         if moved {
@@ -274,7 +279,13 @@ impl DemWorld {
         let t2 = Instant::now();
         self.compute_forces();
         let t3 = Instant::now();
-        let ok = integrate::kick(&mut self.particles, self.dt, self.domain_lo, self.domain_hi);
+        let ok = integrate::kick(
+            &mut self.particles,
+            self.dt,
+            self.domain_lo,
+            self.domain_hi,
+            medium,
+        );
         self.time += self.dt;
         self.step += 1;
         let t4 = Instant::now();
