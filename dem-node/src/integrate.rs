@@ -141,15 +141,27 @@ impl Chunk<'_> {
     }
 }
 
-/// What the particles move in: a fluid (drag β, fluid velocity and added mass per particle,
-/// as the coupling set them) or nothing (every β and added mass zero: no fluid was ever
-/// set, or it was taken away, `DemWorld::set_fluid(None)`, which zeroes them).
+/// What the particles move in: a fluid (some drag β or added mass per particle, as the
+/// coupling or a caller set them) or nothing (every β and added mass zero).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Medium {
     /// Drag, fluid velocity and added mass are read per particle.
     Fluid,
     /// No fluid: the kicks read neither (the same result as `Fluid` with them all zero).
     Dry,
+}
+
+impl Medium {
+    /// `Dry` when every β and every added mass of `p` is zero (with β = 0 the fluid velocity
+    /// is not read either), else `Fluid`. Decided on the values themselves, since anyone may
+    /// set them; a coupled scene answers at its first particle.
+    pub fn of(p: &Particles) -> Medium {
+        let zero = |a: &[f64]| a.iter().all(|&b| b == 0.0);
+        match zero(&p.drag_coeff) && zero(&p.added_mass) {
+            true => Medium::Dry,
+            false => Medium::Fluid,
+        }
+    }
 }
 
 /// First half kick and drift: `v += h a`, `ω += h α`, `x += Δt v`. Returns true when a
@@ -339,6 +351,8 @@ mod tests {
             (dry.drag_coeff[i], dry.added_mass[i]) = (0.0, 0.0);
             dry.fluid_velocity[i] = Vec3::zeros();
         }
+        assert_eq!(Medium::of(&dry), Medium::Dry);
+        assert_eq!(Medium::of(&beads()), Medium::Fluid);
         let x_ref = dry.x.clone();
         let (lo, hi) = (Vec3::repeat(-1.0), Vec3::repeat(2.0));
         let mut general = dry.clone();

@@ -254,10 +254,8 @@ impl DemWorld {
     pub fn step(&mut self) -> Result<(), DemError> {
         let t0 = Instant::now();
         let lim2 = 0.25 * self.neighbors.skin * self.neighbors.skin;
-        let medium = match self.fluid {
-            Some(_) => integrate::Medium::Fluid,
-            None => integrate::Medium::Dry,
-        };
+        // Decided before each kick: the fluid's hooks may set β or added mass in between.
+        let medium = integrate::Medium::of(&self.particles);
         let moved = integrate::kick_drift(
             &mut self.particles,
             self.dt,
@@ -279,6 +277,7 @@ impl DemWorld {
         let t2 = Instant::now();
         self.compute_forces();
         let t3 = Instant::now();
+        let medium = integrate::Medium::of(&self.particles);
         let ok = integrate::kick(
             &mut self.particles,
             self.dt,
