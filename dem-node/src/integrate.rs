@@ -156,7 +156,9 @@ impl Medium {
     /// is not read either), else `Fluid`. Decided on the values themselves, since anyone may
     /// set them; a coupled scene answers at its first particle.
     pub fn of(p: &Particles) -> Medium {
-        let zero = |a: &[f64]| a.iter().all(|&b| b == 0.0);
+        // ±0 have no bits but the sign's; a NaN or any other value has some. An OR over the
+        // arrays, which vectorises (an `all` that stops early does not).
+        let zero = |a: &[f64]| a.iter().fold(0u64, |acc, b| acc | (b.to_bits() << 1)) == 0;
         match zero(&p.drag_coeff) && zero(&p.added_mass) {
             true => Medium::Dry,
             false => Medium::Fluid,
@@ -353,6 +355,17 @@ mod tests {
         }
         assert_eq!(Medium::of(&dry), Medium::Dry);
         assert_eq!(Medium::of(&beads()), Medium::Fluid);
+        for (b, m, medium) in [
+            (-0.0, 0.0, Medium::Dry),
+            (0.0, -0.0, Medium::Dry),
+            (f64::NAN, 0.0, Medium::Fluid),
+            (0.0, 1e-300, Medium::Fluid),
+            (-5e-324, 0.0, Medium::Fluid),
+        ] {
+            let mut p = dry.clone();
+            (p.drag_coeff[599], p.added_mass[599]) = (b, m);
+            assert_eq!(Medium::of(&p), medium, "beta {b}, added mass {m}");
+        }
         let x_ref = dry.x.clone();
         let (lo, hi) = (Vec3::repeat(-1.0), Vec3::repeat(2.0));
         let mut general = dry.clone();

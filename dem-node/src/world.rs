@@ -254,7 +254,8 @@ impl DemWorld {
     pub fn step(&mut self) -> Result<(), DemError> {
         let t0 = Instant::now();
         let lim2 = 0.25 * self.neighbors.skin * self.neighbors.skin;
-        // Decided before each kick: the fluid's hooks may set β or added mass in between.
+        // Decided before each kick when the fluid's hooks, which may set β or added mass,
+        // run in between.
         let medium = integrate::Medium::of(&self.particles);
         let moved = integrate::kick_drift(
             &mut self.particles,
@@ -277,7 +278,10 @@ impl DemWorld {
         let t2 = Instant::now();
         self.compute_forces();
         let t3 = Instant::now();
-        let medium = integrate::Medium::of(&self.particles);
+        let medium = match &self.fluid {
+            Some(f) if f.update == ForceUpdate::EveryStep => integrate::Medium::of(&self.particles),
+            _ => medium,
+        };
         let ok = integrate::kick(
             &mut self.particles,
             self.dt,
