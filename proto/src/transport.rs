@@ -983,8 +983,8 @@ impl Link {
     /// we never sent frame `j` (both wait: the frame we wait for is the lost one), or when
     /// our last frame went out a lease or more ago (a live link delivers within a lease);
     /// `None` while it may still be on its way (a WAITING sent just before our last frame
-    /// arrived).
-    /// Our frame still being made or put in the background is on its way, not lost.
+    /// arrived). Nor while our own last frame is still being made or put in the
+    /// background: it is on its way, not lost.
     fn lost(&self, j: u64) -> Option<String> {
         let (r, n) = (self.stats.frames_received, self.stats.frames_sent);
         let peer = self.peer();
