@@ -508,21 +508,20 @@ impl DemWorld {
                                 let (mut f_first, mut t_first, mut d_first) =
                                     (Vec3::zeros(), Vec3::zeros(), 0.0);
                                 loop {
-                                    let next_own = own_pairs.peek().map_or(end, |o| o.0.min(end));
-                                    let next_cross = own_cross.peek().map_or(end, |o| o.0.min(end));
-                                    let c = if next_own < next_cross {
-                                        let Some((_, j, c)) = own_pairs.next() else {
-                                            break;
-                                        };
+                                    // The own pairs before the next cross pair (or i's end),
+                                    // then that cross pair: list order.
+                                    let stop = own_cross.peek().map_or(end, |o| o.0.min(end));
+                                    while let Some((_, j, c)) = own_pairs.next_if(|o| o.0 < stop) {
                                         force[j - a] -= c.force;
                                         torque[j - a] += radius[j] * c.n_cross_ft - c.moment;
-                                        c
-                                    } else if next_cross < end {
-                                        let Some((_, c)) = own_cross.next() else {
-                                            break;
-                                        };
-                                        c
-                                    } else {
+                                        f_first += c.force;
+                                        t_first += radius[i] * c.n_cross_ft + c.moment;
+                                        d_first += c.dissipated;
+                                    }
+                                    if stop == end {
+                                        break;
+                                    }
+                                    let Some((_, c)) = own_cross.next() else {
                                         break;
                                     };
                                     f_first += c.force;
