@@ -109,6 +109,17 @@ fn touching(p: View, i: usize, j: usize) -> bool {
     touches
 }
 
+/// Mark a scanned pair as touching (`t`) or not, and clear the history of a contact that
+/// opened. One branch, on that rare event: `act && !t` (or `&`) let LLVM branch on `t`
+/// first, a coin toss in a packed bed (decision 81).
+#[inline(always)]
+fn mark(t: bool, act: &mut bool, hist: &mut ContactHistory) {
+    if u8::from(*act) > u8::from(t) {
+        *hist = ContactHistory::default();
+    }
+    *act = t;
+}
+
 /// Particles per sweep chunk: the touching pairs of a chunk are found first, evaluated
 /// together (four at a time with [`contact::batch`]), then added in list order.
 const SWEEP_CHUNK: usize = 32;
@@ -131,10 +142,7 @@ fn scan_pairs(
     for (k, i, j) in pairs {
         let kk = k - base;
         let t = touching(p, i, j);
-        if act[kk] && !t {
-            hist[kk] = ContactHistory::default();
-        }
-        act[kk] = t;
+        mark(t, &mut act[kk], &mut hist[kk]);
         if len == touch.len() {
             touch.resize(len + 64, (0, 0, 0));
         }
@@ -173,12 +181,7 @@ fn scan_own_pairs(
             continue;
         }
         let t = touching(p, i as usize, j as usize);
-        // One branch, on the rare contact that opens (a branch on `t` first would be a
-        // coin toss in a packed bed).
-        if u8::from(*act) > u8::from(t) {
-            *hist = ContactHistory::default();
-        }
-        *act = t;
+        mark(t, act, hist);
         if let Some(slot) = buf.get_mut(len) {
             *slot = (kk as u32, i, j);
         }
