@@ -17,7 +17,7 @@
 //!
 //! Energies dissipated are summed in fixed chunks of [`crate::parallel::CHUNK`].
 
-use crate::contact::batch::Touching;
+use crate::contact::batch::{Law, Touching, Uniform};
 use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
 use crate::material::PairTable;
@@ -101,11 +101,17 @@ fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -> Vec<&'a m
 #[inline(always)]
 fn touching(p: View, i: usize, j: usize) -> bool {
     let rsum = p.radius[i] + p.radius[j];
+    touching_within(p, i, j, rsum * rsum)
+}
+
+/// [`touching`] with `(rᵢ + rⱼ)²` given (`reach2`).
+#[inline(always)]
+fn touching_within(p: View, i: usize, j: usize, reach2: f64) -> bool {
     let dist2 = (p.x[j] - p.x[i]).norm_squared();
     // The negations of `spheres`' tests (`√(dist²) ≤ 0` is `dist² ≤ 0`: a sum of squares is
     // never −0), so that a NaN touches here as there.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    let touches = !(dist2 >= rsum * rsum) && !(dist2 <= 0.0);
+    let touches = !(dist2 >= reach2) && !(dist2 <= 0.0);
     touches
 }
 
@@ -155,11 +161,45 @@ fn scan_pairs(
 /// [`scan_pairs`] for the pairs of particles `c0..c1` whose second member is below `b` (a
 /// domain's own pairs, in list order): one loop over the chunk's stretch of the list, its
 /// marks and its history walked as slices, and room for every pair made first. The same
-/// tests in the same order as [`touching`].
+/// tests in the same order as [`touching`]; when all particles share one radius
+/// (`uniform`), `(rᵢ + rⱼ)²` is worked out once.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn scan_own_pairs(
     p: View,
+    uniform: Option<Uniform>,
+    chunk: (usize, usize, usize),
+    first_start: &[u32],
+    pairs: (&[u32], &[u32]),
+    base: usize,
+    hist: &mut [ContactHistory],
+    act: &mut [bool],
+    touch: &mut Vec<Touching>,
+) {
+    match uniform {
+        Some(u) => {
+            let rsum = u.radius + u.radius;
+            let reach2 = rsum * rsum;
+            #[rustfmt::skip]
+            scan_own_pairs_within(p, |_, _| reach2, chunk, first_start, pairs, base, hist, act, touch);
+        }
+        None => {
+            let reach2 = |i: usize, j: usize| {
+                let rsum = p.radius[i] + p.radius[j];
+                rsum * rsum
+            };
+            #[rustfmt::skip]
+            scan_own_pairs_within(p, reach2, chunk, first_start, pairs, base, hist, act, touch);
+        }
+    }
+}
+
+/// [`scan_own_pairs`] with `(rᵢ + rⱼ)²` from `reach2(i, j)`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn scan_own_pairs_within(
+    p: View,
+    reach2: impl Fn(usize, usize) -> f64,
     (c0, c1, b): (usize, usize, usize),
     first_start: &[u32],
     (pair_i, pair_j): (&[u32], &[u32]),
@@ -180,7 +220,8 @@ fn scan_own_pairs(
         if j as usize >= b {
             continue;
         }
-        let t = touching(p, i as usize, j as usize);
+        let (i2, j2) = (i as usize, j as usize);
+        let t = touching_within(p, i2, j2, reach2(i2, j2));
         mark(t, act, hist);
         if let Some(slot) = buf.get_mut(len) {
             *slot = (kk as u32, i, j);
@@ -191,31 +232,29 @@ fn scan_own_pairs(
 }
 
 /// The contacts of the touching pairs `touch`, in `outs` (same order): the batch law when
-/// it covers the models, else the scalar law one by one (the same bits either way).
-#[allow(clippy::too_many_arguments)]
+/// it covers the models (`batch`), else the scalar law one by one (the same bits either
+/// way).
 #[inline(always)]
 fn evaluate_pairs(
+    law: Law,
     batch: bool,
-    models: &ContactModels,
-    p: View,
-    table: &PairTable,
     touch: &[Touching],
     hist: &mut [ContactHistory],
-    dt: f64,
     outs: &mut Vec<contact::ContactOutput>,
 ) {
     outs.clear();
     outs.resize(touch.len(), Default::default());
     if batch {
-        let law = contact::batch::Law {
-            models,
-            p,
-            table,
-            dt,
-        };
         contact::batch::evaluate_touching(law, touch, hist, outs);
         return;
     }
+    let Law {
+        models,
+        p,
+        table,
+        dt,
+        ..
+    } = law;
     for (&(kk, i, j), o) in touch.iter().zip(outs.iter_mut()) {
         let (i, j) = (i as usize, j as usize);
         // `touching` said yes, so `spheres` gives the geometry.
@@ -382,7 +421,17 @@ impl DemWorld {
                     self.cross_k.extend_from_slice(list);
                 }
                 self.domains = (key, bounds);
+                // Radii, masses and materials change only with the list too (a particle
+                // added or restored rebuilds it; the list's cells are sized by the radii).
+                self.uniform = Uniform::of(p).filter(|_| !self.gather_pair_constants);
             }
+            let law = Law {
+                models: &models,
+                p,
+                table,
+                dt,
+                uniform: self.uniform,
+            };
             let bounds = &self.domains.1;
             let parts = bounds.len() - 1;
             let ranges: Vec<(usize, usize)> = bounds.windows(2).map(|w| (w[0], w[1])).collect();
@@ -428,7 +477,7 @@ impl DemWorld {
                             (k, pair_i[k] as usize, pair_j[k] as usize)
                         });
                         scan_pairs(p, pairs, k0, hist, act, touch);
-                        evaluate_pairs(batch, &models, p, table, touch, hist, dt, outs);
+                        evaluate_pairs(law, batch, touch, hist, outs);
                         let mut done = touch.iter().zip(outs.iter()).peekable();
                         for (o, &k) in out.iter_mut().zip(ks) {
                             let kk = k as usize - k0;
@@ -492,6 +541,7 @@ impl DemWorld {
                             // sweep's order (list order; pairs apart add nothing).
                             scan_own_pairs(
                                 p,
+                                law.uniform,
                                 (c0, c1, b),
                                 first_start,
                                 (pair_i, pair_j),
@@ -500,7 +550,7 @@ impl DemWorld {
                                 act,
                                 touch,
                             );
-                            evaluate_pairs(batch, &models, p, table, touch, hist, dt, outs);
+                            evaluate_pairs(law, batch, touch, hist, outs);
                             let mut own_pairs = touch
                                 .iter()
                                 .zip(outs.iter())
@@ -634,6 +684,89 @@ mod tests {
         let parts = super::split_spans(&mut v, &[(1, 3), (3, 3), (6, 9)]);
         let got: Vec<Vec<u32>> = parts.into_iter().map(|p| p.to_vec()).collect();
         assert_eq!(got, vec![vec![1, 2], vec![], vec![6, 7, 8]]);
+    }
+
+    /// Equal beads (one radius, mass and material) take their pair constants and the
+    /// touching test's `(rᵢ + rⱼ)²` worked out once; the same beads with them gathered per
+    /// pair give the same bits: positions, velocities, spins, springs and the energy
+    /// dissipated, over steps of impacts and rebuilds of the list, on one and two threads.
+    #[test]
+    fn equal_beads_give_the_bits_of_pair_constants_gathered_per_pair() {
+        use rand::{Rng, SeedableRng};
+        let run = |gather: bool, threads: usize| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+            let mut p = Particles::default();
+            let (d, n) = (3e-3, 8);
+            for k in 0..n * n * n {
+                let (a, b, c) = (k % n, (k / n) % n, k / (n * n));
+                let jitter = |rng: &mut rand_chacha::ChaCha8Rng| rng.gen_range(-0.05..0.05) * d;
+                let at = |m: usize, rng: &mut rand_chacha::ChaCha8Rng| {
+                    0.01 + 0.99 * d * m as f64 + jitter(rng)
+                };
+                p.push(NewParticle {
+                    x: Vec3::new(at(a, &mut rng), at(b, &mut rng), at(c, &mut rng)),
+                    v: Vec3::new(
+                        rng.gen_range(-0.3..0.3),
+                        rng.gen_range(-0.3..0.3),
+                        rng.gen_range(-0.3..0.3),
+                    ),
+                    omega: Vec3::new(rng.gen_range(-50.0..50.0), 0.0, rng.gen_range(-50.0..50.0)),
+                    radius: d / 2.0,
+                    density: 2500.0,
+                    material: 0,
+                    set: 0,
+                });
+            }
+            crate::parallel::with_threads(threads, || {
+                let mut w = DemWorld::new(
+                    WorldConfig {
+                        materials: vec![Material::glass(1e7, 0.25, 2500.0)],
+                        models: Default::default(),
+                        domain_lo: Vec3::zeros(),
+                        domain_hi: Vec3::repeat(0.05),
+                        walls: vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)],
+                        gravity: Vec3::new(0.0, 0.0, -9.81),
+                        dt: 2e-6,
+                        skin: 3e-4,
+                        max_initial_overlap: 0.5,
+                        plates: Vec::new(),
+                    },
+                    p,
+                )
+                .expect("world");
+                w.gather_pair_constants = gather;
+                w.forget_domains();
+                w.run_steps(400).expect("steps");
+                assert_eq!(w.uniform.is_some(), !gather);
+                let bits = |v: &[Vec3]| -> Vec<[u64; 3]> {
+                    v.iter()
+                        .map(|v| [v.x, v.y, v.z].map(f64::to_bits))
+                        .collect()
+                };
+                let springs: Vec<_> = w.neighbors.history.iter().map(|h| h.spring_t).collect();
+                let closed = w.contact_count();
+                (
+                    (
+                        bits(&w.particles.x),
+                        bits(&w.particles.v),
+                        bits(&w.particles.omega),
+                    ),
+                    (bits(&springs), w.dissipated.to_bits()),
+                    (closed, w.neighbors.builds),
+                )
+            })
+        };
+        let reference = run(true, 1);
+        let (closed, builds) = reference.2;
+        // Enough happens for the test to mean something: contacts and rebuilds of the list.
+        assert!(
+            closed > 300 && builds > 2,
+            "{closed} contacts, {builds} builds"
+        );
+        assert!(f64::from_bits(reference.1 .1) > 0.0);
+        for threads in [1, 2] {
+            assert!(run(false, threads) == reference, "{threads} thread(s)");
+        }
     }
 
     /// A bead sliding on the floor, so that its wall contact holds a tangential spring.

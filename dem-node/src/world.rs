@@ -98,6 +98,12 @@ pub struct DemWorld {
     /// The parallel force pass's domain bounds and what they were chosen for (list build,
     /// threads, particles).
     pub(crate) domains: ((u64, usize, usize), Vec<usize>),
+    /// The radius, mass and material all particles share, if they do (`contact::batch`),
+    /// found with the domains.
+    pub(crate) uniform: Option<crate::contact::batch::Uniform>,
+    /// Never use `uniform`: the pair constants are gathered per pair even for equal beads
+    /// (the tests' reference; false otherwise).
+    pub(crate) gather_pair_constants: bool,
     pub(crate) cross_k: Vec<u32>,
     pub(crate) cross_out: Vec<crate::forces::CrossOut>,
     /// Per thread, the sweep's touching pairs and their outputs, kept from step to step.
@@ -139,6 +145,8 @@ impl DemWorld {
             counters: Counters::default(),
             cross_found: Vec::new(),
             domains: ((u64::MAX, 0, 0), Vec::new()),
+            uniform: None,
+            gather_pair_constants: false,
             cross_k: Vec::new(),
             cross_out: Vec::new(),
             sweep_scratch: Vec::new(),

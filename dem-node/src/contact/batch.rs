@@ -18,7 +18,7 @@
 use super::damping::DashpotIntegration;
 use super::{ContactHistory, ContactModels, ContactOutput, DampingModel, TangentialModel};
 use super::{CoulombBasis, RollingModel, TensionRule, TwistingModel};
-use crate::material::PairTable;
+use crate::material::{PairParams, PairTable};
 use crate::particles::ParticleView;
 use crate::Vec3;
 
@@ -224,6 +224,109 @@ pub struct Law<'a> {
     pub table: &'a PairTable,
     /// The DEM step (s).
     pub dt: f64,
+    /// The one radius, mass and material of every particle of `p`, if they share them
+    /// ([`Uniform::of`]): the pair constants are then worked out once, not per batch.
+    pub uniform: Option<Uniform>,
+}
+
+/// The radius, mass and material that every particle shares (a scene of equal beads of one
+/// material, as the paper's clouds and the benches are).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Uniform {
+    /// The radius (m).
+    pub radius: f64,
+    /// The mass (kg).
+    pub mass: f64,
+    /// The material index.
+    pub material: u16,
+}
+
+impl Uniform {
+    /// The shared radius, mass and material of `p`'s particles, or `None` when two
+    /// particles differ in one of them (or there are none). Compared by their bits, so that
+    /// a pair's constants worked out from them are those of any pair's own values.
+    pub fn of(p: ParticleView) -> Option<Uniform> {
+        let (&radius, &mass, &material) = (p.radius.first()?, p.mass.first()?, p.material.first()?);
+        // ORs of the differences' bits, which vectorise (an `all` that stops early does
+        // not).
+        let differ = |a: &[f64], v: f64| {
+            a.iter()
+                .fold(0u64, |acc, b| acc | (b.to_bits() ^ v.to_bits()))
+        };
+        let mixed = p.material.iter().fold(0u16, |acc, &m| acc | (m ^ material));
+        match differ(p.radius, radius) | differ(p.mass, mass) | u64::from(mixed) {
+            0 => Some(Uniform {
+                radius,
+                mass,
+                material,
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// A batch's pair constants: what the law needs of the two particles and their pair
+/// before the geometry (radii, the effective mass, `√R*` of the effective radius of
+/// eq. 11, the pair table's factors).
+#[derive(Clone, Copy)]
+struct PairConstants {
+    ri: X,
+    rj: X,
+    rsum: X,
+    m_eff: X,
+    sqrt_r: X,
+    /// `k_n / √δ` (eq. 11): the table's factor times `√R*`.
+    k_n: X,
+    /// Lanes whose pair has a dashpot, and its `α` (0 when not).
+    damped: M,
+    alpha: X,
+    kt_factor: X,
+    beta_t: X,
+    friction: X,
+}
+
+impl PairConstants {
+    /// From the particles' radii and masses and the pair table's entries, lane by lane.
+    #[inline(always)]
+    fn new(ri: X, rj: X, mi: X, mj: X, params: [&PairParams; LANES]) -> PairConstants {
+        let rsum = ri + rj;
+        let r_eff = ri * rj / rsum;
+        let sqrt_r = r_eff.sqrt();
+        PairConstants {
+            ri,
+            rj,
+            rsum,
+            m_eff: mi * mj / (mi + mj),
+            sqrt_r,
+            k_n: x(|l| params[l].kn_factor) * sqrt_r,
+            damped: M(std::array::from_fn(|l| params[l].alpha_n.is_some())),
+            alpha: x(|l| params[l].alpha_n.map_or(0.0, |t| t.continuous)),
+            kt_factor: x(|l| params[l].kt_factor),
+            beta_t: x(|l| params[l].beta_t),
+            friction: x(|l| params[l].friction),
+        }
+    }
+
+    /// The constants of pairs `is[l]`–`js[l]`.
+    #[inline(always)]
+    fn gathered(law: &Law, is: [usize; LANES], js: [usize; LANES]) -> PairConstants {
+        let (p, table) = (law.p, law.table);
+        PairConstants::new(
+            x(|l| p.radius[is[l]]),
+            x(|l| p.radius[js[l]]),
+            x(|l| p.mass[is[l]]),
+            x(|l| p.mass[js[l]]),
+            std::array::from_fn(|l| table.get(p.material[is[l]], p.material[js[l]])),
+        )
+    }
+
+    /// The constants of any pair of particles that all share `u`: the same operations on
+    /// the same values, so the same bits as [`PairConstants::gathered`].
+    #[inline(always)]
+    fn uniform(law: &Law, u: Uniform) -> PairConstants {
+        let (r, m) = (X::splat(u.radius), X::splat(u.mass));
+        PairConstants::new(r, r, m, m, [law.table.get(u.material, u.material); LANES])
+    }
 }
 
 /// Evaluate the touching pairs `pairs` (history in `hist`, at each pair's first index),
@@ -262,6 +365,7 @@ fn evaluate_touching_any(
     hist: &mut [ContactHistory],
     out: &mut [ContactOutput],
 ) {
+    let uniform = law.uniform.map(|u| PairConstants::uniform(&law, u));
     for (batch, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
         // A short last batch repeats its first pair in the idle lanes (not written back).
         let lane = |l: usize| batch[if l < batch.len() { l } else { 0 }];
@@ -269,7 +373,11 @@ fn evaluate_touching_any(
         let is: [usize; LANES] = std::array::from_fn(|l| lane(l).1 as usize);
         let js: [usize; LANES] = std::array::from_fn(|l| lane(l).2 as usize);
         let mut h: [ContactHistory; LANES] = std::array::from_fn(|l| hist[ks[l]]);
-        let o = four(law, is, js, &mut h);
+        let c = match &uniform {
+            Some(c) => *c,
+            None => PairConstants::gathered(&law, is, js),
+        };
+        let o = four(law, &c, is, js, &mut h);
         for (l, slot) in outs.iter_mut().enumerate() {
             hist[ks[l]] = h[l];
             *slot = o[l];
@@ -281,30 +389,32 @@ fn evaluate_touching_any(
 #[inline(always)]
 fn four(
     law: Law,
+    c: &PairConstants,
     is: [usize; LANES],
     js: [usize; LANES],
     h: &mut [ContactHistory; LANES],
 ) -> [ContactOutput; LANES] {
-    let Law {
-        models,
-        p,
-        table,
-        dt,
-    } = law;
+    let Law { models, p, dt, .. } = law;
+    let PairConstants {
+        ri,
+        rj,
+        rsum,
+        m_eff,
+        sqrt_r,
+        k_n,
+        damped,
+        alpha,
+        kt_factor,
+        beta_t,
+        friction,
+    } = *c;
     let zero = X::splat(0.0);
     let dtx = X::splat(dt);
-    let params: [_; LANES] =
-        std::array::from_fn(|l| table.get(p.material[is[l]], p.material[js[l]]));
     // Geometry (ContactGeometry::spheres).
     let xi = V::gather(|l| p.x[is[l]]);
     let xj = V::gather(|l| p.x[js[l]]);
-    let ri = x(|l| p.radius[is[l]]);
-    let rj = x(|l| p.radius[js[l]]);
-    let mi = x(|l| p.mass[is[l]]);
-    let mj = x(|l| p.mass[js[l]]);
     let d = xj.sub(xi);
     let dist2 = d.norm_squared();
-    let rsum = ri + rj;
     let dist = dist2.sqrt();
     let n = d.div(dist);
     let wi = V::gather(|l| p.omega[is[l]]);
@@ -314,21 +424,15 @@ fn four(
         .add(wi.scaled(ri).add(wj.scaled(rj)).cross(n));
     let delta = rsum - dist;
     let w_rel = wi.sub(wj);
-    let r_eff = ri * rj / rsum;
-    let m_eff = mi * mj / (mi + mj);
 
     // Normal spring and dashpot (eqs. 10–13, 25).
     let sqrt_d = delta.sqrt();
-    let sqrt_r = r_eff.sqrt();
     let sqrt_rd = sqrt_r * sqrt_d;
-    let k_n = x(|l| params[l].kn_factor) * sqrt_r;
     let e_n = k_n * delta * sqrt_d;
     let v_n = v_rel.dot(n);
     let mut dissipated = zero;
     let (f_n, damping_loss) = match models.damping {
         DampingModel::Tsuji { tension, .. } => {
-            let damped = M(std::array::from_fn(|l| params[l].alpha_n.is_some()));
-            let alpha = x(|l| params[l].alpha_n.map_or(0.0, |t| t.continuous));
             let d_n = alpha * (m_eff * k_n * sqrt_d).sqrt() * v_n;
             let mut f = e_n + d_n;
             if tension == TensionRule::Clamp {
@@ -350,9 +454,9 @@ fn four(
         } => e_n,
         _ => f_n.max(zero),
     };
-    let k_t = x(|l| params[l].kt_factor) * sqrt_rd;
-    let eta_t = x(|l| params[l].beta_t) * (m_eff * k_t).sqrt();
-    let limit = x(|l| params[l].friction) * normal;
+    let k_t = kt_factor * sqrt_rd;
+    let eta_t = beta_t * (m_eff * k_t).sqrt();
+    let limit = friction * normal;
     let mut spring = V::gather(|l| h[l].spring_t);
     let (ft, tangential_loss) = mindlin(&mut spring, n, v_t, k_t, eta_t, limit, dtx);
     dissipated = dissipated + tangential_loss;
@@ -367,8 +471,7 @@ fn four(
         let a2 = sqrt_rd * sqrt_rd;
         let k = X::splat(0.5) * k_t * a2;
         let eta = X::splat(0.5) * eta_t * a2;
-        let mu = x(|l| params[l].friction);
-        let lim = X::splat(2.0 / 3.0) * mu * sqrt_rd * e_n;
+        let lim = X::splat(2.0 / 3.0) * friction * sqrt_rd * e_n;
         let (m, loss) = twisting(&mut twist, twist_rate, k, eta, lim, dtx);
         moment = V::zeros().add(n.scaled(m));
         dissipated = dissipated + loss;
@@ -458,9 +561,11 @@ mod tests {
     /// Pairs of beads of two materials that touch, with random overlaps, velocities, spins
     /// and histories: springs absent, in the plane, out of it, small (sticking) and large
     /// (sliding), and approach and separation speeds high enough for the clamp to act.
+    /// `equal`: every bead of radius 1 mm and material 0 instead.
     fn touching_pairs(
         n: usize,
         seed: u64,
+        equal: bool,
     ) -> (Particles, Vec<(usize, usize)>, Vec<ContactHistory>) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut p = Particles::default();
@@ -474,12 +579,16 @@ mod tests {
             )
         };
         for k in 0..n {
-            let (ri, rj) = (rng.gen_range(0.5e-3..2e-3), rng.gen_range(0.5e-3..2e-3));
+            let (ri, rj) = match equal {
+                true => (1e-3, 1e-3),
+                false => (rng.gen_range(0.5e-3..2e-3), rng.gen_range(0.5e-3..2e-3)),
+            };
             let xi = v3(&mut rng, 0.1);
             let dir = v3(&mut rng, 1.0).normalize();
             let xj = xi + (ri + rj) * (1.0 - rng.gen_range(1e-6..0.05)) * dir;
             let speed = [1e-4, 0.1, 3.0][k % 3];
-            for (x, r, m) in [(xi, ri, 0u16), (xj, rj, (k % 2) as u16)] {
+            let mj = if equal { 0 } else { (k % 2) as u16 };
+            for (x, r, m) in [(xi, ri, 0u16), (xj, rj, mj)] {
                 p.push(NewParticle {
                     x,
                     v: v3(&mut rng, speed),
@@ -531,8 +640,9 @@ mod tests {
     }
 
     /// The batch law gives the scalar law's bits (outputs and histories) on every covered
-    /// model, with and without AVX, for a count that leaves a short last batch; the branches
-    /// it turns into choices are all visited.
+    /// model, with and without AVX, for a count that leaves a short last batch, on beads of
+    /// two materials and sizes and on equal beads (whose pair constants are worked out
+    /// once, [`Uniform`]); the branches it turns into choices are all visited.
     #[test]
     fn four_lanes_give_the_bits_of_the_scalar_law() {
         let materials = [
@@ -543,72 +653,77 @@ mod tests {
                 ..Material::glass(1e7, 0.3, 2500.0)
             },
         ];
-        let (p, pairs, hist0) = touching_pairs(403, 7);
-        let touch: Vec<Touching> = pairs
-            .iter()
-            .enumerate()
-            .map(|(k, &(i, j))| (k as u32, i as u32, j as u32))
-            .collect();
-        let dt = 2e-6;
         let (mut slid, mut stuck, mut clamped) = (0, 0, 0);
-        for models in models_covered() {
-            assert!(covers(&models), "{models:?}");
-            let table = PairTable::new(&materials, &models);
-            let mut want_hist = hist0.clone();
-            let want: Vec<ContactOutput> = pairs
+        for equal in [false, true] {
+            let (p, pairs, hist0) = touching_pairs(403, 7, equal);
+            let uniform = Uniform::of(p.view());
+            assert_eq!(uniform.is_some(), equal);
+            let touch: Vec<Touching> = pairs
                 .iter()
-                .zip(&mut want_hist)
-                .map(|(&(i, j), h)| {
-                    let g = ContactGeometry::spheres(&p.body(i), &p.body(j)).expect("touching");
-                    let params = table.get(p.material[i], p.material[j]);
-                    let out = evaluate(&models, params, &g, h, dt);
-                    // The slider's bound: μ times the normal force it is on.
-                    let f_n = -out.force.dot(&g.normal);
-                    let normal = match models.tangential {
-                        TangentialModel::Mindlin {
-                            coulomb: CoulombBasis::Elastic,
-                        } => out.normal_elastic,
-                        _ => f_n.max(0.0),
-                    };
-                    let (s, limit) = (h.spring_t.norm(), params.friction * normal);
-                    slid += usize::from(limit > 0.0 && (s - limit).abs() <= 1e-9 * limit);
-                    stuck += usize::from(s < limit * (1.0 - 1e-9));
-                    clamped += usize::from(f_n.abs() <= 1e-12 * out.normal_elastic);
-                    out
-                })
+                .enumerate()
+                .map(|(k, &(i, j))| (k as u32, i as u32, j as u32))
                 .collect();
-            let mut runs: Vec<(&str, Vec<ContactHistory>, Vec<ContactOutput>)> = Vec::new();
-            let mut h = hist0.clone();
-            let mut o = vec![ContactOutput::default(); pairs.len()];
-            let law = Law {
-                models: &models,
-                p: p.view(),
-                table: &table,
-                dt,
-            };
-            evaluate_touching(law, &touch, &mut h, &mut o);
-            runs.push(("dispatched", h, o));
-            let mut h = hist0.clone();
-            let mut o = vec![ContactOutput::default(); pairs.len()];
-            evaluate_touching_any(law, &touch, &mut h, &mut o);
-            runs.push(("without AVX", h, o));
-            for (name, h, o) in runs {
-                for k in 0..pairs.len() {
-                    let bits = |c: &ContactOutput| {
-                        let v = |v: Vec3| [v.x, v.y, v.z].map(f64::to_bits);
-                        (
-                            v(c.force),
-                            v(c.n_cross_ft),
-                            v(c.moment),
-                            c.dissipated.to_bits(),
-                        )
-                    };
-                    assert_eq!(bits(&o[k]), bits(&want[k]), "{name}, pair {k}, {models:?}");
-                    let hb = |h: &ContactHistory| {
-                        let v = h.spring_t;
-                        ([v.x, v.y, v.z].map(f64::to_bits), h.spring_twist.to_bits())
-                    };
-                    assert_eq!(hb(&h[k]), hb(&want_hist[k]), "{name}, history {k}");
+            let dt = 2e-6;
+            for models in models_covered() {
+                assert!(covers(&models), "{models:?}");
+                let table = PairTable::new(&materials, &models);
+                let mut want_hist = hist0.clone();
+                let want: Vec<ContactOutput> = pairs
+                    .iter()
+                    .zip(&mut want_hist)
+                    .map(|(&(i, j), h)| {
+                        let g = ContactGeometry::spheres(&p.body(i), &p.body(j)).expect("touching");
+                        let params = table.get(p.material[i], p.material[j]);
+                        let out = evaluate(&models, params, &g, h, dt);
+                        // The slider's bound: μ times the normal force it is on.
+                        let f_n = -out.force.dot(&g.normal);
+                        let normal = match models.tangential {
+                            TangentialModel::Mindlin {
+                                coulomb: CoulombBasis::Elastic,
+                            } => out.normal_elastic,
+                            _ => f_n.max(0.0),
+                        };
+                        let (s, limit) = (h.spring_t.norm(), params.friction * normal);
+                        slid += usize::from(limit > 0.0 && (s - limit).abs() <= 1e-9 * limit);
+                        stuck += usize::from(s < limit * (1.0 - 1e-9));
+                        clamped += usize::from(f_n.abs() <= 1e-12 * out.normal_elastic);
+                        out
+                    })
+                    .collect();
+                let mut runs: Vec<(&str, Vec<ContactHistory>, Vec<ContactOutput>)> = Vec::new();
+                let mut h = hist0.clone();
+                let mut o = vec![ContactOutput::default(); pairs.len()];
+                let law = Law {
+                    models: &models,
+                    p: p.view(),
+                    table: &table,
+                    dt,
+                    uniform,
+                };
+                evaluate_touching(law, &touch, &mut h, &mut o);
+                runs.push(("dispatched", h, o));
+                let mut h = hist0.clone();
+                let mut o = vec![ContactOutput::default(); pairs.len()];
+                evaluate_touching_any(law, &touch, &mut h, &mut o);
+                runs.push(("without AVX", h, o));
+                for (name, h, o) in runs {
+                    for k in 0..pairs.len() {
+                        let bits = |c: &ContactOutput| {
+                            let v = |v: Vec3| [v.x, v.y, v.z].map(f64::to_bits);
+                            (
+                                v(c.force),
+                                v(c.n_cross_ft),
+                                v(c.moment),
+                                c.dissipated.to_bits(),
+                            )
+                        };
+                        assert_eq!(bits(&o[k]), bits(&want[k]), "{name}, pair {k}, {models:?}");
+                        let hb = |h: &ContactHistory| {
+                            let v = h.spring_t;
+                            ([v.x, v.y, v.z].map(f64::to_bits), h.spring_twist.to_bits())
+                        };
+                        assert_eq!(hb(&h[k]), hb(&want_hist[k]), "{name}, history {k}");
+                    }
                 }
             }
         }
@@ -616,5 +731,47 @@ mod tests {
             slid > 100 && stuck > 100 && clamped > 10,
             "slid {slid}, stuck {stuck}, clamped {clamped}"
         );
+    }
+}
+
+#[cfg(test)]
+mod uniform_tests {
+    use super::Uniform;
+    use crate::particles::{NewParticle, Particles};
+    use crate::Vec3;
+
+    /// Uniform only when every radius, mass and material is the same, bit for bit.
+    #[test]
+    fn beads_are_uniform_only_when_radius_mass_and_material_all_agree() {
+        let bead = |radius: f64, density: f64, material: u16| NewParticle {
+            x: Vec3::zeros(),
+            v: Vec3::zeros(),
+            omega: Vec3::zeros(),
+            radius,
+            density,
+            material,
+            set: 0,
+        };
+        let of = |odd: NewParticle| {
+            let mut p = Particles::default();
+            for k in 0..37 {
+                p.push(if k == 29 { odd } else { bead(1e-3, 2500.0, 1) });
+            }
+            Uniform::of(p.view())
+        };
+        let u = of(bead(1e-3, 2500.0, 1)).expect("all alike");
+        assert_eq!((u.radius, u.material), (1e-3, 1));
+        assert_eq!(
+            u.mass,
+            2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 1e-3f64.powi(3)
+        );
+        // One bead differs in one of them: its radius (by one ulp), its mass, its material.
+        assert_eq!(
+            of(bead(f64::from_bits(1e-3f64.to_bits() + 1), 2500.0, 1)),
+            None
+        );
+        assert_eq!(of(bead(1e-3, 2600.0, 1)), None);
+        assert_eq!(of(bead(1e-3, 2500.0, 0)), None);
+        assert_eq!(Uniform::of(Particles::default().view()), None);
     }
 }
