@@ -554,7 +554,7 @@ impl DemWorld {
                             let mut own_pairs = touch
                                 .iter()
                                 .zip(outs.iter())
-                                .map(|(t, &c)| (t.0 as usize + base, t.2 as usize, c))
+                                .map(|(t, c)| (t.0 as usize + base, t.2 as usize, c))
                                 .peekable();
                             for i in c0..c1 {
                                 let end = first_start[i + 1] as usize;
