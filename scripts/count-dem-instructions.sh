@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Instructions per DEM step on the bench's settled bed, for one or more dem-node binaries,
+# counted by valgrind's callgrind: a figure that a noisy VM does not move (its timings can
+# vary 2x from one run to the next; the instruction count of the same steps does not).
+#
+# The bench scene (dem-node/scenes/bench_dump.toml: 10 000 beads of 3 mm, the LIGGGHTS
+# scene) is run once, natively, by the first binary for 20 000 steps to a checkpoint (the
+# settled bed of `dem-node bench --case bed`); then each binary resumes from it for the
+# same STEPS steps under callgrind, on one thread. Prints, per binary: instructions per
+# step, of which in the contact law (`contact::batch`), and a hash of the resumed run's
+# CSV outputs, which must agree between binaries that claim the same bits.
+#
+# Instructions are not time: a change that trades instructions for cache misses or
+# divisions can go either way. Use it to compare builds, and time them when the machine
+# is quiet (scripts/bench-dem-vs-liggghts.sh, `dem-node bench`).
+#
+# Usage: scripts/count-dem-instructions.sh [--steps N] DEM_NODE_BINARY...
+#   (default: target/release/dem-node, built first; N = 100). About 1 minute per binary
+#   plus 40 s for the checkpoint. Needs: valgrind (apt-get install -y valgrind).
+set -euo pipefail
+top=$(cd "$(dirname "$0")/.." && pwd)
+steps=100
+if [ "${1:-}" = "--steps" ]; then steps=$2; shift 2; fi
+command -v valgrind >/dev/null || { echo "valgrind not installed: apt-get install -y valgrind" >&2; exit 2; }
+if [ $# -eq 0 ]; then
+  (cd "$top" && cargo build --release -q -p dem-node)
+  set -- "$top/target/release/dem-node"
+fi
+for b in "$@"; do [ -x "$b" ] || { echo "not an executable: $b" >&2; exit 2; }; done
+
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+dt=2.5662e-5
+# The same scene text for the checkpoint and the resumed runs (a checkpoint is tied to its
+# scene's text): 20 000 steps, then STEPS more.
+duration=$(awk -v s="$steps" -v dt=$dt 'BEGIN {printf "%.6f", (20000 + s + 0.5) * dt}')
+sed "s/^duration = .*/duration = $duration/" "$top/dem-node/scenes/bench_dump.toml" > "$work/bed.toml"
+every=$(awk -v dt=$dt 'BEGIN {printf "%.6f", 20000 * dt}')
+echo "checkpoint of the settled bed (20 000 steps, $1) ..." >&2
+"$1" run "$work/bed.toml" --out "$work/base" --threads 1 --quiet --checkpoint-every "$every" >/dev/null
+ckpt=$(find "$work/base/checkpoints" -name dem.ckpt | sort | head -1)
+[ -n "$ckpt" ] || { echo "no checkpoint written in $work/base" >&2; exit 1; }
+
+printf "%-40s | %14s | %14s | %s\n" "binary" "instr/step" "law instr/step" "outputs"
+k=0
+for b in "$@"; do
+  k=$((k + 1))
+  out="$work/run$k"
+  cp -r "$work/base" "$out"
+  valgrind --tool=callgrind --callgrind-out-file="$work/cg$k" "$b" run "$work/bed.toml" \
+    --threads 1 --out "$out" --quiet --restart "$ckpt" >"$work/log$k" 2>&1 \
+    || { echo "the resumed run of $b failed: see below" >&2; tail -5 "$work/log$k" >&2; exit 1; }
+  f="$work/cg$k"
+  # Calls of DemWorld::step (callgrind names a function by number after its first mention).
+  id=$(grep -m1 -E "^c?fn=\([0-9]+\) dem_node::world::DemWorld::step$" "$f" | sed -E 's/^c?fn=\(([0-9]+)\).*/\1/')
+  n=$(awk -v id="cfn=($id)" '$1 == id {getline; split($1, a, "="); s += a[2]} END {print s + 0}' "$f")
+  ann=$(callgrind_annotate --inclusive=yes "$f" 2>/dev/null)
+  incl() { { grep -m1 "$1 \[" <<<"$ann" || true; } | awk '{gsub(",", "", $1); print $1 + 0}'; }
+  total=$(incl "dem_node::world::DemWorld::step")
+  # The law's AVX entry (hosts without AVX run `evaluate_touching_any`, inlined: no count).
+  law=$(incl "dem_node::contact::batch::evaluate_touching_avx")
+  hash=$(cd "$out" && find . -name "*.csv" | sort | xargs sha256sum | sha256sum | cut -c1-8)
+  [ "$n" -gt 0 ] || { echo "no steps counted for $b" >&2; exit 1; }
+  printf "%-40s | %14d | %14d | %s (%d steps)\n" "$b" $((total / n)) $((${law:-0} / n)) "$hash" "$n"
+done
