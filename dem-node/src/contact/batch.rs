@@ -366,12 +366,33 @@ fn evaluate_touching_any(
     out: &mut [ContactOutput],
 ) {
     let uniform = law.uniform.map(|u| PairConstants::uniform(&law, u));
+    // Every particle array cut to one length, so that one test per lane below bounds all
+    // of a particle's reads (the compiler drops the per-array checks).
+    let n = law.p.x.len();
+    let q = law.p;
+    let law = Law {
+        p: ParticleView {
+            x: &q.x[..n],
+            v: &q.v[..n],
+            omega: &q.omega[..n],
+            radius: &q.radius[..n],
+            mass: &q.mass[..n],
+            material: &q.material[..n],
+        },
+        ..law
+    };
+    let nh = hist.len();
     for (batch, outs) in pairs.chunks(LANES).zip(out.chunks_mut(LANES)) {
         // A short last batch repeats its first pair in the idle lanes (not written back).
         let lane = |l: usize| batch[if l < batch.len() { l } else { 0 }];
         let ks: [usize; LANES] = std::array::from_fn(|l| lane(l).0 as usize);
         let is: [usize; LANES] = std::array::from_fn(|l| lane(l).1 as usize);
         let js: [usize; LANES] = std::array::from_fn(|l| lane(l).2 as usize);
+        let inside = (0..LANES).fold(true, |a, l| a & (is[l] < n) & (js[l] < n) & (ks[l] < nh));
+        assert!(
+            inside,
+            "a touching pair names a particle or history out of range"
+        );
         let mut h: [ContactHistory; LANES] = std::array::from_fn(|l| hist[ks[l]]);
         let c = match &uniform {
             Some(c) => *c,
