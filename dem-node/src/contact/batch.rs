@@ -45,9 +45,14 @@ pub fn covers(models: &ContactModels) -> bool {
 #[derive(Clone, Copy)]
 struct X([f64; LANES]);
 
-/// One flag per lane.
+/// One flag per lane, as a mask (all bits set, or none), the form a vector compare gives.
 #[derive(Clone, Copy)]
-struct M([bool; LANES]);
+struct M([u64; LANES]);
+
+#[inline(always)]
+fn m(f: impl Fn(usize) -> bool) -> M {
+    M(std::array::from_fn(|l| u64::from(f(l)).wrapping_neg()))
+}
 
 #[inline(always)]
 fn x(f: impl Fn(usize) -> f64) -> X {
@@ -77,11 +82,11 @@ impl X {
     }
     #[inline(always)]
     fn gt(self, o: X) -> M {
-        M(std::array::from_fn(|l| self.0[l] > o.0[l]))
+        m(|l| self.0[l] > o.0[l])
     }
     #[inline(always)]
     fn lt(self, o: X) -> M {
-        M(std::array::from_fn(|l| self.0[l] < o.0[l]))
+        m(|l| self.0[l] < o.0[l])
     }
 }
 
@@ -89,7 +94,7 @@ impl M {
     /// `a` where the flag is set, else `b`.
     #[inline(always)]
     fn pick(self, a: X, b: X) -> X {
-        x(|l| if self.0[l] { a.0[l] } else { b.0[l] })
+        x(|l| if self.0[l] != 0 { a.0[l] } else { b.0[l] })
     }
     #[inline(always)]
     fn pick3(self, a: V, b: V) -> V {
@@ -299,7 +304,7 @@ impl PairConstants {
             m_eff: mi * mj / (mi + mj),
             sqrt_r,
             k_n: x(|l| params[l].kn_factor) * sqrt_r,
-            damped: M(std::array::from_fn(|l| params[l].alpha_n.is_some())),
+            damped: m(|l| params[l].alpha_n.is_some()),
             alpha: x(|l| params[l].alpha_n.map_or(0.0, |t| t.continuous)),
             kt_factor: x(|l| params[l].kt_factor),
             beta_t: x(|l| params[l].beta_t),
