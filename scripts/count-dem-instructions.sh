@@ -10,17 +10,30 @@
 # step, of which in the contact law (`contact::batch`), and a hash of the resumed run's
 # CSV outputs, which must agree between binaries that claim the same bits.
 #
+# With --liggghts, LIGGGHTS 3.8 (Debian package `liggghts`) is counted the same way on its
+# own settled bed of the same scene (../shared/bench/peers: its dump of 20 000 steps run
+# natively, then STEPS steps of the bed under callgrind; the instructions of
+# `Verlet::run`, the time loop), and each binary's ratio to it is printed.
+#
 # Instructions are not time: a change that trades instructions for cache misses or
 # divisions can go either way. Use it to compare builds, and time them when the machine
 # is quiet (scripts/bench-dem-vs-liggghts.sh, `dem-node bench`).
 #
-# Usage: scripts/count-dem-instructions.sh [--steps N] DEM_NODE_BINARY...
+# Usage: scripts/count-dem-instructions.sh [--steps N] [--liggghts] DEM_NODE_BINARY...
 #   (default: target/release/dem-node, built first; N = 100). About 1 minute per binary
-#   plus 40 s for the checkpoint. Needs: valgrind (apt-get install -y valgrind).
+#   plus 40 s for the checkpoint (LIGGGHTS: 40 s more). Needs: valgrind (apt-get install -y
+#   valgrind); for --liggghts also liggghts and python3.
 set -euo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 steps=100
-if [ "${1:-}" = "--steps" ]; then steps=$2; shift 2; fi
+lig=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --steps) steps=$2; shift 2 ;;
+    --liggghts) lig=1; shift ;;
+    *) break ;;
+  esac
+done
 command -v valgrind >/dev/null || { echo "valgrind not installed: apt-get install -y valgrind" >&2; exit 2; }
 if [ $# -eq 0 ]; then
   (cd "$top" && cargo build --release -q -p dem-node)
@@ -41,7 +54,33 @@ echo "checkpoint of the settled bed (20 000 steps, $1) ..." >&2
 ckpt=$(find "$work/base/checkpoints" -name dem.ckpt | sort | head -1)
 [ -n "$ckpt" ] || { echo "no checkpoint written in $work/base" >&2; exit 1; }
 
+lig_step=0
+if [ $lig = 1 ]; then
+  command -v liggghts >/dev/null || { echo "liggghts not installed: apt-get install -y liggghts openmpi-bin" >&2; exit 2; }
+  peers="$top/../shared/bench/peers"
+  [ -f "$peers/in.liggghts_dump" ] || { echo "no LIGGGHTS inputs in $peers" >&2; exit 2; }
+  mkdir "$work/lig"
+  cp "$peers"/in.liggghts_dump "$peers"/gen_block.py "$work/lig/"
+  echo "LIGGGHTS: its settled bed (20 000 steps) ..." >&2
+  (
+    cd "$work/lig"
+    export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+    python3 gen_block.py 10000 block10k >/dev/null
+    liggghts -in in.liggghts_dump -log none -var DATA block10k.data -var E 1e7 -var DT $dt \
+      -var NSTEPS 20000 -var PX 1 -var WRITE bed10k_soft.data -var DOWRITE 1 >dump.log
+    valgrind --tool=callgrind --callgrind-out-file=cg liggghts -in in.liggghts_dump -log none \
+      -var DATA bed10k_soft.data -var E 1e7 -var DT $dt -var NSTEPS "$steps" -var PX 1 >bed.log 2>&1
+  )
+  lig_ann=$(callgrind_annotate --inclusive=yes "$work/lig/cg" 2>/dev/null)
+  run=$({ grep -m1 "LAMMPS_NS::Verlet::run(int) \[" <<<"$lig_ann" || true; } | awk '{gsub(",", "", $1); print $1}')
+  [ "${run:-0}" -gt 0 ] || { echo "no count of LIGGGHTS' Verlet::run in $work/lig/cg" >&2; exit 1; }
+  lig_step=$((run / steps))
+fi
+
 printf "%-40s | %14s | %14s | %s\n" "binary" "instr/step" "law instr/step" "outputs"
+if [ $lig = 1 ]; then
+  printf "%-40s | %14d | %14s | %s\n" "LIGGGHTS 3.8 (Verlet::run)" $lig_step "-" "its own bed ($steps steps)"
+fi
 k=0
 for b in "$@"; do
   k=$((k + 1))
@@ -55,11 +94,14 @@ for b in "$@"; do
   id=$(grep -m1 -E "^c?fn=\([0-9]+\) dem_node::world::DemWorld::step$" "$f" | sed -E 's/^c?fn=\(([0-9]+)\).*/\1/')
   n=$(awk -v id="cfn=($id)" '$1 == id {getline; split($1, a, "="); s += a[2]} END {print s + 0}' "$f")
   ann=$(callgrind_annotate --inclusive=yes "$f" 2>/dev/null)
-  incl() { { grep -m1 "$1 \[" <<<"$ann" || true; } | awk '{gsub(",", "", $1); print $1 + 0}'; }
+  incl() { { grep -m1 "$1 \[" <<<"$ann" || true; } | awk '{gsub(",", "", $1); print $1}'; }
   total=$(incl "dem_node::world::DemWorld::step")
   # The law's AVX entry (hosts without AVX run `evaluate_touching_any`, inlined: no count).
   law=$(incl "dem_node::contact::batch::evaluate_touching_avx")
   hash=$(cd "$out" && find . -name "*.csv" | sort | xargs sha256sum | sha256sum | cut -c1-8)
   [ "$n" -gt 0 ] || { echo "no steps counted for $b" >&2; exit 1; }
   printf "%-40s | %14d | %14d | %s (%d steps)\n" "$b" $((total / n)) $((${law:-0} / n)) "$hash" "$n"
+  if [ $lig = 1 ]; then
+    awk -v l=$lig_step -v d=$((total / n)) 'BEGIN {printf "%-40s   LIGGGHTS / this: %.2f (instructions per step)\n", "", l / d}'
+  fi
 done
