@@ -211,20 +211,24 @@ fn scan_own_pairs_within(
     let (k0, k1) = (first_start[c0] as usize, first_start[c1] as usize);
     touch.clear();
     touch.resize(k1 - k0, (0, 0, 0));
-    let buf = &mut touch[..];
+    // Slices of one length walked by one index (a zip with the index's open range is not
+    // a random-access zip: it stepped each of its four streams apart).
+    let m = k1 - k0;
+    let buf = &mut touch[..m];
+    let (pi, pj) = (&pair_i[k0..k1], &pair_j[k0..k1]);
+    let marks = &mut act[k0 - base..k1 - base];
+    let hists = &mut hist[k0 - base..k1 - base];
     let mut len = 0;
-    let pairs = pair_i[k0..k1].iter().zip(&pair_j[k0..k1]);
-    let marks = act[k0 - base..k1 - base].iter_mut();
-    let hists = hist[k0 - base..k1 - base].iter_mut();
-    for (((kk, (&i, &j)), act), hist) in (k0 - base..).zip(pairs).zip(marks).zip(hists) {
+    for q in 0..m {
+        let (i, j) = (pi[q], pj[q]);
         if j as usize >= b {
             continue;
         }
         let (i2, j2) = (i as usize, j as usize);
         let t = touching_within(p, i2, j2, reach2(i2, j2));
-        mark(t, act, hist);
+        mark(t, &mut marks[q], &mut hists[q]);
         if let Some(slot) = buf.get_mut(len) {
-            *slot = (kk as u32, i, j);
+            *slot = ((k0 - base + q) as u32, i, j);
         }
         len += usize::from(t);
     }
