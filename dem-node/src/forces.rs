@@ -100,8 +100,14 @@ fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -> Vec<&'a m
 /// radii alone (`dist² < (rᵢ + rⱼ)²`, centres apart), before any kinematics are loaded.
 #[inline(always)]
 fn touching(p: View, i: usize, j: usize) -> bool {
+    touching_within(p, i, j, reach2(p, i, j))
+}
+
+/// `(rᵢ + rⱼ)²`: within it two spheres touch.
+#[inline(always)]
+fn reach2(p: View, i: usize, j: usize) -> f64 {
     let rsum = p.radius[i] + p.radius[j];
-    touching_within(p, i, j, rsum * rsum)
+    rsum * rsum
 }
 
 /// [`touching`] with `(rᵢ + rⱼ)²` given (`reach2`).
@@ -184,12 +190,9 @@ fn scan_own_pairs(
             scan_own_pairs_within(p, |_, _| reach2, chunk, first_start, pairs, base, hist, act, touch);
         }
         None => {
-            let reach2 = |i: usize, j: usize| {
-                let rsum = p.radius[i] + p.radius[j];
-                rsum * rsum
-            };
+            let each = |i, j| reach2(p, i, j);
             #[rustfmt::skip]
-            scan_own_pairs_within(p, reach2, chunk, first_start, pairs, base, hist, act, touch);
+            scan_own_pairs_within(p, each, chunk, first_start, pairs, base, hist, act, touch);
         }
     }
 }
