@@ -68,11 +68,11 @@ if [ $lig = 1 ]; then
     python3 gen_block.py 10000 block10k >/dev/null
     liggghts -in in.liggghts_dump -log none -var DATA block10k.data -var E 1e7 -var DT $dt \
       -var NSTEPS 20000 -var PX 1 -var WRITE bed10k_soft.data -var DOWRITE 1 >dump.log
-    valgrind --tool=callgrind --callgrind-out-file=cg liggghts -in in.liggghts_dump -log none \
-      -var DATA bed10k_soft.data -var E 1e7 -var DT $dt -var NSTEPS "$steps" -var PX 1 >bed.log 2>&1
+    valgrind --tool=callgrind --toggle-collect='LAMMPS_NS::Verlet::run*' --callgrind-out-file=cg \
+      liggghts -in in.liggghts_dump -log none -var DATA bed10k_soft.data -var E 1e7 -var DT $dt -var NSTEPS "$steps" -var PX 1 >bed.log 2>&1
   )
   lig_ann=$(callgrind_annotate --inclusive=yes "$work/lig/cg" 2>/dev/null)
-  run=$({ grep -m1 "LAMMPS_NS::Verlet::run(int) \[" <<<"$lig_ann" || true; } | awk '{gsub(",", "", $1); print $1}')
+  run=$({ grep -m1 "PROGRAM TOTALS" <<<"$lig_ann" || true; } | awk '{gsub(",", "", $1); print $1}')
   [ "${run:-0}" -gt 0 ] || { echo "no count of LIGGGHTS' Verlet::run in $work/lig/cg" >&2; exit 1; }
   lig_step=$((run / steps))
 fi
@@ -86,7 +86,8 @@ for b in "$@"; do
   k=$((k + 1))
   out="$work/run$k"
   cp -r "$work/base" "$out"
-  valgrind --tool=callgrind --callgrind-out-file="$work/cg$k" "$b" run "$work/bed.toml" \
+  valgrind --tool=callgrind --toggle-collect='dem_node::world::DemWorld::step' \
+    --callgrind-out-file="$work/cg$k" "$b" run "$work/bed.toml" \
     --threads 1 --out "$out" --quiet --restart "$ckpt" >"$work/log$k" 2>&1 \
     || { echo "the resumed run of $b failed: see below" >&2; tail -5 "$work/log$k" >&2; exit 1; }
   f="$work/cg$k"
@@ -95,7 +96,9 @@ for b in "$@"; do
   n=$(awk -v id="cfn=($id)" '$1 == id {getline; split($1, a, "="); s += a[2]} END {print s + 0}' "$f")
   ann=$(callgrind_annotate --inclusive=yes "$f" 2>/dev/null)
   incl() { { grep -m1 "$1 \[" <<<"$ann" || true; } | awk '{gsub(",", "", $1); print $1}'; }
-  total=$(incl "dem_node::world::DemWorld::step")
+  # Everything run while a step is on the stack (--toggle-collect): the inclusive count of
+  # the function `step` alone misses the code inlined from it into rayon's closures.
+  total=$({ grep -m1 "PROGRAM TOTALS" <<<"$ann" || true; } | awk '{gsub(",", "", $1); print $1}')
   # The law's AVX entry (hosts without AVX run `evaluate_touching_any`, inlined: no count).
   law=$(incl "dem_node::contact::batch::evaluate_touching_avx")
   hash=$(cd "$out" && find . -name "*.csv" | sort | xargs sha256sum | sha256sum | cut -c1-8)
