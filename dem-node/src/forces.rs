@@ -344,6 +344,13 @@ impl DemWorld {
     /// adds this step's dissipation to the ledger.
     pub fn compute_forces(&mut self) {
         self.walls.check_engaged_flags();
+        if self.walls.clear_for != Some(self.neighbors.builds)
+            || self.walls.clear.len() != self.particles.len()
+        {
+            let half_skin = 0.5 * self.neighbors.skin;
+            #[rustfmt::skip]
+            self.walls.find_clear(self.neighbors.build_positions(), &self.particles.radius, half_skin, self.neighbors.builds);
+        }
         let dt = self.dt;
         let models = self.models;
         let gravity = self.gravity;
@@ -383,6 +390,7 @@ impl DemWorld {
         let wall_hist = &mut self.walls.history;
         let wall_engaged = &mut self.walls.maybe_engaged;
         let wall_load = &mut self.walls.load_sum;
+        let wall_clear = &self.walls.clear;
         self.walls.load_evaluations += 1;
         let particle_diss = &mut self.particle_dissipated;
         let batch = contact::batch::covers(&models);
@@ -591,23 +599,25 @@ impl DemWorld {
                                 let li = i - a;
                                 force[li] += f_first;
                                 torque[li] += t_first;
-                                let h = &mut wh[li * nw..(li + 1) * nw];
-                                let e = &mut we[li * nw..(li + 1) * nw];
-                                let l = &mut wl[li * nw..(li + 1) * nw];
-                                diss[li] = d_first
-                                    + wall_forces(
+                                // A particle clear of the walls adds what their test
+                                // would return for it: 0.
+                                let d_walls = match wall_clear[i] {
+                                    true => 0.0,
+                                    false => wall_forces(
                                         p,
                                         table,
                                         &models,
                                         walls,
                                         i,
-                                        h,
-                                        e,
-                                        l,
+                                        &mut wh[li * nw..(li + 1) * nw],
+                                        &mut we[li * nw..(li + 1) * nw],
+                                        &mut wl[li * nw..(li + 1) * nw],
                                         dt,
                                         &mut force[li],
                                         &mut torque[li],
-                                    );
+                                    ),
+                                };
+                                diss[li] = d_first + d_walls;
                             }
                         }
                     },
@@ -773,6 +783,127 @@ mod tests {
         assert!(f64::from_bits(reference.1 .1) > 0.0);
         for threads in [1, 2] {
             assert!(run(false, threads) == reference, "{threads} thread(s)");
+        }
+    }
+
+    /// Particles clear of the walls (`Walls::find_clear`) skip their walls' tests; every
+    /// wall tested for every particle gives the same bits: positions, velocities, spins,
+    /// wall springs, wall loads and the energy dissipated, over beads thrown at a box's five
+    /// walls and at a container's plates whose floor slides out (a gate), with rebuilds of
+    /// the list, on one and two threads.
+    #[test]
+    fn particles_clear_of_the_walls_give_the_bits_of_every_wall_tested() {
+        use rand::{Rng, SeedableRng};
+        let run = |every_wall: bool, threads: usize| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            let mut p = Particles::default();
+            let (d, n) = (3e-3, 8);
+            for k in 0..n * n * n {
+                let (a, b, c) = (k % n, (k / n) % n, k / (n * n));
+                let at = |m: usize, rng: &mut rand_chacha::ChaCha8Rng| {
+                    0.004 + 1.2 * d * m as f64 + rng.gen_range(-0.05..0.05) * d
+                };
+                // The first layers in a container whose floor is drawn out, the rest above.
+                let z = at(c, &mut rng) + if c < 2 { 0.0 } else { 0.01 };
+                p.push(NewParticle {
+                    x: Vec3::new(at(a, &mut rng), at(b, &mut rng), z),
+                    v: Vec3::new(
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..0.5),
+                    ),
+                    omega: Vec3::new(rng.gen_range(-50.0..50.0), 0.0, rng.gen_range(-50.0..50.0)),
+                    radius: d / 2.0,
+                    density: 2500.0,
+                    material: 0,
+                    set: 0,
+                });
+            }
+            let box_ = crate::pour::Container {
+                lo: Vec3::new(0.002, 0.002, 0.0015),
+                hi: Vec3::new(0.0316, 0.0316, 0.013),
+            };
+            let gate = crate::container::Gate {
+                speed: 2.0,
+                direction: Face::XMax,
+            };
+            let plates = crate::container::plates(&box_, 0.013, &gate, 0).expect("plates");
+            crate::parallel::with_threads(threads, || {
+                let mut w = DemWorld::new(
+                    WorldConfig {
+                        materials: vec![Material::glass(1e7, 0.25, 2500.0)],
+                        models: Default::default(),
+                        domain_lo: Vec3::zeros(),
+                        domain_hi: Vec3::new(0.04, 0.04, 0.08),
+                        walls: vec![
+                            (Face::ZMin, 0),
+                            (Face::XMin, 0),
+                            (Face::XMax, 0),
+                            (Face::YMin, 0),
+                            (Face::YMax, 0),
+                        ],
+                        gravity: Vec3::new(0.0, 0.0, -9.81),
+                        dt: 4e-6,
+                        skin: 3e-4,
+                        max_initial_overlap: 0.5,
+                        plates,
+                    },
+                    p,
+                )
+                .expect("world");
+                w.walls.test_every_wall = every_wall;
+                w.walls.clear_for = None;
+                let (mut clear_seen, mut engaged) = ((usize::MAX, 0), 0);
+                for _ in 0..40 {
+                    w.run_steps(50).expect("steps");
+                    let c = w.walls.clear.iter().filter(|&&c| c).count();
+                    clear_seen = (clear_seen.0.min(c), clear_seen.1.max(c));
+                    engaged = engaged.max(w.walls.maybe_engaged.iter().filter(|&&e| e).count());
+                }
+                let bits = |v: &[Vec3]| -> Vec<[u64; 3]> {
+                    v.iter()
+                        .map(|v| [v.x, v.y, v.z].map(f64::to_bits))
+                        .collect()
+                };
+                let springs: Vec<_> = w.walls.history.iter().map(|h| h.spring_t).collect();
+                let (loads, evaluations) = w.walls.summed_loads();
+                let loads: Vec<_> = loads.iter().map(|l| l.force).collect();
+                (
+                    (
+                        bits(&w.particles.x),
+                        bits(&w.particles.v),
+                        bits(&w.particles.omega),
+                    ),
+                    (
+                        bits(&springs),
+                        bits(&loads),
+                        evaluations,
+                        w.dissipated.to_bits(),
+                    ),
+                    (engaged, w.neighbors.builds, clear_seen),
+                )
+            })
+        };
+        let reference = run(true, 1);
+        let (engaged, builds, clear_seen) = reference.2;
+        // Enough happens for the test to mean something: wall contacts (the most held at
+        // once), rebuilds of the list, and (below) particles both clear and not.
+        assert!(
+            engaged > 10 && builds > 10,
+            "{engaged} wall contacts, {builds} builds"
+        );
+        assert_eq!(clear_seen.1, 0, "the knob tests every wall");
+        for threads in [1, 2] {
+            let got = run(false, threads);
+            let (lo, hi) = got.2 .2;
+            assert!(
+                hi > 50 && lo < 512 - 20,
+                "clear particles {lo}..{hi} of 512"
+            );
+            assert!(
+                (got.0.clone(), got.1.clone()) == (reference.0.clone(), reference.1.clone()),
+                "{threads} thread(s)"
+            );
         }
     }
 

@@ -147,6 +147,16 @@ pub struct Walls {
     /// find it empty (a quarter of the paper box's contact stage). Rebuilt from `history`
     /// whenever its length differs, which [`Walls::set_history`] forces.
     pub(crate) maybe_engaged: Vec<bool>,
+    /// Per particle: true when it can touch no wall until the neighbour list is next built
+    /// and holds no wall contact, so the force pass skips its walls (a fifth of a falling
+    /// block's instructions: five plane tests per particle per step). Found by
+    /// [`Walls::find_clear`] for the build `clear_for`.
+    pub(crate) clear: Vec<bool>,
+    /// The neighbour-list build `clear` was found for; `None` after [`Walls::set_history`].
+    pub(crate) clear_for: Option<u64>,
+    /// A test knob: no particle is ever clear, every wall is tested for every particle
+    /// (the force pass before `clear`, to compare bits with).
+    pub(crate) test_every_wall: bool,
     /// The wall's contact force on each particle, summed over the evaluations since t = 0,
     /// `[particle * walls + wall]`. Written only while in
     /// contact, so it costs nothing for particles away from the walls; summed per slot in
@@ -179,6 +189,9 @@ impl Walls {
             walls,
             history: Vec::new(),
             maybe_engaged: Vec::new(),
+            clear: Vec::new(),
+            clear_for: None,
+            test_every_wall: false,
             load_sum: Vec::new(),
             load_evaluations: 0,
         }
@@ -188,6 +201,48 @@ impl Walls {
     pub fn set_history(&mut self, history: Vec<ContactHistory>) {
         self.history = history;
         self.maybe_engaged.clear();
+        self.clear_for = None;
+    }
+
+    /// Find which particles are clear of every wall until the next build of the neighbour
+    /// list, from the positions `x_build` of its last build (empty: none is), for the build
+    /// numbered `build`. Between builds no particle is more than `half_skin` from its
+    /// position there (the list's own rebuild test, `|x − x_build|² > half_skin²`), so a
+    /// particle whose every wall plane is more than `half_skin · |n|` beyond its radius
+    /// there cannot reach one: `sphere_plane`'s overlap test `r − (x − p)·n ≤ 0` holds for
+    /// it at every position it can take (with 0.1 % of the skin to spare for round-off,
+    /// about 1e-16 m). A plate that slides moves in its own plane, which stays where it is.
+    /// A particle that holds a wall contact (`maybe_engaged`) is not clear: the full test
+    /// clears its history when the contact ends.
+    pub(crate) fn find_clear(
+        &mut self,
+        x_build: &[Vec3],
+        radius: &[f64],
+        half_skin: f64,
+        build: u64,
+    ) {
+        let n = radius.len();
+        let nw = self.walls.len();
+        self.clear.clear();
+        if x_build.len() != n || self.maybe_engaged.len() != n * nw || self.test_every_wall {
+            self.clear.resize(n, false);
+        } else {
+            let reach: Vec<f64> = self
+                .walls
+                .iter()
+                .map(|w| 1.001 * half_skin * w.normal.norm())
+                .collect();
+            let walls = &self.walls;
+            self.clear.extend((0..n).map(|i| {
+                let (x, r) = (x_build[i], radius[i]);
+                !self.maybe_engaged[i * nw..(i + 1) * nw].iter().any(|&e| e)
+                    && walls
+                        .iter()
+                        .zip(&reach)
+                        .all(|(w, &d)| (x - w.point).dot(&w.normal) - r > d)
+            }));
+        }
+        self.clear_for = Some(build);
     }
 
     /// Rebuild `maybe_engaged` from the histories when it is not for them.
@@ -246,5 +301,55 @@ impl Walls {
     pub fn clear_loads(&mut self) {
         self.load_sum.fill(Vec3::zeros());
         self.load_evaluations = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A particle is clear of a wall only beyond its radius plus half the skin (and 0.1 % of
+    /// it for round-off), only without a wall contact held, and only for the positions of a
+    /// build; a history put back forgets which are.
+    #[test]
+    fn a_particle_is_clear_only_beyond_half_the_skin_and_without_a_contact() {
+        let (r, half_skin) = (1e-3, 1e-4);
+        let mut walls = Walls::for_box(
+            &[(Face::ZMin, 0), (Face::XMin, 0)],
+            Vec3::zeros(),
+            Vec3::repeat(0.1),
+        );
+        walls.resize(4);
+        walls.check_engaged_flags();
+        let far = 0.05;
+        let x = [
+            Vec3::new(far, far, r + 1.0011 * half_skin),
+            Vec3::new(far, far, r + half_skin),
+            Vec3::new(r + 1.0011 * half_skin, far, far),
+            Vec3::new(far, far, far),
+        ];
+        let radius = [r; 4];
+        walls.find_clear(&x, &radius, half_skin, 7);
+        assert_eq!(walls.clear, vec![true, false, true, true]);
+        assert_eq!(walls.clear_for, Some(7));
+        // A wall contact held (even far from it: its history is cleared by the full test).
+        walls.maybe_engaged[3 * 2 + 1] = true;
+        walls.find_clear(&x, &radius, half_skin, 8);
+        assert_eq!(walls.clear, vec![true, false, true, false]);
+        // No build positions (the list not built for these particles), or the knob: none.
+        walls.find_clear(&[], &radius, half_skin, 9);
+        assert_eq!(walls.clear, vec![false; 4]);
+        walls.maybe_engaged[3 * 2 + 1] = false;
+        walls.test_every_wall = true;
+        walls.find_clear(&x, &radius, half_skin, 10);
+        assert_eq!(walls.clear, vec![false; 4]);
+        // A NaN position is never clear.
+        walls.test_every_wall = false;
+        let nan = [Vec3::new(f64::NAN, far, far), x[1], x[2], x[3]];
+        walls.find_clear(&nan, &radius, half_skin, 11);
+        assert_eq!(walls.clear, vec![false, false, true, true]);
+        let h = walls.history.clone();
+        walls.set_history(h);
+        assert_eq!(walls.clear_for, None);
     }
 }
