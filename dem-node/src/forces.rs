@@ -113,7 +113,13 @@ fn reach2(p: View, i: usize, j: usize) -> f64 {
 /// [`touching`] with `(rᵢ + rⱼ)²` given (`reach2`).
 #[inline(always)]
 fn touching_within(p: View, i: usize, j: usize, reach2: f64) -> bool {
-    let dist2 = (p.x[j] - p.x[i]).norm_squared();
+    touching_from(p.x[i], p.x[j], reach2)
+}
+
+/// [`touching_within`] for centres `xi`, `xj`.
+#[inline(always)]
+fn touching_from(xi: Vec3, xj: Vec3, reach2: f64) -> bool {
+    let dist2 = (xj - xi).norm_squared();
     // The negations of `spheres`' tests (`√(dist²) ≤ 0` is `dist² ≤ 0`: a sum of squares is
     // never −0), so that a NaN touches here as there.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -170,7 +176,7 @@ fn scan_pairs(
 /// tests in the same order as [`touching`]; when all particles share one radius
 /// (`uniform`), `(rᵢ + rⱼ)²` is worked out once.
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
+#[inline(never)]
 fn scan_own_pairs(
     p: View,
     uniform: Option<Uniform>,
@@ -222,16 +228,26 @@ fn scan_own_pairs_within(
     let marks = &mut act[k0 - base..k1 - base];
     let hists = &mut hist[k0 - base..k1 - base];
     let mut len = 0;
-    for q in 0..m {
-        let (i, j) = (pi[q], pj[q]);
-        if j as usize >= b {
+    let xs = &p.x[..b];
+    let kb = (k0 - base) as u32;
+    // The last domain (every domain on one thread) has no pair whose second member lies
+    // beyond it: its loop has no test for one (a branch out of the loop, which made LLVM
+    // lay it out as a loop of its own and spill the main one's registers).
+    let all_own = b == p.x.len();
+    for (q, ((&i, &j), (act, h))) in pi
+        .iter()
+        .zip(pj)
+        .zip(marks.iter_mut().zip(hists.iter_mut()))
+        .enumerate()
+    {
+        let (i2, j2) = (i as usize, j as usize);
+        if !all_own && j2 >= xs.len() {
             continue;
         }
-        let (i2, j2) = (i as usize, j as usize);
-        let t = touching_within(p, i2, j2, reach2(i2, j2));
-        mark(t, &mut marks[q], &mut hists[q]);
+        let t = touching_from(xs[i2], xs[j2], reach2(i2, j2));
+        mark(t, act, h);
         if let Some(slot) = buf.get_mut(len) {
-            *slot = ((k0 - base + q) as u32, i, j);
+            *slot = (kb + q as u32, i, j);
         }
         len += usize::from(t);
     }
