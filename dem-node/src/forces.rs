@@ -543,9 +543,13 @@ impl DemWorld {
                     |(d, ((((((((force, torque), diss), hist), act), wh), we), wl), scratch))| {
                         let (a, b) = ranges[d];
                         let base = first_start[a] as usize;
-                        for (di, (f, t)) in force.iter_mut().zip(torque.iter_mut()).enumerate() {
-                            let i = a + di;
-                            *f = mass[i] * gravity + ext_force[i];
+                        for (((f, t), m), e) in force
+                            .iter_mut()
+                            .zip(torque.iter_mut())
+                            .zip(&mass[a..b])
+                            .zip(&ext_force[a..b])
+                        {
+                            *f = *m * gravity + e;
                             *t = Vec3::zeros();
                         }
                         // The cross pairs of earlier domains come first in the list.
