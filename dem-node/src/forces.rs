@@ -355,6 +355,101 @@ fn wall_forces(
     diss
 }
 
+/// What the sweep reads besides the contacts.
+#[derive(Clone, Copy)]
+struct SweepInputs<'a> {
+    p: View<'a>,
+    table: &'a PairTable,
+    models: &'a ContactModels,
+    walls: &'a [Wall],
+    /// Per particle: clear of the walls ([`crate::walls::Walls::find_clear`]).
+    wall_clear: &'a [bool],
+    first_start: &'a [u32],
+    dt: f64,
+}
+
+/// What the sweep of one domain writes: its particles' forces, torques and dissipation,
+/// and their wall histories, flags and loads (`[particle * walls + wall]`); `a` is its first
+/// particle.
+struct DomainOut<'a> {
+    a: usize,
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    diss: &'a mut [f64],
+    wall_hist: &'a mut [ContactHistory],
+    wall_engaged: &'a mut [bool],
+    wall_load: &'a mut [Vec3],
+}
+
+/// Add the contacts of particles `c0..c1` in list order: the chunk's own touching pairs
+/// (`touch` with `outs`, list index `touch.0 + base`) merged with the domain's touching
+/// cross pairs (`own_cross`, list index and output, consumed as far as this chunk's
+/// pairs go); then each particle's walls. A function of its own, not inlined into the
+/// force pass, whose many live values spilled this loop's registers.
+#[inline(never)]
+fn add_chunk(
+    s: SweepInputs,
+    out: &mut DomainOut,
+    (c0, c1): (usize, usize),
+    base: usize,
+    (touch, outs): (&[Touching], &[contact::ContactOutput]),
+    own_cross: &mut std::iter::Peekable<impl Iterator<Item = (usize, contact::ContactOutput)>>,
+) {
+    let (a, radius, nw) = (out.a, s.p.radius, s.walls.len());
+    let (force, torque) = (&mut *out.force, &mut *out.torque);
+    let mut own_pairs = touch
+        .iter()
+        .zip(outs.iter())
+        .map(|(t, c)| (t.0 as usize + base, t.2 as usize, c))
+        .peekable();
+    for i in c0..c1 {
+        let end = s.first_start[i + 1] as usize;
+        let (mut f_first, mut t_first, mut d_first) = (Vec3::zeros(), Vec3::zeros(), 0.0);
+        loop {
+            // The own pairs before the next cross pair (or i's end), then that cross pair:
+            // list order.
+            let stop = own_cross.peek().map_or(end, |o| o.0.min(end));
+            while let Some((_, j, c)) = own_pairs.next_if(|o| o.0 < stop) {
+                force[j - a] -= c.force;
+                torque[j - a] += radius[j] * c.n_cross_ft - c.moment;
+                f_first += c.force;
+                t_first += radius[i] * c.n_cross_ft + c.moment;
+                d_first += c.dissipated;
+            }
+            if stop == end {
+                break;
+            }
+            let Some((_, c)) = own_cross.next() else {
+                break;
+            };
+            f_first += c.force;
+            t_first += radius[i] * c.n_cross_ft + c.moment;
+            d_first += c.dissipated;
+        }
+        let li = i - a;
+        force[li] += f_first;
+        torque[li] += t_first;
+        // A particle clear of the walls adds what their test would return for it: 0.
+        let d_walls = match s.wall_clear[i] {
+            true => 0.0,
+            false => wall_forces(
+                s.p,
+                s.table,
+                s.models,
+                s.walls,
+                i,
+                &mut out.wall_hist[li * nw..(li + 1) * nw],
+                &mut out.wall_engaged[li * nw..(li + 1) * nw],
+                &mut out.wall_load[li * nw..(li + 1) * nw],
+                s.dt,
+                &mut force[li],
+                &mut torque[li],
+            ),
+        };
+        out.diss[li] = d_first + d_walls;
+    }
+}
+
 impl DemWorld {
     /// Contact, wall, body and coupling forces for the current positions and velocities;
     /// adds this step's dissipation to the ledger.
@@ -518,6 +613,15 @@ impl DemWorld {
                     });
             }
             let cross = &*cross;
+            let inputs = SweepInputs {
+                p,
+                table,
+                models: &models,
+                walls,
+                wall_clear,
+                first_start,
+                dt,
+            };
             let wall_ranges: Vec<(usize, usize)> =
                 ranges.iter().map(|&(a, b)| (a * nw, b * nw)).collect();
             let f_parts = split_spans(force, &ranges);
@@ -569,6 +673,15 @@ impl DemWorld {
                             .filter_map(|(&k, &(_, c))| c.map(|c| (k as usize, c)))
                             .peekable();
                         let (touch, outs) = scratch;
+                        let mut out = DomainOut {
+                            a,
+                            force,
+                            torque,
+                            diss,
+                            wall_hist: wh,
+                            wall_engaged: we,
+                            wall_load: wl,
+                        };
                         for c0 in (a..b).step_by(SWEEP_CHUNK) {
                             let c1 = (c0 + SWEEP_CHUNK).min(b);
                             // The chunk's own touching pairs (second member in this domain),
@@ -586,59 +699,14 @@ impl DemWorld {
                                 touch,
                             );
                             evaluate_pairs(law, batch, touch, hist, outs);
-                            let mut own_pairs = touch
-                                .iter()
-                                .zip(outs.iter())
-                                .map(|(t, c)| (t.0 as usize + base, t.2 as usize, c))
-                                .peekable();
-                            for i in c0..c1 {
-                                let end = first_start[i + 1] as usize;
-                                let (mut f_first, mut t_first, mut d_first) =
-                                    (Vec3::zeros(), Vec3::zeros(), 0.0);
-                                loop {
-                                    // The own pairs before the next cross pair (or i's end),
-                                    // then that cross pair: list order.
-                                    let stop = own_cross.peek().map_or(end, |o| o.0.min(end));
-                                    while let Some((_, j, c)) = own_pairs.next_if(|o| o.0 < stop) {
-                                        force[j - a] -= c.force;
-                                        torque[j - a] += radius[j] * c.n_cross_ft - c.moment;
-                                        f_first += c.force;
-                                        t_first += radius[i] * c.n_cross_ft + c.moment;
-                                        d_first += c.dissipated;
-                                    }
-                                    if stop == end {
-                                        break;
-                                    }
-                                    let Some((_, c)) = own_cross.next() else {
-                                        break;
-                                    };
-                                    f_first += c.force;
-                                    t_first += radius[i] * c.n_cross_ft + c.moment;
-                                    d_first += c.dissipated;
-                                }
-                                let li = i - a;
-                                force[li] += f_first;
-                                torque[li] += t_first;
-                                // A particle clear of the walls adds what their test
-                                // would return for it: 0.
-                                let d_walls = match wall_clear[i] {
-                                    true => 0.0,
-                                    false => wall_forces(
-                                        p,
-                                        table,
-                                        &models,
-                                        walls,
-                                        i,
-                                        &mut wh[li * nw..(li + 1) * nw],
-                                        &mut we[li * nw..(li + 1) * nw],
-                                        &mut wl[li * nw..(li + 1) * nw],
-                                        dt,
-                                        &mut force[li],
-                                        &mut torque[li],
-                                    ),
-                                };
-                                diss[li] = d_first + d_walls;
-                            }
+                            add_chunk(
+                                inputs,
+                                &mut out,
+                                (c0, c1),
+                                base,
+                                (touch, outs),
+                                &mut own_cross,
+                            );
                         }
                     },
                 );
