@@ -197,15 +197,30 @@ pub fn kick_drift(
 }
 
 /// Second half kick with the forces of the new positions. Returns true when every particle
-/// is finite and inside `[lo, hi]` (checked in the same pass; NaN fails every comparison).
+/// is finite and inside `[lo, hi]`, checked in the same pass per chunk: the chunk's lowest
+/// and highest coordinates against the box, and the sum of every position, velocity and
+/// spin component for finiteness (a NaN or an infinity anywhere makes it non-finite). It
+/// can say false where [`state_ok`] would pass every particle (a sum that overflows, at
+/// 1e308); the caller then tests them one by one, as on a true failure.
 pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3, medium: Medium) -> bool {
     let h = 0.5 * dt;
     chunks(p)
         .map(|mut ch| {
-            let mut ok = true;
             let x = std::mem::take(&mut ch.x);
-            ch.half_kicks(h, medium, |i, v, w| ok &= state_ok(x[i], v, w, lo, hi));
-            ok
+            let (mut low, mut high) = (
+                crate::Vec3::repeat(f64::INFINITY),
+                -crate::Vec3::repeat(f64::INFINITY),
+            );
+            let mut sum = crate::Vec3::zeros();
+            ch.half_kicks(h, medium, |i, v, w| {
+                let xi = x[i];
+                for a in 0..3 {
+                    low[a] = if xi[a] < low[a] { xi[a] } else { low[a] };
+                    high[a] = if xi[a] > high[a] { xi[a] } else { high[a] };
+                }
+                sum += xi + v + w;
+            });
+            x.is_empty() || (sum.sum().is_finite() && inside(low, lo, hi) && inside(high, lo, hi))
         })
         .reduce(|| true, |a, b| a & b)
 }
@@ -219,9 +234,13 @@ pub fn state_ok(
     lo: crate::Vec3,
     hi: crate::Vec3,
 ) -> bool {
-    let inside =
-        x.x >= lo.x && x.y >= lo.y && x.z >= lo.z && x.x <= hi.x && x.y <= hi.y && x.z <= hi.z;
-    inside && (v.sum() + w.sum()).is_finite()
+    inside(x, lo, hi) && (v.sum() + w.sum()).is_finite()
+}
+
+/// `x` inside the box `[lo, hi]` (a NaN coordinate is not).
+#[inline(always)]
+fn inside(x: crate::Vec3, lo: crate::Vec3, hi: crate::Vec3) -> bool {
+    x.x >= lo.x && x.y >= lo.y && x.z >= lo.z && x.x <= hi.x && x.y <= hi.y && x.z <= hi.z
 }
 
 /// Add the drag impulse `h β (u_f − v_new)` of one implicit half kick to the ledger, so the
@@ -340,6 +359,45 @@ mod tests {
             Vec3::new(0.598, 2.0, 2.0),
             Medium::Fluid
         ));
+    }
+
+    /// The second kick's state check, made per chunk (lowest and highest coordinates, the sum
+    /// of every component), fails exactly where one particle's [`state_ok`] fails: a
+    /// position beyond each face of the box, a NaN or infinite position, velocity or spin,
+    /// in any of the three chunks; and passes a state that is fine.
+    #[test]
+    fn the_chunked_state_check_fails_where_a_particle_does() {
+        let (dt, lo, hi) = (2.5e-5, Vec3::repeat(-1.0), Vec3::repeat(2.0));
+        assert!(kick(&mut beads(), dt, lo, hi, Medium::Fluid));
+        assert!(kick(&mut beads(), dt, lo, hi, Medium::Dry));
+        type Spoil = fn(&mut Particles, usize);
+        let spoils: [(&str, Spoil); 9] = [
+            ("below x", |p, i| p.x[i].x = -1.5),
+            ("above y", |p, i| p.x[i].y = 2.5),
+            ("below z", |p, i| p.x[i].z = -1.0 - 1e-9),
+            ("above z", |p, i| p.x[i].z = 3.0),
+            ("NaN position", |p, i| p.x[i].y = f64::NAN),
+            ("NaN velocity", |p, i| p.v[i].z = f64::NAN),
+            ("infinite velocity", |p, i| p.v[i].x = f64::NEG_INFINITY),
+            ("NaN spin", |p, i| p.omega[i].x = f64::NAN),
+            ("infinite spin", |p, i| p.omega[i].z = f64::INFINITY),
+        ];
+        for (what, spoil) in spoils {
+            for i in [0, 300, 599] {
+                for medium in [Medium::Fluid, Medium::Dry] {
+                    let mut p = beads();
+                    spoil(&mut p, i);
+                    let mut one = p.clone();
+                    assert!(!kick(&mut p, dt, lo, hi, medium), "{what}, particle {i}");
+                    // The same state after the kick, one particle at a time, fails too.
+                    kick(&mut one, dt, lo, hi, medium);
+                    let bad = (0..one.len())
+                        .filter(|&k| !state_ok(one.x[k], one.v[k], one.omega[k], lo, hi))
+                        .collect::<Vec<_>>();
+                    assert_eq!(bad, vec![i], "{what}, particle {i}");
+                }
+            }
+        }
     }
 
     /// With every β, fluid velocity and added mass zero, the dry kicks give the bits of the
