@@ -22,7 +22,7 @@ use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
 use crate::material::PairTable;
 use crate::neighbor::NeighborList;
-use crate::parallel::det_sum;
+use crate::parallel::{det_sum, split_spans};
 use crate::particles::{ParticleView as View, Particles};
 use crate::walls::Wall;
 use crate::world::DemWorld;
@@ -75,25 +75,6 @@ fn balanced_domains(first_start: &[u32], active: &[bool], parts: usize) -> Vec<u
         cost.push(c);
     }
     domain_bounds(&cost, parts)
-}
-
-/// `s` cut at the ascending, disjoint `spans` (empty spans give empty parts; gaps are
-/// skipped).
-fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -> Vec<&'a mut [T]> {
-    let mut parts = Vec::with_capacity(spans.len());
-    let mut at = 0;
-    for &(a, b) in spans {
-        if a >= b {
-            parts.push(<&mut [T]>::default());
-            continue;
-        }
-        let (_, rest) = std::mem::take(&mut s).split_at_mut(a - at);
-        let (part, rest) = rest.split_at_mut(b - a);
-        parts.push(part);
-        s = rest;
-        at = b;
-    }
-    parts
 }
 
 /// Whether pair (i, j) touches: the test of [`ContactGeometry::spheres`] on positions and
@@ -786,7 +767,7 @@ mod tests {
             vec![0, 1, 2]
         );
         let mut v: Vec<u32> = (0..10).collect();
-        let parts = super::split_spans(&mut v, &[(1, 3), (3, 3), (6, 9)]);
+        let parts = crate::parallel::split_spans(&mut v, &[(1, 3), (3, 3), (6, 9)]);
         let got: Vec<Vec<u32>> = parts.into_iter().map(|p| p.to_vec()).collect();
         assert_eq!(got, vec![vec![1, 2], vec![], vec![6, 7, 8]]);
     }

@@ -6,7 +6,7 @@
 //! carried over to the new list on rebuild by matching (i, j).
 
 use crate::contact::ContactHistory;
-use crate::parallel::CHUNK;
+use crate::parallel::{split_spans, CHUNK};
 use crate::particles::Particles;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -91,6 +91,17 @@ impl NeighborList {
 
         // Neighbours j > i of each particle, in fixed chunks (deterministic for any thread count).
         let skin = self.skin;
+        // One radius for all (by its bits): the cut-off `(rᵢ + rⱼ + skin)²` worked out once,
+        // by the same operations.
+        let r0 = p.radius[0];
+        let one_cut2 = p
+            .radius
+            .iter()
+            .all(|r| r.to_bits() == r0.to_bits())
+            .then(|| {
+                let cut = r0 + r0 + skin;
+                cut * cut
+            });
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -104,8 +115,11 @@ impl NeighborList {
                     let ri = p.radius[i];
                     grid.for_each_near(xi, |j| {
                         if j > i {
-                            let cut = ri + p.radius[j] + skin;
-                            if (p.x[j] - xi).norm_squared() < cut * cut {
+                            let cut2 = one_cut2.unwrap_or_else(|| {
+                                let cut = ri + p.radius[j] + skin;
+                                cut * cut
+                            });
+                            if (p.x[j] - xi).norm_squared() < cut2 {
                                 js.push(j as u32);
                             }
                         }
@@ -137,21 +151,39 @@ impl NeighborList {
         let old_j = std::mem::take(&mut self.pair_j);
         let old_h = std::mem::take(&mut self.history);
         let old_a = std::mem::take(&mut self.active);
-        let carried: Vec<(ContactHistory, bool)> = (0..total)
-            .into_par_iter()
-            .map(|k| {
-                let i = pair_i[k] as usize;
-                if i + 1 >= old_first.len() {
-                    return (ContactHistory::default(), false);
-                }
-                let (a, b) = (old_first[i] as usize, old_first[i + 1] as usize);
-                match old_j[a..b].binary_search(&pair_j[k]) {
-                    Ok(pos) => (old_h[a + pos], old_a[a + pos]),
-                    Err(_) => (ContactHistory::default(), false),
-                }
+        // A particle's old and new pairs are both sorted by j: one walk through each,
+        // per fixed chunk of particles, straight into the new arrays.
+        let mut history = vec![ContactHistory::default(); total];
+        let mut active = vec![false; total];
+        let chunk_spans: Vec<(usize, usize)> = (0..n.div_ceil(CHUNK))
+            .map(|c| {
+                let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                (first_start[lo] as usize, first_start[hi] as usize)
             })
             .collect();
-        let (history, active): (Vec<ContactHistory>, Vec<bool>) = carried.into_iter().unzip();
+        let h_parts = split_spans(&mut history, &chunk_spans);
+        let a_parts = split_spans(&mut active, &chunk_spans);
+        h_parts
+            .into_par_iter()
+            .zip(a_parts)
+            .enumerate()
+            .for_each(|(c, (h, a))| {
+                let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let base = first_start[lo] as usize;
+                // Particles added since the old list have no history.
+                for i in lo..hi.min(old_first.len().saturating_sub(1)) {
+                    let (mut q, q_end) = (old_first[i] as usize, old_first[i + 1] as usize);
+                    for k in first_start[i] as usize..first_start[i + 1] as usize {
+                        let j = pair_j[k];
+                        while q < q_end && old_j[q] < j {
+                            q += 1;
+                        }
+                        if q < q_end && old_j[q] == j {
+                            (h[k - base], a[k - base]) = (old_h[q], old_a[q]);
+                        }
+                    }
+                }
+            });
 
         // Incidence of each particle as the second member of a pair.
         let mut second_start = vec![0u32; n + 1];
@@ -241,10 +273,10 @@ impl CellGrid {
 
     #[inline(always)]
     fn coords(lo: Vec3, inv_cell: f64, dims: [usize; 3], x: &Vec3) -> [usize; 3] {
-        [0, 1, 2].map(|a| {
-            let c = ((x[a] - lo[a]) * inv_cell).floor();
-            (c.max(0.0) as usize).min(dims[a] - 1)
-        })
+        // `as` truncates towards zero and saturates (a negative or NaN value gives 0): for
+        // c ≥ 0 that is the floor, below it 0 as `floor().max(0.0)` gave, without a call of
+        // `floor` (which SSE2 has no instruction for).
+        [0, 1, 2].map(|a| (((x[a] - lo[a]) * inv_cell) as usize).min(dims[a] - 1))
     }
 
     /// Call `f(j)` for every particle in the 27 cells around `x`.
@@ -293,60 +325,104 @@ mod tests {
         p
     }
 
-    #[test]
-    fn list_holds_exactly_the_pairs_within_cutoff_as_brute_force_finds_them() {
-        let p = random_cloud(800, 4);
-        let mut nl = NeighborList::new(1e-3);
-        nl.build(&p);
+    /// The list's pairs as brute force finds them, sorted by (i, j).
+    fn brute_pairs(p: &Particles, skin: f64) -> Vec<(u32, u32)> {
         let mut brute = Vec::new();
         for i in 0..p.len() {
             for j in i + 1..p.len() {
-                let cut = p.radius[i] + p.radius[j] + 1e-3;
+                let cut = p.radius[i] + p.radius[j] + skin;
                 if (p.x[j] - p.x[i]).norm_squared() < cut * cut {
                     brute.push((i as u32, j as u32));
                 }
             }
         }
-        let listed: Vec<(u32, u32)> = nl
-            .pair_i
-            .iter()
-            .copied()
-            .zip(nl.pair_j.iter().copied())
-            .collect();
-        assert_eq!(listed, brute, "sorted by (i, j) and complete");
-        // Incidence: every pair appears once under its first and once under its second member.
-        for (k, &(i, j)) in listed.iter().enumerate() {
-            let (a, b) = (
-                nl.first_start[i as usize] as usize,
-                nl.first_start[i as usize + 1] as usize,
-            );
-            assert!((a..b).contains(&k));
-            let sec = &nl.second_pairs
-                [nl.second_start[j as usize] as usize..nl.second_start[j as usize + 1] as usize];
-            assert!(sec.contains(&(k as u32)));
+        brute
+    }
+
+    /// Exactly the pairs within the cut-off, sorted by (i, j), grouped by first member: for
+    /// radii that differ and for one radius (whose cut-off is worked out once).
+    #[test]
+    fn list_holds_exactly_the_pairs_within_cutoff_as_brute_force_finds_them() {
+        let mut one_radius = random_cloud(800, 5);
+        one_radius.radius.fill(1.5e-3);
+        for p in [random_cloud(800, 4), one_radius] {
+            let mut nl = NeighborList::new(1e-3);
+            nl.build(&p);
+            let brute = brute_pairs(&p, 1e-3);
+            assert!(brute.len() > 200, "{} pairs", brute.len());
+            let listed: Vec<(u32, u32)> = nl
+                .pair_i
+                .iter()
+                .copied()
+                .zip(nl.pair_j.iter().copied())
+                .collect();
+            assert_eq!(listed, brute, "sorted by (i, j) and complete");
+            // Incidence: every pair appears once under its first and once under its second member.
+            for (k, &(i, j)) in listed.iter().enumerate() {
+                let (a, b) = (
+                    nl.first_start[i as usize] as usize,
+                    nl.first_start[i as usize + 1] as usize,
+                );
+                assert!((a..b).contains(&k));
+                let sec = &nl.second_pairs[nl.second_start[j as usize] as usize
+                    ..nl.second_start[j as usize + 1] as usize];
+                assert!(sec.contains(&(k as u32)));
+            }
         }
     }
 
+    /// A rebuild carries the history and contact flag of exactly the pairs in both lists,
+    /// each to its own pair; new pairs, and the pairs of particles added since, start empty.
     #[test]
     fn history_survives_a_rebuild_and_follows_its_pair() {
+        use std::collections::HashMap;
         let mut p = random_cloud(300, 9);
         let mut nl = NeighborList::new(1e-3);
         nl.build(&p);
-        for (k, h) in nl.history.iter_mut().enumerate() {
-            h.spring_twist = (nl.pair_i[k] * 100_000 + nl.pair_j[k]) as f64;
-        }
-        // Move everything a little and rebuild: surviving pairs keep their tag.
-        for x in p.x.iter_mut() {
-            x.z += 1e-4;
-        }
-        p.x[0].x += 0.01;
-        nl.build(&p);
+        let tag = |i: u32, j: u32| (i * 100_000 + j) as f64;
+        let mut old = HashMap::new();
         for k in 0..nl.len() {
-            let tag = nl.history[k].spring_twist;
-            if tag != 0.0 {
-                assert_eq!(tag, (nl.pair_i[k] * 100_000 + nl.pair_j[k]) as f64);
+            let (i, j) = (nl.pair_i[k], nl.pair_j[k]);
+            nl.history[k].spring_twist = tag(i, j);
+            nl.active[k] = k % 3 == 0;
+            old.insert((i, j), nl.active[k]);
+        }
+        // Move everything (some pairs part, some meet) and add particles, then rebuild.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(10);
+        for x in p.x.iter_mut() {
+            *x += Vec3::new(rng.gen_range(-2e-3..2e-3), 0.0, rng.gen_range(-2e-3..2e-3));
+        }
+        let more = random_cloud(40, 11);
+        for i in 0..more.len() {
+            p.push(NewParticle {
+                x: more.x[i],
+                v: Vec3::zeros(),
+                omega: Vec3::zeros(),
+                radius: more.radius[i],
+                density: 2500.0,
+                material: 0,
+                set: 0,
+            });
+        }
+        nl.build(&p);
+        let (mut kept, mut new) = (0, 0);
+        for k in 0..nl.len() {
+            let (i, j) = (nl.pair_i[k], nl.pair_j[k]);
+            match old.get(&(i, j)) {
+                Some(&act) => {
+                    assert_eq!((nl.history[k].spring_twist, nl.active[k]), (tag(i, j), act));
+                    kept += 1;
+                }
+                None => {
+                    assert_eq!(
+                        (nl.history[k], nl.active[k]),
+                        (ContactHistory::default(), false)
+                    );
+                    new += 1;
+                }
             }
         }
-        assert!(nl.history.iter().any(|h| h.spring_twist != 0.0));
+        assert!(kept > 20 && new > 10, "{kept} pairs kept, {new} new");
+        assert!(old.len() > kept, "some pairs parted");
     }
 }

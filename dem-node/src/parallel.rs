@@ -47,3 +47,22 @@ pub fn with_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R 
         Err(_) => f(),
     }
 }
+
+/// `s` cut at the ascending, disjoint `spans` (empty spans give empty parts; gaps are
+/// skipped).
+pub(crate) fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -> Vec<&'a mut [T]> {
+    let mut parts = Vec::with_capacity(spans.len());
+    let mut at = 0;
+    for &(a, b) in spans {
+        if a >= b {
+            parts.push(<&mut [T]>::default());
+            continue;
+        }
+        let (_, rest) = std::mem::take(&mut s).split_at_mut(a - at);
+        let (part, rest) = rest.split_at_mut(b - a);
+        parts.push(part);
+        s = rest;
+        at = b;
+    }
+    parts
+}
