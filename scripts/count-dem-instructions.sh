@@ -15,21 +15,29 @@
 # natively, then STEPS steps of the bed under callgrind; the instructions of
 # `Verlet::run`, the time loop), and each binary's ratio to it is printed.
 #
+# With --at S, the window starts at step S of the dump instead (1 <= S <= 20000; e.g. 1000
+# while the block falls, 8000 at the impact): dem-node resumes from a checkpoint at step S
+# (the same bits as the dump run straight through), LIGGGHTS from a `write_data` file of its
+# own dump at step S, which holds no contact history: its window counts the same work, not
+# the same bits.
+#
 # Instructions are not time: a change that trades instructions for cache misses or
 # divisions can go either way. Use it to compare builds, and time them when the machine
 # is quiet (scripts/bench-dem-vs-liggghts.sh, `dem-node bench`).
 #
-# Usage: scripts/count-dem-instructions.sh [--steps N] [--liggghts] DEM_NODE_BINARY...
+# Usage: scripts/count-dem-instructions.sh [--steps N] [--at S] [--liggghts] DEM_NODE_BINARY...
 #   (default: target/release/dem-node, built first; N = 100). About 1 minute per binary
 #   plus 40 s for the checkpoint (LIGGGHTS: 40 s more). Needs: valgrind (apt-get install -y
 #   valgrind); for --liggghts also liggghts and python3.
 set -euo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 steps=100
+at=20000
 lig=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --steps) steps=$2; shift 2 ;;
+    --at) at=$2; shift 2 ;;
     --liggghts) lig=1; shift ;;
     *) break ;;
   esac
@@ -45,11 +53,13 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 dt=2.5662e-5
 # The same scene text for the checkpoint and the resumed runs (a checkpoint is tied to its
-# scene's text): 20 000 steps, then STEPS more.
-duration=$(awk -v s="$steps" -v dt=$dt 'BEGIN {printf "%.6f", (20000 + s + 0.5) * dt}')
+# scene's text): AT steps (20 000: the settled bed), then STEPS more.
+case "$at" in ''|*[!0-9]*) echo "--at takes a step number from 1 to 20000, not '$at'" >&2; exit 2 ;; esac
+[ "$at" -ge 1 ] && [ "$at" -le 20000 ] || { echo "--at takes a step number from 1 to 20000, not $at" >&2; exit 2; }
+duration=$(awk -v a="$at" -v s="$steps" -v dt=$dt 'BEGIN {printf "%.6f", (a + s + 0.5) * dt}')
 sed "s/^duration = .*/duration = $duration/" "$top/dem-node/scenes/bench_dump.toml" > "$work/bed.toml"
-every=$(awk -v dt=$dt 'BEGIN {printf "%.6f", 20000 * dt}')
-echo "checkpoint of the settled bed (20 000 steps, $1) ..." >&2
+every=$(awk -v a="$at" -v dt=$dt 'BEGIN {printf "%.6f", a * dt}')
+echo "checkpoint at step $at of the dump ($1) ..." >&2
 "$1" run "$work/bed.toml" --out "$work/base" --threads 1 --quiet --checkpoint-every "$every" >/dev/null
 ckpt=$(find "$work/base/checkpoints" -name dem.ckpt | sort | head -1)
 [ -n "$ckpt" ] || { echo "no checkpoint written in $work/base" >&2; exit 1; }
@@ -61,13 +71,13 @@ if [ $lig = 1 ]; then
   [ -f "$peers/in.liggghts_dump" ] || { echo "no LIGGGHTS inputs in $peers" >&2; exit 2; }
   mkdir "$work/lig"
   cp "$peers"/in.liggghts_dump "$peers"/gen_block.py "$work/lig/"
-  echo "LIGGGHTS: its settled bed (20 000 steps) ..." >&2
+  echo "LIGGGHTS: its dump to step $at ..." >&2
   (
     cd "$work/lig"
     export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
     python3 gen_block.py 10000 block10k >/dev/null
     liggghts -in in.liggghts_dump -log none -var DATA block10k.data -var E 1e7 -var DT $dt \
-      -var NSTEPS 20000 -var PX 1 -var WRITE bed10k_soft.data -var DOWRITE 1 >dump.log
+      -var NSTEPS "$at" -var PX 1 -var WRITE bed10k_soft.data -var DOWRITE 1 >dump.log
     valgrind --tool=callgrind --toggle-collect='LAMMPS_NS::Verlet::run*' --callgrind-out-file=cg \
       liggghts -in in.liggghts_dump -log none -var DATA bed10k_soft.data -var E 1e7 -var DT $dt -var NSTEPS "$steps" -var PX 1 >bed.log 2>&1
   )
@@ -79,7 +89,7 @@ fi
 
 printf "%-40s | %14s | %14s | %s\n" "binary" "instr/step" "law instr/step" "outputs"
 if [ $lig = 1 ]; then
-  printf "%-40s | %14d | %14s | %s\n" "LIGGGHTS 3.8 (Verlet::run)" $lig_step "-" "its own bed ($steps steps)"
+  printf "%-40s | %14d | %14s | %s\n" "LIGGGHTS 3.8 (Verlet::run)" $lig_step "-" "its own dump, steps $at + $steps"
 fi
 k=0
 for b in "$@"; do
