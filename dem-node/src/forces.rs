@@ -745,6 +745,72 @@ mod tests {
     use crate::walls::Face;
     use crate::world::{DemWorld, WorldConfig};
     use crate::Vec3;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// `n³` equal beads of diameter `d`, bead `(a, b, c)` of the lattice at `at([a, b, c])`
+    /// (which may draw jitter from the generator), thrown with velocities drawn in `v`'s
+    /// ranges and spins about x and z up to 50 rad/s.
+    fn thrown_beads(
+        seed: u64,
+        (n, d): (usize, f64),
+        at: impl Fn([usize; 3], &mut ChaCha8Rng) -> Vec3,
+        v: [std::ops::Range<f64>; 3],
+    ) -> Particles {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut p = Particles::default();
+        for k in 0..n * n * n {
+            let x = at([k % n, (k / n) % n, k / (n * n)], &mut rng);
+            p.push(NewParticle {
+                x,
+                v: Vec3::new(
+                    rng.gen_range(v[0].clone()),
+                    rng.gen_range(v[1].clone()),
+                    rng.gen_range(v[2].clone()),
+                ),
+                omega: Vec3::new(rng.gen_range(-50.0..50.0), 0.0, rng.gen_range(-50.0..50.0)),
+                radius: d / 2.0,
+                density: 2500.0,
+                material: 0,
+                set: 0,
+            });
+        }
+        p
+    }
+
+    /// The bits of each vector's components.
+    fn vec_bits(v: &[Vec3]) -> Vec<[u64; 3]> {
+        v.iter()
+            .map(|v| [v.x, v.y, v.z].map(f64::to_bits))
+            .collect()
+    }
+
+    /// Glass beads `p` (E = 1e7 Pa) in the box `[0, hi]` with `walls` and `plates`, under
+    /// gravity, skin 0.3 mm, steps of `dt`.
+    fn glass_world(
+        p: Particles,
+        hi: Vec3,
+        walls: Vec<(Face, u16)>,
+        plates: Vec<crate::walls::Wall>,
+        dt: f64,
+    ) -> DemWorld {
+        DemWorld::new(
+            WorldConfig {
+                materials: vec![Material::glass(1e7, 0.25, 2500.0)],
+                models: Default::default(),
+                domain_lo: Vec3::zeros(),
+                domain_hi: hi,
+                walls,
+                gravity: Vec3::new(0.0, 0.0, -9.81),
+                dt,
+                skin: 3e-4,
+                max_initial_overlap: 0.5,
+                plates,
+            },
+            p,
+        )
+        .expect("world")
+    }
 
     /// Domains tile the particles, are never empty and balance the pairs; spans cut out
     /// their parts and skip the gaps.
@@ -778,57 +844,20 @@ mod tests {
     /// dissipated, over steps of impacts and rebuilds of the list, on one and two threads.
     #[test]
     fn equal_beads_give_the_bits_of_pair_constants_gathered_per_pair() {
-        use rand::{Rng, SeedableRng};
         let run = |gather: bool, threads: usize| {
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-            let mut p = Particles::default();
-            let (d, n) = (3e-3, 8);
-            for k in 0..n * n * n {
-                let (a, b, c) = (k % n, (k / n) % n, k / (n * n));
-                let jitter = |rng: &mut rand_chacha::ChaCha8Rng| rng.gen_range(-0.05..0.05) * d;
-                let at = |m: usize, rng: &mut rand_chacha::ChaCha8Rng| {
-                    0.01 + 0.99 * d * m as f64 + jitter(rng)
-                };
-                p.push(NewParticle {
-                    x: Vec3::new(at(a, &mut rng), at(b, &mut rng), at(c, &mut rng)),
-                    v: Vec3::new(
-                        rng.gen_range(-0.3..0.3),
-                        rng.gen_range(-0.3..0.3),
-                        rng.gen_range(-0.3..0.3),
-                    ),
-                    omega: Vec3::new(rng.gen_range(-50.0..50.0), 0.0, rng.gen_range(-50.0..50.0)),
-                    radius: d / 2.0,
-                    density: 2500.0,
-                    material: 0,
-                    set: 0,
-                });
-            }
+            let d = 3e-3;
+            let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
+                Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
+            };
+            let p = thrown_beads(11, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
             crate::parallel::with_threads(threads, || {
-                let mut w = DemWorld::new(
-                    WorldConfig {
-                        materials: vec![Material::glass(1e7, 0.25, 2500.0)],
-                        models: Default::default(),
-                        domain_lo: Vec3::zeros(),
-                        domain_hi: Vec3::repeat(0.05),
-                        walls: vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)],
-                        gravity: Vec3::new(0.0, 0.0, -9.81),
-                        dt: 2e-6,
-                        skin: 3e-4,
-                        max_initial_overlap: 0.5,
-                        plates: Vec::new(),
-                    },
-                    p,
-                )
-                .expect("world");
+                let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
+                let mut w = glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6);
                 w.gather_pair_constants = gather;
                 w.forget_domains();
                 w.run_steps(400).expect("steps");
                 assert_eq!(w.uniform.is_some(), !gather);
-                let bits = |v: &[Vec3]| -> Vec<[u64; 3]> {
-                    v.iter()
-                        .map(|v| [v.x, v.y, v.z].map(f64::to_bits))
-                        .collect()
-                };
+                let bits = vec_bits;
                 let springs: Vec<_> = w.neighbors.history.iter().map(|h| h.spring_t).collect();
                 let closed = w.contact_count();
                 (
@@ -862,32 +891,14 @@ mod tests {
     /// the list, on one and two threads.
     #[test]
     fn particles_clear_of_the_walls_give_the_bits_of_every_wall_tested() {
-        use rand::{Rng, SeedableRng};
         let run = |every_wall: bool, threads: usize| {
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-            let mut p = Particles::default();
-            let (d, n) = (3e-3, 8);
-            for k in 0..n * n * n {
-                let (a, b, c) = (k % n, (k / n) % n, k / (n * n));
-                let at = |m: usize, rng: &mut rand_chacha::ChaCha8Rng| {
-                    0.004 + 1.2 * d * m as f64 + rng.gen_range(-0.05..0.05) * d
-                };
+            let d = 3e-3;
+            let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
+                let x = m.map(|m| 0.004 + 1.2 * d * m as f64 + rng.gen_range(-0.05..0.05) * d);
                 // The first layers in a container whose floor is drawn out, the rest above.
-                let z = at(c, &mut rng) + if c < 2 { 0.0 } else { 0.01 };
-                p.push(NewParticle {
-                    x: Vec3::new(at(a, &mut rng), at(b, &mut rng), z),
-                    v: Vec3::new(
-                        rng.gen_range(-1.0..1.0),
-                        rng.gen_range(-1.0..1.0),
-                        rng.gen_range(-1.0..0.5),
-                    ),
-                    omega: Vec3::new(rng.gen_range(-50.0..50.0), 0.0, rng.gen_range(-50.0..50.0)),
-                    radius: d / 2.0,
-                    density: 2500.0,
-                    material: 0,
-                    set: 0,
-                });
-            }
+                Vec3::new(x[0], x[1], x[2] + if m[2] < 2 { 0.0 } else { 0.01 })
+            };
+            let p = thrown_beads(7, (8, d), at, [-1.0..1.0, -1.0..1.0, -1.0..0.5]);
             let box_ = crate::pour::Container {
                 lo: Vec3::new(0.002, 0.002, 0.0015),
                 hi: Vec3::new(0.0316, 0.0316, 0.013),
@@ -898,28 +909,9 @@ mod tests {
             };
             let plates = crate::container::plates(&box_, 0.013, &gate, 0).expect("plates");
             crate::parallel::with_threads(threads, || {
-                let mut w = DemWorld::new(
-                    WorldConfig {
-                        materials: vec![Material::glass(1e7, 0.25, 2500.0)],
-                        models: Default::default(),
-                        domain_lo: Vec3::zeros(),
-                        domain_hi: Vec3::new(0.04, 0.04, 0.08),
-                        walls: vec![
-                            (Face::ZMin, 0),
-                            (Face::XMin, 0),
-                            (Face::XMax, 0),
-                            (Face::YMin, 0),
-                            (Face::YMax, 0),
-                        ],
-                        gravity: Vec3::new(0.0, 0.0, -9.81),
-                        dt: 4e-6,
-                        skin: 3e-4,
-                        max_initial_overlap: 0.5,
-                        plates,
-                    },
-                    p,
-                )
-                .expect("world");
+                let walls = [Face::ZMin, Face::XMin, Face::XMax, Face::YMin, Face::YMax];
+                let walls = walls.map(|f| (f, 0)).to_vec();
+                let mut w = glass_world(p, Vec3::new(0.04, 0.04, 0.08), walls, plates, 4e-6);
                 w.walls.test_every_wall = every_wall;
                 w.walls.clear_for = None;
                 let (mut clear_seen, mut engaged) = ((usize::MAX, 0), 0);
@@ -929,11 +921,7 @@ mod tests {
                     clear_seen = (clear_seen.0.min(c), clear_seen.1.max(c));
                     engaged = engaged.max(w.walls.maybe_engaged.iter().filter(|&&e| e).count());
                 }
-                let bits = |v: &[Vec3]| -> Vec<[u64; 3]> {
-                    v.iter()
-                        .map(|v| [v.x, v.y, v.z].map(f64::to_bits))
-                        .collect()
-                };
+                let bits = vec_bits;
                 let springs: Vec<_> = w.walls.history.iter().map(|h| h.spring_t).collect();
                 let (loads, evaluations) = w.walls.summed_loads();
                 let loads: Vec<_> = loads.iter().map(|l| l.force).collect();
