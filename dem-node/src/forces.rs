@@ -155,7 +155,8 @@ fn scan_pairs(
 /// domain's own pairs, in list order): one loop over the chunk's stretch of the list, its
 /// marks and its history walked as slices, and room for every pair made first. The same
 /// tests in the same order as [`touching`]; when all particles share one radius
-/// (`uniform`), `(rᵢ + rⱼ)²` is worked out once.
+/// (`uniform`), `(rᵢ + rⱼ)²` is worked out once. Not inlined into the force pass, whose
+/// many live values spilled this loop's registers (decision 83).
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 fn scan_own_pairs(
@@ -440,8 +441,9 @@ impl DemWorld {
             || self.walls.clear.len() != self.particles.len()
         {
             let half_skin = 0.5 * self.neighbors.skin;
-            #[rustfmt::skip]
-            self.walls.find_clear(self.neighbors.build_positions(), &self.particles.radius, half_skin, self.neighbors.builds);
+            let (x_build, builds) = (self.neighbors.build_positions(), self.neighbors.builds);
+            self.walls
+                .find_clear(x_build, &self.particles.radius, half_skin, builds);
         }
         let dt = self.dt;
         let models = self.models;
