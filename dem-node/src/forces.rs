@@ -162,7 +162,7 @@ fn scan_pairs(
 fn scan_own_pairs(
     p: View,
     uniform: Option<Uniform>,
-    chunk: (usize, usize, usize),
+    chunk: (usize, usize, usize, bool),
     first_start: &[u32],
     pairs: (&[u32], &[u32]),
     base: usize,
@@ -191,7 +191,7 @@ fn scan_own_pairs(
 fn scan_own_pairs_within(
     p: View,
     reach2: impl Fn(usize, usize) -> f64,
-    (c0, c1, b): (usize, usize, usize),
+    (c0, c1, b, all_own): (usize, usize, usize, bool),
     first_start: &[u32],
     (pair_i, pair_j): (&[u32], &[u32]),
     base: usize,
@@ -212,10 +212,10 @@ fn scan_own_pairs_within(
     let mut len = 0;
     let xs = &p.x[..b];
     let kb = (k0 - base) as u32;
-    // The last domain (every domain on one thread) has no pair whose second member lies
-    // beyond it: its loop has no test for one (a branch out of the loop, which made LLVM
-    // lay it out as a loop of its own and spill the main one's registers).
-    let all_own = b == p.x.len();
+    // A chunk with no cross pair (every chunk of the last domain, so every chunk on one
+    // thread, and most of the others) has no pair whose second member lies beyond its
+    // domain: its loop has no test for one (a branch out of the loop, which made LLVM lay
+    // it out as a loop of its own and spill the main one's registers).
     for (q, ((&i, &j), (act, h))) in pi
         .iter()
         .zip(pj)
@@ -665,15 +665,22 @@ impl DemWorld {
                             wall_engaged: we,
                             wall_load: wl,
                         };
+                        // This domain's cross pairs not yet passed (list order), to tell
+                        // the chunks that hold none.
+                        let mut cross_ahead = &cross_k[own..];
                         for c0 in (a..b).step_by(SWEEP_CHUNK) {
                             let c1 = (c0 + SWEEP_CHUNK).min(b);
+                            let k1 = first_start[c1];
+                            let at = cross_ahead.partition_point(|&k| k < k1);
+                            let all_own = at == 0;
+                            cross_ahead = &cross_ahead[at..];
                             // The chunk's own touching pairs (second member in this domain),
                             // evaluated first; then every contact's terms added in the
                             // sweep's order (list order; pairs apart add nothing).
                             scan_own_pairs(
                                 p,
                                 law.uniform,
-                                (c0, c1, b),
+                                (c0, c1, b, all_own),
                                 first_start,
                                 (pair_i, pair_j),
                                 base,

@@ -13,24 +13,69 @@ pub const CHUNK: usize = 1024;
 /// microseconds of adds costs more than the adds (the chunks and the bits are the same).
 const SERIAL_CHUNKS: usize = 32;
 
-/// Sum `f(k)` over `0..n` deterministically: fixed chunks of [`CHUNK`], summed in order.
+/// Chunks summed side by side in one pass ([`chunk_sums`]).
+const LANES: usize = 8;
+
+/// Sum `f(k)` over `0..n` deterministically: fixed chunks of [`CHUNK`], each summed in
+/// order from zero, then the chunks' sums added in order.
 pub fn det_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     let chunks = n.div_ceil(CHUNK);
-    let chunk_sum = |c: usize| {
-        let lo = c * CHUNK;
-        let hi = (lo + CHUNK).min(n);
+    if chunks <= SERIAL_CHUNKS {
+        let mut partial = [0.0; SERIAL_CHUNKS];
+        chunk_sums(n, &f, 0, &mut partial[..chunks]);
+        return partial[..chunks].iter().sum();
+    }
+    let groups = chunks.div_ceil(LANES);
+    let partial: Vec<[f64; LANES]> = (0..groups)
+        .into_par_iter()
+        .map(|g| {
+            let mut s = [0.0; LANES];
+            let c0 = g * LANES;
+            let m = LANES.min(chunks - c0);
+            chunk_sums(n, &f, c0, &mut s[..m]);
+            s
+        })
+        .collect();
+    partial.iter().flatten().take(chunks).sum()
+}
+
+/// The sums of chunks `c0, c0 + 1, …` of `f` over `0..n` into `out` (one per chunk). The
+/// full chunks are walked side by side, [`LANES`] at a time: each sum is still its chunk's
+/// values added in order from zero (the same bits), but the adds of different chunks do not
+/// wait for each other (one chain of dependent adds ran at a quarter of the adder's rate).
+fn chunk_sums(n: usize, f: &impl Fn(usize) -> f64, c0: usize, out: &mut [f64]) {
+    let full = out.len().min((n / CHUNK).saturating_sub(c0));
+    let (lanes, rest) = out.split_at_mut(full);
+    for (g, group) in lanes.chunks_mut(LANES).enumerate() {
+        let base = (c0 + g * LANES) * CHUNK;
+        let mut s = [0.0; LANES];
+        match group.len() {
+            LANES => {
+                for k in base..base + CHUNK {
+                    for (l, s) in s.iter_mut().enumerate() {
+                        *s += f(k + l * CHUNK);
+                    }
+                }
+            }
+            m => {
+                for k in base..base + CHUNK {
+                    for (l, s) in s[..m].iter_mut().enumerate() {
+                        *s += f(k + l * CHUNK);
+                    }
+                }
+            }
+        }
+        group.copy_from_slice(&s[..group.len()]);
+    }
+    // The last chunk, when it is short.
+    for (c, o) in rest.iter_mut().enumerate() {
+        let lo = (c0 + full + c) * CHUNK;
         let mut s = 0.0;
-        for k in lo..hi {
+        for k in lo..(lo + CHUNK).min(n) {
             s += f(k);
         }
-        s
-    };
-    let partial: Vec<f64> = if chunks <= SERIAL_CHUNKS {
-        (0..chunks).map(chunk_sum).collect()
-    } else {
-        (0..chunks).into_par_iter().map(chunk_sum).collect()
-    };
-    partial.iter().sum()
+        *o = s;
+    }
 }
 
 /// Run `f` on a rayon pool with `threads` workers (0 = rayon's default: all cores). More
@@ -65,4 +110,65 @@ pub(crate) fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -
         at = b;
     }
     parts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The definition: each chunk summed in order from zero, the chunks' sums in order.
+    fn reference(n: usize, f: impl Fn(usize) -> f64) -> f64 {
+        let sums: Vec<f64> = (0..n.div_ceil(CHUNK))
+            .map(|c| {
+                let mut s = 0.0;
+                for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    s += f(k);
+                }
+                s
+            })
+            .collect();
+        sums.iter().sum()
+    }
+
+    /// Values whose sum depends on the order of the adds (magnitudes 1e-8 to 1e8, both
+    /// signs), so that any other grouping changes the bits.
+    fn value(k: usize) -> f64 {
+        let h = (k as u64 ^ 0x9e37_79b9).wrapping_mul(0x2545_f491_4f6c_dd1d);
+        let m = (h >> 11) as f64 / (1u64 << 53) as f64;
+        let e = (h % 17) as i32 - 8;
+        if h & 1 == 0 {
+            m * 10f64.powi(e)
+        } else {
+            -m * 10f64.powi(e)
+        }
+    }
+
+    #[test]
+    fn det_sum_has_the_bits_of_its_definition_for_any_length_and_thread_count() {
+        let lengths = [
+            0,
+            1,
+            CHUNK - 1,
+            CHUNK,
+            CHUNK + 1,
+            LANES * CHUNK,
+            LANES * CHUNK + 5,
+            10 * CHUNK - 7,
+            SERIAL_CHUNKS * CHUNK,
+            SERIAL_CHUNKS * CHUNK + 1,
+            37 * CHUNK + 11,
+        ];
+        let mut order_matters = false;
+        for n in lengths {
+            let want = reference(n, value);
+            let naive: f64 = (0..n).map(value).sum();
+            order_matters |= naive.to_bits() != want.to_bits();
+            for threads in [1, 2] {
+                let got = with_threads(threads, || det_sum(n, value));
+                assert_eq!(got.to_bits(), want.to_bits(), "n = {n}, {threads} threads");
+            }
+        }
+        // The values do tell one order of the adds from another.
+        assert!(order_matters);
+    }
 }
