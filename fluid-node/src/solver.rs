@@ -56,6 +56,11 @@ pub struct FluidSolver {
     poisson: PoissonSolver,
     /// The step the pressure operator's drag factors were built for (None: built without).
     poisson_drag_dt: Option<f64>,
+    /// The face coefficients of a void fraction set since the operator was last built: the
+    /// next step builds it from them (decision 84), once, with or without its drag.
+    pending_beta: Option<[Vec<f64>; 3]>,
+    /// Pressure operators built so far (tests count them).
+    pressure_builds: u64,
     adv_prev: Option<[Vec<f64>; 3]>,
     /// The step that `adv_prev` was taken with (for the variable-step AB2 weights).
     dt_prev: f64,
@@ -146,6 +151,8 @@ impl FluidSolver {
                 cfg.poisson,
             ),
             poisson_drag_dt: None,
+            pending_beta: None,
+            pressure_builds: 1,
             adv_prev: None,
             phi_prev: None,
             dt_prev: 0.0,
@@ -183,7 +190,13 @@ impl FluidSolver {
             )));
         }
         self.eps = eps;
-        self.rebuild_pressure_operator(None);
+        // The faces' ε now (the coupling scales the drag by it); the operator at the next
+        // step, which builds it with its drag factors when the particles send drag: built
+        // here as well, it was built twice per coupling step, the first time for nothing.
+        let (eps_face, beta) = face_coefficients(&self.cfg.grid, &self.cfg.boundaries, &self.eps);
+        self.eps_face = eps_face;
+        self.pending_beta = Some(beta);
+        self.poisson_drag_dt = None;
         Ok(())
     }
 
@@ -195,7 +208,10 @@ impl FluidSolver {
     fn rebuild_pressure_operator(&mut self, dt: Option<f64>) {
         let g = self.cfg.grid;
         let periodic = [0, 1, 2].map(|a| self.cfg.boundaries.periodic(a));
-        let (eps_face, mut beta) = face_coefficients(&g, &self.cfg.boundaries, &self.eps);
+        let (eps_face, mut beta) = match self.pending_beta.take() {
+            Some(beta) => (std::mem::take(&mut self.eps_face), beta),
+            None => face_coefficients(&g, &self.cfg.boundaries, &self.eps),
+        };
         if let Some(dt) = dt {
             for (b, d) in beta.iter_mut().zip(&self.drag) {
                 for (b, d) in b.iter_mut().zip(d) {
@@ -212,6 +228,7 @@ impl FluidSolver {
             self.cfg.poisson,
         );
         self.poisson_drag_dt = dt;
+        self.pressure_builds += 1;
     }
 
     /// Cells on the low and high side of face `idx` normal to `a` (wrapping when periodic).
@@ -278,10 +295,12 @@ impl FluidSolver {
     /// Advance one step of `dt` (the caller keeps it within [`Self::stable_dt`]).
     pub fn step_by(&mut self, dt: f64) -> Result<f64, FluidError> {
         let has_drag = self.drag.iter().any(|d| d.iter().any(|&x| x != 0.0));
+        let pending = self.pending_beta.is_some();
         match (has_drag, self.poisson_drag_dt) {
-            (true, Some(built)) if built == dt => {}
+            (true, Some(built)) if built == dt && !pending => {}
             (true, _) => self.rebuild_pressure_operator(Some(dt)),
             (false, Some(_)) => self.rebuild_pressure_operator(None),
+            (false, None) if pending => self.rebuild_pressure_operator(None),
             (false, None) => {}
         }
         let t0 = std::time::Instant::now();

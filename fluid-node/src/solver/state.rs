@@ -67,6 +67,8 @@ impl FluidSolver {
         self.adv_prev = s.adv_prev;
         self.phi_prev = s.phi_prev;
         self.dt_prev = s.dt_prev;
+        // The operator of the restored ε, not of one set before the restore.
+        self.pending_beta = None;
         self.rebuild_pressure_operator(s.poisson_drag_dt);
         Ok(())
     }
@@ -113,5 +115,39 @@ mod tests {
         assert_eq!(a.u, b.u, "guess extrapolated: {extrapolated_guess}");
         assert_eq!(a.phi, b.phi, "guess extrapolated: {extrapolated_guess}");
         assert_eq!((a.time, a.steps), (b.time, b.steps));
+    }
+
+    /// A void fraction set between steps builds the pressure operator once, at the next
+    /// step, with its drag factors when there is drag (it was built twice then: when ε was
+    /// set and again for the drag); and that step has the bits of a solver whose operator
+    /// was built at once from the same ε (a restore builds it).
+    #[test]
+    fn a_new_void_fraction_builds_the_pressure_operator_once_in_the_same_bits() {
+        for drag in [0.0, 3.0] {
+            let mut cfg = FluidConfig::default();
+            cfg.grid.n = [8, 8, 8];
+            let mut a = FluidSolver::new(cfg.clone()).expect("solver");
+            for (f, u) in a.u[0].iter_mut().enumerate() {
+                *u = 0.01 * ((f % 9) as f64 - 4.0);
+            }
+            a.drag[2].iter_mut().for_each(|d| *d = drag);
+            a.step().expect("step");
+            let eps: Vec<f64> = (0..a.eps.len())
+                .map(|c| 0.6 + 0.04 * ((c * 7 % 11) as f64))
+                .collect();
+            let before = a.pressure_builds;
+            a.set_void_fraction(eps).expect("ε");
+            assert_eq!(
+                a.pressure_builds, before,
+                "drag {drag}: built when ε was set"
+            );
+            let mut b = FluidSolver::new(cfg).expect("solver");
+            b.restore(a.state()).expect("restore");
+            a.step().expect("step");
+            b.step().expect("step");
+            assert_eq!(a.pressure_builds, before + 1, "drag {drag}");
+            assert_eq!(a.u, b.u, "drag {drag}");
+            assert_eq!(a.phi, b.phi, "drag {drag}");
+        }
     }
 }
