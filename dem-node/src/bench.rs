@@ -72,6 +72,7 @@ pub fn run(opts: BenchOptions) -> Result<BenchResult, String> {
         }
         world.counters = Default::default();
         let builds_before = world.neighbors.builds;
+        crate::parallel::trace::clear();
         let start = Instant::now();
         world.run_steps(opts.steps).map_err(|e| e.to_string())?;
         let seconds = start.elapsed().as_secs_f64();

@@ -22,7 +22,7 @@ use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
 use crate::material::PairTable;
 use crate::neighbor::NeighborList;
-use crate::parallel::{det_sum, split_spans};
+use crate::parallel::{det_sum, split_spans, trace, Region};
 use crate::particles::{ParticleView as View, Particles};
 use crate::walls::Wall;
 use crate::world::DemWorld;
@@ -580,6 +580,7 @@ impl DemWorld {
                     .zip(&spans)
                     .zip(scratch.par_iter_mut())
                     .for_each(|(((((out, hist), act), w), &(k0, _)), (touch, outs))| {
+                        let start = trace::now();
                         let ks = &cross_k[w[0]..w[1]];
                         let pairs = ks.iter().map(|&k| {
                             let k = k as usize;
@@ -593,6 +594,7 @@ impl DemWorld {
                             let c = done.next_if(|(t, _)| t.0 as usize == kk).map(|(_, &c)| c);
                             *o = (pair_j[k as usize], c);
                         }
+                        trace::span(Region::Cross, start);
                     });
             }
             let cross = &*cross;
@@ -628,6 +630,7 @@ impl DemWorld {
                 .enumerate()
                 .for_each(
                     |(d, ((((((((force, torque), diss), hist), act), wh), we), wl), scratch))| {
+                        let start = trace::now();
                         let (a, b) = ranges[d];
                         let base = first_start[a] as usize;
                         for (((f, t), m), e) in force
@@ -698,6 +701,7 @@ impl DemWorld {
                                 &mut own_cross,
                             );
                         }
+                        trace::span(Region::Sweep, start);
                     },
                 );
         }

@@ -3,6 +3,7 @@
 //! implicitly in each half kick so that small, strongly dragged particles stay stable for
 //! any step: `v ← (v + h/m (F + β u_f)) / (1 + h β/m)`, `h = Δt/2`, where m includes the
 //! added mass `C_m ρ_f V` when the scene turns it on (still fluid: `(m + m_a) dv/dt = F`).
+use crate::parallel::{trace, Region};
 use crate::particles::Particles;
 use rayon::prelude::*;
 
@@ -180,6 +181,7 @@ pub fn kick_drift(
     let rebuild = x_ref.len() != p.x.len();
     chunks(p)
         .map(|mut ch| {
+            let start = trace::now();
             let mut moved = rebuild;
             let x = std::mem::take(&mut ch.x);
             let x_ref = if rebuild {
@@ -191,6 +193,7 @@ pub fn kick_drift(
                 x[i] += dt * v;
                 moved |= !rebuild && (x[i] - x_ref[i]).norm_squared() > lim2;
             });
+            trace::span(Region::KickDrift, start);
             moved
         })
         .reduce(|| rebuild, |a, b| a | b)
@@ -206,6 +209,7 @@ pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3, medium
     let h = 0.5 * dt;
     chunks(p)
         .map(|mut ch| {
+            let start = trace::now();
             let x = std::mem::take(&mut ch.x);
             let (mut low, mut high) = (
                 crate::Vec3::repeat(f64::INFINITY),
@@ -220,7 +224,10 @@ pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3, medium
                 }
                 sum += xi + v + w;
             });
-            x.is_empty() || (sum.sum().is_finite() && inside(low, lo, hi) && inside(high, lo, hi))
+            let ok = x.is_empty()
+                || (sum.sum().is_finite() && inside(low, lo, hi) && inside(high, lo, hi));
+            trace::span(Region::Kick, start);
+            ok
         })
         .reduce(|| true, |a, b| a & b)
 }

@@ -231,6 +231,13 @@ fn main() -> ExitCode {
                     println!("top at end: {:.4} m", r.top_at_end);
                     println!("{}", r.stages);
                     println!("particle-steps/s: {:.0}", r.rate());
+                    // The timed steps' trace (`--features region-trace`, decision 85).
+                    if let Some(path) = std::env::var_os("PLUNGE_REGION_TRACE") {
+                        if let Err(e) = dem_node::parallel::trace::write(path.as_ref()) {
+                            eprintln!("error: region trace: {e}");
+                            return ExitCode::from(1);
+                        }
+                    }
                     ExitCode::SUCCESS
                 }
                 Err(e) => {

@@ -112,6 +112,97 @@ pub(crate) fn split_spans<'a, T>(mut s: &'a mut [T], spans: &[(usize, usize)]) -
     parts
 }
 
+/// The regions of a step in the trace ([`trace`]).
+#[derive(Debug, Clone, Copy)]
+pub enum Region {
+    /// The whole step, on the thread that runs it.
+    Step = 0,
+    /// A task of the first half kick and drift.
+    KickDrift = 1,
+    /// A share of the cross pairs (phase 0 of the force pass).
+    Cross = 2,
+    /// A domain's sweep (phase 1 of the force pass).
+    Sweep = 3,
+    /// A task of the second half kick.
+    Kick = 4,
+    /// A neighbour list build, as a whole.
+    Build = 5,
+}
+
+/// With the `region-trace` feature: the start and end of every parallel task of a step,
+/// per rayon thread, for `scripts/trace-dem-regions.py` (decision 85). Without it, nothing:
+/// [`trace::now`] is 0 and [`trace::span`] does nothing.
+pub mod trace {
+    use super::Region;
+
+    #[cfg(feature = "region-trace")]
+    static SPANS: std::sync::Mutex<Vec<(u8, i64, u64, u64)>> = std::sync::Mutex::new(Vec::new());
+    #[cfg(feature = "region-trace")]
+    static ORIGIN: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    /// Spans kept at most (about 100 MB of them).
+    #[cfg(feature = "region-trace")]
+    const MOST: usize = 4_000_000;
+
+    /// Nanoseconds since the first call (0 without the feature).
+    #[inline(always)]
+    pub fn now() -> u64 {
+        #[cfg(feature = "region-trace")]
+        {
+            let origin = ORIGIN.get_or_init(std::time::Instant::now);
+            u64::try_from(origin.elapsed().as_nanos()).unwrap_or(u64::MAX)
+        }
+        #[cfg(not(feature = "region-trace"))]
+        0
+    }
+
+    /// Record a task of `region` that started at `start` ([`now`]) and ends now.
+    #[inline(always)]
+    pub fn span(region: Region, start: u64) {
+        #[cfg(feature = "region-trace")]
+        {
+            let end = now();
+            let thread = rayon::current_thread_index().map_or(-1, |t| t as i64);
+            if let Ok(mut spans) = SPANS.lock() {
+                if spans.len() < MOST {
+                    spans.push((region as u8, thread, start, end));
+                }
+            }
+        }
+        #[cfg(not(feature = "region-trace"))]
+        let _ = (region, start);
+    }
+
+    /// Forget the spans so far (the bench's timed steps start).
+    pub fn clear() {
+        #[cfg(feature = "region-trace")]
+        if let Ok(mut spans) = SPANS.lock() {
+            spans.clear();
+        }
+    }
+
+    /// Write the spans to `path` (one line each: region, thread, start, end), when built
+    /// with the feature; else say that it was not.
+    pub fn write(path: &std::path::Path) -> std::io::Result<()> {
+        #[cfg(feature = "region-trace")]
+        {
+            use std::io::Write;
+            let spans = SPANS
+                .lock()
+                .map_err(|_| std::io::Error::other("trace lock poisoned"))?;
+            let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+            for (region, thread, start, end) in spans.iter() {
+                writeln!(f, "{region} {thread} {start} {end}")?;
+            }
+            f.flush()
+        }
+        #[cfg(not(feature = "region-trace"))]
+        Err(std::io::Error::other(format!(
+            "{}: no trace: dem-node was built without the region-trace feature",
+            path.display()
+        )))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,6 +12,7 @@ use crate::error::DemError;
 use crate::integrate;
 use crate::material::{Material, PairTable};
 use crate::neighbor::NeighborList;
+use crate::parallel::{trace, Region};
 use crate::particles::Particles;
 use crate::walls::{Face, Walls};
 use crate::Vec3;
@@ -260,6 +261,7 @@ impl DemWorld {
 
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), DemError> {
+        let started = trace::now();
         let t0 = Instant::now();
         let lim2 = 0.25 * self.neighbors.skin * self.neighbors.skin;
         // Decided before each kick when the fluid's hooks, which may set β or added mass,
@@ -274,7 +276,9 @@ impl DemWorld {
         );
         let t1 = Instant::now();
         if moved {
+            let build = trace::now();
             self.neighbors.build(&self.particles);
+            trace::span(Region::Build, build);
         }
         let t1f = Instant::now();
         self.walls.place(self.time + self.dt);
@@ -307,6 +311,7 @@ impl DemWorld {
         self.counters.fluid_forces += t2 - t1f;
         self.counters.contacts += t3 - t2;
         self.counters.checks += t5 - t4;
+        trace::span(Region::Step, started);
         check
     }
 
