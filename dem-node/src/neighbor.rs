@@ -26,9 +26,10 @@ pub struct NeighborList {
     pub active: Vec<bool>,
     /// Pairs with particle i first: `first_start[i]..first_start[i+1]`.
     pub first_start: Vec<u32>,
-    /// Pairs with particle j second: `second_pairs[second_start[j]..second_start[j+1]]`.
+    /// Empty: the incidence of each particle as a pair's second member, which nothing read
+    /// and the list no longer fills; kept for the checkpoint format (decision 86).
     pub second_start: Vec<u32>,
-    /// The second index of each pair, in CSR order by first index.
+    /// Empty, as `second_start`.
     pub second_pairs: Vec<u32>,
     /// Positions at the last build (for the displacement check).
     x_build: Vec<Vec3>,
@@ -83,7 +84,7 @@ impl NeighborList {
             self.history.clear();
             self.active.clear();
             self.first_start = vec![0];
-            self.second_start = vec![0];
+            self.second_start.clear();
             self.second_pairs.clear();
             return;
         }
@@ -153,8 +154,11 @@ impl NeighborList {
         let old_a = std::mem::take(&mut self.active);
         // A particle's old and new pairs are both sorted by j: one walk through each,
         // per fixed chunk of particles, straight into the new arrays.
-        let mut history = vec![ContactHistory::default(); total];
-        let mut active = vec![false; total];
+        // Filled by both threads (2 MB of empty histories for the bench's list).
+        let mut history = Vec::with_capacity(total);
+        history.par_extend(rayon::iter::repeat_n(ContactHistory::default(), total));
+        let mut active = Vec::with_capacity(total);
+        active.par_extend(rayon::iter::repeat_n(false, total));
         let chunk_spans: Vec<(usize, usize)> = (0..n.div_ceil(CHUNK))
             .map(|c| {
                 let (lo, hi) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
@@ -185,29 +189,15 @@ impl NeighborList {
                 }
             });
 
-        // Incidence of each particle as the second member of a pair.
-        let mut second_start = vec![0u32; n + 1];
-        for &j in &pair_j {
-            second_start[j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            second_start[k + 1] += second_start[k];
-        }
-        let mut fill = second_start.clone();
-        let mut second_pairs = vec![0u32; total];
-        for (k, &j) in pair_j.iter().enumerate() {
-            let slot = &mut fill[j as usize];
-            second_pairs[*slot as usize] = k as u32;
-            *slot += 1;
-        }
-
         self.pair_i = pair_i;
         self.pair_j = pair_j;
         self.history = history;
         self.active = active;
         self.first_start = first_start;
-        self.second_start = second_start;
-        self.second_pairs = second_pairs;
+        // Not filled since session 28 (nothing read them): kept, empty, for the checkpoint
+        // format (decision 86).
+        self.second_start.clear();
+        self.second_pairs.clear();
     }
 }
 
@@ -243,7 +233,7 @@ impl CellGrid {
         let ncell = dims[0] * dims[1] * dims[2];
         let mut cell_start = vec![0u32; ncell + 1];
         let cells: Vec<u32> =
-            p.x.iter()
+            p.x.par_iter()
                 .map(|x| {
                     let c = Self::coords(lo, inv_cell, dims, x);
                     ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as u32
@@ -357,16 +347,13 @@ mod tests {
                 .zip(nl.pair_j.iter().copied())
                 .collect();
             assert_eq!(listed, brute, "sorted by (i, j) and complete");
-            // Incidence: every pair appears once under its first and once under its second member.
-            for (k, &(i, j)) in listed.iter().enumerate() {
+            // Every pair lies in its first member's range.
+            for (k, &(i, _)) in listed.iter().enumerate() {
                 let (a, b) = (
                     nl.first_start[i as usize] as usize,
                     nl.first_start[i as usize + 1] as usize,
                 );
                 assert!((a..b).contains(&k));
-                let sec = &nl.second_pairs[nl.second_start[j as usize] as usize
-                    ..nl.second_start[j as usize + 1] as usize];
-                assert!(sec.contains(&(k as u32)));
             }
         }
     }
