@@ -152,9 +152,8 @@ impl NeighborList {
         let old_j = std::mem::take(&mut self.pair_j);
         let old_h = std::mem::take(&mut self.history);
         let old_a = std::mem::take(&mut self.active);
-        // A particle's old and new pairs are both sorted by j: one walk through each,
-        // per fixed chunk of particles, straight into the new arrays.
-        // Filled by both threads (2 MB of empty histories for the bench's list).
+        // Empty histories and flags first, written by both threads (2 MB for the bench's
+        // list).
         let mut history = Vec::with_capacity(total);
         history.par_extend(rayon::iter::repeat_n(ContactHistory::default(), total));
         let mut active = Vec::with_capacity(total);
@@ -165,6 +164,8 @@ impl NeighborList {
                 (first_start[lo] as usize, first_start[hi] as usize)
             })
             .collect();
+        // A particle's old and new pairs are both sorted by j: one walk through each, per
+        // fixed chunk of particles, straight into the new arrays.
         let h_parts = split_spans(&mut history, &chunk_spans);
         let a_parts = split_spans(&mut active, &chunk_spans);
         h_parts
@@ -194,8 +195,8 @@ impl NeighborList {
         self.history = history;
         self.active = active;
         self.first_start = first_start;
-        // Not filled since session 28 (nothing read them): kept, empty, for the checkpoint
-        // format (decision 86).
+        // Not filled (nothing read them): kept, empty, for the checkpoint format
+        // (decision 86).
         self.second_start.clear();
         self.second_pairs.clear();
     }

@@ -46,24 +46,21 @@ pub fn det_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
 fn chunk_sums(n: usize, f: &impl Fn(usize) -> f64, c0: usize, out: &mut [f64]) {
     let full = out.len().min((n / CHUNK).saturating_sub(c0));
     let (lanes, rest) = out.split_at_mut(full);
+    // The chunks starting at `base` side by side, one sum each in `s`.
+    let side_by_side = |base: usize, s: &mut [f64]| {
+        for k in base..base + CHUNK {
+            for (l, s) in s.iter_mut().enumerate() {
+                *s += f(k + l * CHUNK);
+            }
+        }
+    };
     for (g, group) in lanes.chunks_mut(LANES).enumerate() {
         let base = (c0 + g * LANES) * CHUNK;
         let mut s = [0.0; LANES];
+        // A full group with its length known, so that the lanes unroll.
         match group.len() {
-            LANES => {
-                for k in base..base + CHUNK {
-                    for (l, s) in s.iter_mut().enumerate() {
-                        *s += f(k + l * CHUNK);
-                    }
-                }
-            }
-            m => {
-                for k in base..base + CHUNK {
-                    for (l, s) in s[..m].iter_mut().enumerate() {
-                        *s += f(k + l * CHUNK);
-                    }
-                }
-            }
+            LANES => side_by_side(base, &mut s),
+            m => side_by_side(base, &mut s[..m]),
         }
         group.copy_from_slice(&s[..group.len()]);
     }
@@ -139,7 +136,7 @@ pub mod trace {
     static SPANS: std::sync::Mutex<Vec<(u8, i64, u64, u64)>> = std::sync::Mutex::new(Vec::new());
     #[cfg(feature = "region-trace")]
     static ORIGIN: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
-    /// Spans kept at most (about 100 MB of them).
+    /// Spans kept at most (32 bytes each: about 130 MB).
     #[cfg(feature = "region-trace")]
     const MOST: usize = 4_000_000;
 

@@ -295,9 +295,10 @@ impl FluidSolver {
     /// Advance one step of `dt` (the caller keeps it within [`Self::stable_dt`]).
     pub fn step_by(&mut self, dt: f64) -> Result<f64, FluidError> {
         let has_drag = self.drag.iter().any(|d| d.iter().any(|&x| x != 0.0));
+        // A new ε (pending) has left `poisson_drag_dt` at None.
         let pending = self.pending_beta.is_some();
         match (has_drag, self.poisson_drag_dt) {
-            (true, Some(built)) if built == dt && !pending => {}
+            (true, Some(built)) if built == dt => {}
             (true, _) => self.rebuild_pressure_operator(Some(dt)),
             (false, Some(_)) => self.rebuild_pressure_operator(None),
             (false, None) if pending => self.rebuild_pressure_operator(None),
