@@ -20,6 +20,7 @@
 use crate::contact::batch::{Law, Touching, Uniform};
 use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
+use crate::integrate::{Rates, SecondKick};
 use crate::material::PairTable;
 use crate::neighbor::NeighborList;
 use crate::parallel::{det_sum, split_spans, trace, Region};
@@ -34,6 +35,10 @@ pub(crate) type CrossOut = (u32, Option<contact::ContactOutput>);
 
 /// One thread's buffers of the sweep: the touching pairs of a chunk and their outputs.
 pub(crate) type SweepScratch = (Vec<Touching>, Vec<contact::ContactOutput>);
+
+/// One force domain's share of the fused second kick: its new velocities and spins (in
+/// the spare arrays) and its drag impulses.
+type KickOut<'a> = (&'a mut [Vec3], &'a mut [Vec3], &'a mut [Vec3]);
 
 /// Domain boundaries `0 = b₀ < b₁ < … < b_T = n` over the particles: up to `parts`
 /// contiguous ranges of about equal cost, from the cumulative cost `cost_start` (n + 1
@@ -436,6 +441,17 @@ impl DemWorld {
     /// Contact, wall, body and coupling forces for the current positions and velocities;
     /// adds this step's dissipation to the ledger.
     pub fn compute_forces(&mut self) {
+        self.force_pass(None);
+    }
+
+    /// [`DemWorld::compute_forces`], then the second half kick: each force domain kicks its
+    /// particles right after its sweep, when their forces are whole (decision 87). Returns
+    /// what [`crate::integrate::kick`] returns; the same bits as the two passes one after the other.
+    pub(crate) fn compute_forces_and_kick(&mut self, kick: SecondKick) -> bool {
+        self.force_pass(Some(kick))
+    }
+
+    fn force_pass(&mut self, kick: Option<SecondKick>) -> bool {
         self.walls.check_engaged_flags();
         if self.walls.clear_for != Some(self.neighbors.builds)
             || self.walls.clear.len() != self.particles.len()
@@ -461,8 +477,15 @@ impl DemWorld {
             ext_force,
             force,
             torque,
+            inertia,
+            drag_coeff,
+            fluid_velocity,
+            added_mass,
+            drag_impulse,
             ..
         } = &mut self.particles;
+        let kick_rates =
+            Rates::without_forces(mass, inertia, drag_coeff, fluid_velocity, added_mass);
         let p = View {
             x,
             v,
@@ -489,6 +512,8 @@ impl DemWorld {
         let particle_diss = &mut self.particle_dissipated;
         let batch = contact::batch::covers(&models);
         let scratch = &mut self.sweep_scratch;
+        let spare = &mut self.kick_spare;
+        let ok;
 
         {
             // Domains: contiguous ranges of particles of about equal cost, one per thread
@@ -617,7 +642,24 @@ impl DemWorld {
             let wh_parts = split_spans(wall_hist, &wall_ranges);
             let we_parts = split_spans(wall_engaged, &wall_ranges);
             let wl_parts = split_spans(wall_load, &wall_ranges);
-            f_parts
+            // The kicked velocities go to spare arrays, swapped in after the pass: the
+            // sweeps read the old ones.
+            let kick_parts: Vec<Option<KickOut>> = match kick {
+                Some(_) => {
+                    spare.0.resize(n, Vec3::zeros());
+                    spare.1.resize(n, Vec3::zeros());
+                    let v = split_spans(&mut spare.0, &ranges);
+                    let w = split_spans(&mut spare.1, &ranges);
+                    let imp = split_spans(drag_impulse, &ranges);
+                    v.into_iter()
+                        .zip(w)
+                        .zip(imp)
+                        .map(|((v, w), imp)| Some((v, w, imp)))
+                        .collect()
+                }
+                None => ranges.iter().map(|_| None).collect(),
+            };
+            ok = f_parts
                 .into_par_iter()
                 .zip(t_parts)
                 .zip(d_parts)
@@ -627,9 +669,13 @@ impl DemWorld {
                 .zip(we_parts)
                 .zip(wl_parts)
                 .zip(scratch.par_iter_mut())
+                .zip(kick_parts)
                 .enumerate()
-                .for_each(
-                    |(d, ((((((((force, torque), diss), hist), act), wh), we), wl), scratch))| {
+                .map(
+                    |(
+                        d,
+                        (((((((((force, torque), diss), hist), act), wh), we), wl), scratch), kp),
+                    )| {
                         let start = trace::now();
                         let (a, b) = ranges[d];
                         let base = first_start[a] as usize;
@@ -702,13 +748,31 @@ impl DemWorld {
                             );
                         }
                         trace::span(Region::Sweep, start);
+                        let (Some(second), Some((v, w, imp))) = (kick, kp) else {
+                            return true;
+                        };
+                        // Every force on this domain's particles is in: those of earlier
+                        // domains' cross pairs came first, its own pairs and walls since.
+                        let start = trace::now();
+                        let DomainOut { force, torque, .. } = out;
+                        let rates = kick_rates.span(force, torque, (a, b));
+                        let old = (&p.v[a..b], &p.omega[a..b]);
+                        let ok = second.span(rates, &p.x[a..b], old, (v, w), imp);
+                        trace::span(Region::Kick, start);
+                        ok
                     },
-                );
+                )
+                .reduce(|| true, |x, y| x & y);
+        }
+        if kick.is_some() {
+            std::mem::swap(&mut self.particles.v, &mut self.kick_spare.0);
+            std::mem::swap(&mut self.particles.omega, &mut self.kick_spare.1);
         }
         // Dissipation of this step, per particle (its pairs as first member, then its
         // walls), summed in fixed chunks.
         let wd = &self.particle_dissipated;
         self.dissipated += det_sum(wd.len(), |i| wd[i]);
+        ok
     }
 
     /// Elastic energy stored in all springs now (J), recomputed from the geometry and the
@@ -894,6 +958,96 @@ mod tests {
         assert!(f64::from_bits(reference.1 .1) > 0.0);
         for threads in [1, 2] {
             assert!(run(false, threads) == reference, "{threads} thread(s)");
+        }
+    }
+
+    /// The second half kick fused into the force pass (each domain kicks its particles
+    /// right after its sweep, into spare arrays swapped in after) gives the bits of the
+    /// force pass and then the kick on its own: positions, velocities, spins, drag impulses
+    /// and the energy dissipated, step by step, dry and in a fluid (β, added mass and fluid
+    /// velocity per bead), on one and two threads; and its state check fails where the
+    /// kick's does.
+    #[test]
+    fn the_kick_fused_into_the_force_pass_gives_the_bits_of_the_kick_after_it() {
+        use crate::integrate::{self, Medium, SecondKick};
+        let d = 3e-3;
+        let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
+            Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
+        };
+        let second = |w: &DemWorld, medium| SecondKick {
+            dt: w.dt,
+            lo: w.domain_lo,
+            hi: w.domain_hi,
+            medium,
+        };
+        // One step as `DemWorld::step` takes it, with the kick fused or after the forces.
+        let step = |w: &mut DemWorld, fused: bool| {
+            let lim2 = 0.25 * w.neighbors.skin * w.neighbors.skin;
+            let medium = Medium::of(&w.particles);
+            let x_ref = w.neighbors.build_positions();
+            if integrate::kick_drift(&mut w.particles, w.dt, x_ref, lim2, medium) {
+                w.neighbors.build(&w.particles);
+            }
+            w.walls.place(w.time + w.dt);
+            let ok = match fused {
+                true => w.compute_forces_and_kick(second(w, medium)),
+                false => {
+                    w.compute_forces();
+                    let (lo, hi) = (w.domain_lo, w.domain_hi);
+                    integrate::kick(&mut w.particles, w.dt, lo, hi, medium)
+                }
+            };
+            w.time += w.dt;
+            ok
+        };
+        let bits = |w: &DemWorld| {
+            let p = &w.particles;
+            (
+                [&p.x, &p.v, &p.omega, &p.drag_impulse].map(|a| vec_bits(a)),
+                w.dissipated.to_bits(),
+            )
+        };
+        for wet in [false, true] {
+            for threads in [1, 2] {
+                let mut p = thrown_beads(5, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
+                if wet {
+                    for i in 0..p.len() {
+                        p.drag_coeff[i] = 1e-4 * (1.0 + (i % 5) as f64);
+                        p.added_mass[i] = 1e-6 * (i % 3) as f64;
+                        p.fluid_velocity[i] = Vec3::new(0.0, 0.01, -0.02 * (i % 2) as f64);
+                    }
+                }
+                crate::parallel::with_threads(threads, || {
+                    let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
+                    let mut fused = glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6);
+                    let mut apart = fused.clone();
+                    let what = format!("wet {wet}, {threads} thread(s)");
+                    for s in 0..300 {
+                        assert!(step(&mut fused, true) && step(&mut apart, false), "{what}");
+                        assert!(bits(&fused) == bits(&apart), "{what}, step {s}");
+                    }
+                    // Enough happens: contacts, rebuilds, cross pairs on two threads, drag.
+                    assert!(fused.contact_count() > 300, "{what}");
+                    assert!(fused.neighbors.builds > 2, "{what}");
+                    assert_eq!(fused.cross_k.is_empty(), threads == 1, "{what}");
+                    let drag = fused
+                        .particles
+                        .drag_impulse
+                        .iter()
+                        .map(|v| v.norm())
+                        .sum::<f64>();
+                    assert_eq!(drag > 0.0, wet, "{what}");
+                    // A bead outside the box fails both checks, with the same bits.
+                    for w in [&mut fused, &mut apart] {
+                        w.particles.x[300].z = -0.01;
+                    }
+                    assert!(
+                        !step(&mut fused, true) && !step(&mut apart, false),
+                        "{what}"
+                    );
+                    assert!(bits(&fused) == bits(&apart), "{what}, outside");
+                });
+            }
         }
     }
 

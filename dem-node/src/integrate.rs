@@ -14,6 +14,57 @@ use rayon::prelude::*;
 /// work out when there are threads to share it.
 const CHUNK: usize = 256;
 
+/// What a kick reads besides the velocities, cut to a span of particles.
+#[derive(Clone, Copy)]
+pub(crate) struct Rates<'a> {
+    pub force: &'a [crate::Vec3],
+    pub torque: &'a [crate::Vec3],
+    pub mass: &'a [f64],
+    pub inertia: &'a [f64],
+    pub drag_coeff: &'a [f64],
+    pub fluid_velocity: &'a [crate::Vec3],
+    pub added_mass: &'a [f64],
+}
+
+impl<'a> Rates<'a> {
+    /// The particles' masses, inertias and fluid arrays, whole, with no forces yet.
+    pub(crate) fn without_forces(
+        mass: &'a [f64],
+        inertia: &'a [f64],
+        drag_coeff: &'a [f64],
+        fluid_velocity: &'a [crate::Vec3],
+        added_mass: &'a [f64],
+    ) -> Self {
+        Rates {
+            force: &[],
+            torque: &[],
+            mass,
+            inertia,
+            drag_coeff,
+            fluid_velocity,
+            added_mass,
+        }
+    }
+
+    /// Particles `a..b` of these arrays, with their forces and torques (`b − a` each).
+    pub(crate) fn span(
+        self,
+        force: &'a [crate::Vec3],
+        torque: &'a [crate::Vec3],
+        (a, b): (usize, usize),
+    ) -> Self {
+        Rates {
+            force: &force[..b - a],
+            torque: &torque[..b - a],
+            mass: &self.mass[a..b],
+            inertia: &self.inertia[a..b],
+            drag_coeff: &self.drag_coeff[a..b],
+            fluid_velocity: &self.fluid_velocity[a..b],
+            added_mass: &self.added_mass[a..b],
+        }
+    }
+}
+
 /// The particle arrays one kick reads and writes, cut to one chunk that starts at
 /// particle `start`.
 struct Chunk<'a> {
@@ -22,13 +73,7 @@ struct Chunk<'a> {
     v: &'a mut [crate::Vec3],
     omega: &'a mut [crate::Vec3],
     drag_impulse: &'a mut [crate::Vec3],
-    force: &'a [crate::Vec3],
-    torque: &'a [crate::Vec3],
-    mass: &'a [f64],
-    inertia: &'a [f64],
-    drag_coeff: &'a [f64],
-    fluid_velocity: &'a [crate::Vec3],
-    added_mass: &'a [f64],
+    rates: Rates<'a>,
 }
 
 /// `p`'s arrays as [`CHUNK`]-particle chunks, in order, in parallel (nothing allocated).
@@ -56,47 +101,92 @@ fn chunks(p: &mut Particles) -> impl ParallelIterator<Item = Chunk<'_>> {
         .enumerate()
         .map(move |(c, (((x, v), omega), drag_impulse))| {
             let start = c * CHUNK;
-            let r = start..start + x.len();
+            let r = (start, start + x.len());
             Chunk {
                 start,
                 x,
                 v,
                 omega,
                 drag_impulse,
-                force: &force[r.clone()],
-                torque: &torque[r.clone()],
-                mass: &mass[r.clone()],
-                inertia: &inertia[r.clone()],
-                drag_coeff: &drag_coeff[r.clone()],
-                fluid_velocity: &fluid_velocity[r.clone()],
-                added_mass: &added_mass[r],
+                rates: Rates::without_forces(mass, inertia, drag_coeff, fluid_velocity, added_mass)
+                    .span(&force[r.0..], &torque[r.0..], r),
             }
         })
 }
 
-impl Chunk<'_> {
-    /// Both half kicks' shared part for every particle of the chunk: `v` with the implicit
-    /// drag and `ω`; `then(i, chunk)` runs after particle `i`'s kick (the drift, a check).
+/// The velocities (or spins) a kick reads and where it writes their new values: in place
+/// (`&mut [Vec3]`), or from the values the contacts saw into a second array (`(old, new)`,
+/// the force pass's fused kick, decision 87). Indexed, not zipped: cut to the span's length
+/// first, the loops below have no bounds checks (iterators zipped this deep did not
+/// optimise: 77 instructions per particle against 21).
+trait Slots: Sized {
+    /// The first `n` slots.
+    fn cut(self, n: usize) -> Self;
+    fn old(&self, i: usize) -> crate::Vec3;
+    fn put(&mut self, i: usize, v: crate::Vec3);
+}
+
+impl Slots for &mut [crate::Vec3] {
+    #[inline(always)]
+    fn cut(self, n: usize) -> Self {
+        &mut self[..n]
+    }
+    #[inline(always)]
+    fn old(&self, i: usize) -> crate::Vec3 {
+        self[i]
+    }
+    #[inline(always)]
+    fn put(&mut self, i: usize, v: crate::Vec3) {
+        self[i] = v;
+    }
+}
+
+impl Slots for (&[crate::Vec3], &mut [crate::Vec3]) {
+    #[inline(always)]
+    fn cut(self, n: usize) -> Self {
+        (&self.0[..n], &mut self.1[..n])
+    }
+    #[inline(always)]
+    fn old(&self, i: usize) -> crate::Vec3 {
+        self.0[i]
+    }
+    #[inline(always)]
+    fn put(&mut self, i: usize, v: crate::Vec3) {
+        self.1[i] = v;
+    }
+}
+
+impl Rates<'_> {
+    /// Both half kicks' shared part for every particle of the span: `v` with the implicit
+    /// drag and `ω`, from each old value into its slot; `then(i, v, ω)` runs after particle
+    /// `i`'s kick (the drift, a check).
     #[inline(always)]
     fn half_kicks(
-        &mut self,
+        self,
         h: f64,
         medium: Medium,
+        slots: (impl Slots, impl Slots),
+        drag_impulse: &mut [crate::Vec3],
         then: impl FnMut(usize, crate::Vec3, crate::Vec3),
     ) {
         match medium {
-            Medium::Fluid => self.half_kicks_in_fluid(h, then),
-            Medium::Dry => self.half_kicks_dry(h, then),
+            Medium::Fluid => self.half_kicks_in_fluid(h, slots, drag_impulse, then),
+            Medium::Dry => self.half_kicks_dry(h, slots, then),
         }
     }
 
-    /// [`Chunk::half_kicks`] with no fluid: β = 0 and no added mass, so `half_kick` is
+    /// [`Rates::half_kicks`] with no fluid: β = 0 and no added mass, so `half_kick` is
     /// `v + (h / m) F` (`m + 0.0` is `m`) and no drag impulse is recorded; the same bits,
     /// without reading the four fluid arrays (a third of the kicks' memory traffic).
     #[inline(always)]
-    fn half_kicks_dry(&mut self, h: f64, mut then: impl FnMut(usize, crate::Vec3, crate::Vec3)) {
-        let n = self.v.len();
-        let (v, omega) = (&mut self.v[..n], &mut self.omega[..n]);
+    fn half_kicks_dry(
+        self,
+        h: f64,
+        (v, omega): (impl Slots, impl Slots),
+        mut then: impl FnMut(usize, crate::Vec3, crate::Vec3),
+    ) {
+        let n = self.force.len();
+        let (mut v, mut omega) = (v.cut(n), omega.cut(n));
         let (force, torque, mass, inertia) = (
             &self.force[..n],
             &self.torque[..n],
@@ -104,25 +194,24 @@ impl Chunk<'_> {
             &self.inertia[..n],
         );
         for i in 0..n {
-            let vi = v[i] + (h / mass[i]) * force[i];
-            v[i] = vi;
-            omega[i] += h / inertia[i] * torque[i];
-            then(i, vi, omega[i]);
+            let vi = v.old(i) + (h / mass[i]) * force[i];
+            v.put(i, vi);
+            let wi = omega.old(i) + h / inertia[i] * torque[i];
+            omega.put(i, wi);
+            then(i, vi, wi);
         }
     }
 
     #[inline(always)]
     fn half_kicks_in_fluid(
-        &mut self,
+        self,
         h: f64,
+        (v, omega): (impl Slots, impl Slots),
+        drag_impulse: &mut [crate::Vec3],
         mut then: impl FnMut(usize, crate::Vec3, crate::Vec3),
     ) {
-        let n = self.v.len();
-        let (v, omega, imp) = (
-            &mut self.v[..n],
-            &mut self.omega[..n],
-            &mut self.drag_impulse[..n],
-        );
+        let n = self.force.len();
+        let (mut v, mut omega, imp) = (v.cut(n), omega.cut(n), &mut drag_impulse[..n]);
         let (force, torque, mass, inertia, beta, u, ma) = (
             &self.force[..n],
             &self.torque[..n],
@@ -133,11 +222,12 @@ impl Chunk<'_> {
             &self.added_mass[..n],
         );
         for i in 0..n {
-            let vi = half_kick(v[i], force[i], mass[i] + ma[i], beta[i], u[i], h);
-            v[i] = vi;
+            let vi = half_kick(v.old(i), force[i], mass[i] + ma[i], beta[i], u[i], h);
+            v.put(i, vi);
             record_drag(&mut imp[i], beta[i], u[i], vi, h);
-            omega[i] += h / inertia[i] * torque[i];
-            then(i, vi, omega[i]);
+            let wi = omega.old(i) + h / inertia[i] * torque[i];
+            omega.put(i, wi);
+            then(i, vi, wi);
         }
     }
 }
@@ -180,23 +270,84 @@ pub fn kick_drift(
     let h = 0.5 * dt;
     let rebuild = x_ref.len() != p.x.len();
     chunks(p)
-        .map(|mut ch| {
+        .map(|ch| {
             let start = trace::now();
             let mut moved = rebuild;
-            let x = std::mem::take(&mut ch.x);
+            let x = ch.x;
             let x_ref = if rebuild {
                 &[][..]
             } else {
                 &x_ref[ch.start..ch.start + x.len()]
             };
-            ch.half_kicks(h, medium, |i, v, _| {
-                x[i] += dt * v;
-                moved |= !rebuild && (x[i] - x_ref[i]).norm_squared() > lim2;
-            });
+            ch.rates
+                .half_kicks(h, medium, (ch.v, ch.omega), ch.drag_impulse, |i, v, _| {
+                    x[i] += dt * v;
+                    moved |= !rebuild && (x[i] - x_ref[i]).norm_squared() > lim2;
+                });
             trace::span(Region::KickDrift, start);
             moved
         })
         .reduce(|| rebuild, |a, b| a | b)
+}
+
+/// The second half kick's time step, box and medium.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SecondKick {
+    pub dt: f64,
+    pub lo: crate::Vec3,
+    pub hi: crate::Vec3,
+    pub medium: Medium,
+}
+
+impl SecondKick {
+    /// The second half kick of the particles at `x`, from each old velocity into its slot,
+    /// with the state check of [`kick`] over the whole span.
+    #[inline(always)]
+    fn checked(
+        self,
+        rates: Rates<'_>,
+        x: &[crate::Vec3],
+        slots: (impl Slots, impl Slots),
+        drag_impulse: &mut [crate::Vec3],
+    ) -> bool {
+        let (lo, hi) = (self.lo, self.hi);
+        let (mut low, mut high) = (
+            crate::Vec3::repeat(f64::INFINITY),
+            -crate::Vec3::repeat(f64::INFINITY),
+        );
+        let mut sum = crate::Vec3::zeros();
+        rates.half_kicks(
+            0.5 * self.dt,
+            self.medium,
+            slots,
+            drag_impulse,
+            |i, v, w| {
+                let xi = x[i];
+                for a in 0..3 {
+                    low[a] = if xi[a] < low[a] { xi[a] } else { low[a] };
+                    high[a] = if xi[a] > high[a] { xi[a] } else { high[a] };
+                }
+                sum += xi + v + w;
+            },
+        );
+        x.is_empty() || (sum.sum().is_finite() && inside(low, lo, hi) && inside(high, lo, hi))
+    }
+
+    /// The second half kick of one span of particles (a force domain, right after its
+    /// sweep, decision 87): reads the velocities `old` the contacts saw and writes the new
+    /// ones to `new`, which the caller then swaps in. The same arithmetic as [`kick`], so the
+    /// same bits; returns what [`kick`] returns for the span.
+    pub(crate) fn span(
+        self,
+        rates: Rates<'_>,
+        x: &[crate::Vec3],
+        old: (&[crate::Vec3], &[crate::Vec3]),
+        new: (&mut [crate::Vec3], &mut [crate::Vec3]),
+        drag_impulse: &mut [crate::Vec3],
+    ) -> bool {
+        let slots = ((old.0, new.0), (old.1, new.1));
+        self.checked(rates, x, slots, drag_impulse)
+    }
 }
 
 /// Second half kick with the forces of the new positions. Returns true when every particle
@@ -206,26 +357,11 @@ pub fn kick_drift(
 /// can say false where [`state_ok`] would pass every particle (a sum that overflows, at
 /// 1e308); the caller then tests them one by one, as on a true failure.
 pub fn kick(p: &mut Particles, dt: f64, lo: crate::Vec3, hi: crate::Vec3, medium: Medium) -> bool {
-    let h = 0.5 * dt;
+    let second = SecondKick { dt, lo, hi, medium };
     chunks(p)
-        .map(|mut ch| {
+        .map(|ch| {
             let start = trace::now();
-            let x = std::mem::take(&mut ch.x);
-            let (mut low, mut high) = (
-                crate::Vec3::repeat(f64::INFINITY),
-                -crate::Vec3::repeat(f64::INFINITY),
-            );
-            let mut sum = crate::Vec3::zeros();
-            ch.half_kicks(h, medium, |i, v, w| {
-                let xi = x[i];
-                for a in 0..3 {
-                    low[a] = if xi[a] < low[a] { xi[a] } else { low[a] };
-                    high[a] = if xi[a] > high[a] { xi[a] } else { high[a] };
-                }
-                sum += xi + v + w;
-            });
-            let ok = x.is_empty()
-                || (sum.sum().is_finite() && inside(low, lo, hi) && inside(high, lo, hi));
+            let ok = second.checked(ch.rates, ch.x, (ch.v, ch.omega), ch.drag_impulse);
             trace::span(Region::Kick, start);
             ok
         })

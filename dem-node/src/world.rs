@@ -54,9 +54,9 @@ pub struct Counters {
     /// Time in the fluid hooks between exchanges: drag coefficient, buoyancy and the fluid
     /// velocity at each particle, every step (zero in a dry scene).
     pub fluid_forces: Duration,
-    /// Time in the contact forces.
+    /// Time in the contact forces, with the second half kick fused into them (decision 87).
     pub contacts: Duration,
-    /// Time in the integration.
+    /// Time in the integration: the first half kick and the drift.
     pub integrate: Duration,
     /// Time in the per-step checks.
     pub checks: Duration,
@@ -110,6 +110,9 @@ pub struct DemWorld {
     /// Per thread, the sweep's touching pairs and their outputs, kept from step to step.
     pub(crate) sweep_scratch: Vec<crate::forces::SweepScratch>,
     pub(crate) particle_dissipated: Vec<f64>,
+    /// The velocities and spins the fused second kick writes, swapped with the particles'
+    /// after it (decision 87); their values between steps mean nothing.
+    pub(crate) kick_spare: (Vec<Vec3>, Vec<Vec3>),
     /// Fluid forces from the frozen fluid state (none in a dry scene).
     pub fluid: Option<crate::coupling::fluid_forces::FluidForces>,
 }
@@ -152,6 +155,7 @@ impl DemWorld {
             cross_out: Vec::new(),
             sweep_scratch: Vec::new(),
             particle_dissipated: vec![0.0; n],
+            kick_spare: (Vec::new(), Vec::new()),
             fluid: None,
         };
         world.check_initial(config.max_initial_overlap)?;
@@ -287,30 +291,27 @@ impl DemWorld {
                 fluid.apply(&mut self.particles, self.gravity);
             }
         }
-        let t2 = Instant::now();
-        self.compute_forces();
-        let t3 = Instant::now();
         let medium = match &self.fluid {
             Some(f) if f.update == ForceUpdate::EveryStep => integrate::Medium::of(&self.particles),
             _ => medium,
         };
-        let ok = integrate::kick(
-            &mut self.particles,
-            self.dt,
-            self.domain_lo,
-            self.domain_hi,
+        let t2 = Instant::now();
+        let ok = self.compute_forces_and_kick(integrate::SecondKick {
+            dt: self.dt,
+            lo: self.domain_lo,
+            hi: self.domain_hi,
             medium,
-        );
+        });
         self.time += self.dt;
         self.step += 1;
-        let t4 = Instant::now();
+        let t3 = Instant::now();
         let check = if ok { Ok(()) } else { self.check_state() };
-        let t5 = Instant::now();
-        self.counters.integrate += (t1 - t0) + (t4 - t3);
+        let t4 = Instant::now();
+        self.counters.integrate += t1 - t0;
         self.counters.neighbor += t1f - t1;
         self.counters.fluid_forces += t2 - t1f;
         self.counters.contacts += t3 - t2;
-        self.counters.checks += t5 - t4;
+        self.counters.checks += t4 - t3;
         trace::span(Region::Step, started);
         check
     }
