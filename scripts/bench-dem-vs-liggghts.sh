@@ -4,11 +4,12 @@
 # d = 3 mm dumped into a 6 x 6 x 30 cm box; soft E = 1e7 Pa, dt = 2.5662e-5 s).
 #
 # Cases: the dumped block (20 000 steps: fall, impact, settling) and the settled bed
-# (5 000 steps after the dump), each on 1 and 2 cores. Prints particle-steps/s of both
-# codes and the ratio dem-node / LIGGGHTS, then each code's 2-core / 1-core ratio. Takes
-# about 3 to 5 minutes on 2 cores.
+# (5 000 steps after the dump), each on 1 and 2 cores, ROUNDS times (default 3), the codes
+# interleaved. Prints each code's best particle-steps/s and the ratio dem-node / LIGGGHTS,
+# the spread of the rounds, then each code's 2-core / 1-core ratio. Takes about 3 to 5
+# minutes per round on 2 cores.
 #
-# Usage: scripts/bench-dem-vs-liggghts.sh [PEERS_DIR]   (default ../shared/bench/peers)
+# Usage: [ROUNDS=3] scripts/bench-dem-vs-liggghts.sh [PEERS_DIR]   (default ../shared/bench/peers)
 # Needs: liggghts + openmpi-bin (apt-get install -y liggghts openmpi-bin), python3.
 set -euo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
@@ -31,40 +32,69 @@ lig_rate() { # log -> particle-steps/s from "Loop time of T on P procs for S ste
 }
 dem_rate() { awk -F': ' '/^particle-steps\/s/ {print $2}' "$1"; }
 
-echo "case                 | cores | LIGGGHTS p-steps/s | dem-node p-steps/s | ratio"
-echo "---------------------|-------|--------------------|--------------------|------"
-row() { printf "%-20s | %5s | %18.3e | %18.3e | %5.2f\n" "$1" "$2" "$3" "$4" "$(awk -v a="$4" -v b="$3" 'BEGIN{print a/b}')"; }
+# Each case runs ROUNDS times, the two codes interleaved (LIGGGHTS, dem-node, LIGGGHTS, …),
+# and each code's fastest round counts: this VM's host slows whole runs by up to 2× at
+# random (the same binary gave 4.8e6 to 9.7e6 particle-steps/s on the bed in one hour), and
+# a slowed run says nothing about the code. The spread (slowest / fastest round) is shown.
+rounds=${ROUNDS:-3}
+best() { sort -g | tail -1; }
+spread() { sort -g | awk 'NR==1 {lo=$1} {hi=$1} END {if (lo>0) printf "%.2f", hi/lo; else print "nan"}'; }
+run_case() { # name cores liggghts-args... ; writes lig_<name><cores>.log, dem_<name><cores>.log
+  local name=$1 cores=$2; shift 2
+  local lig=() ours=()
+  for r in $(seq "$rounds"); do
+    if [ "$cores" = 1 ]; then
+      liggghts -in in.liggghts_dump -log none "$@" -var PX 1 > "lig_${name}1_$r.log"
+    else
+      mpirun -np 2 --oversubscribe liggghts -in in.liggghts_dump -log none "$@" -var PX 2 \
+        > "lig_${name}2_$r.log"
+    fi
+    "$dem" bench --threads "$cores" --case "$name" --steps "$steps" > "dem_${name}${cores}_$r.log" 2>&1
+    lig+=("$(lig_rate "lig_${name}${cores}_$r.log")")
+    ours+=("$(dem_rate "dem_${name}${cores}_$r.log")")
+  done
+  printf '%s\n' "${lig[@]}" | best > "lig_${name}${cores}.rate"
+  printf '%s\n' "${ours[@]}" | best > "dem_${name}${cores}.rate"
+  printf '%s\n' "${lig[@]}" | spread > "lig_${name}${cores}.spread"
+  printf '%s\n' "${ours[@]}" | spread > "dem_${name}${cores}.spread"
+  cp "dem_${name}${cores}_1.log" "dem_${name}${cores}.log"
+}
 
-# Dumped block, 1 core (also writes the settled bed for the bed case).
+# The settled bed for the bed case: the dump, 1 core, written at its end.
 liggghts -in in.liggghts_dump -log none -var DATA block10k.data -var E 1e7 -var DT $DT \
-  -var NSTEPS 20000 -var PX 1 -var WRITE bed10k_soft.data -var DOWRITE 1 > lig_dump1.log
-"$dem" bench --threads 1 --case dump --steps 20000 > dem_dump1.log 2>&1
-row "dumped block 10k" 1 "$(lig_rate lig_dump1.log)" "$(dem_rate dem_dump1.log)"
+  -var NSTEPS 20000 -var PX 1 -var WRITE bed10k_soft.data -var DOWRITE 1 > lig_dump1_0.log
+steps=20000
+run_case dump 1 -var DATA block10k.data -var E 1e7 -var DT $DT -var NSTEPS 20000
+run_case dump 2 -var DATA block10k.data -var E 1e7 -var DT $DT -var NSTEPS 20000
+steps=5000
+run_case bed 1 -var DATA bed10k_soft.data -var E 1e7 -var DT $DT -var NSTEPS 5000
+run_case bed 2 -var DATA bed10k_soft.data -var E 1e7 -var DT $DT -var NSTEPS 5000
 
-mpirun -np 2 --oversubscribe liggghts -in in.liggghts_dump -log none -var DATA block10k.data \
-  -var E 1e7 -var DT $DT -var NSTEPS 20000 -var PX 2 > lig_dump2.log
-"$dem" bench --threads 2 --case dump --steps 20000 > dem_dump2.log 2>&1
-row "dumped block 10k" 2 "$(lig_rate lig_dump2.log)" "$(dem_rate dem_dump2.log)"
-
-liggghts -in in.liggghts_dump -log none -var DATA bed10k_soft.data -var E 1e7 -var DT $DT \
-  -var NSTEPS 5000 -var PX 1 > lig_bed1.log
-"$dem" bench --threads 1 --case bed --steps 5000 > dem_bed1.log 2>&1
-row "settled bed 10k" 1 "$(lig_rate lig_bed1.log)" "$(dem_rate dem_bed1.log)"
-
-mpirun -np 2 --oversubscribe liggghts -in in.liggghts_dump -log none -var DATA bed10k_soft.data \
-  -var E 1e7 -var DT $DT -var NSTEPS 5000 -var PX 2 > lig_bed2.log
-"$dem" bench --threads 2 --case bed --steps 5000 > dem_bed2.log 2>&1
-row "settled bed 10k" 2 "$(lig_rate lig_bed2.log)" "$(dem_rate dem_bed2.log)"
+echo "best of $rounds interleaved rounds per code (spread: slowest / fastest round)"
+echo
+echo "case                 | cores | LIGGGHTS p-steps/s | dem-node p-steps/s | ratio | spread L / d"
+echo "---------------------|-------|--------------------|--------------------|-------|-------------"
+row() {
+  printf "%-20s | %5s | %18.3e | %18.3e | %5.2f | %s / %s\n" "$1" "$2" "$3" "$4" \
+    "$(awk -v a="$4" -v b="$3" 'BEGIN{print a/b}')" "$5" "$6"
+}
+for c in "dump dumped block 10k" "bed settled bed 10k"; do
+  set -- $c
+  for cores in 1 2; do
+    row "${*:2}" "$cores" "$(cat "lig_$1$cores.rate")" "$(cat "dem_$1$cores.rate")" \
+      "$(cat "lig_$1$cores.spread")" "$(cat "dem_$1$cores.spread")"
+  done
+done
 
 echo
 echo "second core (2 cores / 1 core, each code against itself):"
 for c in dump bed; do
   printf "  %-4s LIGGGHTS %.2f, dem-node %.2f\n" "$c" \
-    "$(awk -v a="$(lig_rate lig_${c}2.log)" -v b="$(lig_rate lig_${c}1.log)" 'BEGIN{print a/b}')" \
-    "$(awk -v a="$(dem_rate dem_${c}2.log)" -v b="$(dem_rate dem_${c}1.log)" 'BEGIN{print a/b}')"
+    "$(awk -v a="$(cat lig_${c}2.rate)" -v b="$(cat lig_${c}1.rate)" 'BEGIN{print a/b}')" \
+    "$(awk -v a="$(cat dem_${c}2.rate)" -v b="$(cat dem_${c}1.rate)" 'BEGIN{print a/b}')"
 done
 
 echo
 echo "same physics check (end of the 1-core dump):"
-echo "  LIGGGHTS: $(awk '/^ *20000 /{print "KE " $3 " J, contacts " $4 ", top " $5 " m"}' lig_dump1.log)"
+echo "  LIGGGHTS: $(awk '/^ *20000 /{print "KE " $3 " J, contacts " $4 ", top " $5 " m"}' lig_dump1_1.log)"
 echo "  dem-node: $(grep -E 'kinetic energy at end|contacts at end|top at end' dem_dump1.log | tr '\n' ' ')"
