@@ -100,17 +100,7 @@ impl PoissonSolver {
         beta: [Vec<f64>; 3],
         params: PoissonParams,
     ) -> Self {
-        let mut levels = vec![Level::new(grid.n, grid.h, periodic, dirichlet, beta)];
-        let mut ratios = Vec::new();
-        let mut h = grid.h;
-        while levels.last().map_or(0, |l| l.cells()) > 8 {
-            let Some((coarse, ratio, hc)) = levels.last().and_then(|l| l.coarsen(h)) else {
-                break;
-            };
-            h = hc;
-            levels.push(coarse);
-            ratios.push(ratio);
-        }
+        let (levels, ratios) = Self::hierarchy(grid, periodic, dirichlet, beta);
         let work: Vec<Vec<f64>> = levels.iter().map(|l| vec![0.0; l.cells()]).collect();
         let coarse_b = work.clone();
         let coarse_x = work.clone();
@@ -130,6 +120,55 @@ impl PoissonSolver {
             coarse_x,
             pre_rhs,
         }
+    }
+
+    /// The solver of [`PoissonSolver::new`] for a new β on the same grid and boundaries,
+    /// built in place: the levels and the coarsest factorisation anew, the scratch vectors
+    /// of every level kept (each solve overwrites or zeroes them before it reads them), so
+    /// that an operator rebuilt at every coupling step allocates and zeroes only what it
+    /// must.
+    pub fn rebuild(&mut self, grid: &Grid, beta: [Vec<f64>; 3]) {
+        let (periodic, dirichlet) = (self.levels[0].periodic, self.levels[0].dirichlet);
+        let (levels, ratios) = Self::hierarchy(grid, periodic, dirichlet, beta);
+        let same = levels.len() == self.levels.len()
+            && levels.iter().zip(&self.levels).all(|(a, b)| a.n == b.n);
+        if !same {
+            *self = Self::new(
+                grid,
+                periodic,
+                dirichlet,
+                levels[0].beta.clone(),
+                self.params,
+            );
+            return;
+        }
+        self.coarse_solve = levels
+            .last()
+            .and_then(|coarsest| BandCholesky::factor(coarsest, self.singular));
+        self.levels = levels;
+        self.ratios = ratios;
+    }
+
+    /// The multigrid levels for β, finest first, and the coarsening ratio between each
+    /// level and the next.
+    fn hierarchy(
+        grid: &Grid,
+        periodic: [bool; 3],
+        dirichlet: [[bool; 2]; 3],
+        beta: [Vec<f64>; 3],
+    ) -> (Vec<Level>, Vec<[usize; 3]>) {
+        let mut levels = vec![Level::new(grid.n, grid.h, periodic, dirichlet, beta)];
+        let mut ratios = Vec::new();
+        let mut h = grid.h;
+        while levels.last().map_or(0, |l| l.cells()) > 8 {
+            let Some((coarse, ratio, hc)) = levels.last().and_then(|l| l.coarsen(h)) else {
+                break;
+            };
+            h = hc;
+            levels.push(coarse);
+            ratios.push(ratio);
+        }
+        (levels, ratios)
     }
 
     /// Number of multigrid levels.
@@ -325,6 +364,117 @@ mod tests {
             }
             b
         })
+    }
+
+    /// A solver rebuilt in place for a new β is the solver built anew for it: the same
+    /// levels (diagonals, face coefficients, uniform rows) and the same solve to the bit,
+    /// closed (singular) and with a fixed-pressure top, periodic along y or not; and the
+    /// finest level's face coefficients are β/h² inside and zero on the boundary faces of
+    /// a non-periodic axis (the layers zeroed row by row).
+    #[test]
+    fn a_solver_rebuilt_in_place_is_the_solver_built_anew() {
+        let grid = Grid::new([12, 10, 9], [0.12, 0.1, 0.09], [0.0; 3]);
+        // A fixed-pressure face carries its ε (here a weight), a wall none.
+        let beta_of = |periodic: [bool; 3], dirichlet: [[bool; 2]; 3], seed: f64| {
+            let mut b = unit_beta(&grid, periodic);
+            for (a, b) in b.iter_mut().enumerate() {
+                let d = grid.face_dims(a);
+                for k in 0..d[2] {
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            // A periodic axis' last face is its first: the same β.
+                            let mut at = [i, j, k];
+                            if periodic[a] && at[a] == grid.n[a] {
+                                at[a] = 0;
+                            }
+                            let g = grid.f(a, at[0], at[1], at[2]) as f64;
+                            let w = 0.4 + 0.6 * (0.37 * g + seed * (a + 1) as f64).sin().abs();
+                            let f = grid.f(a, i, j, k);
+                            let side = [at[a] == 0, at[a] == grid.n[a]];
+                            let fixed = (0..2).any(|s| side[s] && dirichlet[a][s]);
+                            b[f] = if fixed { w } else { b[f] * w };
+                        }
+                    }
+                }
+            }
+            b
+        };
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        // Mean-free, so that the closed box's singular system has a solution.
+        let mut rhs: Vec<f64> = (0..grid.cells()).map(|c| (0.11 * c as f64).cos()).collect();
+        remove_mean(&mut rhs);
+        for (periodic, dirichlet) in [
+            ([false; 3], [[false; 2]; 3]),
+            ([false; 3], [[false, true], [true, false], [false, true]]),
+            (
+                [false, true, false],
+                [[false; 2], [false; 2], [false, true]],
+            ),
+        ] {
+            let params = PoissonParams::default();
+            let mut rebuilt = PoissonSolver::new(
+                &grid,
+                periodic,
+                dirichlet,
+                beta_of(periodic, dirichlet, 0.3),
+                params,
+            );
+            let mut phi = vec![0.0; grid.cells()];
+            rebuilt.solve(&rhs, &mut phi).expect("converges");
+            rebuilt.rebuild(&grid, beta_of(periodic, dirichlet, 1.7));
+            let mut anew = PoissonSolver::new(
+                &grid,
+                periodic,
+                dirichlet,
+                beta_of(periodic, dirichlet, 1.7),
+                params,
+            );
+            let what = format!("periodic {periodic:?}, dirichlet {dirichlet:?}");
+            assert_eq!(rebuilt.depth(), anew.depth(), "{what}");
+            assert!(rebuilt.depth() > 2, "{what}");
+            for (l, (a, b)) in rebuilt.levels.iter().zip(&anew.levels).enumerate() {
+                assert_eq!(bits(&a.diag), bits(&b.diag), "{what}, level {l}");
+                assert_eq!(bits(&a.inv_diag), bits(&b.inv_diag), "{what}, level {l}");
+                for ax in 0..3 {
+                    assert_eq!(bits(&a.coef[ax]), bits(&b.coef[ax]), "{what}, level {l}");
+                }
+                assert_eq!(a.uniform_row, b.uniform_row, "{what}, level {l}");
+            }
+            assert_eq!(
+                rebuilt.coarse_solve.is_some(),
+                anew.coarse_solve.is_some(),
+                "{what}"
+            );
+            let (mut x, mut y) = (vec![0.0; grid.cells()], vec![0.0; grid.cells()]);
+            let (ia, ib) = (rebuilt.solve(&rhs, &mut x), anew.solve(&rhs, &mut y));
+            let (ia, ib) = (ia.expect("converges"), ib.expect("converges"));
+            assert!(
+                ia.iterations > 2 && ia.iterations == ib.iterations,
+                "{what}"
+            );
+            assert_eq!(bits(&x), bits(&y), "{what}");
+            // The finest level's face coefficients, face by face, from their definition.
+            let fine = &anew.levels[0];
+            for ax in 0..3 {
+                let d = grid.face_dims(ax);
+                let h2 = grid.h[ax] * grid.h[ax];
+                for k in 0..d[2] {
+                    for j in 0..d[1] {
+                        for i in 0..d[0] {
+                            let f = grid.f(ax, i, j, k);
+                            let ia = [i, j, k][ax];
+                            let boundary = !periodic[ax] && (ia == 0 || ia == grid.n[ax]);
+                            let want = if boundary { 0.0 } else { fine.beta[ax][f] / h2 };
+                            assert_eq!(
+                                fine.coef[ax][f].to_bits(),
+                                want.to_bits(),
+                                "{what}, axis {ax}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// The solver of β = 1 in a closed box (walls on every side, no fixed pressure).

@@ -207,7 +207,6 @@ impl FluidSolver {
     /// `rAU` of OpenFOAM/CFDEMcoupling's pressure equation).
     fn rebuild_pressure_operator(&mut self, dt: Option<f64>) {
         let g = self.cfg.grid;
-        let periodic = [0, 1, 2].map(|a| self.cfg.boundaries.periodic(a));
         let (eps_face, mut beta) = match self.pending_beta.take() {
             Some(beta) => (std::mem::take(&mut self.eps_face), beta),
             None => face_coefficients(&g, &self.cfg.boundaries, &self.eps),
@@ -220,13 +219,7 @@ impl FluidSolver {
             }
         }
         self.eps_face = eps_face;
-        self.poisson = PoissonSolver::new(
-            &g,
-            periodic,
-            self.cfg.boundaries.dirichlet(),
-            beta,
-            self.cfg.poisson,
-        );
+        self.poisson.rebuild(&g, beta);
         self.poisson_drag_dt = dt;
         self.pressure_builds += 1;
     }

@@ -66,15 +66,16 @@ impl Level {
             if n[a] == 1 {
                 c.iter_mut().for_each(|v| *v = 0.0);
             } else if !periodic[a] {
-                // The two boundary layers of faces normal to a.
+                // The two boundary layers of faces normal to a, row by row of faces: along
+                // x the first and last face of every row, along y and z the whole rows at
+                // j or k = 0 and n[a].
                 for k in 0..d[2] {
                     for j in 0..d[1] {
-                        let row = d[0] * (j + d[1] * k);
-                        for i in 0..d[0] {
-                            let ia = [i, j, k][a];
-                            if ia == 0 || ia == n[a] {
-                                c[row + i] = 0.0;
-                            }
+                        let row = &mut c[d[0] * (j + d[1] * k)..][..d[0]];
+                        match a {
+                            0 => (row[0], row[n[0]]) = (0.0, 0.0),
+                            _ if [0, j, k][a] == 0 || [0, j, k][a] == n[a] => row.fill(0.0),
+                            _ => {}
                         }
                     }
                 }
