@@ -17,13 +17,13 @@ const CHUNK: usize = 256;
 /// What a kick reads besides the velocities, cut to a span of particles.
 #[derive(Clone, Copy)]
 pub(crate) struct Rates<'a> {
-    pub force: &'a [crate::Vec3],
-    pub torque: &'a [crate::Vec3],
-    pub mass: &'a [f64],
-    pub inertia: &'a [f64],
-    pub drag_coeff: &'a [f64],
-    pub fluid_velocity: &'a [crate::Vec3],
-    pub added_mass: &'a [f64],
+    force: &'a [crate::Vec3],
+    torque: &'a [crate::Vec3],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    drag_coeff: &'a [f64],
+    fluid_velocity: &'a [crate::Vec3],
+    added_mass: &'a [f64],
 }
 
 impl<'a> Rates<'a> {
@@ -293,9 +293,12 @@ pub fn kick_drift(
 /// The second half kick's time step, box and medium.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SecondKick {
+    /// The time step (s); the kick is half of it.
     pub dt: f64,
+    /// The box the state check holds the particles to.
     pub lo: crate::Vec3,
     pub hi: crate::Vec3,
+    /// Whether the kick reads the fluid's arrays.
     pub medium: Medium,
 }
 
