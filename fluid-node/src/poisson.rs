@@ -412,23 +412,15 @@ mod tests {
             ),
         ] {
             let params = PoissonParams::default();
-            let mut rebuilt = PoissonSolver::new(
-                &grid,
-                periodic,
-                dirichlet,
-                beta_of(periodic, dirichlet, 0.3),
-                params,
-            );
+            let built = |seed| {
+                let beta = beta_of(periodic, dirichlet, seed);
+                PoissonSolver::new(&grid, periodic, dirichlet, beta, params)
+            };
+            let mut rebuilt = built(0.3);
             let mut phi = vec![0.0; grid.cells()];
             rebuilt.solve(&rhs, &mut phi).expect("converges");
             rebuilt.rebuild(&grid, beta_of(periodic, dirichlet, 1.7));
-            let mut anew = PoissonSolver::new(
-                &grid,
-                periodic,
-                dirichlet,
-                beta_of(periodic, dirichlet, 1.7),
-                params,
-            );
+            let mut anew = built(1.7);
             let what = format!("periodic {periodic:?}, dirichlet {dirichlet:?}");
             assert_eq!(rebuilt.depth(), anew.depth(), "{what}");
             assert!(rebuilt.depth() > 2, "{what}");
