@@ -446,7 +446,8 @@ impl DemWorld {
 
     /// [`DemWorld::compute_forces`], then the second half kick: each force domain kicks its
     /// particles right after its sweep, when their forces are whole (decision 87). Returns
-    /// what [`crate::integrate::kick`] returns; the same bits as the two passes one after the other.
+    /// what [`crate::integrate::kick`] returns; the same bits as the two passes one after
+    /// the other.
     pub(crate) fn compute_forces_and_kick(&mut self, kick: SecondKick) -> bool {
         self.force_pass(Some(kick))
     }
@@ -961,27 +962,22 @@ mod tests {
         }
     }
 
-    /// The second half kick fused into the force pass (each domain kicks its particles
-    /// right after its sweep, into spare arrays swapped in after) gives the bits of the
-    /// force pass and then the kick on its own: positions, velocities, spins, drag impulses
+    /// `DemWorld::step`, with the second half kick fused into the force pass (each domain
+    /// kicks its particles right after its sweep, into spare arrays swapped in after), gives
+    /// the bits of the force pass and then the kick on its own: positions, velocities, spins, drag impulses
     /// and the energy dissipated, step by step, dry and in a fluid (β, added mass and fluid
     /// velocity per bead), on one and two threads; and its state check fails where the
     /// kick's does.
     #[test]
     fn the_kick_fused_into_the_force_pass_gives_the_bits_of_the_kick_after_it() {
-        use crate::integrate::{self, Medium, SecondKick};
+        use crate::integrate::{self, Medium};
         let d = 3e-3;
         let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
             Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
         };
-        let second = |w: &DemWorld, medium| SecondKick {
-            dt: w.dt,
-            lo: w.domain_lo,
-            hi: w.domain_hi,
-            medium,
-        };
-        // One step as `DemWorld::step` takes it, with the kick fused or after the forces.
-        let step = |w: &mut DemWorld, fused: bool| {
+        // One step as `DemWorld::step` took it before, the kick after the force pass; true
+        // when the state check passes.
+        let step_apart = |w: &mut DemWorld| {
             let lim2 = 0.25 * w.neighbors.skin * w.neighbors.skin;
             let medium = Medium::of(&w.particles);
             let x_ref = w.neighbors.build_positions();
@@ -989,14 +985,9 @@ mod tests {
                 w.neighbors.build(&w.particles);
             }
             w.walls.place(w.time + w.dt);
-            let ok = match fused {
-                true => w.compute_forces_and_kick(second(w, medium)),
-                false => {
-                    w.compute_forces();
-                    let (lo, hi) = (w.domain_lo, w.domain_hi);
-                    integrate::kick(&mut w.particles, w.dt, lo, hi, medium)
-                }
-            };
+            w.compute_forces();
+            let (lo, hi) = (w.domain_lo, w.domain_hi);
+            let ok = integrate::kick(&mut w.particles, w.dt, lo, hi, medium);
             w.time += w.dt;
             ok
         };
@@ -1023,7 +1014,7 @@ mod tests {
                     let mut apart = fused.clone();
                     let what = format!("wet {wet}, {threads} thread(s)");
                     for s in 0..300 {
-                        assert!(step(&mut fused, true) && step(&mut apart, false), "{what}");
+                        assert!(fused.step().is_ok() && step_apart(&mut apart), "{what}");
                         assert!(bits(&fused) == bits(&apart), "{what}, step {s}");
                     }
                     // Enough happens: contacts, rebuilds, cross pairs on two threads, drag.
@@ -1041,10 +1032,7 @@ mod tests {
                     for w in [&mut fused, &mut apart] {
                         w.particles.x[300].z = -0.01;
                     }
-                    assert!(
-                        !step(&mut fused, true) && !step(&mut apart, false),
-                        "{what}"
-                    );
+                    assert!(fused.step().is_err() && !step_apart(&mut apart), "{what}");
                     assert!(bits(&fused) == bits(&apart), "{what}, outside");
                 });
             }

@@ -92,8 +92,8 @@ fn chunks(p: &mut Particles) -> impl ParallelIterator<Item = Chunk<'_>> {
         drag_impulse,
         ..
     } = p;
-    let (force, torque, mass, inertia) = (&*force, &*torque, &*mass, &*inertia);
-    let (drag_coeff, fluid_velocity, added_mass) = (&*drag_coeff, &*fluid_velocity, &*added_mass);
+    let (force, torque) = (&*force, &*torque);
+    let whole = Rates::without_forces(mass, inertia, drag_coeff, fluid_velocity, added_mass);
     x.par_chunks_mut(CHUNK)
         .zip(v.par_chunks_mut(CHUNK))
         .zip(omega.par_chunks_mut(CHUNK))
@@ -108,8 +108,7 @@ fn chunks(p: &mut Particles) -> impl ParallelIterator<Item = Chunk<'_>> {
                 v,
                 omega,
                 drag_impulse,
-                rates: Rates::without_forces(mass, inertia, drag_coeff, fluid_velocity, added_mass)
-                    .span(&force[r.0..], &torque[r.0..], r),
+                rates: whole.span(&force[r.0..], &torque[r.0..], r),
             }
         })
 }

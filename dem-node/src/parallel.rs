@@ -120,7 +120,8 @@ pub enum Region {
     Cross = 2,
     /// A domain's sweep (phase 1 of the force pass).
     Sweep = 3,
-    /// A task of the second half kick.
+    /// The second half kick: a force domain's, after its sweep (decision 87), or a task of
+    /// `integrate::kick` on its own.
     Kick = 4,
     /// A neighbour list build, as a whole.
     Build = 5,

@@ -100,47 +100,47 @@ impl PoissonSolver {
         beta: [Vec<f64>; 3],
         params: PoissonParams,
     ) -> Self {
-        let (levels, ratios) = Self::hierarchy(grid, periodic, dirichlet, beta);
-        let work: Vec<Vec<f64>> = levels.iter().map(|l| vec![0.0; l.cells()]).collect();
-        let coarse_b = work.clone();
-        let coarse_x = work.clone();
-        let pre_rhs = vec![0.0; levels[0].cells()];
-        let singular = !dirichlet.iter().flatten().any(|&d| d);
-        let coarse_solve = levels
-            .last()
-            .and_then(|coarsest| BandCholesky::factor(coarsest, singular));
-        PoissonSolver {
-            levels,
-            ratios,
+        let mut solver = PoissonSolver {
+            levels: Vec::new(),
+            ratios: Vec::new(),
             params,
-            singular,
-            coarse_solve,
-            work,
-            coarse_b,
-            coarse_x,
-            pre_rhs,
-        }
+            singular: !dirichlet.iter().flatten().any(|&d| d),
+            coarse_solve: None,
+            work: Vec::new(),
+            coarse_b: Vec::new(),
+            coarse_x: Vec::new(),
+            pre_rhs: Vec::new(),
+        };
+        let (levels, ratios) = Self::hierarchy(grid, periodic, dirichlet, beta);
+        solver.install(levels, ratios);
+        solver
     }
 
     /// The solver of [`PoissonSolver::new`] for a new β on the same grid and boundaries,
     /// built in place: the levels and the coarsest factorisation anew, the scratch vectors
     /// of every level kept (each solve overwrites or zeroes them before it reads them), so
     /// that an operator rebuilt at every coupling step allocates and zeroes only what it
-    /// must.
+    /// must (decision 88).
     pub fn rebuild(&mut self, grid: &Grid, beta: [Vec<f64>; 3]) {
         let (periodic, dirichlet) = (self.levels[0].periodic, self.levels[0].dirichlet);
         let (levels, ratios) = Self::hierarchy(grid, periodic, dirichlet, beta);
-        let same = levels.len() == self.levels.len()
-            && levels.iter().zip(&self.levels).all(|(a, b)| a.n == b.n);
-        if !same {
-            *self = Self::new(
-                grid,
-                periodic,
-                dirichlet,
-                levels[0].beta.clone(),
-                self.params,
-            );
-            return;
+        self.install(levels, ratios);
+    }
+
+    /// Take `levels` (finest first) and their `ratios`: factor the coarsest, and size the
+    /// scratch vectors to the levels unless they already are.
+    fn install(&mut self, levels: Vec<Level>, ratios: Vec<[usize; 3]>) {
+        let sized = self.work.len() == levels.len()
+            && self
+                .work
+                .iter()
+                .zip(&levels)
+                .all(|(w, l)| w.len() == l.cells());
+        if !sized {
+            self.work = levels.iter().map(|l| vec![0.0; l.cells()]).collect();
+            self.coarse_b = self.work.clone();
+            self.coarse_x = self.work.clone();
+            self.pre_rhs = vec![0.0; levels[0].cells()];
         }
         self.coarse_solve = levels
             .last()
@@ -368,7 +368,8 @@ mod tests {
 
     /// A solver rebuilt in place for a new β is the solver built anew for it: the same
     /// levels (diagonals, face coefficients, uniform rows) and the same solve to the bit,
-    /// closed (singular) and with a fixed-pressure top, periodic along y or not; and the
+    /// closed (singular), with fixed-pressure faces on three axes, and periodic along y with
+    /// a fixed-pressure top; and the
     /// finest level's face coefficients are β/h² inside and zero on the boundary faces of
     /// a non-periodic axis (the layers zeroed row by row).
     #[test]
