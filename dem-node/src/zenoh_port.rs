@@ -8,20 +8,20 @@ use crate::drag::FluidProps;
 use crate::Vec3;
 use plunge_proto::msg::{ControlKind, Handshake};
 use plunge_proto::transport::{Link, LinkConfig};
-use plunge_proto::{FluidFields, GridDims, ParticleFields};
+use plunge_proto::{FluidFields, FrameError, GridDims, ParticleFields};
 use std::time::Duration;
 
 /// The particle side's Zenoh port.
 pub struct ZenohFluidPort {
     link: Link,
     grid_id: u64,
-    dims: GridDims,
     run_id: String,
     /// The coupling interval of the handshake (s).
     interval: f64,
     /// Coupling steps of the run.
     steps: u64,
-    /// This node's own work on the frames: encoding ours, decoding the fluid's.
+    /// This node's own work on the frames: encoding ours (the fluid's are decoded on
+    /// arrival, `Link::decode_on_arrival`).
     codec: Codec,
     /// Put our frames in the background (the parallel scheme: the fluid's frame of the
     /// step is ready, so this node unpacks it while its own is sealed and put).
@@ -32,7 +32,6 @@ pub struct ZenohFluidPort {
 #[derive(Debug, Default)]
 struct Codec {
     encode: Duration,
-    decode: Duration,
     first: Option<std::time::Instant>,
 }
 
@@ -154,11 +153,15 @@ impl ZenohFluidPort {
                 viscosity: props.kinematic_viscosity * props.density,
             },
         };
+        // The fluid's frames are checked and decoded as they arrive, on Zenoh's thread
+        // (decision 89): in the parallel scheme they are there before this node asks.
+        let (id, grid_id) = (run_id.clone(), g.grid_id);
+        link.decode_on_arrival(move |b| FluidFields::decode(b, &id, grid_id, dims))
+            .map_err(e)?;
         Ok((
             ZenohFluidPort {
                 link,
                 grid_id: g.grid_id,
-                dims,
                 run_id,
                 interval: me.interval,
                 steps: me.steps,
@@ -185,8 +188,10 @@ impl FluidPort for ZenohFluidPort {
             self.codec.encode += t.elapsed();
             self.link.send_frame(frame).map_err(e)?;
         }
-        let bytes = self.link.recv_frame_shared().map_err(e)?;
-        let t = std::time::Instant::now();
+        let f = self
+            .link
+            .recv_decoded::<Result<FluidFields, FrameError>>()
+            .map_err(e)?;
         let refuse = |why: String| {
             let why = format!("bad frame from the fluid node: {why}");
             let _ = self
@@ -194,9 +199,7 @@ impl FluidPort for ZenohFluidPort {
                 .send_control(ControlKind::ControlError, step, &why);
             PortError(why)
         };
-        let f = FluidFields::decode(bytes, &self.run_id, self.grid_id, self.dims)
-            .map_err(|x| refuse(x.to_string()))?;
-        self.codec.decode += t.elapsed();
+        let f = f.map_err(|x| refuse(x.to_string()))?;
         // The fluid's frame k answers ours of step k, in either scheme.
         if f.step != step {
             return Err(refuse(format!("step {} where step {step} was due", f.step)));
@@ -234,15 +237,15 @@ impl FluidPort for ZenohFluidPort {
         let c = &self.codec;
         // This node's own work on the frames; the rest of `wait` is idle (the fluid still
         // computing, or the frame on its way).
-        let own = c.encode + s.send + s.unpack + c.decode;
+        let own = c.encode + s.send + s.unpack;
         let idle = s.wait.saturating_sub(s.unpack);
         let span = c.first.map_or(0.0, |t| t.elapsed().as_secs_f64());
         let pct = |d: Duration| 100.0 * d.as_secs_f64() / span.max(1e-9);
         format!(
             "exchange: {} frames out ({:.3} MB), {} in ({:.3} MB); time in put {:.3} s, waiting for the fluid {:.3} s\n\
-             frames on this node: encoding {:.3} s, put {:.3} s, unpacking {:.3} s, decoding {:.3} s: \
+             frames on this node: encoding {:.3} s, put {:.3} s, unpacking and decoding {:.3} s: \
              {:.3} s, {:.1} % of the {span:.2} s since the first exchange; idle for the fluid {:.3} s ({:.1} %); \
-             encoding, sealing and putting in the background {:.3} s",
+             encoding, sealing and putting in the background {:.3} s; checking and decoding on arrival {:.3} s",
             s.frames_sent,
             s.bytes_sent as f64 / 1e6,
             s.frames_received,
@@ -252,12 +255,12 @@ impl FluidPort for ZenohFluidPort {
             c.encode.as_secs_f64(),
             s.send.as_secs_f64(),
             s.unpack.as_secs_f64(),
-            c.decode.as_secs_f64(),
             own.as_secs_f64(),
             pct(own),
             idle.as_secs_f64(),
             pct(idle),
             s.behind.as_secs_f64(),
+            s.on_arrival.as_secs_f64(),
         )
     }
 }

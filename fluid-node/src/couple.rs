@@ -138,6 +138,13 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
         }
     };
     let run_id = link.run_id().to_string();
+    // The DEM's frames are checked and decoded as they arrive, on Zenoh's thread (decision
+    // 89): in the parallel scheme they are there before this node asks.
+    {
+        let run_id = run_id.clone();
+        link.decode_on_arrival(move |b| ParticleFields::decode(b, &run_id, grid_id, dims))
+            .map_err(|e| (1, e.to_string()))?;
+    }
 
     let io = |e: std::io::Error| (1, format!("{}: {e}", out.display()));
     let snapshot = sc
@@ -207,11 +214,10 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
                 link.send_behind(move || frame.encode(&run_id, grid_id))
                     .map_err(|e| (1, e.to_string()))?;
             }
-            let bytes = link.recv_frame_shared().map_err(|e| (1, e.to_string()))?;
-            let t = Instant::now();
-            let p = ParticleFields::decode(bytes, &run_id, grid_id, dims)
+            let p = link
+                .recv_decoded::<Result<ParticleFields, plunge_proto::FrameError>>()
+                .map_err(|e| (1, e.to_string()))?
                 .map_err(|e| (1, format!("bad frame from the DEM node: {e}")))?;
-            rest.frames += t.elapsed();
             if p.step != k {
                 return Err((
                     1,
@@ -300,11 +306,12 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
     let s = &side.solver;
     say!(
         "fluid-node: {} coupling steps ({substeps_total} fluid steps) to t = {:.4} s in {wall:.2} s wall; \
-         waiting for the DEM {:.2} s (unpacking its frames {:.3} s), in put {:.3} s (in the background {:.3} s); max continuity error {:.2e} 1/s",
+         waiting for the DEM {:.2} s (unpacking and decoding its frames {:.3} s; checked and decoded on arrival {:.3} s), in put {:.3} s (in the background {:.3} s); max continuity error {:.2e} 1/s",
         st.frames_received,
         s.time,
         st.wait.as_secs_f64(),
         st.unpack.as_secs_f64(),
+        st.on_arrival.as_secs_f64(),
         st.send.as_secs_f64(),
         st.behind.as_secs_f64(),
         s.max_continuity_error()
@@ -337,7 +344,8 @@ pub fn run(scene: &Path, out: &Path, args: &LinkArgs, ck: &CheckpointArgs) -> Re
 /// Wall time of `fluid-node couple` outside the solver's stages, summed over the run.
 #[derive(Debug, Default)]
 struct RestTimes {
-    /// Encoding the velocity frames (with ∇p′) and decoding the particle frames.
+    /// Making the velocity frames (with ∇p′), and encoding them in the serial scheme (the
+    /// particle frames are decoded on arrival, `Link::decode_on_arrival`).
     frames: Duration,
     /// Loading a particle frame and the step set-up: ε checked, the pressure operator
     /// rebuilt, the stable step planned.

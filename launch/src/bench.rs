@@ -9,7 +9,8 @@
 //! A parallel scene also runs as it ships, over Zenoh with a key: there the solvers overlap
 //! and no in-process run compares, so the report gives the DEM node's own work on the
 //! frames (its encoding, put, unpacking and decoding; the frames it puts in the background
-//! do not count) as a share of its run.
+//! and the checks and decoding done on arrival, on Zenoh's thread, do not count) as a
+//! share of its run.
 use crate::in_process::run_in_process;
 use crate::nodes::NodeBinaries;
 use std::path::Path;
@@ -249,9 +250,10 @@ mod tests {
     #[test]
     fn the_own_share_is_read_from_the_dem_nodes_line() {
         let log = "exchange: 993 frames out (141.6 MB), 993 in (174.7 MB); time in put 0.01 s\n\
-                   frames on this node: encoding 0.000 s, put 0.032 s, unpacking 0.063 s, decoding 0.056 s: \
-                   0.150 s, 4.7 % of the 3.17 s since the first exchange; idle for the fluid 0.078 s (2.5 %)\n";
-        assert_eq!(super::own_share(log), Some(0.047));
+                   frames on this node: encoding 0.000 s, put 0.032 s, unpacking and decoding 0.003 s: \
+                   0.079 s, 2.5 % of the 3.17 s since the first exchange; idle for the fluid 0.078 s (2.5 %); \
+                   encoding, sealing and putting in the background 0.1 s; checking and decoding on arrival 0.12 s\n";
+        assert_eq!(super::own_share(log), Some(0.025));
         assert_eq!(super::own_share("exchange: 3 frames out"), None);
     }
 

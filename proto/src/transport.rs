@@ -21,6 +21,9 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::Session;
 
+mod arrival;
+use arrival::{Armed, Arrival, FrameCheck, FrameOf};
+
 /// Keep large freed buffers in the process (glibc only). By default glibc hands chunks
 /// above 128 KiB back to the OS when they are freed, and every new frame buffer then
 /// page-faults its memory in again; on the 2-core VM this more than doubled the cost of an
@@ -294,11 +297,18 @@ pub struct LinkStats {
     /// Waiting for a frame (the peer computing, plus transfer), its unpacking included.
     pub wait: Duration,
     /// The part of `wait` after the frame had arrived: its copy out of Zenoh, its MAC and
-    /// session checks (work of this node, not of the peer).
+    /// session checks, and its decoding by [`Link::recv_decoded`], when they were not done
+    /// on arrival (work of this node, not of the peer).
     pub unpack: Duration,
     /// Encoding, sealing and putting frames sent in the background, on the link's own
     /// thread ([`Link::send_behind`]; not on this node's critical path).
     pub behind: Duration,
+    /// Checking (MAC, session) and decoding the peer's frames as they arrived, on Zenoh's
+    /// receiving thread ([`Link::decode_on_arrival`]; not on this node's critical path).
+    pub on_arrival: Duration,
+    /// Frames [`Link::recv_decoded`] took as decoded on arrival (the rest it decoded in
+    /// line: they came before the checks or the decoder were armed).
+    pub decoded_on_arrival: u64,
 }
 
 type Fifo = Subscriber<FifoChannelHandler<Sample>>;
@@ -308,36 +318,44 @@ type Fifo = Subscriber<FifoChannelHandler<Sample>>;
 /// lease keep-alives included.
 type Ring = Subscriber<RingChannelHandler<Sample>>;
 
-/// The subscriber a wait reads from.
-#[derive(Clone, Copy)]
-enum Sub<'a> {
-    Fifo(&'a Fifo),
-    Ring(&'a Ring),
+/// The frames' subscriber: each sample checked (and decoded) as it arrives, then queued
+/// ([`arrival`]).
+type Frames = Subscriber<flume::Receiver<Arrival>>;
+
+/// A queue a wait in [`Link::next`] reads from.
+trait Queue {
+    type Item;
+    async fn take(&self) -> Result<Self::Item, LinkError>;
+    /// An item already queued, if any.
+    fn try_take(&self) -> Result<Option<Self::Item>, LinkError>;
 }
 
-impl Sub<'_> {
-    async fn recv(self) -> zenoh::Result<Sample> {
-        match self {
-            Sub::Fifo(s) => s.recv_async().await,
-            Sub::Ring(s) => s.recv_async().await,
-        }
+impl Queue for Ring {
+    type Item = Sample;
+    async fn take(&self) -> Result<Sample, LinkError> {
+        self.recv_async().await.map_err(z)
     }
-
-    /// A sample already queued, if any.
-    fn try_recv(self) -> zenoh::Result<Option<Sample>> {
-        match self {
-            Sub::Fifo(s) => s.try_recv(),
-            Sub::Ring(s) => s.try_recv(),
-        }
+    fn try_take(&self) -> Result<Option<Sample>, LinkError> {
+        self.try_recv().map_err(z)
     }
 }
 
-/// Why a received frame is not taken.
-enum FrameOf {
-    /// It belongs to another session (its id).
-    Another(u64),
-    /// It is broken: the error to report.
-    Bad(LinkError),
+impl Queue for Frames {
+    type Item = Arrival;
+    async fn take(&self) -> Result<Arrival, LinkError> {
+        self.recv_async().await.map_err(|_| closed())
+    }
+    fn try_take(&self) -> Result<Option<Arrival>, LinkError> {
+        match self.try_recv() {
+            Ok(a) => Ok(Some(a)),
+            Err(flume::TryRecvError::Empty) => Ok(None),
+            Err(flume::TryRecvError::Disconnected) => Err(closed()),
+        }
+    }
+}
+
+fn closed() -> LinkError {
+    LinkError::Zenoh("the frame subscriber is closed".into())
 }
 
 /// A lock-step link to the one peer of a run.
@@ -349,7 +367,12 @@ pub struct Link {
     frame_pub: std::sync::Arc<Publisher<'static>>,
     control_pub: Publisher<'static>,
     handshake_pub: Publisher<'static>,
-    frame_sub: Fifo,
+    frame_sub: Frames,
+    /// What this session's frames are checked with now (key and id from the handshake, the
+    /// node's decoder); an early check made with another is done again.
+    check: std::sync::Arc<FrameCheck>,
+    /// The checks the frame subscriber's callback uses on arrival (armed at the handshake).
+    armed: std::sync::Arc<Armed>,
     control_sub: Ring,
     handshake_sub: Ring,
     alive_sub: Fifo,
@@ -449,20 +472,15 @@ impl Link {
         let me = role_name(cfg.role);
         let peer = role_name(cfg.peer);
         let run = cfg.run_id.clone();
+        let armed = std::sync::Arc::new(Armed::default());
         let parts = rt.block_on(async {
             let session = zenoh::open(zcfg).await.map_err(z)?;
             drop(dictionary);
-            let sub = |topic| {
-                let s = session.clone();
-                let k = key(&run, peer, topic);
-                async move {
-                    s.declare_subscriber(k)
-                        .with(FifoChannel::new(4))
-                        .await
-                        .map_err(z)
-                }
-            };
-            let frame_sub = sub(Topic::Frame).await?;
+            let frame_sub = session
+                .declare_subscriber(key(&run, peer, Topic::Frame))
+                .with(arrival::handler(std::sync::Arc::clone(&armed), 4))
+                .await
+                .map_err(z)?;
             let ring = |topic, n| {
                 let s = session.clone();
                 let k = key(&run, peer, topic);
@@ -524,6 +542,13 @@ impl Link {
             handshake_pub,
             token,
         ) = parts;
+        let check = std::sync::Arc::new(FrameCheck {
+            key: None,
+            session_id: crate::session::NONE,
+            peer: role_name(cfg.peer),
+            topic: key(&cfg.run_id, role_name(cfg.peer), Topic::Frame),
+            decoder: None,
+        });
         let link = Link {
             rt,
             session,
@@ -532,6 +557,8 @@ impl Link {
             control_pub,
             handshake_pub,
             frame_sub,
+            check,
+            armed,
             control_sub,
             handshake_sub,
             alive_sub,
@@ -669,7 +696,7 @@ impl Link {
             self.handshake_pub.put(bytes).await.map_err(z)?;
             let s = self
                 .next(
-                    Sub::Ring(&self.handshake_sub),
+                    &self.handshake_sub,
                     timeout,
                     "the handshake",
                     Wait::Handshake,
@@ -703,6 +730,8 @@ impl Link {
                     (&theirs.nonce[..], &nonce[..])
                 };
                 self.session_id = crate::session::session_id(dem, fluid);
+                let decoder = self.check.decoder.clone();
+                self.set_check(decoder, true)?;
                 self.resume_at(first_step);
                 Ok(theirs)
             }
@@ -712,6 +741,8 @@ impl Link {
                 // when the peer's handshake decoded (the peer may have taken ours and be
                 // paired), else none.
                 self.session_id = self.refused_session(&received, &nonce);
+                let decoder = self.check.decoder.clone();
+                self.set_check(decoder, false)?;
                 let _ = self.send_control(ControlKind::ControlError, 0, &e.to_string());
                 Err(e)
             }
@@ -817,13 +848,13 @@ impl Link {
 
     /// Wait for the next sample on `sub`, watching the peer's token and control messages
     /// (and, by `wait`, repeating our handshake or sending WAITING heartbeats).
-    async fn next(
+    async fn next<Q: Queue>(
         &self,
-        sub: Sub<'_>,
+        sub: &Q,
         timeout: Duration,
         what: &'static str,
         wait: Wait,
-    ) -> Result<Sample, LinkError> {
+    ) -> Result<Q::Item, LinkError> {
         let deadline = tokio::time::sleep(timeout);
         tokio::pin!(deadline);
         let lease = Duration::from_millis(self.cfg.lease_ms);
@@ -835,7 +866,7 @@ impl Link {
             // A frame that came while we computed is taken first: the peer's last frame and
             // then its STOP "finished" may both be queued, and the STOP must not hide the
             // frame (the controls stay queued for the next wait or the final linger).
-            if let Some(s) = sub.try_recv().map_err(z)? {
+            if let Some(s) = sub.try_take()? {
                 return Ok(s);
             }
             // What came while we computed: a STOP or ERROR still counts, a WAITING is stale
@@ -852,7 +883,7 @@ impl Link {
         loop {
             tokio::select! {
                 biased;
-                s = sub.recv() => return s.map_err(z),
+                s = sub.take() => return s,
                 c = self.control_sub.recv_async() => {
                     self.on_control(c.map_err(z)?, wait, true).await?;
                 }
@@ -1115,6 +1146,70 @@ impl Link {
     /// until dropped. The MAC is checked on those bytes, and they are decoded from the same
     /// bytes: the segments are the user's alone (mode 0600), as the run key's file is.
     pub fn recv_frame_shared(&mut self) -> Result<bytes::Bytes, LinkError> {
+        self.recv_checked().map(|(bytes, _)| bytes)
+    }
+
+    /// Decode each of the peer's frames with `decode` as it arrives, on Zenoh's receiving
+    /// thread, after its MAC and session checks ([`arrival`], decision 89); take them with
+    /// [`Link::recv_decoded`]. A frame that came before the handshake's checks were armed
+    /// is checked and decoded in line instead, with the same result.
+    pub fn decode_on_arrival<T, F>(&mut self, decode: F) -> Result<(), LinkError>
+    where
+        T: Send + 'static,
+        F: Fn(bytes::Bytes) -> T + Send + Sync + 'static,
+    {
+        let decoder: arrival::Decoder = std::sync::Arc::new(move |b| Box::new(decode(b)));
+        self.set_check(Some(decoder), self.session_id != crate::session::NONE)
+    }
+
+    /// The next frame from the peer, as the decoder given to [`Link::decode_on_arrival`]
+    /// made it (of type `T`, that decoder's result): [`Link::recv_frame_shared`]'s checks,
+    /// then the decoder's result, from the arrival or, when there was none, made now.
+    pub fn recv_decoded<T: 'static>(&mut self) -> Result<T, LinkError> {
+        let (bytes, early) = self.recv_checked()?;
+        let t = Instant::now();
+        let decoded = match (early, &self.check.decoder) {
+            (Some(d), _) => {
+                self.stats.decoded_on_arrival += 1;
+                d
+            }
+            (None, Some(decode)) => decode(bytes),
+            (None, None) => {
+                return Err(LinkError::Config(
+                    "recv_decoded needs a decoder: call decode_on_arrival first".into(),
+                ))
+            }
+        };
+        self.stats.unpack += t.elapsed();
+        self.stats.on_arrival = self.armed.spent();
+        decoded.downcast::<T>().map(|d| *d).map_err(|_| {
+            LinkError::Config(format!(
+                "recv_decoded::<{}> does not name the type decode_on_arrival's decoder makes",
+                std::any::type_name::<T>()
+            ))
+        })
+    }
+
+    /// Frames from now on are checked with the session's key and id as they are now and
+    /// with `decoder`; on arrival too when `arm`.
+    fn set_check(&mut self, decoder: Option<arrival::Decoder>, arm: bool) -> Result<(), LinkError> {
+        let check = std::sync::Arc::new(FrameCheck {
+            key: self.session_key.clone(),
+            session_id: self.session_id,
+            peer: self.peer(),
+            topic: key(&self.cfg.run_id, self.peer(), Topic::Frame),
+            decoder,
+        });
+        self.check = std::sync::Arc::clone(&check);
+        if arm {
+            self.armed.arm(check)?;
+        }
+        Ok(())
+    }
+
+    /// The next frame of this session with the decoder's result if it was decoded on
+    /// arrival, and the look at a frame put in the background when none comes.
+    fn recv_checked(&mut self) -> Result<(bytes::Bytes, Option<arrival::Decoded>), LinkError> {
         let got = self.recv_frame_in_line();
         if got.is_err() {
             // A frame of ours that failed in the background is why the peer is silent.
@@ -1131,28 +1226,41 @@ impl Link {
         got
     }
 
-    /// [`Link::recv_frame_shared`] without the look at a frame put in the background.
-    fn recv_frame_in_line(&mut self) -> Result<bytes::Bytes, LinkError> {
+    /// [`Link::recv_checked`] without the look at a frame put in the background.
+    fn recv_frame_in_line(
+        &mut self,
+    ) -> Result<(bytes::Bytes, Option<arrival::Decoded>), LinkError> {
         let t = Instant::now();
         let timeout = self.cfg.step_timeout;
         loop {
-            let (bytes, arrived) = self.rt.block_on(async {
-                let s = self
-                    .next(Sub::Fifo(&self.frame_sub), timeout, "a frame", Wait::Frame)
+            let (got, arrived) = self.rt.block_on(async {
+                let a = self
+                    .next(&self.frame_sub, timeout, "a frame", Wait::Frame)
                     .await?;
-                let arrived = Instant::now();
-                Ok::<_, LinkError>((payload_bytes(s.payload()), arrived))
+                Ok::<_, LinkError>((a, Instant::now()))
             })?;
+            // The arrival's verdict if it was made with the checks of now, else one now.
+            let (bytes, body, decoded) = match got.early {
+                Some(e) if std::sync::Arc::ptr_eq(&e.check, &self.check) => {
+                    (e.bytes, e.body, e.decoded)
+                }
+                _ => {
+                    let bytes = payload_bytes(got.sample.payload());
+                    let body = self.check.body(&bytes);
+                    (bytes, body, None)
+                }
+            };
             self.tap(self.peer(), Topic::Frame, &bytes)?;
-            match self.frame_body(&bytes) {
+            match body {
                 Ok(n) => {
                     let mut bytes = bytes;
                     bytes.truncate(n);
                     self.stats.wait += t.elapsed();
                     self.stats.unpack += arrived.elapsed();
+                    self.stats.on_arrival = self.armed.spent();
                     self.stats.frames_received += 1;
                     self.stats.bytes_received += bytes.len() as u64;
-                    return Ok(bytes);
+                    return Ok((bytes, decoded));
                 }
                 Err(FrameOf::Another(id)) if self.cfg.role == Role::Fluid => {
                     self.foreign_frames += 1;
@@ -1183,41 +1291,6 @@ impl Link {
                     return Err(e);
                 }
             }
-        }
-    }
-
-    /// The length of a received frame's body (before its session trailer and MAC), or why
-    /// it is not a frame of this session.
-    fn frame_body(&self, bytes: &[u8]) -> Result<usize, FrameOf> {
-        let bad = |why: String| {
-            FrameOf::Bad(LinkError::BadFrame {
-                peer: self.peer(),
-                reason: format!(
-                    "the frame on {}: {why}",
-                    key(&self.cfg.run_id, self.peer(), Topic::Frame)
-                ),
-            })
-        };
-        let inner = match &self.session_key {
-            Some(k) => match k.open(bytes) {
-                Ok(b) => b,
-                Err(e) => {
-                    // Another keyed session's frame fails our MAC: told apart by its
-                    // session id (unauthenticated, so it only ever makes us ignore or leave).
-                    return match auth::unsealed(bytes).and_then(crate::session::split) {
-                        Some((_, id)) if id != self.session_id => Err(FrameOf::Another(id)),
-                        _ => Err(bad(e.to_string())),
-                    };
-                }
-            },
-            None => bytes,
-        };
-        match crate::session::split(inner) {
-            Some((body, id)) if id == self.session_id => Ok(body.len()),
-            Some((_, id)) => Err(FrameOf::Another(id)),
-            None => Err(bad(
-                "it does not end with a session trailer (field 14; protocol 0.6)".into(),
-            )),
         }
     }
 

@@ -431,3 +431,78 @@ fn a_frame_slow_to_put_in_the_background_is_not_taken_for_lost() {
         STEPS
     );
 }
+
+/// Frames decoded on arrival (`Link::decode_on_arrival`, decision 89) are the frames a node
+/// decodes in line: the same values to the bit, and a bad frame (a NaN in a field, its
+/// checksum and MAC right) refused with the same error. A frame that came before the
+/// decoder was given is decoded in line; the frames after it, queued before they are asked
+/// for, come decoded on arrival. A type the decoder does not make is an error, not a panic.
+#[test]
+fn frames_decoded_on_arrival_are_the_frames_decoded_in_line() {
+    use plunge_proto::auth::RunKey;
+    use plunge_proto::FrameError;
+    const RUN: &str = "link-test-arrival";
+    let dims = GridDims([4, 3, 5]);
+    let vc = 1e-6;
+    let frame = move |k: u64| {
+        let mut p = analytic(k, dims, vc);
+        if k == 2 {
+            p.void_fraction[7] = f64::NAN;
+        }
+        p
+    };
+    let (mut fc, mut dc) = pair(RUN);
+    let key = RunKey::generate().expect("key");
+    fc.key = Some(key.clone());
+    dc.key = Some(key);
+    type Got = Vec<Result<ParticleFields, FrameError>>;
+    let fluid = std::thread::spawn(move || -> Result<(Got, u64, LinkError), LinkError> {
+        let mut link = Link::open(fc)?;
+        link.handshake(Handshake::default())?;
+        // Frame 0 is sent at once: it is queued, checked without a decoder, by now.
+        std::thread::sleep(Duration::from_millis(300));
+        link.decode_on_arrival(move |b| ParticleFields::decode(b, RUN, 1, dims))?;
+        link.send_frame(FluidFields::default().encode(RUN, 1))?;
+        // Frames 1 to 3 come after the go-ahead, and are queued before they are asked for.
+        std::thread::sleep(Duration::from_millis(300));
+        let mut got = Vec::new();
+        for _ in 0..4 {
+            got.push(link.recv_decoded::<Result<ParticleFields, FrameError>>()?);
+        }
+        let early = link.stats.decoded_on_arrival;
+        let wrong = link
+            .recv_decoded::<u32>()
+            .expect_err("the decoder makes no u32");
+        link.finish(5, Duration::from_secs(2))?;
+        Ok((got, early, wrong))
+    });
+    let mut link = dem_link(dc, 5);
+    link.send_frame(frame(0).encode(RUN, 1)).expect("send 0");
+    link.recv_frame().expect("the go-ahead");
+    for k in 1..5 {
+        link.send_frame(frame(k).encode(RUN, 1)).expect("send");
+    }
+    let (got, early, wrong) = fluid.join().expect("fluid thread").expect("fluid link");
+    link.linger(Duration::from_secs(2));
+    for (k, g) in got.iter().enumerate() {
+        let in_line = ParticleFields::decode(frame(k as u64).encode(RUN, 1), RUN, 1, dims);
+        match (g, &in_line) {
+            (Ok(a), Ok(b)) => assert_eq!(a, b, "frame {k}"),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "frame {k}"),
+            _ => panic!("frame {k}: {g:?} on arrival, {in_line:?} in line"),
+        }
+    }
+    assert!(
+        matches!(&got[2], Err(FrameError::NonFinite { index: 7, .. })),
+        "{:?}",
+        got[2]
+    );
+    assert_eq!(
+        early, 3,
+        "frames 1 to 3 decoded on arrival, frame 0 in line"
+    );
+    assert!(
+        wrong.to_string().contains("does not name the type"),
+        "{wrong}"
+    );
+}
