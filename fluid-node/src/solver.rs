@@ -232,6 +232,10 @@ impl FluidSolver {
     /// Gradient of the pressure departure p′ = ρφ on every face (Pa/m), one array per axis:
     /// centred differences between the two cells of a face; zero on walls and inflow faces,
     /// the half-cell difference to φ = 0 on outflow faces.
+    ///
+    /// Row by row: a row's faces with both cells in the grid (every face of a row along
+    /// `a` but its two ends; the whole row, or none, across it) take the difference of
+    /// two cells one stride apart; the rest ask [`FluidSolver::boundary_gradient`].
     pub fn pressure_gradient(&self, density: f64) -> [Vec<f64>; 3] {
         let g = self.cfg.grid;
         [0, 1, 2].map(|a| {
@@ -241,37 +245,47 @@ impl FluidSolver {
             let cell_stride = [1, g.n[0], g.n[0] * g.n[1]][a];
             for k in 0..d[2] {
                 for j in 0..d[1] {
-                    for i in 0..d[0] {
-                        let f = g.f(a, i, j, k);
-                        let ia = [i, j, k][a];
-                        if ia > 0 && ia < g.n[a] {
-                            // Interior face: its two cells one stride apart (every index a
-                            // cell index), the difference as below.
-                            let hi = g.c(i, j, k);
-                            out[f] =
+                    let row = g.f(a, 0, j, k);
+                    let out = &mut out[row..row + d[0]];
+                    let inner = match a {
+                        0 => 1..g.n[0],
+                        1 if 0 < j && j < g.n[1] => 0..d[0],
+                        2 if 0 < k && k < g.n[2] => 0..d[0],
+                        _ => 0..0,
+                    };
+                    if !inner.is_empty() {
+                        let first = g.c(0, j, k);
+                        for i in inner.clone() {
+                            let hi = first + i;
+                            out[i] =
                                 density * ((self.phi[hi] - self.phi[hi - cell_stride]) * inv_h);
-                            continue;
                         }
-                        out[f] = density
-                            * match self.face_cells(a, [i, j, k]) {
-                                (Some(lo), Some(hi)) => (self.phi[hi] - self.phi[lo]) * inv_h,
-                                (Some(lo), None)
-                                    if matches!(self.cfg.boundaries.0[a][1], Bc::Outflow) =>
-                                {
-                                    -self.phi[lo] * 2.0 * inv_h
-                                }
-                                (None, Some(hi))
-                                    if matches!(self.cfg.boundaries.0[a][0], Bc::Outflow) =>
-                                {
-                                    self.phi[hi] * 2.0 * inv_h
-                                }
-                                _ => 0.0,
-                            };
+                    }
+                    for (i, o) in out.iter_mut().enumerate() {
+                        if !inner.contains(&i) {
+                            *o = density * self.boundary_gradient(a, [i, j, k], inv_h);
+                        }
                     }
                 }
             }
             out
         })
+    }
+
+    /// ∂φ/∂x_a on a face at the boundary of the grid (`idx`, normal to `a`): across a
+    /// periodic boundary the difference of its two cells, on an outflow face the
+    /// half-cell difference to φ = 0, else (walls, inflow) zero.
+    fn boundary_gradient(&self, a: usize, idx: [usize; 3], inv_h: f64) -> f64 {
+        match self.face_cells(a, idx) {
+            (Some(lo), Some(hi)) => (self.phi[hi] - self.phi[lo]) * inv_h,
+            (Some(lo), None) if matches!(self.cfg.boundaries.0[a][1], Bc::Outflow) => {
+                -self.phi[lo] * 2.0 * inv_h
+            }
+            (None, Some(hi)) if matches!(self.cfg.boundaries.0[a][0], Bc::Outflow) => {
+                self.phi[hi] * 2.0 * inv_h
+            }
+            _ => 0.0,
+        }
     }
 
     /// Void fraction on the faces normal to axis `a` (the mean of the two cells).
@@ -693,4 +707,71 @@ fn face_coefficients(g: &Grid, bcs: &Boundaries, eps: &[f64]) -> ([Vec<f64>; 3],
         beta[a] = bf;
     }
     (eps_face, beta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bc::Boundaries;
+
+    /// The row-by-row gradient is its definition, face by face and to the bit: the two
+    /// cells' difference over h (across a periodic boundary too), the half-cell difference
+    /// to φ = 0 on outflow faces, zero on walls and inflow faces. Every axis has a face of
+    /// each kind that the rows treat apart (ends of a row along it, whole rows across it).
+    #[test]
+    fn the_pressure_gradient_is_its_definition_on_every_face() {
+        let mut b = Boundaries::all(Bc::Slip);
+        b.0[0] = [Bc::Periodic, Bc::Periodic];
+        b.0[1] = [Bc::Outflow, Bc::NoSlip { velocity: [0.0; 3] }];
+        b.0[2] = [
+            Bc::Inflow {
+                velocity: [0.0, 0.0, 0.1],
+            },
+            Bc::Outflow,
+        ];
+        let grid = Grid::new([5, 4, 6], [0.5, 0.3, 0.9], [0.0; 3]);
+        let mut s = FluidSolver::new(FluidConfig::new(grid, b, 1e-6)).expect("valid");
+        s.phi = (0..grid.cells())
+            .map(|c| ((c * 7919) % 113) as f64 * 1e-3 - 0.05)
+            .collect();
+        let density = 998.2;
+        let got = s.pressure_gradient(density);
+        let mut kinds = [[0usize; 3]; 3];
+        for a in 0..3 {
+            let d = grid.face_dims(a);
+            let inv_h = 1.0 / grid.h[a];
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let (want, kind) = match s.face_cells(a, [i, j, k]) {
+                            (Some(lo), Some(hi)) => {
+                                (density * ((s.phi[hi] - s.phi[lo]) * inv_h), 0)
+                            }
+                            (Some(lo), None) if matches!(b.0[a][1], Bc::Outflow) => {
+                                (density * (-s.phi[lo] * 2.0 * inv_h), 1)
+                            }
+                            (None, Some(hi)) if matches!(b.0[a][0], Bc::Outflow) => {
+                                (density * (s.phi[hi] * 2.0 * inv_h), 1)
+                            }
+                            _ => (0.0, 2),
+                        };
+                        kinds[a][kind] += 1;
+                        let f = grid.f(a, i, j, k);
+                        assert_eq!(
+                            got[a][f].to_bits(),
+                            want.to_bits(),
+                            "axis {a}, face {:?}: {} against {want}",
+                            [i, j, k],
+                            got[a][f]
+                        );
+                    }
+                }
+            }
+        }
+        // Axis 0 periodic (all two-cell faces), 1 and 2 with an outflow and a closed end.
+        assert_eq!(kinds[0], [grid.faces(0), 0, 0]);
+        for (a, k) in kinds.iter().enumerate().skip(1) {
+            assert!(k.iter().all(|&n| n > 0), "axis {a}: {k:?}");
+        }
+    }
 }
