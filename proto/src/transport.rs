@@ -1180,7 +1180,10 @@ impl Link {
                 ))
             }
         };
-        self.stats.unpack += t.elapsed();
+        // Decoding in line is this node's work after the frame came, as its unpacking is.
+        let took = t.elapsed();
+        self.stats.wait += took;
+        self.stats.unpack += took;
         self.stats.on_arrival = self.armed.spent();
         decoded.downcast::<T>().map(|d| *d).map_err(|_| {
             LinkError::Config(format!(
