@@ -542,13 +542,7 @@ impl Link {
             handshake_pub,
             token,
         ) = parts;
-        let check = std::sync::Arc::new(FrameCheck {
-            key: None,
-            session_id: crate::session::NONE,
-            peer: role_name(cfg.peer),
-            topic: key(&cfg.run_id, role_name(cfg.peer), Topic::Frame),
-            decoder: None,
-        });
+        let check = std::sync::Arc::new(FrameCheck::new(&cfg, None, crate::session::NONE, None));
         let link = Link {
             rt,
             session,
@@ -1184,7 +1178,6 @@ impl Link {
         let took = t.elapsed();
         self.stats.wait += took;
         self.stats.unpack += took;
-        self.stats.on_arrival = self.armed.spent();
         decoded.downcast::<T>().map(|d| *d).map_err(|_| {
             LinkError::Config(format!(
                 "recv_decoded::<{}> does not name the type decode_on_arrival's decoder makes",
@@ -1196,13 +1189,12 @@ impl Link {
     /// Frames from now on are checked with the session's key and id as they are now and
     /// with `decoder`; on arrival too when `arm`.
     fn set_check(&mut self, decoder: Option<arrival::Decoder>, arm: bool) -> Result<(), LinkError> {
-        let check = std::sync::Arc::new(FrameCheck {
-            key: self.session_key.clone(),
-            session_id: self.session_id,
-            peer: self.peer(),
-            topic: key(&self.cfg.run_id, self.peer(), Topic::Frame),
+        let check = std::sync::Arc::new(FrameCheck::new(
+            &self.cfg,
+            self.session_key.clone(),
+            self.session_id,
             decoder,
-        });
+        ));
         self.check = std::sync::Arc::clone(&check);
         if arm {
             self.armed.arm(check)?;
@@ -1271,9 +1263,7 @@ impl Link {
                         eprintln!(
                             "warning: a frame of another session ({id:016x}; this one is {:016x}) \
                              on {}: a second DEM node uses run id {:?}; its frames are ignored",
-                            self.session_id,
-                            key(&self.cfg.run_id, self.peer(), Topic::Frame),
-                            self.cfg.run_id
+                            self.session_id, self.check.topic, self.cfg.run_id
                         );
                     }
                 }

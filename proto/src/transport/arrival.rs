@@ -45,6 +45,23 @@ pub(super) struct FrameCheck {
 }
 
 impl FrameCheck {
+    /// The checks of a link of `cfg` with the session's `key` and `session_id`.
+    pub fn new(
+        cfg: &super::LinkConfig,
+        key: Option<RunKey>,
+        session_id: u64,
+        decoder: Option<Decoder>,
+    ) -> Self {
+        let peer = super::role_name(cfg.peer);
+        FrameCheck {
+            key,
+            session_id,
+            peer,
+            topic: crate::keys::key(&cfg.run_id, peer, crate::keys::Topic::Frame),
+            decoder,
+        }
+    }
+
     /// The length of a received frame's body (before its session trailer and MAC), or why
     /// it is not a frame of this session (docs/protocol.md, Sessions and MAC).
     pub fn body(&self, bytes: &[u8]) -> Result<usize, FrameOf> {
