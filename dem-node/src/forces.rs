@@ -20,7 +20,7 @@
 use crate::contact::batch::{Law, Touching, Uniform};
 use crate::contact::geometry::ContactGeometry;
 use crate::contact::{self, ContactHistory, ContactModels};
-use crate::integrate::{Rates, SecondKick};
+use crate::integrate::{Ahead, FirstKick, Medium, Rates, SecondKick};
 use crate::material::PairTable;
 use crate::neighbor::NeighborList;
 use crate::parallel::{det_sum, split_spans, trace, Region};
@@ -441,18 +441,24 @@ impl DemWorld {
     /// Contact, wall, body and coupling forces for the current positions and velocities;
     /// adds this step's dissipation to the ledger.
     pub fn compute_forces(&mut self) {
-        self.force_pass(None);
+        self.force_pass(None, None);
     }
 
     /// [`DemWorld::compute_forces`], then the second half kick: each force domain kicks its
     /// particles right after its sweep, when their forces are whole (decision 87). Returns
     /// what [`crate::integrate::kick`] returns; the same bits as the two passes one after
-    /// the other.
-    pub(crate) fn compute_forces_and_kick(&mut self, kick: SecondKick) -> bool {
-        self.force_pass(Some(kick))
+    /// the other. With `first`, each domain then also makes the next step's first half kick
+    /// and drift into the look-ahead arrays (decision 90), when the state check passed.
+    pub(crate) fn compute_forces_and_kick(
+        &mut self,
+        kick: SecondKick,
+        first: Option<FirstKick>,
+    ) -> bool {
+        self.force_pass(Some(kick), first)
     }
 
-    fn force_pass(&mut self, kick: Option<SecondKick>) -> bool {
+    fn force_pass(&mut self, kick: Option<SecondKick>, first: Option<FirstKick>) -> bool {
+        self.ahead.ready = None;
         self.walls.check_engaged_flags();
         if self.walls.clear_for != Some(self.neighbors.builds)
             || self.walls.clear.len() != self.particles.len()
@@ -503,8 +509,12 @@ impl DemWorld {
             history,
             active,
             first_start,
+            x_build,
             ..
         } = &mut self.neighbors;
+        let x_build = &*x_build;
+        // No list positions to measure from: the list is rebuilt whatever the drift.
+        let rebuild = x_build.len() != n;
         let wall_hist = &mut self.walls.history;
         let wall_engaged = &mut self.walls.maybe_engaged;
         let wall_load = &mut self.walls.load_sum;
@@ -514,7 +524,8 @@ impl DemWorld {
         let batch = contact::batch::covers(&models);
         let scratch = &mut self.sweep_scratch;
         let spare = &mut self.kick_spare;
-        let ok;
+        let look_ahead = &mut self.ahead;
+        let (ok, moved);
 
         {
             // Domains: contiguous ranges of particles of about equal cost, one per thread
@@ -660,7 +671,40 @@ impl DemWorld {
                 }
                 None => ranges.iter().map(|_| None).collect(),
             };
-            ok = f_parts
+            // The next step's first kick goes to the look-ahead arrays (decision 90).
+            let ahead_parts: Vec<Option<Ahead>> = match (kick, first) {
+                (Some(_), Some(first)) => {
+                    let fluid = first.medium == Medium::Fluid;
+                    for a in [&mut look_ahead.x, &mut look_ahead.v, &mut look_ahead.omega] {
+                        a.resize(n, Vec3::zeros());
+                    }
+                    look_ahead
+                        .drag_impulse
+                        .resize(if fluid { n } else { 0 }, Vec3::zeros());
+                    let xs = split_spans(&mut look_ahead.x, &ranges);
+                    let vs = split_spans(&mut look_ahead.v, &ranges);
+                    let ws = split_spans(&mut look_ahead.omega, &ranges);
+                    let is = match fluid {
+                        true => split_spans(&mut look_ahead.drag_impulse, &ranges),
+                        false => ranges.iter().map(|_| Default::default()).collect(),
+                    };
+                    xs.into_iter()
+                        .zip(vs)
+                        .zip(ws)
+                        .zip(is)
+                        .map(|(((x, v), omega), drag_impulse)| {
+                            Some(Ahead {
+                                x,
+                                v,
+                                omega,
+                                drag_impulse,
+                            })
+                        })
+                        .collect()
+                }
+                _ => ranges.iter().map(|_| None).collect(),
+            };
+            (ok, moved) = f_parts
                 .into_par_iter()
                 .zip(t_parts)
                 .zip(d_parts)
@@ -671,11 +715,18 @@ impl DemWorld {
                 .zip(wl_parts)
                 .zip(scratch.par_iter_mut())
                 .zip(kick_parts)
+                .zip(ahead_parts)
                 .enumerate()
                 .map(
                     |(
                         d,
-                        (((((((((force, torque), diss), hist), act), wh), we), wl), scratch), kp),
+                        (
+                            (
+                                ((((((((force, torque), diss), hist), act), wh), we), wl), scratch),
+                                kp,
+                            ),
+                            ap,
+                        ),
                     )| {
                         let start = trace::now();
                         let (a, b) = ranges[d];
@@ -750,7 +801,7 @@ impl DemWorld {
                         }
                         trace::span(Region::Sweep, start);
                         let (Some(second), Some((v, w, imp))) = (kick, kp) else {
-                            return true;
+                            return (true, false);
                         };
                         // Every force on this domain's particles is in: those of earlier
                         // domains' cross pairs came first, its own pairs and walls since.
@@ -758,16 +809,32 @@ impl DemWorld {
                         let DomainOut { force, torque, .. } = out;
                         let rates = kick_rates.span(force, torque, (a, b));
                         let old = (&p.v[a..b], &p.omega[a..b]);
-                        let ok = second.span(rates, &p.x[a..b], old, (v, w), imp);
+                        let new = (&mut *v, &mut *w);
+                        let ok = second.span(rates, &p.x[a..b], old, new, &mut *imp);
                         trace::span(Region::Kick, start);
-                        ok
+                        let moved = match (first, ap) {
+                            (Some(first), Some(out)) if ok => {
+                                let start = trace::now();
+                                let x_ref = (!rebuild).then(|| &x_build[a..b]);
+                                let now = (&*v, &*w);
+                                let m = first.span(rates, &p.x[a..b], x_ref, now, imp, out);
+                                trace::span(Region::KickDrift, start);
+                                m
+                            }
+                            _ => false,
+                        };
+                        (ok, moved)
                     },
                 )
-                .reduce(|| true, |x, y| x & y);
+                .reduce(|| (true, false), |x, y| (x.0 & y.0, x.1 | y.1));
         }
         if kick.is_some() {
             std::mem::swap(&mut self.particles.v, &mut self.kick_spare.0);
             std::mem::swap(&mut self.particles.omega, &mut self.kick_spare.1);
+        }
+        if let (Some(first), true) = (first, ok) {
+            self.ahead.ready = Some(first.medium);
+            self.ahead.moved = moved | rebuild;
         }
         // Dissipation of this step, per particle (its pairs as first member, then its
         // walls), summed in fixed chunks.
@@ -1034,6 +1101,87 @@ mod tests {
                     }
                     assert!(fused.step().is_err() && !step_apart(&mut apart), "{what}");
                     assert!(bits(&fused) == bits(&apart), "{what}, outside");
+                });
+            }
+        }
+    }
+
+    /// `DemWorld::run_steps_with`, where each step's force domains make the next step's first
+    /// half kick and drift right after their second kick (decision 90), gives the bits of
+    /// `DemWorld::step` taken one at a time, seen after every step: positions, velocities,
+    /// spins, drag impulses, springs, list builds and the energy dissipated, dry and in a
+    /// fluid (β, added mass and fluid velocity per bead), on one and two threads, over
+    /// batches of several lengths; every step of a batch but its first takes the look-ahead;
+    /// and a run that leaves the box stops at the same step with the same state.
+    #[test]
+    fn the_first_kick_made_in_the_step_before_gives_the_bits_of_the_step_on_its_own() {
+        let d = 3e-3;
+        let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
+            Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
+        };
+        type Bits = ([Vec<[u64; 3]>; 5], u64, u64);
+        let bits = |w: &DemWorld| -> Bits {
+            let p = &w.particles;
+            let springs: Vec<Vec3> = w.neighbors.history.iter().map(|h| h.spring_t).collect();
+            (
+                [&p.x, &p.v, &p.omega, &p.drag_impulse, &springs].map(|a| vec_bits(a)),
+                w.dissipated.to_bits(),
+                w.neighbors.builds,
+            )
+        };
+        for wet in [false, true] {
+            for threads in [1, 2] {
+                let mut p = thrown_beads(9, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
+                if wet {
+                    for i in 0..p.len() {
+                        p.drag_coeff[i] = 1e-4 * (1.0 + (i % 5) as f64);
+                        p.added_mass[i] = 1e-6 * (i % 3) as f64;
+                        p.fluid_velocity[i] = Vec3::new(0.0, 0.01, -0.02 * (i % 2) as f64);
+                    }
+                }
+                crate::parallel::with_threads(threads, || {
+                    let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
+                    let mut one = glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6);
+                    let mut batched = one.clone();
+                    let what = format!("wet {wet}, {threads} thread(s)");
+                    for n in [1u64, 2, 7, 90, 200] {
+                        let mut seen = Vec::new();
+                        let taken = batched.ahead.taken;
+                        batched
+                            .run_steps_with(n, |w| {
+                                seen.push(bits(w));
+                                Ok::<(), crate::error::DemError>(())
+                            })
+                            .expect("steps");
+                        assert_eq!(batched.ahead.taken - taken, n - 1, "{what}, batch {n}");
+                        assert_eq!(seen.len() as u64, n, "{what}");
+                        for (s, got) in seen.iter().enumerate() {
+                            one.step().expect("step");
+                            assert!(*got == bits(&one), "{what}, batch {n}, step {s}");
+                        }
+                    }
+                    // Enough happens: contacts, rebuilds, cross pairs on two threads, drag.
+                    assert!(one.contact_count() > 300, "{what}");
+                    assert!(one.neighbors.builds > 2, "{what}");
+                    assert_eq!(one.cross_k.is_empty(), threads == 1, "{what}");
+                    let drag = one.particles.drag_impulse.iter().map(|v| v.norm());
+                    assert_eq!(drag.sum::<f64>() > 0.0, wet, "{what}");
+                    // A bead thrown out of the box stops both runs at the same step, with
+                    // the same state.
+                    for w in [&mut one, &mut batched] {
+                        w.particles.v[300].z = -1e3;
+                    }
+                    let stop = batched.run_steps(100).expect_err("leaves the box");
+                    let mut steps = 0;
+                    let stop_one = loop {
+                        steps += 1;
+                        if let Err(e) = one.step() {
+                            break e;
+                        }
+                    };
+                    assert_eq!(stop.to_string(), stop_one.to_string(), "{what}");
+                    assert!(steps > 1 && batched.step == one.step, "{what}");
+                    assert!(bits(&batched) == bits(&one), "{what}, stopped");
                 });
             }
         }

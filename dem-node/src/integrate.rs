@@ -289,6 +289,71 @@ pub fn kick_drift(
         .reduce(|| rebuild, |a, b| a | b)
 }
 
+/// The next step's first half kick and drift, fused into a force domain's task right after
+/// its second kick (decision 90): the same arithmetic as [`kick_drift`], so the same bits,
+/// written to the look-ahead arrays instead of in place, so that the state between the two
+/// steps stays what it is without the fusion.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FirstKick {
+    /// The time step (s); the kick is half of it.
+    pub dt: f64,
+    /// The squared displacement that calls for a rebuild ([`kick_drift`]'s `lim2`).
+    pub lim2: f64,
+    /// Whether the kick reads the fluid's arrays (the second kick's medium: nothing that
+    /// sets β or added mass runs between the two kicks).
+    pub medium: Medium,
+}
+
+/// Where the fused first kick of one span writes: the drifted positions, the half-kicked
+/// velocities and spins, and (in a fluid) the drag impulses.
+pub(crate) struct Ahead<'a> {
+    pub x: &'a mut [crate::Vec3],
+    pub v: &'a mut [crate::Vec3],
+    pub omega: &'a mut [crate::Vec3],
+    /// Empty when dry: the dry kicks record no drag impulse.
+    pub drag_impulse: &'a mut [crate::Vec3],
+}
+
+impl FirstKick {
+    /// The first half kick and drift of the span whose forces are `rates`, positions `x`,
+    /// velocities and spins `now` (the second kick's result) and drag impulses `impulse`,
+    /// into `out`. `x_ref` is the span's share of the neighbour list's positions, or `None`
+    /// when the list is to be rebuilt anyway. Returns what [`kick_drift`] returns for the
+    /// span.
+    pub(crate) fn span(
+        self,
+        rates: Rates<'_>,
+        x: &[crate::Vec3],
+        x_ref: Option<&[crate::Vec3]>,
+        now: (&[crate::Vec3], &[crate::Vec3]),
+        impulse: &[crate::Vec3],
+        out: Ahead<'_>,
+    ) -> bool {
+        let (dt, lim2) = (self.dt, self.lim2);
+        let Ahead {
+            x: xa,
+            v,
+            omega,
+            drag_impulse,
+        } = out;
+        if self.medium == Medium::Fluid {
+            // `*imp += …` on a copy: the bits of the kick in place.
+            drag_impulse.copy_from_slice(impulse);
+        }
+        let mut moved = x_ref.is_none();
+        let n = rates.force.len();
+        let (x, xa) = (&x[..n], &mut xa[..n]);
+        let slots = ((now.0, v), (now.1, omega));
+        rates.half_kicks(0.5 * dt, self.medium, slots, drag_impulse, |i, v, _| {
+            xa[i] = x[i] + dt * v;
+            if let Some(x_ref) = x_ref {
+                moved |= (xa[i] - x_ref[i]).norm_squared() > lim2;
+            }
+        });
+        moved
+    }
+}
+
 /// The second half kick's time step, box and medium.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SecondKick {

@@ -32,7 +32,7 @@ pub struct NeighborList {
     /// Empty, as `second_start`.
     pub second_pairs: Vec<u32>,
     /// Positions at the last build (for the displacement check).
-    x_build: Vec<Vec3>,
+    pub(crate) x_build: Vec<Vec3>,
     /// Number of builds so far.
     pub builds: u64,
 }

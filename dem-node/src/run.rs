@@ -439,20 +439,18 @@ fn run_in_pool(
                 }
                 r
             }
-            _ => (|| {
-                while world.step < steps {
-                    world.step()?;
-                    observer.stepped(&world)?;
+            _ => world
+                .run_steps_with(steps.saturating_sub(world.step), |w| {
+                    observer.stepped(w)?;
                     if let Some((dir, n)) = &checkpoints {
-                        if world.step % n == 0 && world.step < steps {
-                            let line =
-                                observer.checkpoint(dir, world.step, scene_hash, &world, None)?;
+                        if w.step % n == 0 && w.step < steps {
+                            let line = observer.checkpoint(dir, w.step, scene_hash, w, None)?;
                             log.line(&line);
                         }
                     }
-                }
-                Ok(())
-            })(),
+                    Ok(())
+                })
+                .map_err(|stop| stop.into_error(RunError::from)),
         }
     };
     let RunObserver {

@@ -4,7 +4,9 @@
 //! One step (velocity Verlet, see [`crate::integrate`]): half kick + drift, neighbour-list
 //! check/rebuild, contact forces per pair (parallel map into a per-pair buffer), gather per
 //! particle in a fixed order (pairs as first member, then as second, then walls), half kick,
-//! state check. No atomics or locks: bit-identical results for any thread count.
+//! state check. Each force domain does its particles' second half kick right after its sweep
+//! (decision 87) and, inside a batch of steps, the next step's first half kick and drift
+//! (decision 90). No atomics or locks: bit-identical results for any thread count.
 
 use crate::contact::{ContactHistory, ContactModels};
 use crate::coupling::fluid_forces::ForceUpdate;
@@ -54,12 +56,57 @@ pub struct Counters {
     /// Time in the fluid hooks between exchanges: drag coefficient, buoyancy and the fluid
     /// velocity at each particle, every step (zero in a dry scene).
     pub fluid_forces: Duration,
-    /// Time in the contact forces, with the second half kick fused into them (decision 87).
+    /// Time in the contact forces, with the second half kick fused into them (decision 87)
+    /// and, but on the last step of a batch, the next step's first half kick and drift
+    /// (decision 90).
     pub contacts: Duration,
-    /// Time in the integration: the first half kick and the drift.
+    /// Time in the integration: the first half kick and the drift where the step before did
+    /// not make them (the first step of a batch of [`DemWorld::run_steps_with`], or
+    /// [`DemWorld::step`]), else taking the ones it made.
     pub integrate: Duration,
     /// Time in the per-step checks.
     pub checks: Duration,
+}
+
+/// The next step's first half kick and drift, made by this step's force domains right after
+/// their second kick (decision 90), and taken by the next step in place of its own. Only
+/// [`DemWorld::run_steps_with`] asks for it, between two of its own steps, so nothing can
+/// change the particles in between; the state between the steps is not touched by it.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct LookAhead {
+    /// The drifted positions.
+    pub x: Vec<Vec3>,
+    /// The half-kicked velocities.
+    pub v: Vec<Vec3>,
+    /// The half-kicked spins.
+    pub omega: Vec<Vec3>,
+    /// The drag impulses with the kick's (in a fluid; empty when dry).
+    pub drag_impulse: Vec<Vec3>,
+    /// What [`integrate::kick_drift`] would have returned: a rebuild is due.
+    pub moved: bool,
+    /// Made (in this medium) and not yet taken.
+    pub ready: Option<integrate::Medium>,
+    /// Look-aheads taken so far.
+    pub taken: u64,
+}
+
+/// Why [`DemWorld::run_steps_with`] stopped before its last step.
+#[derive(Debug)]
+pub enum Stopped<E> {
+    /// A step failed.
+    Step(DemError),
+    /// What was called after a step failed.
+    After(E),
+}
+
+impl<E> Stopped<E> {
+    /// One error: a step's, converted by `step`, or the caller's own.
+    pub fn into_error(self, step: impl FnOnce(DemError) -> E) -> E {
+        match self {
+            Stopped::Step(e) => step(e),
+            Stopped::After(e) => e,
+        }
+    }
 }
 
 /// The particle system and its contact state.
@@ -115,6 +162,8 @@ pub struct DemWorld {
     pub(crate) kick_spare: (Vec<Vec3>, Vec<Vec3>),
     /// Fluid forces from the frozen fluid state (none in a dry scene).
     pub fluid: Option<crate::coupling::fluid_forces::FluidForces>,
+    /// The next step's first kick and drift, when this step made it.
+    pub(crate) ahead: LookAhead,
 }
 
 impl DemWorld {
@@ -157,6 +206,7 @@ impl DemWorld {
             particle_dissipated: vec![0.0; n],
             kick_spare: (Vec::new(), Vec::new()),
             fluid: None,
+            ahead: LookAhead::default(),
         };
         world.check_initial(config.max_initial_overlap)?;
         world.neighbors.build(&world.particles);
@@ -265,19 +315,46 @@ impl DemWorld {
 
     /// Advance one time step.
     pub fn step(&mut self) -> Result<(), DemError> {
+        self.advance(false)
+    }
+
+    /// Take the look-ahead's first kick and drift (decision 90) if it was made in the
+    /// medium of now, as the step's own; returns its rebuild flag.
+    fn take_ahead(&mut self, medium: integrate::Medium) -> Option<bool> {
+        let made = self.ahead.ready.take()?;
+        if made != medium || self.ahead.x.len() != self.particles.len() {
+            return None;
+        }
+        let (p, a) = (&mut self.particles, &mut self.ahead);
+        std::mem::swap(&mut p.x, &mut a.x);
+        std::mem::swap(&mut p.v, &mut a.v);
+        std::mem::swap(&mut p.omega, &mut a.omega);
+        if made == integrate::Medium::Fluid {
+            std::mem::swap(&mut p.drag_impulse, &mut a.drag_impulse);
+        }
+        a.taken += 1;
+        Some(a.moved)
+    }
+
+    /// One time step; with `look_ahead`, its force pass also makes the next step's first
+    /// kick and drift, which the next call takes.
+    fn advance(&mut self, look_ahead: bool) -> Result<(), DemError> {
         let started = trace::now();
         let t0 = Instant::now();
         let lim2 = 0.25 * self.neighbors.skin * self.neighbors.skin;
         // Decided before each kick when the fluid's hooks, which may set β or added mass,
         // run in between.
         let medium = integrate::Medium::of(&self.particles);
-        let moved = integrate::kick_drift(
-            &mut self.particles,
-            self.dt,
-            self.neighbors.build_positions(),
-            lim2,
-            medium,
-        );
+        let moved = match self.take_ahead(medium) {
+            Some(moved) => moved,
+            None => integrate::kick_drift(
+                &mut self.particles,
+                self.dt,
+                self.neighbors.build_positions(),
+                lim2,
+                medium,
+            ),
+        };
         let t1 = Instant::now();
         if moved {
             let build = trace::now();
@@ -296,12 +373,18 @@ impl DemWorld {
             _ => medium,
         };
         let t2 = Instant::now();
-        let ok = self.compute_forces_and_kick(integrate::SecondKick {
+        let second = integrate::SecondKick {
             dt: self.dt,
             lo: self.domain_lo,
             hi: self.domain_hi,
             medium,
+        };
+        let first = look_ahead.then_some(integrate::FirstKick {
+            dt: self.dt,
+            lim2,
+            medium,
         });
+        let ok = self.compute_forces_and_kick(second, first);
         self.time += self.dt;
         self.step += 1;
         let t3 = Instant::now();
@@ -318,10 +401,30 @@ impl DemWorld {
 
     /// Advance `n` steps.
     pub fn run_steps(&mut self, n: u64) -> Result<(), DemError> {
-        for _ in 0..n {
-            self.step()?;
+        self.run_steps_with(n, |_| Ok::<(), DemError>(()))
+            .map_err(|stop| stop.into_error(|e| e))
+    }
+
+    /// Advance `n` steps, calling `after` with the world after each one. Each step but the
+    /// last makes the next one's first half kick and drift in its force pass (decision 90):
+    /// `after` sees the state it would see after [`DemWorld::step`], and cannot change it.
+    pub fn run_steps_with<E>(
+        &mut self,
+        n: u64,
+        mut after: impl FnMut(&DemWorld) -> Result<(), E>,
+    ) -> Result<(), Stopped<E>> {
+        let mut done = Ok(());
+        for k in 0..n {
+            done = match self.advance(k + 1 < n) {
+                Ok(()) => after(self).map_err(Stopped::After),
+                Err(e) => Err(Stopped::Step(e)),
+            };
+            if done.is_err() {
+                break;
+            }
         }
-        Ok(())
+        self.ahead.ready = None;
+        done
     }
 
     /// Number of closed contacts (pairs and walls) now.

@@ -201,11 +201,13 @@ impl DemParticipant {
         let t = std::time::Instant::now();
         self.side.receive(world, frame);
         self.receive_time += t.elapsed();
-        for _ in 0..dem_steps {
-            world.step().map_err(ParticipantError::from)?;
-            self.since_fields += 1;
-            observer.stepped(world)?;
-        }
+        let since_fields = &mut self.since_fields;
+        world
+            .run_steps_with(dem_steps, |w| {
+                *since_fields += 1;
+                observer.stepped(w)
+            })
+            .map_err(|stop| stop.into_error(|e| ParticipantError::from(e).into()))?;
         self.completed += 1;
         Ok(())
     }
