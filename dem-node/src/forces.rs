@@ -809,20 +809,16 @@ impl DemWorld {
                         let DomainOut { force, torque, .. } = out;
                         let rates = kick_rates.span(force, torque, (a, b));
                         let old = (&p.v[a..b], &p.omega[a..b]);
-                        let new = (&mut *v, &mut *w);
-                        let ok = second.span(rates, &p.x[a..b], old, new, &mut *imp);
-                        trace::span(Region::Kick, start);
-                        let moved = match (first, ap) {
-                            (Some(first), Some(out)) if ok => {
-                                let start = trace::now();
+                        let x = &p.x[a..b];
+                        let (ok, moved) = match (first, ap) {
+                            (Some(first), Some(out)) => {
                                 let x_ref = (!rebuild).then(|| &x_build[a..b]);
-                                let now = (&*v, &*w);
-                                let m = first.span(rates, &p.x[a..b], x_ref, now, imp, out);
-                                trace::span(Region::KickDrift, start);
-                                m
+                                let new = (v, w);
+                                second.span_then_first(first, rates, x, x_ref, old, new, imp, out)
                             }
-                            _ => false,
+                            _ => (second.span(rates, x, old, (v, w), imp), false),
                         };
+                        trace::span(Region::Kick, start);
                         (ok, moved)
                     },
                 )

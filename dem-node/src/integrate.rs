@@ -289,10 +289,10 @@ pub fn kick_drift(
         .reduce(|| rebuild, |a, b| a | b)
 }
 
-/// The next step's first half kick and drift, fused into a force domain's task right after
-/// its second kick (decision 90): the same arithmetic as [`kick_drift`], so the same bits,
-/// written to the look-ahead arrays instead of in place, so that the state between the two
-/// steps stays what it is without the fusion.
+/// The next step's first half kick and drift, made in the same pass over a force domain's
+/// particles as its second kick (decision 90, [`SecondKick::span_then_first`]): the same
+/// arithmetic as [`kick_drift`], so the same bits, written to the look-ahead arrays instead
+/// of in place, so that the state between the two steps stays what it is without it.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FirstKick {
     /// The time step (s); the kick is half of it.
@@ -312,46 +312,6 @@ pub(crate) struct Ahead<'a> {
     pub omega: &'a mut [crate::Vec3],
     /// Empty when dry: the dry kicks record no drag impulse.
     pub drag_impulse: &'a mut [crate::Vec3],
-}
-
-impl FirstKick {
-    /// The first half kick and drift of the span whose forces are `rates`, positions `x`,
-    /// velocities and spins `now` (the second kick's result) and drag impulses `impulse`,
-    /// into `out`. `x_ref` is the span's share of the neighbour list's positions, or `None`
-    /// when the list is to be rebuilt anyway. Returns what [`kick_drift`] returns for the
-    /// span.
-    pub(crate) fn span(
-        self,
-        rates: Rates<'_>,
-        x: &[crate::Vec3],
-        x_ref: Option<&[crate::Vec3]>,
-        now: (&[crate::Vec3], &[crate::Vec3]),
-        impulse: &[crate::Vec3],
-        out: Ahead<'_>,
-    ) -> bool {
-        let (dt, lim2) = (self.dt, self.lim2);
-        let Ahead {
-            x: xa,
-            v,
-            omega,
-            drag_impulse,
-        } = out;
-        if self.medium == Medium::Fluid {
-            // `*imp += …` on a copy: the bits of the kick in place.
-            drag_impulse.copy_from_slice(impulse);
-        }
-        let mut moved = x_ref.is_none();
-        let n = rates.force.len();
-        let (x, xa) = (&x[..n], &mut xa[..n]);
-        let slots = ((now.0, v), (now.1, omega));
-        rates.half_kicks(0.5 * dt, self.medium, slots, drag_impulse, |i, v, _| {
-            xa[i] = x[i] + dt * v;
-            if let Some(x_ref) = x_ref {
-                moved |= (xa[i] - x_ref[i]).norm_squared() > lim2;
-            }
-        });
-        moved
-    }
 }
 
 /// The second half kick's time step, box and medium.
@@ -414,6 +374,116 @@ impl SecondKick {
     ) -> bool {
         let slots = ((old.0, new.0), (old.1, new.1));
         self.checked(rates, x, slots, drag_impulse)
+    }
+}
+
+impl SecondKick {
+    /// [`SecondKick::span`], and in the same pass over the particles the next step's first
+    /// half kick and drift ([`FirstKick`]) from the new velocities and spins, into `ahead`:
+    /// one read of the span's arrays for both kicks. `x_ref` is the span's share of the
+    /// neighbour list's positions, or `None` when the list is to be rebuilt anyway. Returns
+    /// what [`SecondKick::span`] and [`kick_drift`] return for the span.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn span_then_first(
+        self,
+        first: FirstKick,
+        rates: Rates<'_>,
+        x: &[crate::Vec3],
+        x_ref: Option<&[crate::Vec3]>,
+        old: (&[crate::Vec3], &[crate::Vec3]),
+        new: (&mut [crate::Vec3], &mut [crate::Vec3]),
+        drag_impulse: &mut [crate::Vec3],
+        ahead: Ahead<'_>,
+    ) -> (bool, bool) {
+        match self.medium {
+            Medium::Fluid => {
+                self.both_kicks::<true>(first, rates, (x, x_ref), old, new, drag_impulse, ahead)
+            }
+            Medium::Dry => {
+                self.both_kicks::<false>(first, rates, (x, x_ref), old, new, drag_impulse, ahead)
+            }
+        }
+    }
+
+    /// [`SecondKick::span_then_first`] in a fluid (`FLUID`) or dry: each particle's terms
+    /// are those of [`Rates::half_kicks`] (dry: β = 0 and no added mass, so `half_kick` is
+    /// `v + (h / m) F`, and no drag impulse).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn both_kicks<const FLUID: bool>(
+        self,
+        first: FirstKick,
+        rates: Rates<'_>,
+        (x, x_ref): (&[crate::Vec3], Option<&[crate::Vec3]>),
+        old: (&[crate::Vec3], &[crate::Vec3]),
+        new: (&mut [crate::Vec3], &mut [crate::Vec3]),
+        drag_impulse: &mut [crate::Vec3],
+        ahead: Ahead<'_>,
+    ) -> (bool, bool) {
+        let n = rates.force.len();
+        let (h, dt, lim2) = (0.5 * self.dt, first.dt, first.lim2);
+        let h1 = 0.5 * dt;
+        let (force, torque, mass, inertia) = (
+            &rates.force[..n],
+            &rates.torque[..n],
+            &rates.mass[..n],
+            &rates.inertia[..n],
+        );
+        let (x, v_old, w_old) = (&x[..n], &old.0[..n], &old.1[..n]);
+        let (v_new, w_new) = (&mut new.0[..n], &mut new.1[..n]);
+        let (xa, va, wa) = (&mut ahead.x[..n], &mut ahead.v[..n], &mut ahead.omega[..n]);
+        let (beta, u, ma, imp, imp_a) = match FLUID {
+            true => (
+                &rates.drag_coeff[..n],
+                &rates.fluid_velocity[..n],
+                &rates.added_mass[..n],
+                &mut drag_impulse[..n],
+                &mut ahead.drag_impulse[..n],
+            ),
+            false => (&[][..], &[][..], &[][..], &mut [][..], &mut [][..]),
+        };
+        let (mut low, mut high) = (
+            crate::Vec3::repeat(f64::INFINITY),
+            -crate::Vec3::repeat(f64::INFINITY),
+        );
+        let mut sum = crate::Vec3::zeros();
+        let mut moved = x_ref.is_none();
+        for i in 0..n {
+            // The second kick, as `half_kicks` makes it.
+            let (v1, v2);
+            if FLUID {
+                let m = mass[i] + ma[i];
+                v1 = half_kick(v_old[i], force[i], m, beta[i], u[i], h);
+                record_drag(&mut imp[i], beta[i], u[i], v1, h);
+                // The next step's, from the new velocity.
+                v2 = half_kick(v1, force[i], m, beta[i], u[i], h1);
+                imp_a[i] = imp[i];
+                record_drag(&mut imp_a[i], beta[i], u[i], v2, h1);
+            } else {
+                v1 = v_old[i] + (h / mass[i]) * force[i];
+                v2 = v1 + (h1 / mass[i]) * force[i];
+            }
+            v_new[i] = v1;
+            let w1 = w_old[i] + h / inertia[i] * torque[i];
+            w_new[i] = w1;
+            // The second kick's state check ([`SecondKick::checked`]).
+            let xi = x[i];
+            for a in 0..3 {
+                low[a] = if xi[a] < low[a] { xi[a] } else { low[a] };
+                high[a] = if xi[a] > high[a] { xi[a] } else { high[a] };
+            }
+            sum += xi + v1 + w1;
+            // The next step's first kick and drift ([`kick_drift`]).
+            va[i] = v2;
+            wa[i] = w1 + h1 / inertia[i] * torque[i];
+            xa[i] = xi + dt * v2;
+            if let Some(x_ref) = x_ref {
+                moved |= (xa[i] - x_ref[i]).norm_squared() > lim2;
+            }
+        }
+        let (lo, hi) = (self.lo, self.hi);
+        let ok = n == 0 || (sum.sum().is_finite() && inside(low, lo, hi) && inside(high, lo, hi));
+        (ok, moved)
     }
 }
 
