@@ -29,6 +29,7 @@ use crate::walls::Wall;
 use crate::world::DemWorld;
 use crate::Vec3;
 use rayon::prelude::*;
+use std::time::Instant;
 
 /// A cross pair's second member and its contact's output (`None` when apart).
 pub(crate) type CrossOut = (u32, Option<contact::ContactOutput>);
@@ -44,7 +45,7 @@ type KickOut<'a> = (&'a mut [Vec3], &'a mut [Vec3], &'a mut [Vec3]);
 /// contiguous ranges of about equal cost, from the cumulative cost `cost_start` (n + 1
 /// ascending values, particle i costing `cost_start[i + 1] − cost_start[i]`). A range is
 /// never empty; there are fewer ranges when there are fewer particles.
-fn domain_bounds(cost_start: &[u64], parts: usize) -> Vec<usize> {
+pub(crate) fn domain_bounds(cost_start: &[u64], parts: usize) -> Vec<usize> {
     let n = cost_start.len() - 1;
     let total = cost_start[n];
     let mut bounds = vec![0usize];
@@ -67,8 +68,16 @@ const PAIR_COST: u64 = 1;
 const CONTACT_COST: u64 = 8;
 const PARTICLE_COST: u64 = 2;
 
-/// The domains for `parts` threads from the list and its contacts now (`active`).
+/// The domains for `parts` threads from the list and its contacts now (`active`), by their
+/// static costs alone.
+#[cfg(test)]
 fn balanced_domains(first_start: &[u32], active: &[bool], parts: usize) -> Vec<usize> {
+    domain_bounds(&particle_costs(first_start, active), parts)
+}
+
+/// The static cost of the particles in the force pass, as prefix sums (n + 1 values), from
+/// the list and its contacts now (`active`).
+fn particle_costs(first_start: &[u32], active: &[bool]) -> Vec<u64> {
     let n = first_start.len() - 1;
     let mut cost = Vec::with_capacity(n + 1);
     let mut c = 0u64;
@@ -79,7 +88,7 @@ fn balanced_domains(first_start: &[u32], active: &[bool], parts: usize) -> Vec<u
         c += PAIR_COST * (b - a) as u64 + CONTACT_COST * touching + PARTICLE_COST;
         cost.push(c);
     }
-    domain_bounds(&cost, parts)
+    cost
 }
 
 /// Whether pair (i, j) touches: the test of [`ContactGeometry::spheres`] on positions and
@@ -537,8 +546,19 @@ impl DemWorld {
             let key = (builds, rayon::current_num_threads(), n);
             if self.domains.0 != key {
                 let bounds = match key.1 {
-                    1 => vec![0, n],
-                    threads => balanced_domains(first_start, active, threads),
+                    1 => {
+                        self.load.clear();
+                        vec![0, n]
+                    }
+                    threads => {
+                        // The static costs, weighted by the times measured since the last
+                        // choice (decision 91).
+                        let prefix = particle_costs(first_start, active);
+                        let weighted = self.load.weighted_prefix(&prefix);
+                        let bounds = domain_bounds(weighted.as_deref().unwrap_or(&prefix), threads);
+                        self.load.start(&bounds, &prefix);
+                        bounds
+                    }
                 };
                 // The cross pairs, found by each domain in its own pairs (in list order);
                 // like the bounds, they change only with the list (or a restored state,
@@ -704,7 +724,7 @@ impl DemWorld {
                 }
                 _ => ranges.iter().map(|_| None).collect(),
             };
-            (ok, moved) = f_parts
+            f_parts
                 .into_par_iter()
                 .zip(t_parts)
                 .zip(d_parts)
@@ -729,6 +749,7 @@ impl DemWorld {
                         ),
                     )| {
                         let start = trace::now();
+                        let timed = (parts > 1).then(Instant::now);
                         let (a, b) = ranges[d];
                         let base = first_start[a] as usize;
                         for (((f, t), m), e) in force
@@ -800,8 +821,10 @@ impl DemWorld {
                             );
                         }
                         trace::span(Region::Sweep, start);
+                        let secs =
+                            |t: Option<Instant>| t.map_or(0.0, |t| t.elapsed().as_secs_f64());
                         let (Some(second), Some((v, w, imp))) = (kick, kp) else {
-                            return (true, false);
+                            return (true, false, secs(timed));
                         };
                         // Every force on this domain's particles is in: those of earlier
                         // domains' cross pairs came first, its own pairs and walls since.
@@ -819,10 +842,15 @@ impl DemWorld {
                             _ => (second.span(rates, x, old, (v, w), imp), false),
                         };
                         trace::span(Region::Kick, start);
-                        (ok, moved)
+                        (ok, moved, secs(timed))
                     },
                 )
-                .reduce(|| (true, false), |x, y| (x.0 & y.0, x.1 | y.1));
+                .collect_into_vec(&mut self.domain_outcomes);
+            for (d, &(_, _, secs)) in self.domain_outcomes.iter().enumerate() {
+                self.load.add(d, secs);
+            }
+            ok = self.domain_outcomes.iter().all(|o| o.0);
+            moved = self.domain_outcomes.iter().any(|o| o.1);
         }
         if kick.is_some() {
             std::mem::swap(&mut self.particles.v, &mut self.kick_spare.0);
@@ -1023,6 +1051,52 @@ mod tests {
         for threads in [1, 2] {
             assert!(run(false, threads) == reference, "{threads} thread(s)");
         }
+    }
+
+    /// The force domains' bounds weighted by their measured times (decision 91) change no
+    /// bits: two threads with domain 0's times skewed a thousandfold either way, which moves
+    /// the bounds, and two threads unskewed give the bits of one thread: positions,
+    /// velocities, spins, springs and the energy dissipated, over impacts and rebuilds.
+    #[test]
+    fn domains_weighted_by_their_times_give_the_bits_of_one_thread() {
+        let run = |threads: usize, skew: f64| {
+            let d = 3e-3;
+            let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
+                Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
+            };
+            let p = thrown_beads(13, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
+            crate::parallel::with_threads(threads, || {
+                let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
+                let mut w = glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6);
+                w.load.skew = skew;
+                w.run_steps(400).expect("steps");
+                let springs: Vec<_> = w.neighbors.history.iter().map(|h| h.spring_t).collect();
+                let p = &w.particles;
+                let bits = (
+                    [&p.x, &p.v, &p.omega, &springs].map(|a| vec_bits(a)),
+                    w.dissipated.to_bits(),
+                    w.neighbors.builds,
+                );
+                (bits, w.load.weighted, w.domains.1.clone())
+            })
+        };
+        let (one, _, _) = run(1, 1.0);
+        let (plain, plain_weighted, _) = run(2, 1.0);
+        // Domain 0 a thousand times slower, or faster, than measured: the weights sit at
+        // their bounds whatever the machine's noise, and domain 0 shrinks, or grows.
+        let (slow, slow_weighted, slow_bounds) = run(2, 1e3);
+        let (fast, _, fast_bounds) = run(2, 1e-3);
+        assert!(one.2 > 2, "{} builds", one.2);
+        assert!(
+            plain_weighted > 1 && slow_weighted > 1,
+            "{plain_weighted}, {slow_weighted}"
+        );
+        assert!(
+            slow_bounds[1] < fast_bounds[1],
+            "{slow_bounds:?}, {fast_bounds:?}"
+        );
+        assert!(plain == one, "two threads");
+        assert!(slow == one && fast == one, "two threads, skewed");
     }
 
     /// `DemWorld::step`, with the second half kick fused into the force pass (each domain

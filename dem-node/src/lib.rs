@@ -22,6 +22,7 @@ pub mod error;
 pub mod fill_cache;
 pub mod forces;
 pub mod integrate;
+pub(crate) mod load_balance;
 pub mod material;
 pub mod metrics;
 pub mod neighbor;

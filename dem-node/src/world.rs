@@ -164,6 +164,11 @@ pub struct DemWorld {
     pub fluid: Option<crate::coupling::fluid_forces::FluidForces>,
     /// The next step's first kick and drift, when this step made it.
     pub(crate) ahead: LookAhead,
+    /// The force domains' static costs and measured times, for their next bounds
+    /// (decision 91).
+    pub(crate) load: crate::load_balance::DomainLoad,
+    /// Each force domain's state check, rebuild flag and time of the last pass.
+    pub(crate) domain_outcomes: Vec<(bool, bool, f64)>,
 }
 
 impl DemWorld {
@@ -172,6 +177,7 @@ impl DemWorld {
     pub(crate) fn forget_domains(&mut self) {
         self.domains = ((u64::MAX, 0, 0), Vec::new());
         self.cross_k.clear();
+        self.load.clear();
     }
 
     /// Build a world, check the initial state and compute the forces at t = 0.
@@ -207,6 +213,8 @@ impl DemWorld {
             kick_spare: (Vec::new(), Vec::new()),
             fluid: None,
             ahead: LookAhead::default(),
+            load: Default::default(),
+            domain_outcomes: Vec::new(),
         };
         world.check_initial(config.max_initial_overlap)?;
         world.neighbors.build(&world.particles);
