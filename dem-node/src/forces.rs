@@ -820,7 +820,7 @@ impl DemWorld {
                                 &mut own_cross,
                             );
                         }
-                        trace::span(Region::Sweep, start);
+                        trace::span_of_domain(Region::Sweep, d, start);
                         let secs =
                             |t: Option<Instant>| t.map_or(0.0, |t| t.elapsed().as_secs_f64());
                         let (Some(second), Some((v, w, imp))) = (kick, kp) else {
@@ -841,7 +841,7 @@ impl DemWorld {
                             }
                             _ => (second.span(rates, x, old, (v, w), imp), false),
                         };
-                        trace::span(Region::Kick, start);
+                        trace::span_of_domain(Region::Kick, d, start);
                         (ok, moved, secs(timed))
                     },
                 )

@@ -120,8 +120,8 @@ pub enum Region {
     Cross = 2,
     /// A domain's sweep (phase 1 of the force pass).
     Sweep = 3,
-    /// The second half kick: a force domain's, after its sweep (decision 87), or a task of
-    /// `integrate::kick` on its own.
+    /// The second half kick: a force domain's, after its sweep (decision 87), with the next
+    /// step's first inside a batch (decision 90), or a task of `integrate::kick` on its own.
     Kick = 4,
     /// A neighbour list build, as a whole.
     Build = 5,
@@ -133,11 +133,14 @@ pub enum Region {
 pub mod trace {
     use super::Region;
 
+    /// One span: region, rayon thread, start, end (ns), force domain (or -1).
     #[cfg(feature = "region-trace")]
-    static SPANS: std::sync::Mutex<Vec<(u8, i64, u64, u64)>> = std::sync::Mutex::new(Vec::new());
+    type Span = (u8, i64, u64, u64, i64);
+    #[cfg(feature = "region-trace")]
+    static SPANS: std::sync::Mutex<Vec<Span>> = std::sync::Mutex::new(Vec::new());
     #[cfg(feature = "region-trace")]
     static ORIGIN: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
-    /// Spans kept at most (32 bytes each: about 130 MB).
+    /// Spans kept at most (40 bytes each: about 160 MB).
     #[cfg(feature = "region-trace")]
     const MOST: usize = 4_000_000;
 
@@ -156,18 +159,30 @@ pub mod trace {
     /// Record a task of `region` that started at `start` ([`now`]) and ends now.
     #[inline(always)]
     pub fn span(region: Region, start: u64) {
+        record(region, -1, start);
+    }
+
+    /// [`span`] for a task of force domain `domain` (its sweep, its kicks), so that the
+    /// domains' loads can be told apart from the threads' (decision 91).
+    #[inline(always)]
+    pub fn span_of_domain(region: Region, domain: usize, start: u64) {
+        record(region, domain as i64, start);
+    }
+
+    #[inline(always)]
+    fn record(region: Region, domain: i64, start: u64) {
         #[cfg(feature = "region-trace")]
         {
             let end = now();
             let thread = rayon::current_thread_index().map_or(-1, |t| t as i64);
             if let Ok(mut spans) = SPANS.lock() {
                 if spans.len() < MOST {
-                    spans.push((region as u8, thread, start, end));
+                    spans.push((region as u8, thread, start, end, domain));
                 }
             }
         }
         #[cfg(not(feature = "region-trace"))]
-        let _ = (region, start);
+        let _ = (region, domain, start);
     }
 
     /// Forget the spans so far (the bench's timed steps start).
@@ -178,7 +193,8 @@ pub mod trace {
         }
     }
 
-    /// Write the spans to `path` (one line each: region, thread, start, end), when built
+    /// Write the spans to `path` (one line each: region, thread, start, end, and the force
+    /// domain or -1), when built
     /// with the feature; else say that it was not.
     pub fn write(path: &std::path::Path) -> std::io::Result<()> {
         #[cfg(feature = "region-trace")]
@@ -188,8 +204,8 @@ pub mod trace {
                 .lock()
                 .map_err(|_| std::io::Error::other("trace lock poisoned"))?;
             let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-            for (region, thread, start, end) in spans.iter() {
-                writeln!(f, "{region} {thread} {start} {end}")?;
+            for (region, thread, start, end, domain) in spans.iter() {
+                writeln!(f, "{region} {thread} {start} {end} {domain}")?;
             }
             f.flush()
         }
