@@ -79,7 +79,7 @@ pub fn run(opts: BenchOptions) -> Result<BenchResult, String> {
         let p = &world.particles;
         let c = world.counters;
         let stages = format!(
-            "stages: neighbour {:.2} s ({} builds), contacts {:.2} s ({} listed pairs at end), integration {:.2} s, checks {:.2} s",
+            "stages: neighbour {:.2} s ({} builds), contacts and kicks {:.2} s ({} listed pairs at end), integration {:.2} s, checks {:.2} s",
             c.neighbor.as_secs_f64(),
             world.neighbors.builds - builds_before,
             c.contacts.as_secs_f64(),

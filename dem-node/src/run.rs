@@ -616,7 +616,7 @@ pub fn counters_report(world: &DemWorld, s: &RunSummary) -> String {
         "steps: {}\nsimulated time: {:.6} s\nwall time: {:.3} s\nparticle-steps/s: {:.4e}\n\
          neighbour builds: {}\nstage neighbour search: {:.3} s ({:.1} %)\n\
          stage fluid forces: {:.3} s ({:.1} %)\n\
-         stage contacts: {:.3} s ({:.1} %)\nstage integration: {:.3} s ({:.1} %)\n\
+         stage contacts and kicks: {:.3} s ({:.1} %)\nstage integration: {:.3} s ({:.1} %)\n\
          stage checks: {:.3} s ({:.1} %)\n",
         s.steps,
         s.simulated,
