@@ -1220,6 +1220,8 @@ mod tests {
                         batched
                             .run_steps_with(n, |w| {
                                 seen.push(bits(w));
+                                // A copy taken between two steps makes its next step itself.
+                                assert!(w.clone().ahead.ready.is_none());
                                 Ok::<(), crate::error::DemError>(())
                             })
                             .expect("steps");

@@ -72,7 +72,7 @@ pub struct Counters {
 /// their second kick (decision 90), and taken by the next step in place of its own. Only
 /// [`DemWorld::run_steps_with`] asks for it, between two of its own steps, so nothing can
 /// change the particles in between; the state between the steps is not touched by it.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 pub(crate) struct LookAhead {
     /// The drifted positions.
     pub x: Vec<Vec3>,
@@ -88,6 +88,17 @@ pub(crate) struct LookAhead {
     pub ready: Option<integrate::Medium>,
     /// Look-aheads taken so far.
     pub taken: u64,
+}
+
+/// A copy of a world taken between two steps of a batch (by what the batch calls after
+/// each step) starts with no look-ahead: it may be changed before its next step.
+impl Clone for LookAhead {
+    fn clone(&self) -> Self {
+        LookAhead {
+            taken: self.taken,
+            ..Default::default()
+        }
+    }
 }
 
 /// Why [`DemWorld::run_steps_with`] stopped before its last step.
