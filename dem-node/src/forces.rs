@@ -981,6 +981,26 @@ mod tests {
         .expect("world")
     }
 
+    /// 512 beads of 3 mm on a jittered lattice, thrown (`thrown_beads`, seed `seed`), in a
+    /// fluid when `wet` (β, added mass and fluid velocity per bead), in a 5 cm box with
+    /// three walls, steps of 2 µs.
+    fn thrown_into_a_box(seed: u64, wet: bool) -> DemWorld {
+        let d = 3e-3;
+        let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
+            Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
+        };
+        let mut p = thrown_beads(seed, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
+        if wet {
+            for i in 0..p.len() {
+                p.drag_coeff[i] = 1e-4 * (1.0 + (i % 5) as f64);
+                p.added_mass[i] = 1e-6 * (i % 3) as f64;
+                p.fluid_velocity[i] = Vec3::new(0.0, 0.01, -0.02 * (i % 2) as f64);
+            }
+        }
+        let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
+        glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6)
+    }
+
     /// Domains tile the particles, are never empty and balance the pairs; spans cut out
     /// their parts and skip the gaps.
     #[test]
@@ -1014,14 +1034,8 @@ mod tests {
     #[test]
     fn equal_beads_give_the_bits_of_pair_constants_gathered_per_pair() {
         let run = |gather: bool, threads: usize| {
-            let d = 3e-3;
-            let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
-                Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
-            };
-            let p = thrown_beads(11, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
             crate::parallel::with_threads(threads, || {
-                let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
-                let mut w = glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6);
+                let mut w = thrown_into_a_box(11, false);
                 w.gather_pair_constants = gather;
                 w.forget_domains();
                 w.run_steps(400).expect("steps");
@@ -1060,14 +1074,8 @@ mod tests {
     #[test]
     fn domains_weighted_by_their_times_give_the_bits_of_one_thread() {
         let run = |threads: usize, skew: f64| {
-            let d = 3e-3;
-            let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
-                Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
-            };
-            let p = thrown_beads(13, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
             crate::parallel::with_threads(threads, || {
-                let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
-                let mut w = glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6);
+                let mut w = thrown_into_a_box(13, false);
                 w.load.skew = skew;
                 w.run_steps(400).expect("steps");
                 let springs: Vec<_> = w.neighbors.history.iter().map(|h| h.spring_t).collect();
@@ -1108,10 +1116,6 @@ mod tests {
     #[test]
     fn the_kick_fused_into_the_force_pass_gives_the_bits_of_the_kick_after_it() {
         use crate::integrate::{self, Medium};
-        let d = 3e-3;
-        let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
-            Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
-        };
         // One step as `DemWorld::step` took it before, the kick after the force pass; true
         // when the state check passes.
         let step_apart = |w: &mut DemWorld| {
@@ -1137,17 +1141,8 @@ mod tests {
         };
         for wet in [false, true] {
             for threads in [1, 2] {
-                let mut p = thrown_beads(5, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
-                if wet {
-                    for i in 0..p.len() {
-                        p.drag_coeff[i] = 1e-4 * (1.0 + (i % 5) as f64);
-                        p.added_mass[i] = 1e-6 * (i % 3) as f64;
-                        p.fluid_velocity[i] = Vec3::new(0.0, 0.01, -0.02 * (i % 2) as f64);
-                    }
-                }
                 crate::parallel::with_threads(threads, || {
-                    let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
-                    let mut fused = glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6);
+                    let mut fused = thrown_into_a_box(5, wet);
                     let mut apart = fused.clone();
                     let what = format!("wet {wet}, {threads} thread(s)");
                     for s in 0..300 {
@@ -1185,10 +1180,6 @@ mod tests {
     /// and a run that leaves the box stops at the same step with the same state.
     #[test]
     fn the_first_kick_made_in_the_step_before_gives_the_bits_of_the_step_on_its_own() {
-        let d = 3e-3;
-        let at = |m: [usize; 3], rng: &mut ChaCha8Rng| {
-            Vec3::from(m.map(|m| 0.01 + 0.99 * d * m as f64 + rng.gen_range(-0.05..0.05) * d))
-        };
         type Bits = ([Vec<[u64; 3]>; 5], u64, u64);
         let bits = |w: &DemWorld| -> Bits {
             let p = &w.particles;
@@ -1201,17 +1192,8 @@ mod tests {
         };
         for wet in [false, true] {
             for threads in [1, 2] {
-                let mut p = thrown_beads(9, (8, d), at, [-0.3..0.3, -0.3..0.3, -0.3..0.3]);
-                if wet {
-                    for i in 0..p.len() {
-                        p.drag_coeff[i] = 1e-4 * (1.0 + (i % 5) as f64);
-                        p.added_mass[i] = 1e-6 * (i % 3) as f64;
-                        p.fluid_velocity[i] = Vec3::new(0.0, 0.01, -0.02 * (i % 2) as f64);
-                    }
-                }
                 crate::parallel::with_threads(threads, || {
-                    let walls = vec![(Face::ZMin, 0), (Face::XMin, 0), (Face::YMin, 0)];
-                    let mut one = glass_world(p, Vec3::repeat(0.05), walls, Vec::new(), 2e-6);
+                    let mut one = thrown_into_a_box(9, wet);
                     let mut batched = one.clone();
                     let what = format!("wet {wet}, {threads} thread(s)");
                     for n in [1u64, 2, 7, 90, 200] {
