@@ -693,8 +693,8 @@ impl DemWorld {
             };
             // The next step's first kick goes to the look-ahead arrays (decision 90).
             let ahead_parts: Vec<Option<Ahead>> = match (kick, first) {
-                (Some(_), Some(first)) => {
-                    let fluid = first.medium == Medium::Fluid;
+                (Some(kick), Some(_)) => {
+                    let fluid = kick.medium == Medium::Fluid;
                     for a in [&mut look_ahead.x, &mut look_ahead.v, &mut look_ahead.omega] {
                         a.resize(n, Vec3::zeros());
                     }
@@ -856,8 +856,8 @@ impl DemWorld {
             std::mem::swap(&mut self.particles.v, &mut self.kick_spare.0);
             std::mem::swap(&mut self.particles.omega, &mut self.kick_spare.1);
         }
-        if let (Some(first), true) = (first, ok) {
-            self.ahead.ready = Some(first.medium);
+        if let (Some(kick), Some(_), true) = (kick, first, ok) {
+            self.ahead.ready = Some(kick.medium);
             self.ahead.moved = moved | rebuild;
         }
         // Dissipation of this step, per particle (its pairs as first member, then its

@@ -290,18 +290,15 @@ pub fn kick_drift(
 }
 
 /// The next step's first half kick and drift, made in the same pass over a force domain's
-/// particles as its second kick (decision 90, [`SecondKick::span_then_first`]): the same
-/// arithmetic as [`kick_drift`], so the same bits, written to the look-ahead arrays instead
-/// of in place, so that the state between the two steps stays what it is without it.
+/// particles as its second kick (decision 90, [`SecondKick::span_then_first`]), with its
+/// time step and medium (nothing that sets β or added mass runs between the two kicks):
+/// the same arithmetic as [`kick_drift`], so the same bits, written to the look-ahead
+/// arrays instead of in place, so that the state between the two steps stays what it is
+/// without it.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FirstKick {
-    /// The time step (s); the kick is half of it.
-    pub dt: f64,
     /// The squared displacement that calls for a rebuild ([`kick_drift`]'s `lim2`).
     pub lim2: f64,
-    /// Whether the kick reads the fluid's arrays (the second kick's medium: nothing that
-    /// sets β or added mass runs between the two kicks).
-    pub medium: Medium,
 }
 
 /// Where the fused first kick of one span writes: the drifted positions, the half-kicked
@@ -337,27 +334,15 @@ impl SecondKick {
         slots: (impl Slots, impl Slots),
         drag_impulse: &mut [crate::Vec3],
     ) -> bool {
-        let (lo, hi) = (self.lo, self.hi);
-        let (mut low, mut high) = (
-            crate::Vec3::repeat(f64::INFINITY),
-            -crate::Vec3::repeat(f64::INFINITY),
-        );
-        let mut sum = crate::Vec3::zeros();
+        let mut check = StateCheck::new();
         rates.half_kicks(
             0.5 * self.dt,
             self.medium,
             slots,
             drag_impulse,
-            |i, v, w| {
-                let xi = x[i];
-                for a in 0..3 {
-                    low[a] = if xi[a] < low[a] { xi[a] } else { low[a] };
-                    high[a] = if xi[a] > high[a] { xi[a] } else { high[a] };
-                }
-                sum += xi + v + w;
-            },
+            |i, v, w| check.add(x[i], v, w),
         );
-        x.is_empty() || (sum.sum().is_finite() && inside(low, lo, hi) && inside(high, lo, hi))
+        check.ok(x.is_empty(), self.lo, self.hi)
     }
 
     /// The second half kick of one span of particles (a force domain, right after its
@@ -375,9 +360,7 @@ impl SecondKick {
         let slots = ((old.0, new.0), (old.1, new.1));
         self.checked(rates, x, slots, drag_impulse)
     }
-}
 
-impl SecondKick {
     /// [`SecondKick::span`], and in the same pass over the particles the next step's first
     /// half kick and drift ([`FirstKick`]) from the new velocities and spins, into `ahead`:
     /// one read of the span's arrays for both kicks. `x_ref` is the span's share of the
@@ -421,8 +404,8 @@ impl SecondKick {
         ahead: Ahead<'_>,
     ) -> (bool, bool) {
         let n = rates.force.len();
-        let (h, dt, lim2) = (0.5 * self.dt, first.dt, first.lim2);
-        let h1 = 0.5 * dt;
+        let (dt, lim2) = (self.dt, first.lim2);
+        let h = 0.5 * dt;
         let (force, torque, mass, inertia) = (
             &rates.force[..n],
             &rates.torque[..n],
@@ -442,11 +425,7 @@ impl SecondKick {
             ),
             false => (&[][..], &[][..], &[][..], &mut [][..], &mut [][..]),
         };
-        let (mut low, mut high) = (
-            crate::Vec3::repeat(f64::INFINITY),
-            -crate::Vec3::repeat(f64::INFINITY),
-        );
-        let mut sum = crate::Vec3::zeros();
+        let mut check = StateCheck::new();
         let mut moved = x_ref.is_none();
         for i in 0..n {
             // The second kick, as `half_kicks` makes it.
@@ -456,34 +435,70 @@ impl SecondKick {
                 v1 = half_kick(v_old[i], force[i], m, beta[i], u[i], h);
                 record_drag(&mut imp[i], beta[i], u[i], v1, h);
                 // The next step's, from the new velocity.
-                v2 = half_kick(v1, force[i], m, beta[i], u[i], h1);
+                v2 = half_kick(v1, force[i], m, beta[i], u[i], h);
                 imp_a[i] = imp[i];
-                record_drag(&mut imp_a[i], beta[i], u[i], v2, h1);
+                record_drag(&mut imp_a[i], beta[i], u[i], v2, h);
             } else {
                 v1 = v_old[i] + (h / mass[i]) * force[i];
-                v2 = v1 + (h1 / mass[i]) * force[i];
+                v2 = v1 + (h / mass[i]) * force[i];
             }
             v_new[i] = v1;
             let w1 = w_old[i] + h / inertia[i] * torque[i];
             w_new[i] = w1;
             // The second kick's state check ([`SecondKick::checked`]).
             let xi = x[i];
-            for a in 0..3 {
-                low[a] = if xi[a] < low[a] { xi[a] } else { low[a] };
-                high[a] = if xi[a] > high[a] { xi[a] } else { high[a] };
-            }
-            sum += xi + v1 + w1;
+            check.add(xi, v1, w1);
             // The next step's first kick and drift ([`kick_drift`]).
             va[i] = v2;
-            wa[i] = w1 + h1 / inertia[i] * torque[i];
+            wa[i] = w1 + h / inertia[i] * torque[i];
             xa[i] = xi + dt * v2;
             if let Some(x_ref) = x_ref {
                 moved |= (xa[i] - x_ref[i]).norm_squared() > lim2;
             }
         }
-        let (lo, hi) = (self.lo, self.hi);
-        let ok = n == 0 || (sum.sum().is_finite() && inside(low, lo, hi) && inside(high, lo, hi));
-        (ok, moved)
+        (check.ok(n == 0, self.lo, self.hi), moved)
+    }
+}
+
+/// The second kick's state check of a span, gathered particle by particle: its lowest and
+/// highest coordinates and the sum of every position, velocity and spin component ([`kick`]).
+struct StateCheck {
+    low: crate::Vec3,
+    high: crate::Vec3,
+    sum: crate::Vec3,
+}
+
+impl StateCheck {
+    fn new() -> Self {
+        StateCheck {
+            low: crate::Vec3::repeat(f64::INFINITY),
+            high: -crate::Vec3::repeat(f64::INFINITY),
+            sum: crate::Vec3::zeros(),
+        }
+    }
+
+    /// One particle at `x`, with velocity `v` and spin `w` after the kick.
+    #[inline(always)]
+    fn add(&mut self, x: crate::Vec3, v: crate::Vec3, w: crate::Vec3) {
+        for a in 0..3 {
+            self.low[a] = if x[a] < self.low[a] {
+                x[a]
+            } else {
+                self.low[a]
+            };
+            self.high[a] = if x[a] > self.high[a] {
+                x[a]
+            } else {
+                self.high[a]
+            };
+        }
+        self.sum += x + v + w;
+    }
+
+    /// Every particle finite and inside `[lo, hi]` (an empty span passes).
+    fn ok(&self, empty: bool, lo: crate::Vec3, hi: crate::Vec3) -> bool {
+        empty
+            || (self.sum.sum().is_finite() && inside(self.low, lo, hi) && inside(self.high, lo, hi))
     }
 }
 

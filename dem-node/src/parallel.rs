@@ -194,8 +194,7 @@ pub mod trace {
     }
 
     /// Write the spans to `path` (one line each: region, thread, start, end, and the force
-    /// domain or -1), when built
-    /// with the feature; else say that it was not.
+    /// domain or -1), when built with the feature; else say that it was not.
     pub fn write(path: &std::path::Path) -> std::io::Result<()> {
         #[cfg(feature = "region-trace")]
         {

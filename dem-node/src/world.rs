@@ -398,11 +398,7 @@ impl DemWorld {
             hi: self.domain_hi,
             medium,
         };
-        let first = look_ahead.then_some(integrate::FirstKick {
-            dt: self.dt,
-            lim2,
-            medium,
-        });
+        let first = look_ahead.then_some(integrate::FirstKick { lim2 });
         let ok = self.compute_forces_and_kick(second, first);
         self.time += self.dt;
         self.step += 1;
